@@ -1,0 +1,24 @@
+//! `skytrack-control`: the tracking controllers, as pure math.
+//!
+//! Everything here works on plain matrices (nalgebra) and knows nothing of physics, rendering or
+//! files. The pieces, bottom up:
+//!
+//! - [`uav`]: the UAV's planar double integrator (2.1) with acceleration and speed saturation;
+//! - [`riccati`]: the discrete algebraic Riccati equation and the LQR gain;
+//! - [`stein`]: the Stein (discrete Sylvester) equation that gives the feed-forward block P12;
+//! - [`dmd`]: learning the target's linear operator from snapshot pairs — weighted batch fit,
+//!   online rank-1 updates (3.18)–(3.19), noise-bias correction (3.8), the stability-constrained
+//!   fit by constraint generation (3.9)–(3.13), and the affine lifting;
+//! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
+//!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2).
+#![warn(missing_docs)]
+
+pub mod dmd;
+mod error;
+pub mod linalg;
+pub mod riccati;
+pub mod stein;
+pub mod tracker;
+pub mod uav;
+
+pub use error::ControlError;
