@@ -141,6 +141,21 @@ pub struct LearnedOperator {
 }
 
 impl LearnedOperator {
+    /// Wraps a known d×d operator (for Position, 2×2; for Affine, 3×3 with last row [0 0 1]).
+    pub fn from_matrix(observable: Observable, matrix: DMatrix<f64>) -> Result<Self, ControlError> {
+        let d = observable.dim();
+        crate::linalg::ensure_shape(&matrix, d, d, "operator")?;
+        let sums = GramSums::new(d);
+        finish(
+            matrix.rows(0, 2).into_owned(),
+            &sums,
+            &DmdOptions {
+                observable,
+                ..DmdOptions::default()
+            },
+        )
+    }
+
     /// One-step prediction 𝒜 z.
     pub fn predict(&self, z: &DVector<f64>) -> DVector<f64> {
         &self.matrix * z
@@ -247,8 +262,14 @@ pub fn fit_batch(
     let n = pairs.len();
     let mut sums = GramSums::new(d);
     for p in pairs {
-        ensure_finite(&DMatrix::from_column_slice(2, 1, p.x.as_slice()), "snapshot")?;
-        ensure_finite(&DMatrix::from_column_slice(2, 1, p.y.as_slice()), "snapshot")?;
+        ensure_finite(
+            &DMatrix::from_column_slice(2, 1, p.x.as_slice()),
+            "snapshot",
+        )?;
+        ensure_finite(
+            &DMatrix::from_column_slice(2, 1, p.y.as_slice()),
+            "snapshot",
+        )?;
         sums.push(options.rho, &obs.lift(&p.x), &p.y);
     }
     // Degeneracy is judged on the Gram matrix, as for the online fit.
@@ -331,10 +352,7 @@ fn noise_corrected(
 /// constant when A₀ is the least-squares fit — subject to ⟨u₁v₁ᵀ, L⟩ ≤ 1 for the top singular
 /// pair of each unstable iterate. Each constraint holds for every L with σ_max ≤ 1, so the
 /// feasible set always contains that ball. Returns A₀ unchanged when already stable.
-fn stabilize(
-    a0: &DMatrix<f64>,
-    sxx: &DMatrix<f64>,
-) -> Result<(DMatrix<f64>, usize), ControlError> {
+fn stabilize(a0: &DMatrix<f64>, sxx: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), ControlError> {
     let d = a0.ncols();
     let linear_radius = |a: &DMatrix<f64>| spectral_radius(&a.columns(0, 2).into_owned());
     if linear_radius(a0)? <= 1.0 + STABILITY_TOLERANCE {
@@ -402,7 +420,9 @@ fn solve_qp(
     solver.solve();
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
-        other => Err(ControlError::StableFit(format!("QP solver ended with {other:?}"))),
+        other => Err(ControlError::StableFit(format!(
+            "QP solver ended with {other:?}"
+        ))),
     }
 }
 
@@ -654,7 +674,10 @@ mod tests {
         }
         let bias_raw = (mean_raw / trials as f64 - &truth).norm();
         let bias_cor = (mean_cor / trials as f64 - &truth).norm();
-        assert!(bias_cor * 5.0 < bias_raw, "raw {bias_raw:e}, corrected {bias_cor:e}");
+        assert!(
+            bias_cor * 5.0 < bias_raw,
+            "raw {bias_raw:e}, corrected {bias_cor:e}"
+        );
     }
 
     #[test]
@@ -709,7 +732,10 @@ mod tests {
         assert!((a.matrix.view((0, 0), (2, 2)) - b.matrix.view((0, 0), (2, 2))).norm() < 1e-9);
         assert!((a.linear_spectral_radius - 0.99).abs() < 1e-9);
         assert!((a.spectral_radius - 1.0).abs() < 1e-12);
-        assert_eq!(a.matrix.row(2).iter().copied().collect::<Vec<_>>(), vec![0.0, 0.0, 1.0]);
+        assert_eq!(
+            a.matrix.row(2).iter().copied().collect::<Vec<_>>(),
+            vec![0.0, 0.0, 1.0]
+        );
         assert!(weighted_residual(&pairs_of(&moved), &b, 1.0) < 1e-8);
         // The position-only fit is not: the moved data is no longer a linear map of itself.
         let plain = fit_batch(&pairs_of(&moved), &DmdOptions::default()).unwrap();
@@ -759,7 +785,14 @@ mod tests {
     #[test]
     fn pairs_never_span_a_gap() {
         let p = |x: f64| Some(Vector2::new(x, 0.0));
-        let samples = [(0.0, p(0.0)), (2.0, p(1.0)), (4.0, None), (6.0, p(3.0)), (8.0, p(4.0)), (12.0, p(6.0))];
+        let samples = [
+            (0.0, p(0.0)),
+            (2.0, p(1.0)),
+            (4.0, None),
+            (6.0, p(3.0)),
+            (8.0, p(4.0)),
+            (12.0, p(6.0)),
+        ];
         let pairs = snapshot_pairs(&samples, 2.0);
         assert_eq!(pairs.len(), 2);
         assert_eq!(pairs[0].x[0], 0.0);

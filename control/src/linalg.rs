@@ -20,16 +20,15 @@ pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, ControlError> 
     let schur = m
         .clone()
         .try_schur(1e-15, 10_000)
-        .ok_or(ControlError::Singular("Schur decomposition did not converge"))?;
+        .ok_or(ControlError::Singular(
+            "Schur decomposition did not converge",
+        ))?;
     Ok(schur.complex_eigenvalues().iter().copied().collect())
 }
 
 /// Spectral radius max |λ_i| of a square real matrix.
 pub fn spectral_radius(m: &DMatrix<f64>) -> Result<f64, ControlError> {
-    Ok(eigenvalues(m)?
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max))
+    Ok(eigenvalues(m)?.iter().map(|l| l.norm()).fold(0.0, f64::max))
 }
 
 /// Errors with [`ControlError::NonFinite`] when any entry is NaN or infinite.
@@ -98,6 +97,9 @@ mod tests {
     #[test]
     fn non_finite_input_is_an_error() {
         let m = DMatrix::from_row_slice(2, 2, &[1.0, f64::NAN, 0.0, 1.0]);
-        assert!(matches!(spectral_radius(&m), Err(ControlError::NonFinite(_))));
+        assert!(matches!(
+            spectral_radius(&m),
+            Err(ControlError::NonFinite(_))
+        ));
     }
 }

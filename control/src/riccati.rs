@@ -135,7 +135,9 @@ fn doubling(
     for _ in 0..100 {
         let w_inv = (&eye + &gk * &hk)
             .try_inverse()
-            .ok_or(ControlError::Riccati("doubling step hit a singular matrix".into()))?;
+            .ok_or(ControlError::Riccati(
+                "doubling step hit a singular matrix".into(),
+            ))?;
         let a_next = &ak * &w_inv * &ak;
         let g_next = symmetrize(&(&gk + &ak * &w_inv * &gk * ak.transpose()));
         let h_next = symmetrize(&(&hk + ak.transpose() * &hk * &w_inv * &ak));
@@ -212,8 +214,13 @@ mod tests {
 
     #[test]
     fn scalar_unit_case_is_the_golden_ratio() {
-        let sol = solve_dare(&m(1, 1, &[1.0]), &m(1, 1, &[1.0]), &m(1, 1, &[1.0]), &m(1, 1, &[1.0]))
-            .unwrap();
+        let sol = solve_dare(
+            &m(1, 1, &[1.0]),
+            &m(1, 1, &[1.0]),
+            &m(1, 1, &[1.0]),
+            &m(1, 1, &[1.0]),
+        )
+        .unwrap();
         let phi = (1.0 + 5f64.sqrt()) / 2.0;
         assert!((sol.p[(0, 0)] - phi).abs() < 1e-13);
         // K = p/(1 + p) = 1/φ; closed loop 1 − K = 1/φ².
@@ -225,8 +232,13 @@ mod tests {
     fn unstable_scalar_with_zero_state_weight_needs_minimum_energy() {
         // q = 0, a > 1: P = r (a² − 1)/b², the minimum-energy stabilising solution.
         let (a, b, r) = (1.5, 0.7, 2.0);
-        let sol = solve_dare(&m(1, 1, &[a]), &m(1, 1, &[b]), &m(1, 1, &[0.0]), &m(1, 1, &[r]))
-            .unwrap();
+        let sol = solve_dare(
+            &m(1, 1, &[a]),
+            &m(1, 1, &[b]),
+            &m(1, 1, &[0.0]),
+            &m(1, 1, &[r]),
+        )
+        .unwrap();
         assert!((sol.p[(0, 0)] - r * (a * a - 1.0) / (b * b)).abs() < 1e-12);
         // Closed loop mirrors the unstable pole: 1/a.
         assert!((sol.closed_loop_radius - 1.0 / a).abs() < 1e-12);
@@ -272,7 +284,11 @@ mod tests {
         let sol = solve_dare(&uav.a(), &uav.b(), &q, &r).unwrap();
         assert!(sol.relative_residual <= 1e-10, "{}", sol.relative_residual);
         // DESIGN.md §10: closed-loop spectral radius 0.21.
-        assert!((sol.closed_loop_radius - 0.21).abs() < 0.005, "{}", sol.closed_loop_radius);
+        assert!(
+            (sol.closed_loop_radius - 0.21).abs() < 0.005,
+            "{}",
+            sol.closed_loop_radius
+        );
         // Axes decouple: P is the 2×2 solution of one axis replicated.
         let want = m(2, 2, &SCIPY_UAV_AXIS_P);
         for (i, j) in [(0, 0), (0, 2), (2, 0), (2, 2)] {

@@ -23,10 +23,9 @@ pub fn solve_stein(
         ensure_finite(mat, what)?;
     }
     let lhs = DMatrix::<f64>::identity(rows * cols, rows * cols) - n.transpose().kronecker(m);
-    let x = lhs
-        .lu()
-        .solve(&vec(c))
-        .ok_or(ControlError::Singular("Stein equation (some λ(M) λ(N) = 1)"))?;
+    let x = lhs.lu().solve(&vec(c)).ok_or(ControlError::Singular(
+        "Stein equation (some λ(M) λ(N) = 1)",
+    ))?;
     let x = DMatrix::from_column_slice(rows, cols, x.as_slice());
     ensure_finite(&x, "Stein solution")?;
     Ok(x)

@@ -40,7 +40,9 @@ impl UavModel {
         if !(ts_s.is_finite() && ts_s > 0.0) {
             return Err(ControlError::InvalidParameter {
                 name: "ts",
-                reason: format!("the control period must be a positive number of seconds, got {ts_s}"),
+                reason: format!(
+                    "the control period must be a positive number of seconds, got {ts_s}"
+                ),
             });
         }
         for (name, v) in [("max_accel", max_accel_mps2), ("max_speed", max_speed_mps)] {
