@@ -1,1 +1,15 @@
+//! `skytrack`: the wiring of the simulator, the vision and the controllers, behind the CLI.
+//!
+//! - [`analytic`]: the analytic closed loop — a target from a motion class, noisy measurements
+//!   with optional gaps, one UAV per tracker, every tracker on the same measurement stream;
+//! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`);
+//! - [`metrics`]: tracking-error statistics, gaps and the realised-cost ratio η;
+//! - [`output`]: run directories and atomic file writes;
+//! - [`plot`]: the PNG figures of a run.
+#![warn(missing_docs)]
 
+pub mod analytic;
+pub mod fit;
+pub mod metrics;
+pub mod output;
+pub mod plot;

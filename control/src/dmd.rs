@@ -25,6 +25,9 @@ use crate::linalg::{eigenvalues, ensure_finite, spectral_radius};
 const MAX_GRAM_CONDITION: f64 = 1e12;
 /// The constrained fit stops once the spectral radius is within this of 1 (QP accuracy).
 pub const STABILITY_TOLERANCE: f64 = 1e-6;
+/// Largest ρ(W σ² D (X Xᵀ)⁻¹) for which the first-order noise correction (3.8) is applied: the
+/// neglected second-order term is then at most ~1 % of the correction.
+pub const MAX_NOISE_CORRECTION: f64 = 0.1;
 /// Most constraints the constraint generation may add before giving up.
 const MAX_STABILITY_CONSTRAINTS: usize = 200;
 
@@ -136,6 +139,9 @@ pub struct LearnedOperator {
     /// Number of stability constraints (3.13) generated (0: the fit was already stable or the
     /// option was off).
     pub stability_constraints: usize,
+    /// Whether the noise correction (3.8) was applied (it is skipped when the data are too noisy
+    /// for a first-order correction; see [`MAX_NOISE_CORRECTION`]).
+    pub noise_corrected: bool,
     /// Number of pairs behind it.
     pub pairs: usize,
 }
@@ -298,8 +304,12 @@ fn finish(
     let obs = options.observable;
     let d = obs.dim();
     let mut regression = regression;
-    if let Some(s2) = options.noise_var {
-        regression = noise_corrected(&regression, sums, s2)?;
+    let mut noise_corrected_fit = false;
+    if let Some(s2) = options.noise_var
+        && let Some(corrected) = noise_corrected(&regression, sums, s2)?
+    {
+        regression = corrected;
+        noise_corrected_fit = true;
     }
     let mut stability_constraints = 0;
     if options.stable {
@@ -321,29 +331,38 @@ fn finish(
         spectral_radius: spectral,
         linear_spectral_radius,
         stability_constraints,
+        noise_corrected: noise_corrected_fit,
         pairs: sums.pairs,
     })
 }
 
-/// Noise-bias correction (3.8): 𝒜_c = 𝒜 (I + W σ_N² (X Xᵀ)⁻¹ D).
+/// Noise-bias correction (3.8): 𝒜_c = 𝒜 (I + W σ_N² D (X Xᵀ)⁻¹), or `None` when the data are
+/// too noisy for a first-order correction.
 ///
 /// With noisy regressors E[X Xᵀ] = X_g X_gᵀ + W σ_N² D (W = Σ w_j, which is the pair count n
 /// for ρ = 1 as in (3.8); D = I on the position, 0 on the noiseless constant of the affine
-/// lifting), so to first order 𝒜_g ≈ 𝒜 (I + W σ_N² (X Xᵀ)⁻¹ D). The noise in Y does not bias
-/// the fit: it is a shifted copy, independent of the column it is paired with.
+/// lifting), so 𝒜_g = Y Xᵀ (X Xᵀ − W σ_N² D)⁻¹ = 𝒜 (I − E)⁻¹ with E = W σ_N² D (X Xᵀ)⁻¹
+/// (D on the left: with the affine lifting the order matters), and (3.8) keeps the first term of
+/// the Neumann series I + E + E² + …. That is only meaningful when ρ(E) is small; above
+/// [`MAX_NOISE_CORRECTION`] the bias is not small (Lemma 1: SNR too low, or data nearly
+/// degenerate, e.g. a straight track in the affine lifting) and the correction is skipped. The
+/// noise in Y does not bias the fit: it is a shifted copy, independent of the column it is
+/// paired with.
 fn noise_corrected(
     regression: &DMatrix<f64>,
     sums: &GramSums,
     noise_var: f64,
-) -> Result<DMatrix<f64>, ControlError> {
+) -> Result<Option<DMatrix<f64>>, ControlError> {
     let d = regression.ncols();
     let mut dmask = DMatrix::<f64>::identity(d, d);
     if d == 3 {
         dmask[(2, 2)] = 0.0;
     }
-    let correction =
-        DMatrix::<f64>::identity(d, d) + sums.inverse_gram()? * dmask * (sums.weight * noise_var);
-    Ok(regression * correction)
+    let e = dmask * sums.inverse_gram()? * (sums.weight * noise_var);
+    if spectral_radius(&e)? > MAX_NOISE_CORRECTION {
+        return Ok(None);
+    }
+    Ok(Some(regression * (DMatrix::<f64>::identity(d, d) + e)))
 }
 
 /// Stability by constraint generation (3.9)–(3.13) on the 2×2 linear part L of the 2×d map A.
@@ -650,34 +669,77 @@ mod tests {
     #[test]
     fn noise_correction_removes_most_of_the_bias() {
         // Monte Carlo: σ² = 4 m² on the spiral; bias of the mean fitted operator with and without
-        // (3.8), against the true operator. DESIGN.md §10 found the correction cuts it ~20×.
+        // (3.8), against the true operator, for both observables. DESIGN.md §10 found the
+        // correction cuts it ~20×.
         let (s, c) = 0.08f64.sin_cos();
-        let truth = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]) * 0.99;
         let clean = spiral(30);
         let noise = Normal::new(0.0, 2.0).unwrap();
-        let mut rng = StdRng::seed_from_u64(11);
-        let trials = 4000;
-        let mut mean_raw = DMatrix::zeros(2, 2);
-        let mut mean_cor = DMatrix::zeros(2, 2);
-        for _ in 0..trials {
-            let pts: Vec<_> = clean
-                .iter()
-                .map(|p| p + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng)))
-                .collect();
-            let pairs = pairs_of(&pts);
-            mean_raw += fit_batch(&pairs, &DmdOptions::default()).unwrap().matrix;
-            let opts = DmdOptions {
-                noise_var: Some(4.0),
+        for observable in [Observable::Position, Observable::Affine] {
+            let mut truth = DMatrix::identity(observable.dim(), observable.dim());
+            truth
+                .view_mut((0, 0), (2, 2))
+                .copy_from(&(DMatrix::from_row_slice(2, 2, &[c, -s, s, c]) * 0.99));
+            let mut rng = StdRng::seed_from_u64(11);
+            let trials = 4000;
+            let mut mean_raw = DMatrix::zeros(truth.nrows(), truth.ncols());
+            let mut mean_cor = mean_raw.clone();
+            let raw_opts = DmdOptions {
+                observable,
                 ..Default::default()
             };
-            mean_cor += fit_batch(&pairs, &opts).unwrap().matrix;
+            let cor_opts = DmdOptions {
+                noise_var: Some(4.0),
+                ..raw_opts
+            };
+            for _ in 0..trials {
+                let pts: Vec<_> = clean
+                    .iter()
+                    .map(|p| p + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng)))
+                    .collect();
+                let pairs = pairs_of(&pts);
+                mean_raw += fit_batch(&pairs, &raw_opts).unwrap().matrix;
+                let corrected = fit_batch(&pairs, &cor_opts).unwrap();
+                assert!(corrected.noise_corrected);
+                mean_cor += corrected.matrix;
+            }
+            let bias_raw = (mean_raw / trials as f64 - &truth).norm();
+            let bias_cor = (mean_cor / trials as f64 - &truth).norm();
+            assert!(
+                bias_cor * 5.0 < bias_raw,
+                "{observable:?}: raw {bias_raw:e}, corrected {bias_cor:e}"
+            );
         }
-        let bias_raw = (mean_raw / trials as f64 - &truth).norm();
-        let bias_cor = (mean_cor / trials as f64 - &truth).norm();
-        assert!(
-            bias_cor * 5.0 < bias_raw,
-            "raw {bias_raw:e}, corrected {bias_cor:e}"
-        );
+    }
+
+    #[test]
+    fn noise_correction_is_skipped_where_first_order_is_meaningless() {
+        // A straight track in the affine lifting: X Xᵀ is nearly singular, so W σ² (X Xᵀ)⁻¹ is
+        // not small and (3.8) would blow the fit up.
+        let mut rng = StdRng::seed_from_u64(5);
+        let noise = Normal::new(0.0, 1.0).unwrap();
+        let pts: Vec<_> = (0..10)
+            .map(|k| {
+                Vector2::new(100.0, 40.0)
+                    + Vector2::new(12.0, 6.0) * k as f64
+                    + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng))
+            })
+            .collect();
+        let opts = DmdOptions {
+            observable: Observable::Affine,
+            noise_var: Some(1.0),
+            ..Default::default()
+        };
+        let fit = fit_batch(&pairs_of(&pts), &opts).unwrap();
+        assert!(!fit.noise_corrected);
+        let plain = fit_batch(
+            &pairs_of(&pts),
+            &DmdOptions {
+                noise_var: None,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert_eq!(fit.matrix, plain.matrix);
     }
 
     #[test]

@@ -1,0 +1,249 @@
+//! PNG figures of a run: plotters draws into an RGB buffer, `image` encodes it (fast PNG
+//! setting), and the file is written atomically. The font is DejaVu Sans, shipped in
+//! `assets/fonts/` and embedded, so nothing is looked up on the machine.
+
+use std::path::Path;
+use std::sync::Once;
+
+use nalgebra::Vector2;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+
+use crate::output::write_atomic;
+
+const FONT_FAMILY: &str = "sans-serif";
+const FONT_TTF: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT: Once = Once::new();
+
+/// Line colours of successive series (trackers).
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn register() {
+    FONT.call_once(|| {
+        // The embedded file is a valid TTF; should it ever fail, text is drawn with no glyphs.
+        let _ = register_font(FONT_FAMILY, FontStyle::Normal, FONT_TTF);
+    });
+}
+
+fn err(e: impl std::fmt::Debug) -> String {
+    format!("{e:?}")
+}
+
+fn save_rgb(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), String> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut png = Vec::new();
+    PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
+        .write_image(rgb, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(err)?;
+    write_atomic(path, &png).map_err(err)
+}
+
+/// Top-down view: the target's true path, its measurements, the steps without one (red ×), and
+/// each tracker's UAV path.
+pub fn trajectories(
+    path: &Path,
+    title: &str,
+    target: &[Vector2<f64>],
+    measurements: &[Option<Vector2<f64>>],
+    uav_paths: &[(String, Vec<Vector2<f64>>)],
+) -> Result<(), String> {
+    register();
+    let size = (900u32, 800u32);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let all = target
+            .iter()
+            .chain(measurements.iter().flatten())
+            .chain(uav_paths.iter().flat_map(|(_, p)| p.iter()));
+        let (mut lo, mut hi) = (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        );
+        for p in all {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        // Equal scale on both axes, 5 % margin.
+        let centre = (lo + hi) / 2.0;
+        let half = ((hi - lo).amax() / 2.0 * 1.05).max(1.0);
+        let (xr, yr) = (
+            centre[0] - half..centre[0] + half,
+            centre[1] - half..centre[1] + half,
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT_FAMILY, 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xr, yr)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("east [m]")
+            .y_desc("north [m]")
+            .label_style((FONT_FAMILY, 14))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(
+                target.iter().map(|p| (p[0], p[1])),
+                BLACK.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label("target (truth)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        chart
+            .draw_series(
+                measurements
+                    .iter()
+                    .flatten()
+                    .map(|p| Circle::new((p[0], p[1]), 3, RGBColor(120, 120, 120).filled())),
+            )
+            .map_err(err)?
+            .label("measurement")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(120, 120, 120).filled()));
+        let missing: Vec<_> = target
+            .iter()
+            .zip(measurements)
+            .filter(|(_, m)| m.is_none())
+            .map(|(p, _)| (p[0], p[1]))
+            .collect();
+        if !missing.is_empty() {
+            chart
+                .draw_series(
+                    missing
+                        .iter()
+                        .map(|&p| Cross::new(p, 6, RED.stroke_width(2))),
+                )
+                .map_err(err)?
+                .label("no measurement")
+                .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(2)));
+        }
+        for (i, (name, p)) in uav_paths.iter().enumerate() {
+            let c = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    p.iter().map(|q| (q[0], q[1])),
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(format!("UAV · {name}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            if let Some(s) = p.first() {
+                chart
+                    .draw_series(std::iter::once(TriangleMarker::new(
+                        (s[0], s[1]),
+                        7,
+                        c.filled(),
+                    )))
+                    .map_err(err)?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FONT_FAMILY, 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    save_rgb(path, size, &buf)
+}
+
+/// Tracking error d_k against time for each tracker, with the steps without measurement shaded.
+pub fn errors(
+    path: &Path,
+    title: &str,
+    times_s: &[f64],
+    series: &[(String, Vec<f64>)],
+    measured: &[bool],
+) -> Result<(), String> {
+    register();
+    let size = (1000u32, 560u32);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let t_end = times_s.last().copied().unwrap_or(1.0).max(1e-9);
+        let dt = if times_s.len() > 1 {
+            times_s[1] - times_s[0]
+        } else {
+            1.0
+        };
+        let y_max = series
+            .iter()
+            .flat_map(|(_, e)| e.iter().copied())
+            .fold(0.0, f64::max)
+            .max(1e-3)
+            * 1.08;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("tracking error — {title}"), (FONT_FAMILY, 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, 0.0..y_max)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc("d_k = |p_UAV − p_target| [m]")
+            .label_style((FONT_FAMILY, 14))
+            .draw()
+            .map_err(err)?;
+        let shade = RGBColor(255, 200, 200).mix(0.6).filled();
+        let spans: Vec<(f64, f64)> = times_s
+            .iter()
+            .zip(measured)
+            .filter(|(_, m)| !**m)
+            .map(|(t, _)| ((t - dt / 2.0).max(0.0), (t + dt / 2.0).min(t_end)))
+            .collect();
+        if !spans.is_empty() {
+            chart
+                .draw_series(
+                    spans
+                        .iter()
+                        .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, y_max)], shade)),
+                )
+                .map_err(err)?
+                .label("no measurement")
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade));
+        }
+        for (i, (name, e)) in series.iter().enumerate() {
+            let c = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    times_s.iter().copied().zip(e.iter().copied()),
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FONT_FAMILY, 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    save_rgb(path, size, &buf)
+}
