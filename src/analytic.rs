@@ -382,17 +382,17 @@ pub struct AnalyticRun {
 }
 
 enum AnyTracker {
-    Lqr(LqrTracker),
-    Kf(KalmanTracker),
-    Dg(DataGuidedTracker),
+    Lqr(Box<LqrTracker>),
+    Kf(Box<KalmanTracker>),
+    Dg(Box<DataGuidedTracker>),
 }
 
 impl AnyTracker {
     fn as_tracker(&mut self) -> &mut dyn Tracker {
         match self {
-            AnyTracker::Lqr(t) => t,
-            AnyTracker::Kf(t) => t,
-            AnyTracker::Dg(t) => t,
+            AnyTracker::Lqr(t) => t.as_mut(),
+            AnyTracker::Kf(t) => t.as_mut(),
+            AnyTracker::Dg(t) => t.as_mut(),
         }
     }
 
@@ -461,15 +461,15 @@ pub fn run_analytic(config: &AnalyticConfig) -> Result<AnalyticRun, RunError> {
     let mut trackers = Vec::new();
     for kind in &config.trackers {
         let t = match kind {
-            TrackerKind::Lqr => AnyTracker::Lqr(LqrTracker::new(design.clone())),
-            TrackerKind::Kf => AnyTracker::Kf(KalmanTracker::new(
+            TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
+            TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(
                 design.clone(),
                 KalmanConfig {
                     process_noise_psd: config.kf_process_noise,
                     measurement_var: config.noise_var_m2.max(0.01),
                     initial_speed_std: config.target_max_speed_mps,
                 },
-            )?),
+            )?)),
             TrackerKind::Dg1 | TrackerKind::Dg2 => {
                 let (name, update) = if *kind == TrackerKind::Dg1 {
                     let threshold_m = config.beta * config.footprint_radius_m();
@@ -477,7 +477,7 @@ pub fn run_analytic(config: &AnalyticConfig) -> Result<AnalyticRun, RunError> {
                 } else {
                     ("dg-alg2", FeedforwardUpdate::EveryStep)
                 };
-                AnyTracker::Dg(DataGuidedTracker::new(
+                AnyTracker::Dg(Box::new(DataGuidedTracker::new(
                     name,
                     design.clone(),
                     DataGuidedConfig {
@@ -485,7 +485,7 @@ pub fn run_analytic(config: &AnalyticConfig) -> Result<AnalyticRun, RunError> {
                         dmd,
                         update,
                     },
-                )?)
+                )?))
             }
         };
         trackers.push(t);

@@ -30,6 +30,7 @@ enum Command {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct RunArgs {
     /// Analytic measurement mode: truth + Gaussian noise, no physics, no rendering.
     #[arg(long)]
@@ -122,6 +123,7 @@ fn parse_gaps(s: &str) -> Result<Gaps, String> {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 struct FitArgs {
     /// The track: CSV with header `t,x,y`; empty x,y is a missing measurement.
     track: PathBuf,

@@ -1,1 +1,98 @@
-fn main() {}
+//! `control_step`: one data-guided step — the online rank-1 update, the feed-forward re-solve
+//! (Stein equation) and the control law — after the warm-up, on a noisy spiral target.
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
+use skytrack_control::tracker::{
+    DataGuidedConfig, DataGuidedTracker, FeedforwardUpdate, LqrDesign, Tracker,
+};
+use skytrack_control::uav::UavModel;
+
+fn spiral(k: usize) -> Vector2<f64> {
+    let (s, c) = (0.08 * k as f64).sin_cos();
+    let r = 150.0 * 0.99f64.powi(k as i32);
+    // Deterministic ±1 m wiggle stands in for sensor noise.
+    let w = ((k * 7919) as f64 * 0.618_033_988_75).fract() * 2.0 - 1.0;
+    Vector2::new(r * c + w, r * s - w)
+}
+
+fn warmed_up(dmd: DmdOptions) -> (DataGuidedTracker, Vector4<f64>, usize) {
+    let model = UavModel::new(2.0, 5.0, 10.0).unwrap();
+    let q = Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 0.1, 0.1));
+    let design = LqrDesign::new(model, q, Matrix2::identity() * 0.5).unwrap();
+    let config = DataGuidedConfig {
+        snapshots: 10,
+        dmd,
+        update: FeedforwardUpdate::EveryStep,
+    };
+    let mut t = DataGuidedTracker::new("dg-alg2", design, config).unwrap();
+    let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
+    let steps = 20;
+    for k in 0..steps {
+        let u = t.step(&x, Some(spiral(k)));
+        x = model.step(&x, &u).state;
+    }
+    assert!(t.augmented().is_some(), "past the warm-up");
+    (t, x, steps)
+}
+
+fn bench(c: &mut Criterion) {
+    let variants = [
+        ("control_step", DmdOptions::default()),
+        (
+            "control_step_noise_corrected_stable",
+            DmdOptions {
+                noise_var: Some(1.0),
+                stable: true,
+                ..DmdOptions::default()
+            },
+        ),
+        (
+            "control_step_affine",
+            DmdOptions {
+                observable: Observable::Affine,
+                ..DmdOptions::default()
+            },
+        ),
+    ];
+    for (name, dmd) in variants {
+        let (tracker, x, k) = warmed_up(dmd);
+        let y = spiral(k);
+        c.bench_function(name, |b| {
+            b.iter_batched(
+                || tracker.clone(),
+                |mut t| black_box(t.step(black_box(&x), black_box(Some(y)))),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+/// The stability-constrained fit on an expanding spiral (ρ = 1.04), where constraints are needed.
+fn bench_stable_fit(c: &mut Criterion) {
+    let (s, co) = 0.2f64.sin_cos();
+    let a = Matrix2::new(co, -s, s, co) * 1.04;
+    let mut p = Vector2::new(30.0, -10.0);
+    let pairs: Vec<SnapshotPair> = (0..15)
+        .map(|_| {
+            let x = p;
+            p = a * p;
+            SnapshotPair { x, y: p }
+        })
+        .collect();
+    let opts = DmdOptions {
+        stable: true,
+        ..DmdOptions::default()
+    };
+    let constraints = fit_batch(&pairs, &opts).unwrap().stability_constraints;
+    assert!(constraints > 0);
+    c.bench_function("stable_fit_constraint_generation", |b| {
+        b.iter(|| black_box(fit_batch(black_box(&pairs), &opts).unwrap()))
+    });
+}
+
+criterion_group!(benches, bench, bench_stable_fit);
+criterion_main!(benches);

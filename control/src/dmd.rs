@@ -244,7 +244,7 @@ impl GramSums {
             )));
         }
         let eig = self.sxx.symmetric_eigenvalues();
-        if !(eig.min() > eig.max() / MAX_GRAM_CONDITION) {
+        if eig.min().is_nan() || eig.min() <= eig.max() / MAX_GRAM_CONDITION {
             return Err(ControlError::DegenerateData(
                 "X Xᵀ is singular: the target is parked or its positions are collinear with the origin"
                     .into(),

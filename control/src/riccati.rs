@@ -317,24 +317,22 @@ mod tests {
         assert!(solve_dare(&a, &a, &m(1, 1, &[f64::NAN]), &a).is_err());
         assert!(solve_dare(&a, &m(2, 1, &[1.0, 1.0]), &a, &a).is_err());
     }
+
+    /// scipy.linalg.solve_discrete_are for A = [[-0.9, -0.3], [0.7, 0.1]], B = [1; 1],
+    /// Q = diag(1, 3), R = 0.1 (row-major).
+    const SCIPY_MATLAB_EXAMPLE_P: [f64; 4] = [
+        4.768663094705029,
+        0.9438279297536298,
+        0.9438279297536298,
+        3.2369293926573794,
+    ];
+
+    /// scipy.linalg.solve_discrete_are for one axis of (2.1): A = [[1, 2], [0, 1]], B = [2; 2],
+    /// Q = diag(1, 0.1), R = 0.5 (row-major).
+    const SCIPY_UAV_AXIS_P: [f64; 4] = [
+        1.3138171383183952,
+        0.3872983346207427,
+        0.3872983346207427,
+        0.6803800447130652,
+    ];
 }
-
-/// scipy.linalg.solve_discrete_are for A = [[-0.9, -0.3], [0.7, 0.1]], B = [1; 1],
-/// Q = diag(1, 3), R = 0.1 (row-major).
-#[cfg(test)]
-const SCIPY_MATLAB_EXAMPLE_P: [f64; 4] = [
-    4.768663094705029,
-    0.9438279297536298,
-    0.9438279297536298,
-    3.2369293926573794,
-];
-
-/// scipy.linalg.solve_discrete_are for one axis of (2.1): A = [[1, 2], [0, 1]], B = [2; 2],
-/// Q = diag(1, 0.1), R = 0.5 (row-major).
-#[cfg(test)]
-const SCIPY_UAV_AXIS_P: [f64; 4] = [
-    1.3138171383183952,
-    0.3872983346207427,
-    0.3872983346207427,
-    0.6803800447130652,
-];

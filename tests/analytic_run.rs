@@ -1,0 +1,169 @@
+//! End-to-end tests of `skytrack run --analytic`: the files it writes, their content, determinism,
+//! and the comparison the issue asks for (data-guided vs the LQR baseline).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+fn out_base(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("skytrack-run-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Runs the analytic loop into a fresh base folder; returns the run folder it created.
+fn run(base: &Path, args: &[&str]) -> PathBuf {
+    let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
+        .args(["run", "--analytic", "--out", base.to_str().unwrap()])
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let line = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("outputs in "))
+        .expect("the run says where its files are");
+    PathBuf::from(line.trim_end_matches(':'))
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn mean_error(s: &Value, tracker: &str) -> f64 {
+    s["trackers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == tracker)
+        .unwrap_or_else(|| panic!("no tracker {tracker}"))["error"]["mean_m"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn writes_all_outputs_and_never_overwrites() {
+    let base = out_base("files");
+    let a = run(&base, &["--class", "cv", "--gaps", "12-15,20"]);
+    let b = run(&base, &["--class", "cv", "--gaps", "12-15,20"]);
+    assert_ne!(a, b, "two runs get two folders");
+    for f in ["steps.csv", "summary.json", "trajectories.png", "error.png"] {
+        assert!(a.join(f).is_file(), "{f} missing");
+    }
+    // Same seed ⇒ byte-identical logs.
+    let csv_a = std::fs::read_to_string(a.join("steps.csv")).unwrap();
+    assert_eq!(csv_a, std::fs::read_to_string(b.join("steps.csv")).unwrap());
+    // 30 steps (60 s / 2 s) × 4 trackers + header; gap steps have no measurement.
+    let lines: Vec<&str> = csv_a.lines().collect();
+    assert_eq!(lines.len(), 1 + 30 * 4);
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for row in &lines[1..] {
+        let f: Vec<&str> = row.split(',').collect();
+        let k: usize = f[col("k")].parse().unwrap();
+        let gap = (12..=15).contains(&k) || k == 20;
+        assert_eq!(f[col("measured")], if gap { "0" } else { "1" }, "step {k}");
+        assert_eq!(f[col("meas_x")].is_empty(), gap);
+        // d_k is the distance between the logged UAV and target positions.
+        let num = |c: &str| f[col(c)].parse::<f64>().unwrap();
+        let d = (num("uav_x") - num("target_x")).hypot(num("uav_y") - num("target_y"));
+        assert!((d - num("error_m")).abs() < 1e-5);
+    }
+    let s = summary(&a);
+    assert_eq!(s["steps"], 30);
+    assert_eq!(s["measurements"]["count"], 2);
+    assert_eq!(s["measurements"]["max_length_steps"], 4);
+    assert_eq!(s["measurements"]["measured_steps"], 25);
+    assert_eq!(s["config"]["seed"], 1);
+    // The PNGs decode and have the sizes drawn.
+    for (f, w, h) in [("trajectories.png", 900, 800), ("error.png", 1000, 560)] {
+        let img = image::open(a.join(f)).unwrap();
+        assert_eq!((img.width(), img.height()), (w, h));
+        let rgb = img.to_rgb8();
+        let non_white = rgb.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert!(non_white > 1000, "{f} is not blank");
+    }
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn data_guided_beats_the_lqr_baseline_on_constant_velocity_and_aggressive_targets() {
+    let base = out_base("compare");
+    for class in ["cv", "aggressive"] {
+        let s = summary(&run(&base, &["--class", class]));
+        let lqr = mean_error(&s, "lqr");
+        for dg in ["dg-alg1", "dg-alg2"] {
+            let e = mean_error(&s, dg);
+            assert!(e < lqr, "{class}: {dg} {e} m vs lqr {lqr} m");
+        }
+    }
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn unsaturated_exact_run_reproduces_the_design_reference() {
+    // DESIGN.md §10: no saturation, no noise, constant-velocity target — the position-feedback
+    // LQR settles ~17.6 m behind, the data-guided tracker (after its warm-up) converges.
+    let base = out_base("reference");
+    let dir = run(
+        &base,
+        &[
+            "--class",
+            "cv",
+            "--unsaturated",
+            "--noise-var",
+            "0",
+            "--duration",
+            "120",
+        ],
+    );
+    let s = summary(&dir);
+    let final_of = |name: &str| {
+        s["trackers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == name)
+            .unwrap()["error"]["final_m"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((final_of("lqr") - 17.6).abs() < 0.05, "{}", final_of("lqr"));
+    assert!(final_of("dg-alg2") < 1e-3, "{}", final_of("dg-alg2"));
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn bad_parameters_are_named() {
+    let base = out_base("bad");
+    for (args, needle) in [
+        (vec!["--rho", "1.5"], "--rho"),
+        (vec!["--ts", "-2"], "--ts"),
+        (vec!["--gaps", "10-99"], "--gaps"),
+        (vec!["--snapshots", "2"], "snapshots"),
+        (vec!["--noise-var", "nan"], "--noise-var"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
+            .args(["run", "--analytic", "--out", base.to_str().unwrap()])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // Nothing was written for runs that could not start.
+    assert!(!base.exists() || std::fs::read_dir(&base).unwrap().next().is_none());
+    let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
+        .args(["run"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--analytic"));
+}
