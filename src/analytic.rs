@@ -40,6 +40,16 @@ pub enum TargetClass {
 }
 
 impl TargetClass {
+    /// The name used on the command line and in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetClass::Cv => "cv",
+            TargetClass::Linear => "linear",
+            TargetClass::Nonlinear => "nonlinear",
+            TargetClass::Aggressive => "aggressive",
+        }
+    }
+
     /// The motion this class stands for, limited to `max_speed_mps`.
     pub fn motion(self, max_speed_mps: f64) -> TargetMotion {
         let (class, start) = match self {
@@ -711,8 +721,10 @@ impl AnalyticRun {
             })
             .collect();
         let title = format!(
-            "{:?} target, σ² = {} m², seed {}",
-            self.config.class, self.config.noise_var_m2, self.config.seed
+            "{} target, σ² = {} m², seed {}",
+            self.config.class.name(),
+            self.config.noise_var_m2,
+            self.config.seed
         );
         let traj = dir.join("trajectories.png");
         plot::trajectories(&traj, &title, &target, &self.measurements, &uav_paths).map_err(
