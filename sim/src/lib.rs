@@ -8,3 +8,6 @@
 #![warn(missing_docs)]
 
 pub mod motion;
+pub mod scene;
+pub mod visibility;
+pub mod world;

@@ -5,7 +5,9 @@
 //! - linear system ṗ = G (p − c) with G = −λ I + ω J — a slowly decaying spiral about c; sampled
 //!   every Ts it is the discrete linear system p_{k+1} − c = e^{G Ts} (p_k − c);
 //! - nonlinear with time-varying input: a figure-eight (Lissajous) path;
-//! - aggressive: hard acceleration and braking along a heading, then cruise (Fig. 3.8).
+//! - aggressive: hard acceleration and braking along a heading, then cruise (Fig. 3.8);
+//! - route following along a street polyline (pure pursuit: head for the point a look-ahead
+//!   distance further along the route than the vehicle's projection on it).
 //!
 //! [`TargetMotion::sample`] integrates the command directly (RK4) for the analytic closed loop.
 
@@ -47,6 +49,84 @@ pub enum MotionClass {
         /// (duration s, acceleration m/s²) phases, in order; after the last, constant speed.
         phases: Vec<(f64, f64)>,
     },
+    /// Follow a waypoint polyline at a cruise speed; stop at the end unless closed.
+    Route {
+        /// Waypoints (m), in driving order.
+        waypoints: Vec<Vector2<f64>>,
+        /// Cruise speed (m/s).
+        speed_mps: f64,
+        /// Whether the last waypoint connects back to the first.
+        closed: bool,
+    },
+}
+
+/// Pure-pursuit look-ahead along a route (m).
+pub const ROUTE_LOOKAHEAD_M: f64 = 4.0;
+
+/// The polyline of a route as segments (closing segment included when closed).
+fn route_segments(waypoints: &[Vector2<f64>], closed: bool) -> Vec<(Vector2<f64>, Vector2<f64>)> {
+    let mut segs: Vec<_> = waypoints.windows(2).map(|w| (w[0], w[1])).collect();
+    if closed && waypoints.len() > 2 {
+        segs.push((waypoints[waypoints.len() - 1], waypoints[0]));
+    }
+    segs
+}
+
+/// Route velocity: toward the point [`ROUTE_LOOKAHEAD_M`] ahead of p's projection.
+fn route_velocity(
+    waypoints: &[Vector2<f64>],
+    speed: f64,
+    closed: bool,
+    p: &Vector2<f64>,
+) -> Vector2<f64> {
+    let segs = route_segments(waypoints, closed);
+    let lengths: Vec<f64> = segs.iter().map(|(a, b)| (b - a).norm()).collect();
+    let total: f64 = lengths.iter().sum();
+    if segs.is_empty() || total <= 0.0 {
+        return Vector2::zeros();
+    }
+    // Arc length of the closest point.
+    let mut best = (f64::INFINITY, 0.0);
+    let mut s0 = 0.0;
+    for ((a, b), len) in segs.iter().zip(&lengths) {
+        let t = if *len > 0.0 {
+            ((p - a).dot(&(b - a)) / (len * len)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d = (a + (b - a) * t - p).norm();
+        if d < best.0 {
+            best = (d, s0 + t * len);
+        }
+        s0 += len;
+    }
+    let mut s = best.1 + ROUTE_LOOKAHEAD_M;
+    if closed {
+        s = s.rem_euclid(total);
+    } else {
+        s = s.min(total);
+    }
+    let mut goal = segs[segs.len() - 1].1;
+    let mut acc = 0.0;
+    for ((a, b), len) in segs.iter().zip(&lengths) {
+        if s <= acc + len {
+            goal = a + (b - a) * if *len > 0.0 { (s - acc) / len } else { 0.0 };
+            break;
+        }
+        acc += len;
+    }
+    let to_goal = goal - p;
+    let dist = to_goal.norm();
+    if dist < 1e-9 {
+        return Vector2::zeros();
+    }
+    // Slow down into the end of an open route.
+    let scale = if closed {
+        1.0
+    } else {
+        (dist / ROUTE_LOOKAHEAD_M).min(1.0)
+    };
+    to_goal * (speed * scale / dist)
 }
 
 /// A target: where it starts, how it moves, how fast it may go.
@@ -116,6 +196,11 @@ impl TargetMotion {
                 let speed = speed.max(0.0);
                 Vector2::new(heading_rad.cos(), heading_rad.sin()) * speed
             }
+            MotionClass::Route {
+                waypoints,
+                speed_mps,
+                closed,
+            } => route_velocity(waypoints, *speed_mps, *closed, p),
         };
         let speed = v.norm();
         if speed > self.max_speed_mps {
@@ -189,6 +274,34 @@ mod tests {
             assert!((st.position - p).norm() < 1e-7, "{} vs {p}", st.position);
             p = a * p;
         }
+    }
+
+    #[test]
+    fn route_following_turns_the_corner_and_stops_at_the_end() {
+        let m = TargetMotion {
+            class: MotionClass::Route {
+                waypoints: vec![
+                    Vector2::new(0.0, 0.0),
+                    Vector2::new(50.0, 0.0),
+                    Vector2::new(50.0, 50.0),
+                ],
+                speed_mps: 5.0,
+                closed: false,
+            },
+            start: Vector2::zeros(),
+            max_speed_mps: 8.0,
+        };
+        let s = m.sample(1.0, 40);
+        // At 5 m/s the car is on the first leg at t = 5 s and on the second at t = 15 s.
+        assert!(
+            (s[5].position - Vector2::new(25.0, 0.0)).norm() < 0.1,
+            "{}",
+            s[5].position
+        );
+        assert!((s[15].position[0] - 50.0).abs() < 1.0 && s[15].position[1] > 15.0);
+        // Past 100 m of route it has stopped at the end.
+        assert!((s[39].position - Vector2::new(50.0, 50.0)).norm() < 0.5);
+        assert!(s[39].velocity.norm() < 0.5);
     }
 
     #[test]

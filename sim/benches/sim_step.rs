@@ -1,0 +1,65 @@
+//! `sim_step`: one control period (Ts = 2 s, 120 physics steps of 1/60 s) of the city scene with
+//! one car on a route, plus both visibility models for three UAV cameras.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{Vector2, Vector3};
+use skytrack_sim::motion::{MotionClass, TargetMotion};
+use skytrack_sim::scene::Scene;
+use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
+use skytrack_sim::world::World;
+use skytrack_vision::camera::Intrinsics;
+
+fn bench(c: &mut Criterion) {
+    let scene: Scene = toml::from_str(include_str!("../../assets/scenes/city.toml")).unwrap();
+    let route = scene.route("inner-loop").unwrap();
+    let motion = TargetMotion {
+        class: MotionClass::Route {
+            waypoints: route
+                .waypoints_m
+                .iter()
+                .map(|w| Vector2::new(w[0], w[1]))
+                .collect(),
+            speed_mps: 6.0,
+            closed: true,
+        },
+        start: Vector2::new(-27.5, -27.5),
+        max_speed_mps: 8.0,
+    };
+    let mut world = World::new(&scene, &[motion], 1.0 / 60.0).unwrap();
+    let fov = FovModel {
+        half_angle_rad: 30f64.to_radians(),
+        min_altitude_m: 10.0,
+        max_altitude_m: 200.0,
+    };
+    let uavs = [
+        Vector3::new(0.0, -40.0, 50.0),
+        Vector3::new(40.0, 0.0, 60.0),
+        Vector3::new(-30.0, 30.0, 80.0),
+    ];
+    let intrinsics = Intrinsics::from_vertical_fov(640, 480, 60f64.to_radians());
+    let mut gimbals = [Gimbal::nadir(1.0); 3];
+    c.bench_function("sim_step", |b| {
+        b.iter(|| {
+            let t = world.time_s() + 2.0;
+            world.advance_to(t);
+            let car = world.target_centre(0).unwrap();
+            let mut seen = 0;
+            for (uav, g) in uavs.iter().zip(gimbals.iter_mut()) {
+                g.point_at(uav, &car, 2.0);
+                let cam = Camera {
+                    position: *uav,
+                    attitude: g.angles,
+                    intrinsics,
+                };
+                seen += usize::from(ideal_fov(&fov, uav, &car).0);
+                seen += usize::from(line_of_sight(&world, &cam, 0, 0.2).unwrap().visible);
+            }
+            black_box(seen)
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

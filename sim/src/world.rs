@@ -1,0 +1,448 @@
+//! The Rapier world: a ground slab, buildings as static boxes, and target vehicles as dynamic
+//! boxes servoed to their motion class's commanded velocity.
+//!
+//! Vehicles are velocity-servoed boxes rather than Rapier's ray-cast vehicle controller: the
+//! commanded kinematics are integrated in f64 (RK2 per physics step) and each step sets the
+//! planar velocity that lands the box on that reference, so in the open the realised path is the
+//! commanded one (Rapier's f32 rounding does not accumulate);
+//! the solver still resolves contacts, so a vehicle stops or slides along a building instead of
+//! passing through it, and continuous collision detection prevents tunnelling. Rotation is locked
+//! except yaw, which turns the box to face its velocity. Ground friction is zero so nothing but
+//! the command and contacts moves the box horizontally.
+//!
+//! Positions are f32 inside Rapier and f64 outside. Time advances by whole physics steps.
+
+use nalgebra::{Vector2, Vector3};
+use rapier3d::prelude::*;
+
+use crate::motion::{TargetMotion, TargetState};
+use crate::scene::{Building, Scene, SceneError};
+
+/// Vehicle box size [length, width, height] (m).
+pub const VEHICLE_SIZE_M: [f64; 3] = [4.5, 1.8, 1.5];
+/// Vehicle mass (kg).
+const VEHICLE_MASS_KG: f64 = 1600.0;
+
+struct Vehicle {
+    motion: TargetMotion,
+    body: RigidBodyHandle,
+    /// The commanded kinematics integrated in f64 (RK2); the body is servoed onto it each step,
+    /// which keeps f32 rounding in Rapier from accumulating into drift.
+    reference: Vector2<f64>,
+}
+
+/// A body further than this from its reference was stopped or pushed by a contact: the
+/// reference restarts from where the body is.
+const REFERENCE_RESYNC_M: f64 = 0.25;
+
+/// The simulated world.
+pub struct World {
+    physics: PhysicsWorld,
+    buildings: Vec<Building>,
+    vehicles: Vec<Vehicle>,
+    dt_s: f64,
+    steps: u64,
+}
+
+fn v3(v: &Vector3<f64>) -> Vector {
+    Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
+}
+
+impl World {
+    /// Builds the scene's buildings and one vehicle per target motion, at its start, on the
+    /// ground, facing its initial velocity. `dt_s` is the fixed physics step.
+    pub fn new(scene: &Scene, targets: &[TargetMotion], dt_s: f64) -> Result<Self, SceneError> {
+        scene.validate()?;
+        if !(dt_s.is_finite() && dt_s > 0.0 && dt_s <= 0.1) {
+            return Err(SceneError {
+                field: "physics_dt_s".into(),
+                reason: format!("expected a step in (0, 0.1] s, got {dt_s}"),
+            });
+        }
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.integration_parameters.dt = dt_s as f32;
+        let [gx, gy] = scene.ground_size_m;
+        physics.insert(
+            RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
+            ColliderBuilder::cuboid(gx as f32 / 2.0, gy as f32 / 2.0, 0.5),
+        );
+        let buildings = scene.all_buildings();
+        for b in &buildings {
+            physics.insert(
+                RigidBodyBuilder::fixed()
+                    .translation(Vector::new(
+                        b.centre_m[0] as f32,
+                        b.centre_m[1] as f32,
+                        b.height_m as f32 / 2.0,
+                    ))
+                    .rotation(Vector::new(0.0, 0.0, b.yaw_deg.to_radians() as f32)),
+                ColliderBuilder::cuboid(
+                    b.size_m[0] as f32 / 2.0,
+                    b.size_m[1] as f32 / 2.0,
+                    b.height_m as f32 / 2.0,
+                ),
+            );
+        }
+        let [l, w, h] = VEHICLE_SIZE_M;
+        let density = VEHICLE_MASS_KG / (l * w * h);
+        let mut vehicles = Vec::new();
+        for motion in targets {
+            let v0 = motion.velocity(0.0, &motion.start);
+            let yaw = if v0.norm() > 1e-9 {
+                v0[1].atan2(v0[0])
+            } else {
+                0.0
+            };
+            let (body, _) = physics.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(
+                        motion.start[0] as f32,
+                        motion.start[1] as f32,
+                        h as f32 / 2.0,
+                    ))
+                    .rotation(Vector::new(0.0, 0.0, yaw as f32))
+                    .enabled_rotations(false, false, true)
+                    .ccd_enabled(true)
+                    .can_sleep(false),
+                ColliderBuilder::cuboid(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0)
+                    .density(density as f32)
+                    .friction(0.0)
+                    .friction_combine_rule(CoefficientCombineRule::Min),
+            );
+            vehicles.push(Vehicle {
+                motion: motion.clone(),
+                body,
+                reference: motion.start,
+            });
+        }
+        // Queries see nothing until collisions were detected once.
+        physics.detect_collisions(&(), &());
+        Ok(Self {
+            physics,
+            buildings,
+            vehicles,
+            dt_s,
+            steps: 0,
+        })
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+
+    /// The fixed physics step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// All buildings (explicit and generated).
+    pub fn buildings(&self) -> &[Building] {
+        &self.buildings
+    }
+
+    /// Number of target vehicles.
+    pub fn target_count(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    /// One physics step: servo every vehicle to its command, then integrate.
+    pub fn step(&mut self) {
+        let t = self.time_s();
+        let dt = self.dt_s;
+        for v in &mut self.vehicles {
+            let Some(body) = self.physics.bodies.get_mut(v.body) else {
+                continue;
+            };
+            let p = body.translation();
+            let p = Vector2::new(p.x as f64, p.y as f64);
+            if (v.reference - p).norm() > REFERENCE_RESYNC_M {
+                v.reference = p;
+            }
+            // RK2 (midpoint) step of the commanded kinematics, then the velocity that lands the
+            // body on the new reference point.
+            let r = v.reference;
+            let k1 = v.motion.velocity(t, &r);
+            let v_mid = v.motion.velocity(t + dt / 2.0, &(r + k1 * (dt / 2.0)));
+            v.reference = r + v_mid * dt;
+            let mut vel = (v.reference - p) / dt;
+            let v_max = v.motion.max_speed_mps * 1.05;
+            if vel.norm() > v_max {
+                vel *= v_max / vel.norm();
+            }
+            let vz = body.linvel().z;
+            body.set_linvel(Vector::new(vel[0] as f32, vel[1] as f32, vz), true);
+            if vel.norm() > 0.05 {
+                let fwd = body.rotation() * Vector::X;
+                let yaw = (fwd.y as f64).atan2(fwd.x as f64);
+                let want = vel[1].atan2(vel[0]);
+                let err = (want - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                body.set_angvel(Vector::new(0.0, 0.0, (err / dt) as f32), true);
+            } else {
+                body.set_angvel(Vector::ZERO, true);
+            }
+        }
+        self.physics.step();
+        self.steps += 1;
+    }
+
+    /// Steps until the simulated time reaches `t_s` (to the nearest whole step).
+    pub fn advance_to(&mut self, t_s: f64) {
+        let target_steps = (t_s / self.dt_s).round() as u64;
+        while self.steps < target_steps {
+            self.step();
+        }
+    }
+
+    /// True planar state of target `i`.
+    pub fn target_state(&self, i: usize) -> Option<TargetState> {
+        let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
+        let (p, v) = (body.translation(), body.linvel());
+        Some(TargetState {
+            t_s: self.time_s(),
+            position: Vector2::new(p.x as f64, p.y as f64),
+            velocity: Vector2::new(v.x as f64, v.y as f64),
+        })
+    }
+
+    /// Centre of target `i`'s box (m).
+    pub fn target_centre(&self, i: usize) -> Option<Vector3<f64>> {
+        let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
+        let p = body.translation();
+        Some(Vector3::new(p.x as f64, p.y as f64, p.z as f64))
+    }
+
+    /// The line-of-sight sample points of target `i`: the box centre and its four top corners.
+    pub fn target_sample_points(&self, i: usize) -> Option<[Vector3<f64>; 5]> {
+        let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
+        let pose = body.position();
+        let [l, w, h] = VEHICLE_SIZE_M;
+        let (hx, hy, hz) = (l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0);
+        let world = |x: f32, y: f32, z: f32| {
+            let q = pose * Vector::new(x, y, z);
+            Vector3::new(q.x as f64, q.y as f64, q.z as f64)
+        };
+        Some([
+            world(0.0, 0.0, 0.0),
+            world(hx, hy, hz),
+            world(hx, -hy, hz),
+            world(-hx, hy, hz),
+            world(-hx, -hy, hz),
+        ])
+    }
+
+    /// Whether a building (any fixed collider) blocks the segment from `from` to `to`.
+    pub fn segment_blocked(&self, from: &Vector3<f64>, to: &Vector3<f64>) -> bool {
+        let d = to - from;
+        let len = d.norm();
+        if len < 1e-9 {
+            return false;
+        }
+        let ray = Ray::new(v3(from), v3(&(d / len)));
+        // Stop a hair short of the end point so the target's own surface never counts.
+        self.physics
+            .cast_ray(&ray, (len - 1e-3) as f32, true, QueryFilter::only_fixed())
+            .is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::MotionClass;
+    use crate::scene::Building;
+    use crate::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
+    use skytrack_vision::camera::Intrinsics;
+
+    fn scene(buildings: Vec<Building>) -> Scene {
+        Scene {
+            name: "test".into(),
+            ground_size_m: [2000.0, 2000.0],
+            buildings,
+            city_grid: None,
+            routes: vec![],
+        }
+    }
+
+    fn motion(class: MotionClass, start: Vector2<f64>) -> TargetMotion {
+        TargetMotion {
+            class,
+            start,
+            max_speed_mps: 8.0,
+        }
+    }
+
+    #[test]
+    fn open_ground_path_matches_the_commanded_kinematics() {
+        let targets = vec![
+            motion(
+                MotionClass::ConstantVelocity {
+                    velocity: Vector2::new(6.0, 3.0),
+                },
+                // Far from the others: the vehicles would collide otherwise.
+                Vector2::new(-100.0, -400.0),
+            ),
+            motion(
+                MotionClass::Linear {
+                    centre: Vector2::zeros(),
+                    decay_per_s: 0.005,
+                    turn_rate_rad_s: 0.04,
+                },
+                Vector2::new(150.0, 20.0),
+            ),
+            motion(
+                MotionClass::FigureEight {
+                    half_width_m: 100.0,
+                    half_height_m: 50.0,
+                    period_s: 120.0,
+                },
+                Vector2::new(-50.0, -20.0),
+            ),
+            motion(
+                MotionClass::Aggressive {
+                    heading_rad: 0.5,
+                    initial_speed_mps: 2.0,
+                    phases: vec![(6.0, 0.0), (3.0, 2.0), (10.0, 0.0), (3.0, -2.0)],
+                },
+                Vector2::new(-300.0, 100.0),
+            ),
+        ];
+        let mut world = World::new(&scene(vec![]), &targets, 1.0 / 60.0).unwrap();
+        let truth: Vec<_> = targets.iter().map(|m| m.sample(1.0, 61)).collect();
+        let mut worst: f64 = 0.0;
+        for k in 0..=60 {
+            world.advance_to(k as f64);
+            for (i, tr) in truth.iter().enumerate() {
+                let s = world.target_state(i).unwrap();
+                let e = (s.position - tr[k].position).norm();
+                worst = worst.max(e);
+                // On the ground, upright.
+                let c = world.target_centre(i).unwrap();
+                assert!((c[2] - 0.75).abs() < 0.02, "height {}", c[2]);
+            }
+        }
+        assert!(worst < 0.05, "worst deviation {worst} m over 60 s");
+    }
+
+    #[test]
+    fn a_vehicle_stops_at_a_wall_instead_of_passing_through() {
+        let wall = Building {
+            centre_m: [30.0, 0.0],
+            size_m: [2.0, 40.0],
+            height_m: 10.0,
+            yaw_deg: 0.0,
+        };
+        // 8 m/s straight at the wall from 20 m away.
+        let t = vec![motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::new(8.0, 0.0),
+            },
+            Vector2::new(10.0, 0.0),
+        )];
+        let mut world = World::new(&scene(vec![wall]), &t, 1.0 / 60.0).unwrap();
+        world.advance_to(10.0);
+        let x = world.target_state(0).unwrap().position[0];
+        // Wall face at x = 29, car half-length 2.25.
+        assert!(x < 29.0 - 2.25 + 0.05 && x > 20.0, "x = {x}");
+    }
+
+    fn camera_at(position: Vector3<f64>, aim: Vector3<f64>) -> Camera {
+        let mut g = Gimbal::nadir(10.0);
+        g.point_at(&position, &aim, 1.0);
+        Camera {
+            position,
+            attitude: g.angles,
+            intrinsics: Intrinsics::from_vertical_fov(640, 480, 60f64.to_radians()),
+        }
+    }
+
+    const FOV: FovModel = FovModel {
+        half_angle_rad: std::f64::consts::FRAC_PI_4,
+        min_altitude_m: 10.0,
+        max_altitude_m: 200.0,
+    };
+
+    fn parked(at: Vector2<f64>) -> Vec<TargetMotion> {
+        vec![motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::zeros(),
+            },
+            at,
+        )]
+    }
+
+    #[test]
+    fn building_blocks_the_line_of_sight_but_not_the_ideal_fov() {
+        let tower = Building {
+            centre_m: [20.0, 0.0],
+            size_m: [20.0, 40.0],
+            height_m: 40.0,
+            yaw_deg: 0.0,
+        };
+        let world = World::new(
+            &scene(vec![tower]),
+            &parked(Vector2::new(35.0, 0.0)),
+            1.0 / 60.0,
+        )
+        .unwrap();
+        let uav = Vector3::new(0.0, 0.0, 50.0);
+        let car = world.target_centre(0).unwrap();
+        let cam = camera_at(uav, car);
+        let (in_fov, d) = ideal_fov(&FOV, &uav, &car);
+        assert!(in_fov, "d = {d} m < c(50 m) = 50 m");
+        let los = line_of_sight(&world, &cam, 0, 0.2).unwrap();
+        assert_eq!(los.in_frustum_fraction, 1.0, "the camera looks at the car");
+        assert!(!los.visible && los.visible_fraction == 0.0, "{los:?}");
+
+        // The same car seen from above its own side is visible.
+        let uav2 = Vector3::new(45.0, 0.0, 50.0);
+        let los2 = line_of_sight(&world, &camera_at(uav2, car), 0, 0.2).unwrap();
+        assert!(los2.visible && los2.visible_fraction == 1.0, "{los2:?}");
+    }
+
+    #[test]
+    fn open_ground_car_is_visible_under_both_models_and_far_car_is_outside_the_fov() {
+        let world =
+            World::new(&scene(vec![]), &parked(Vector2::new(35.0, 0.0)), 1.0 / 60.0).unwrap();
+        let uav = Vector3::new(0.0, 0.0, 50.0);
+        let car = world.target_centre(0).unwrap();
+        assert!(ideal_fov(&FOV, &uav, &car).0);
+        assert!(
+            line_of_sight(&world, &camera_at(uav, car), 0, 0.2)
+                .unwrap()
+                .visible
+        );
+        // 60 m away at 50 m altitude: outside c(h) = 50 m.
+        let far = World::new(&scene(vec![]), &parked(Vector2::new(60.0, 0.0)), 1.0 / 60.0).unwrap();
+        let car = far.target_centre(0).unwrap();
+        assert!(!ideal_fov(&FOV, &uav, &car).0);
+        // Outside the altitude band c(h) = 0.
+        assert!(!ideal_fov(&FOV, &Vector3::new(35.0, 0.0, 300.0), &car).0);
+        // A nadir camera at 50 m does not see a car 60 m to the side (outside the frustum).
+        let nadir = Camera {
+            position: uav,
+            attitude: Gimbal::nadir(1.0).angles,
+            intrinsics: Intrinsics::from_vertical_fov(640, 480, 60f64.to_radians()),
+        };
+        let los = line_of_sight(&far, &nadir, 0, 0.2).unwrap();
+        assert!(!los.visible && los.in_frustum_fraction == 0.0);
+    }
+
+    #[test]
+    fn gimbal_turns_no_faster_than_its_rate() {
+        let mut g = Gimbal::nadir(0.5);
+        let from = Vector3::new(0.0, 0.0, 50.0);
+        let limited = g.point_at(&from, &Vector3::new(50.0, 0.0, 0.0), 1.0);
+        assert!(limited);
+        // Desired: yaw 90° (east), pitch −45°; moved 0.5 rad on each axis.
+        assert!((g.angles.yaw_rad - 0.5).abs() < 1e-12);
+        assert!((g.angles.pitch_rad - (-std::f64::consts::FRAC_PI_2 + 0.5)).abs() < 1e-12);
+        for _ in 0..10 {
+            g.point_at(&from, &Vector3::new(50.0, 0.0, 0.0), 1.0);
+        }
+        assert!((g.angles.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((g.angles.pitch_rad + std::f64::consts::FRAC_PI_4).abs() < 1e-12);
+    }
+}
