@@ -5,7 +5,10 @@
 //! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`);
 //! - [`metrics`]: tracking-error statistics, gaps and the realised-cost ratio η;
 //! - [`output`]: run directories and atomic file writes;
-//! - [`plot`]: the PNG figures of a run.
+//! - [`plot`]: the PNG figures of a run;
+//! - [`record`]: what a run records and the files made from it;
+//! - [`scenario`]: scenario files (TOML) with located errors;
+//! - [`scenario_run`]: the physics-backed closed loop of a scenario.
 #![warn(missing_docs)]
 
 pub mod analytic;
@@ -13,3 +16,6 @@ pub mod fit;
 pub mod metrics;
 pub mod output;
 pub mod plot;
+pub mod record;
+pub mod scenario;
+pub mod scenario_run;

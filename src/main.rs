@@ -1,7 +1,7 @@
 //! The `skytrack` command line: `run` (closed-loop experiments) and `fit` (learn a target's
 //! operator from a recorded track).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
@@ -9,6 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use skytrack::analytic::{AnalyticConfig, TargetClass, TrackerKind, run_analytic};
 use skytrack::fit::{FitOptions, Track, fit_track};
 use skytrack::output::create_run_dir;
+use skytrack::{scenario, scenario_run};
 
 #[derive(Parser)]
 #[command(
@@ -23,8 +24,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a closed-loop tracking experiment and write steps.csv, summary.json and plots.
-    Run(RunArgs),
+    /// Run a closed-loop tracking experiment (a scenario, or `--analytic`) and write
+    /// steps.csv, summary.json and plots.
+    Run(Box<RunArgs>),
     /// Learn a target's linear operator from a recorded track (CSV `t,x,y`).
     Fit(FitArgs),
 }
@@ -32,21 +34,27 @@ enum Command {
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 struct RunArgs {
-    /// Analytic measurement mode: truth + Gaussian noise, no physics, no rendering.
-    #[arg(long)]
+    /// Scenario file (TOML); without one, the embedded default scenario runs.
+    scenario: Option<PathBuf>,
+    /// The analytic closed loop instead of a scenario: no physics world, truth + Gaussian noise
+    /// with an optional gap mask. The options below the seed apply to it only.
+    #[arg(long, conflicts_with = "scenario")]
     analytic: bool,
-    /// Target motion class.
-    #[arg(long, value_enum, default_value = "cv")]
-    class: TargetClass,
+    /// Seed of the noise streams (default: the scenario's, or 1).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output folder; each run gets its own sub-folder.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Target motion class (default cv).
+    #[arg(long, value_enum)]
+    class: Option<TargetClass>,
     /// Measurement noise variance σ² per axis, m² (default 1).
     #[arg(long)]
     noise_var: Option<f64>,
     /// Steps without measurement, e.g. `10-14,20` (inclusive step indices).
     #[arg(long, value_parser = parse_gaps)]
     gaps: Option<Gaps>,
-    /// Seed of the noise stream (default 1).
-    #[arg(long)]
-    seed: Option<u64>,
     /// Control period Ts, s (default 2).
     #[arg(long)]
     ts: Option<f64>,
@@ -95,9 +103,36 @@ struct RunArgs {
     /// Trackers to compare (default all: lqr,kf,dg1,dg2).
     #[arg(long, value_enum, value_delimiter = ',')]
     trackers: Option<Vec<TrackerKind>>,
-    /// Output folder; each run gets its own sub-folder.
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+}
+
+impl RunArgs {
+    /// The analytic-only options that were given.
+    fn analytic_options_given(&self) -> Vec<&'static str> {
+        [
+            ("--class", self.class.is_some()),
+            ("--noise-var", self.noise_var.is_some()),
+            ("--gaps", self.gaps.is_some()),
+            ("--ts", self.ts.is_some()),
+            ("--duration", self.duration.is_some()),
+            ("--altitude", self.altitude.is_some()),
+            ("--fov-half-angle-deg", self.fov_half_angle_deg.is_some()),
+            ("--snapshots", self.snapshots.is_some()),
+            ("--rho", self.rho.is_some()),
+            ("--beta", self.beta.is_some()),
+            ("--stable", self.stable),
+            ("--no-noise-correction", self.no_noise_correction),
+            ("--affine", self.affine),
+            ("--max-accel", self.max_accel.is_some()),
+            ("--max-speed", self.max_speed.is_some()),
+            ("--unsaturated", self.unsaturated),
+            ("--target-max-speed", self.target_max_speed.is_some()),
+            ("--kf-process-noise", self.kf_process_noise.is_some()),
+            ("--trackers", self.trackers.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(name, given)| given.then_some(name))
+        .collect()
+    }
 }
 
 #[derive(Clone)]
@@ -153,7 +188,7 @@ struct FitArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(args) => run(args),
+        Command::Run(args) => run(*args),
         Command::Fit(args) => fit(args),
     };
     match result {
@@ -167,10 +202,14 @@ fn main() -> ExitCode {
 
 fn run(args: RunArgs) -> Result<()> {
     if !args.analytic {
-        bail!(
-            "scenario runs need the physics world, which is not built yet; \
-             run the analytic closed loop with `skytrack run --analytic`"
-        );
+        let given = args.analytic_options_given();
+        if !given.is_empty() {
+            bail!(
+                "{} only apply to the analytic loop (`--analytic`); a scenario sets these in its file",
+                given.join(", ")
+            );
+        }
+        return run_scenario_file(args.scenario.as_deref(), args.seed, &args.out);
     }
     let d = AnalyticConfig::default();
     let (max_accel, max_speed) = if args.unsaturated {
@@ -182,7 +221,7 @@ fn run(args: RunArgs) -> Result<()> {
         )
     };
     let config = AnalyticConfig {
-        class: args.class,
+        class: args.class.unwrap_or(d.class),
         ts_s: args.ts.unwrap_or(d.ts_s),
         duration_s: args.duration.unwrap_or(d.duration_s),
         altitude_m: args.altitude.unwrap_or(d.altitude_m),
@@ -214,7 +253,55 @@ fn run(args: RunArgs) -> Result<()> {
     let dir = create_run_dir(&args.out, &stem)
         .with_context(|| format!("creating a run folder under {}", args.out.display()))?;
     let files = result.write(&dir)?;
-    println!("{}", result.table());
+    println!("{}", result.record.table());
+    println!("outputs in {}:", dir.display());
+    for f in files {
+        println!(
+            "  {}",
+            f.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+fn run_scenario_file(path: Option<&Path>, seed: Option<u64>, out: &Path) -> Result<()> {
+    let mut loaded = match path {
+        Some(p) => scenario::load_file(p)?,
+        None => scenario::load(
+            scenario::DEFAULT_SCENARIO_NAME,
+            scenario::DEFAULT_SCENARIO,
+            Path::new("."),
+        )?,
+    };
+    if let Some(seed) = seed {
+        loaded.scenario.seed = seed;
+    }
+    let stem = match path.and_then(|p| p.file_stem()) {
+        Some(s) => s.to_string_lossy().into_owned(),
+        None => "default".into(),
+    };
+    eprintln!(
+        "running {} ({} scene, {} s, {} UAV(s) × {} tracker(s))",
+        loaded.source_name,
+        loaded.scene.name,
+        loaded.scenario.duration_s,
+        loaded.scenario.uavs.len(),
+        loaded.scenario.trackers.len()
+    );
+    let mut last_tenth = 0;
+    let result = scenario_run::run_scenario(&loaded, |k, n| {
+        let tenth = k * 10 / n.max(1);
+        if tenth > last_tenth {
+            last_tenth = tenth;
+            eprintln!("  step {k}/{n}");
+        }
+    })?;
+    let dir = create_run_dir(out, &format!("{stem}-seed{}", loaded.scenario.seed))
+        .with_context(|| format!("creating a run folder under {}", out.display()))?;
+    let files = result.write(&dir)?;
+    println!("{}", result.record.table());
     println!("outputs in {}:", dir.display());
     for f in files {
         println!(

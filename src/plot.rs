@@ -46,14 +46,32 @@ fn save_rgb(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), String> {
     write_atomic(path, &png).map_err(err)
 }
 
-/// Top-down view: the target's true path, its measurements, the steps without one (red ×), and
-/// each tracker's UAV path.
+/// One UAV copy's series for the plots.
+pub struct UavSeries {
+    /// Legend label.
+    pub label: String,
+    /// UAV planar positions per step.
+    pub path: Vec<Vector2<f64>>,
+    /// Whether the copy had a measurement at each step.
+    pub measured: Vec<bool>,
+    /// The measurements it had.
+    pub measurements: Vec<Vector2<f64>>,
+    /// d_k per step.
+    pub errors: Vec<f64>,
+}
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Top-down view: buildings (grey), the target's true path, the first copy's measurements, the
+/// steps each copy had no measurement (× in its colour, on the target's path), and each UAV path.
 pub fn trajectories(
     path: &Path,
     title: &str,
     target: &[Vector2<f64>],
-    measurements: &[Option<Vector2<f64>>],
-    uav_paths: &[(String, Vec<Vector2<f64>>)],
+    series: &[UavSeries],
+    buildings: &[[Vector2<f64>; 4]],
 ) -> Result<(), String> {
     register();
     let size = (900u32, 800u32);
@@ -61,10 +79,11 @@ pub fn trajectories(
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let all = target
-            .iter()
-            .chain(measurements.iter().flatten())
-            .chain(uav_paths.iter().flat_map(|(_, p)| p.iter()));
+        let all = target.iter().chain(
+            series
+                .iter()
+                .flat_map(|s| s.path.iter().chain(&s.measurements)),
+        );
         let (mut lo, mut hi) = (
             Vector2::repeat(f64::INFINITY),
             Vector2::repeat(f64::NEG_INFINITY),
@@ -85,7 +104,7 @@ pub fn trajectories(
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d(xr, yr)
+            .build_cartesian_2d(xr.clone(), yr.clone())
             .map_err(err)?;
         chart
             .configure_mesh()
@@ -94,6 +113,24 @@ pub fn trajectories(
             .label_style((FONT_FAMILY, 14))
             .draw()
             .map_err(err)?;
+        let inside =
+            |c: &[Vector2<f64>; 4]| c.iter().any(|p| xr.contains(&p[0]) && yr.contains(&p[1]));
+        let grey = RGBColor(170, 170, 170);
+        let shown: Vec<_> = buildings.iter().filter(|c| inside(c)).collect();
+        if !shown.is_empty() {
+            chart
+                .draw_series(shown.iter().map(|c| {
+                    Polygon::new(
+                        c.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                        grey.mix(0.6).filled(),
+                    )
+                }))
+                .map_err(err)?
+                .label("building")
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], grey.mix(0.6).filled())
+                });
+        }
         chart
             .draw_series(LineSeries::new(
                 target.iter().map(|p| (p[0], p[1])),
@@ -102,58 +139,69 @@ pub fn trajectories(
             .map_err(err)?
             .label("target (truth)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-        chart
-            .draw_series(
-                measurements
-                    .iter()
-                    .flatten()
-                    .map(|p| Circle::new((p[0], p[1]), 3, RGBColor(120, 120, 120).filled())),
-            )
-            .map_err(err)?
-            .label("measurement")
-            .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(120, 120, 120).filled()));
-        let missing: Vec<_> = target
-            .iter()
-            .zip(measurements)
-            .filter(|(_, m)| m.is_none())
-            .map(|(p, _)| (p[0], p[1]))
-            .collect();
-        if !missing.is_empty() {
+        if let Some(first) = series.first() {
             chart
                 .draw_series(
-                    missing
+                    first
+                        .measurements
                         .iter()
-                        .map(|&p| Cross::new(p, 6, RED.stroke_width(2))),
+                        .map(|p| Circle::new((p[0], p[1]), 3, RGBColor(110, 110, 110).filled())),
                 )
                 .map_err(err)?
-                .label("no measurement")
-                .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(2)));
+                .label("measurement")
+                .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(110, 110, 110).filled()));
         }
-        for (i, (name, p)) in uav_paths.iter().enumerate() {
-            let c = PALETTE[i % PALETTE.len()];
+        for (i, s) in series.iter().enumerate() {
+            let c = colour(i);
             chart
                 .draw_series(LineSeries::new(
-                    p.iter().map(|q| (q[0], q[1])),
+                    s.path.iter().map(|q| (q[0], q[1])),
                     c.stroke_width(2),
                 ))
                 .map_err(err)?
-                .label(format!("UAV · {name}"))
+                .label(format!("UAV · {}", s.label))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
-            if let Some(s) = p.first() {
+            if let Some(p) = s.path.first() {
                 chart
                     .draw_series(std::iter::once(TriangleMarker::new(
-                        (s[0], s[1]),
+                        (p[0], p[1]),
                         7,
                         c.filled(),
                     )))
                     .map_err(err)?;
             }
+            // A mask already drawn by an earlier copy would only repeat its marks.
+            if series[..i].iter().any(|o| o.measured == s.measured) {
+                continue;
+            }
+            let missing: Vec<_> = target
+                .iter()
+                .zip(&s.measured)
+                .filter(|(_, m)| !**m)
+                .map(|(p, _)| (p[0], p[1]))
+                .collect();
+            if !missing.is_empty() {
+                let label = if series.iter().all(|o| o.measured == s.measured) {
+                    "no measurement".to_string()
+                } else {
+                    format!("no measurement · {}", s.label)
+                };
+                chart
+                    .draw_series(
+                        missing
+                            .iter()
+                            .map(|&p| Cross::new(p, 5 + i as i32, c.stroke_width(2))),
+                    )
+                    .map_err(err)?
+                    .label(label)
+                    .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(2)));
+            }
         }
         chart
             .configure_series_labels()
-            .label_font((FONT_FAMILY, 14))
+            .label_font((FONT_FAMILY, 13))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
@@ -164,13 +212,13 @@ pub fn trajectories(
     save_rgb(path, size, &buf)
 }
 
-/// Tracking error d_k against time for each tracker, with the steps without measurement shaded.
+/// Tracking error d_k against time for each copy, with the first copy's steps without
+/// measurement shaded.
 pub fn errors(
     path: &Path,
     title: &str,
     times_s: &[f64],
-    series: &[(String, Vec<f64>)],
-    measured: &[bool],
+    series: &[UavSeries],
 ) -> Result<(), String> {
     register();
     let size = (1000u32, 560u32);
@@ -186,7 +234,7 @@ pub fn errors(
         };
         let y_max = series
             .iter()
-            .flat_map(|(_, e)| e.iter().copied())
+            .flat_map(|s| s.errors.iter().copied())
             .fold(0.0, f64::max)
             .max(1e-3)
             * 1.08;
@@ -204,33 +252,35 @@ pub fn errors(
             .label_style((FONT_FAMILY, 14))
             .draw()
             .map_err(err)?;
-        let shade = RGBColor(255, 200, 200).mix(0.6).filled();
-        let spans: Vec<(f64, f64)> = times_s
-            .iter()
-            .zip(measured)
-            .filter(|(_, m)| !**m)
-            .map(|(t, _)| ((t - dt / 2.0).max(0.0), (t + dt / 2.0).min(t_end)))
-            .collect();
-        if !spans.is_empty() {
-            chart
-                .draw_series(
-                    spans
-                        .iter()
-                        .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, y_max)], shade)),
-                )
-                .map_err(err)?
-                .label("no measurement")
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade));
+        if let Some(first) = series.first() {
+            let shade = RGBColor(255, 200, 200).mix(0.6).filled();
+            let spans: Vec<(f64, f64)> = times_s
+                .iter()
+                .zip(&first.measured)
+                .filter(|(_, m)| !**m)
+                .map(|(t, _)| ((t - dt / 2.0).max(0.0), (t + dt / 2.0).min(t_end)))
+                .collect();
+            if !spans.is_empty() {
+                chart
+                    .draw_series(
+                        spans
+                            .iter()
+                            .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, y_max)], shade)),
+                    )
+                    .map_err(err)?
+                    .label(format!("no measurement · {}", first.label))
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade));
+            }
         }
-        for (i, (name, e)) in series.iter().enumerate() {
-            let c = PALETTE[i % PALETTE.len()];
+        for (i, s) in series.iter().enumerate() {
+            let c = colour(i);
             chart
                 .draw_series(LineSeries::new(
-                    times_s.iter().copied().zip(e.iter().copied()),
+                    times_s.iter().copied().zip(s.errors.iter().copied()),
                     c.stroke_width(2),
                 ))
                 .map_err(err)?
-                .label(name.as_str())
+                .label(s.label.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });

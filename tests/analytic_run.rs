@@ -77,9 +77,10 @@ fn writes_all_outputs_and_never_overwrites() {
     }
     let s = summary(&a);
     assert_eq!(s["steps"], 30);
-    assert_eq!(s["measurements"]["count"], 2);
-    assert_eq!(s["measurements"]["max_length_steps"], 4);
-    assert_eq!(s["measurements"]["measured_steps"], 25);
+    let m = &s["trackers"][0]["measurements"];
+    assert_eq!(m["count"], 2);
+    assert_eq!(m["max_length_steps"], 4);
+    assert_eq!(m["measured_steps"], 25);
     assert_eq!(s["config"]["seed"], 1);
     // The PNGs decode and have the sizes drawn.
     for (f, w, h) in [("trajectories.png", 900, 800), ("error.png", 1000, 560)] {
@@ -160,8 +161,9 @@ fn bad_parameters_are_named() {
     }
     // Nothing was written for runs that could not start.
     assert!(!base.exists() || std::fs::read_dir(&base).unwrap().next().is_none());
+    // Analytic options without --analytic are refused, not ignored.
     let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .args(["run"])
+        .args(["run", "--class", "cv", "--out", base.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(!out.status.success());
