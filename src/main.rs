@@ -18,8 +18,9 @@ use skytrack::{scenario, scenario_run};
     about = "UAV target tracking: simulator and data-guided trackers"
 )]
 struct Cli {
+    /// What to do; without a command, `run` on the embedded default scenario.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -188,8 +189,9 @@ struct FitArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(args) => run(*args),
-        Command::Fit(args) => fit(args),
+        Some(Command::Run(args)) => run(*args),
+        Some(Command::Fit(args)) => fit(args),
+        None => run_scenario_file(None, None, Path::new("out")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -309,7 +309,8 @@ mod tests {
                 Vector2::new(-300.0, 100.0),
             ),
         ];
-        let mut world = World::new(&scene(vec![]), &targets, 1.0 / 60.0).unwrap();
+        let open: Scene = toml::from_str(include_str!("../../assets/scenes/open.toml")).unwrap();
+        let mut world = World::new(&open, &targets, 1.0 / 60.0).unwrap();
         let truth: Vec<_> = targets.iter().map(|m| m.sample(1.0, 61)).collect();
         let mut worst: f64 = 0.0;
         for k in 0..=60 {
