@@ -273,6 +273,10 @@ pub struct UavSpec {
     /// Point the gimbal at the true target instead of the tracker's estimate.
     #[serde(default)]
     pub perfect_pointing: bool,
+    /// Where the gimbal looks before the tracker has an estimate (a hand-off cue) [east, north]
+    /// (m); without it the camera looks straight down until it first sees the target.
+    #[serde(default)]
+    pub initial_aim_m: Option<[f64; 2]>,
     /// Measurement noise variance σ² per axis (m²).
     #[serde(default = "defaults::noise_var")]
     pub noise_var_m2: f64,

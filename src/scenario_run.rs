@@ -126,12 +126,18 @@ pub fn run_scenario(
                 Vector3::new(target.position[0], target.position[1], centre_height)
             });
             let a = Vector3::new(c.x[0], c.x[1], u.altitude_m);
-            // Point at the tracker's estimate; before it has one (or with perfect pointing), at the
-            // true target — the hand-off cue that starts a track.
-            let aim = match (u.perfect_pointing, c.tracker.as_tracker().target_estimate()) {
-                (false, Some(e)) => Vector3::new(e[0], e[1], centre_height),
-                _ => centre,
+            // Point at the tracker's estimate (the truth only with perfect pointing); before
+            // there is one, at the scenario's hand-off cue, or straight down.
+            let aim = if u.perfect_pointing {
+                Some(centre)
+            } else {
+                c.tracker
+                    .as_tracker()
+                    .target_estimate()
+                    .or(u.initial_aim_m.map(|p| Vector2::new(p[0], p[1])))
+                    .map(|e| Vector3::new(e[0], e[1], centre_height))
             };
+            let aim = aim.unwrap_or(Vector3::new(a[0], a[1], 0.0));
             c.gimbal.point_at(&a, &aim, s.ts_s);
             let camera = Camera {
                 position: a,
