@@ -1,7 +1,20 @@
 //! `skytrack-render`: the headless wgpu renderer.
 //!
-//! This crate will draw the ground, the buildings and the target vehicles seen from each UAV's
-//! camera into off-screen colour and per-object id targets and read them back to the CPU. It takes
-//! plain geometry (glam types) and knows nothing of Rapier. The renderer itself arrives with the
-//! issue "Headless wgpu renderer and image sequences"; until then the crate only pins its
-//! dependencies (wgpu 30, glam 0.33) so the workspace resolves one copy of each.
+//! Draws boxes — the ground slab, buildings, target vehicles — seen from pinhole cameras into
+//! off-screen colour (RGBA8) and per-object id (R32Uint) targets and reads both back to the CPU.
+//! No window, no surface, no display server: a real GPU when there is one, otherwise Mesa's CPU
+//! drivers (Vulkan lavapipe or GL llvmpipe). The crate takes plain geometry (glam types) and
+//! knows nothing of Rapier.
+//!
+//! - [`adapter`]: choosing and describing the adapter;
+//! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
+//!   y down, z forward (DESIGN.md §2), so that pixel centres match the camera model's;
+//! - [`renderer`]: pipelines, reused per-camera targets and readback buffers, multi-camera frames.
+#![warn(missing_docs)]
+
+pub mod adapter;
+pub mod projection;
+pub mod renderer;
+
+pub use adapter::{AdapterChoice, AdapterReport};
+pub use renderer::{BoxInstance, CameraView, Frame, RenderError, Renderer, Surface};

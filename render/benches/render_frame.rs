@@ -1,0 +1,92 @@
+//! `render_frame`: render + readback of colour and id images on a city-like scene (ground, a
+//! 3 × 3 block grid of buildings 10–60 m, one car), at 640×480 and 1280×720, with one and with
+//! three cameras per submission. Throughput is reported in frames (one camera image each).
+//! `SKYTRACK_ADAPTER` (auto, vulkan, gl, or part of a name) picks the adapter.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::{DMat3, DVec3, Vec3};
+use skytrack_render::{AdapterChoice, BoxInstance, CameraView, Renderer, Surface};
+
+fn city() -> Vec<BoxInstance> {
+    let mut boxes = vec![BoxInstance {
+        centre: Vec3::new(0.0, 0.0, -0.5),
+        half_extents: Vec3::new(200.0, 200.0, 0.5),
+        yaw_rad: 0.0,
+        colour: [0.5, 0.55, 0.5],
+        id: 1,
+        surface: Surface::Grid,
+    }];
+    for j in 0..3 {
+        for i in 0..3 {
+            let h = 10.0 + 50.0 * (((i * 3 + j) * 7 % 9) as f32 / 8.0);
+            boxes.push(BoxInstance {
+                centre: Vec3::new(-55.0 + 55.0 * i as f32, -55.0 + 55.0 * j as f32, h / 2.0),
+                half_extents: Vec3::new(20.0, 20.0, h / 2.0),
+                yaw_rad: 0.0,
+                colour: [0.8, 0.75, 0.7],
+                id: 1000 + (i * 3 + j) as u32,
+                surface: Surface::Plain,
+            });
+        }
+    }
+    boxes
+}
+
+fn camera(position: DVec3, target: DVec3, width: u32, height: u32) -> CameraView {
+    let fwd = (target - position).normalize();
+    let right = fwd.cross(DVec3::Z).normalize();
+    CameraView {
+        position,
+        world_from_camera: DMat3::from_cols(right, fwd.cross(right), fwd),
+        focal_px: height as f64 / 2.0 / 30f64.to_radians().tan(),
+        centre_px: [width as f64 / 2.0, height as f64 / 2.0],
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
+        .unwrap_or_default()
+        .parse()
+        .unwrap_or_default();
+    let car = [BoxInstance {
+        centre: Vec3::new(-27.5, 0.0, 0.75),
+        half_extents: Vec3::new(2.25, 0.9, 0.75),
+        yaw_rad: 1.57,
+        colour: [0.9, 0.1, 0.1],
+        id: 2,
+        surface: Surface::Plain,
+    }];
+    let mut group = c.benchmark_group("render_frame");
+    for (w, h) in [(640u32, 480u32), (1280, 720)] {
+        let mut r = Renderer::new(&choice, w, h).unwrap_or_else(|e| panic!("{e}"));
+        eprintln!(
+            "adapter: {} ({}, {})",
+            r.adapter().name,
+            r.adapter().backend,
+            r.adapter().device_type
+        );
+        r.set_static(&city());
+        let target = DVec3::new(-27.5, 0.0, 0.75);
+        let cams = [
+            camera(DVec3::new(-27.5, -30.0, 50.0), target, w, h),
+            camera(DVec3::new(10.0, 10.0, 60.0), target, w, h),
+            camera(DVec3::new(-60.0, 20.0, 80.0), target, w, h),
+        ];
+        let mut frames = Vec::new();
+        for n in [1usize, 3] {
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_function(format!("{w}x{h}_{n}cam"), |b| {
+                b.iter(|| {
+                    r.render(&cams[..n], &car, &mut frames).unwrap();
+                    black_box(frames[0].ids[0])
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

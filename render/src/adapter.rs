@@ -1,0 +1,106 @@
+//! Adapter selection: the best real GPU, else a CPU adapter from Mesa, or what the user forces.
+
+use crate::renderer::RenderError;
+
+/// Which adapter to use.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum AdapterChoice {
+    /// The most capable adapter found (discrete > integrated > virtual > CPU; Vulkan before GL).
+    #[default]
+    Auto,
+    /// Only adapters of this backend (`vulkan` or `gl`).
+    Backend(wgpu::Backend),
+    /// The first adapter whose name contains this text (case-insensitive).
+    Name(String),
+}
+
+impl std::str::FromStr for AdapterChoice {
+    type Err = String;
+    /// `auto`, `vulkan`, `gl`, or part of an adapter's name (e.g. `llvmpipe`).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        match t.to_ascii_lowercase().as_str() {
+            "" | "auto" => Ok(AdapterChoice::Auto),
+            "vulkan" | "vk" => Ok(AdapterChoice::Backend(wgpu::Backend::Vulkan)),
+            "gl" | "gles" | "opengl" => Ok(AdapterChoice::Backend(wgpu::Backend::Gl)),
+            _ => Ok(AdapterChoice::Name(t.to_string())),
+        }
+    }
+}
+
+/// What the renderer runs on (goes into `summary.json`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterReport {
+    /// Adapter name, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".
+    pub name: String,
+    /// Backend, e.g. "vulkan" or "gl".
+    pub backend: String,
+    /// Device type, e.g. "Cpu" or "DiscreteGpu".
+    pub device_type: String,
+    /// Driver and driver info as reported.
+    pub driver: String,
+}
+
+impl AdapterReport {
+    pub(crate) fn of(info: &wgpu::AdapterInfo) -> Self {
+        Self {
+            name: info.name.clone(),
+            backend: info.backend.to_str().to_string(),
+            device_type: format!("{:?}", info.device_type),
+            driver: format!("{} {}", info.driver, info.driver_info)
+                .trim()
+                .to_string(),
+        }
+    }
+}
+
+fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    let device = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    };
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        _ => 1,
+    };
+    (device, backend)
+}
+
+/// The instance and the chosen adapter. `WGPU_BACKEND` (e.g. `gl`, `vulkan`) restricts the
+/// backends searched, as wgpu documents.
+pub(crate) fn select(
+    choice: &AdapterChoice,
+) -> Result<(wgpu::Instance, wgpu::Adapter), RenderError> {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    if let AdapterChoice::Backend(b) = choice {
+        desc.backends = wgpu::Backends::from(*b);
+    }
+    let instance = wgpu::Instance::new(desc);
+    let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    let found: Vec<String> = adapters
+        .iter()
+        .map(|a| {
+            let i = a.get_info();
+            format!("{} ({})", i.name, i.backend.to_str())
+        })
+        .collect();
+    adapters.retain(|a| {
+        let info = a.get_info();
+        match choice {
+            AdapterChoice::Auto => true,
+            AdapterChoice::Backend(b) => info.backend == *b,
+            AdapterChoice::Name(n) => info.name.to_lowercase().contains(&n.to_lowercase()),
+        }
+    });
+    adapters.sort_by_key(|a| rank(&a.get_info()));
+    match adapters.into_iter().next() {
+        Some(a) => Ok((instance, a)),
+        None => Err(RenderError::NoAdapter {
+            wanted: format!("{choice:?}"),
+            found,
+        }),
+    }
+}
