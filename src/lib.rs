@@ -3,6 +3,7 @@
 //! - [`analytic`]: the analytic closed loop — a target from a motion class, noisy measurements
 //!   with optional gaps, one UAV per tracker, every tracker on the same measurement stream;
 //! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`);
+//! - [`frames`]: image sequences — the world as render instances and a PNG writer thread;
 //! - [`metrics`]: tracking-error statistics, gaps and the realised-cost ratio η;
 //! - [`output`]: run directories and atomic file writes;
 //! - [`plot`]: the PNG figures of a run;
@@ -13,6 +14,7 @@
 
 pub mod analytic;
 pub mod fit;
+pub mod frames;
 pub mod metrics;
 pub mod output;
 pub mod plot;

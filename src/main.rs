@@ -8,8 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use skytrack::analytic::{AnalyticConfig, TargetClass, TrackerKind, run_analytic};
 use skytrack::fit::{FitOptions, Track, fit_track};
+use skytrack::frames::FrameKinds;
 use skytrack::output::create_run_dir;
+use skytrack::scenario_run::FrameOptions;
 use skytrack::{scenario, scenario_run};
+use skytrack_render::AdapterChoice;
 
 #[derive(Parser)]
 #[command(
@@ -47,6 +50,16 @@ struct RunArgs {
     /// Output folder; each run gets its own sub-folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Save each UAV's camera frames as frames/uav{j}/{k:06}.png; `--frames ids` also saves the
+    /// per-object id images (16-bit PNG) under frames/uav{j}/ids/.
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "colour", conflicts_with = "analytic")]
+    frames: Option<FrameKinds>,
+    /// Frames per second of simulated time (default: one per control period).
+    #[arg(long, requires = "frames")]
+    frame_rate: Option<f64>,
+    /// Graphics adapter: auto, vulkan, gl, or part of an adapter's name (e.g. llvmpipe).
+    #[arg(long, env = "SKYTRACK_ADAPTER", default_value = "auto")]
+    adapter: AdapterChoice,
     /// Target motion class (default cv).
     #[arg(long, value_enum)]
     class: Option<TargetClass>,
@@ -186,12 +199,31 @@ struct FitArgs {
     json: bool,
 }
 
+/// Mesa's lavapipe warns on every start when XDG_RUNTIME_DIR is unset; point it at a private
+/// folder of our own then.
+fn ensure_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::DirBuilderExt;
+        let dir = std::env::temp_dir().join("skytrack-runtime");
+        let made = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        if made.is_ok() || dir.is_dir() {
+            // SAFETY: called first thing in main, before any other thread exists.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    ensure_runtime_dir();
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Run(args)) => run(*args),
         Some(Command::Fit(args)) => fit(args),
-        None => run_scenario_file(None, None, Path::new("out")),
+        None => run_scenario_file(None, None, Path::new("out"), None),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -211,7 +243,13 @@ fn run(args: RunArgs) -> Result<()> {
                 given.join(", ")
             );
         }
-        return run_scenario_file(args.scenario.as_deref(), args.seed, &args.out);
+        return run_scenario_file(
+            args.scenario.as_deref(),
+            args.seed,
+            &args.out,
+            args.frames
+                .map(|kinds| (kinds, args.frame_rate, args.adapter.clone())),
+        );
     }
     let d = AnalyticConfig::default();
     let (max_accel, max_speed) = if args.unsaturated {
@@ -268,7 +306,12 @@ fn run(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_scenario_file(path: Option<&Path>, seed: Option<u64>, out: &Path) -> Result<()> {
+fn run_scenario_file(
+    path: Option<&Path>,
+    seed: Option<u64>,
+    out: &Path,
+    frames: Option<(FrameKinds, Option<f64>, AdapterChoice)>,
+) -> Result<()> {
     let mut loaded = match path {
         Some(p) => scenario::load_file(p)?,
         None => scenario::load(
@@ -292,16 +335,28 @@ fn run_scenario_file(path: Option<&Path>, seed: Option<u64>, out: &Path) -> Resu
         loaded.scenario.uavs.len(),
         loaded.scenario.trackers.len()
     );
+    let dir = create_run_dir(out, &format!("{stem}-seed{}", loaded.scenario.seed))
+        .with_context(|| format!("creating a run folder under {}", out.display()))?;
+    let frames = frames.map(|(kinds, rate_hz, adapter)| FrameOptions {
+        dir: dir.join("frames"),
+        kinds,
+        rate_hz,
+        adapter,
+    });
     let mut last_tenth = 0;
-    let result = scenario_run::run_scenario(&loaded, |k, n| {
+    let result = scenario_run::run_scenario(&loaded, frames, |k: usize, n: usize| {
         let tenth = k * 10 / n.max(1);
         if tenth > last_tenth {
             last_tenth = tenth;
             eprintln!("  step {k}/{n}");
         }
     })?;
-    let dir = create_run_dir(out, &format!("{stem}-seed{}", loaded.scenario.seed))
-        .with_context(|| format!("creating a run folder under {}", out.display()))?;
+    if let Some(a) = &result.adapter {
+        eprintln!(
+            "rendered {} frame file(s) on {} ({})",
+            result.frames_written, a.name, a.backend
+        );
+    }
     let files = result.write(&dir)?;
     println!("{}", result.record.table());
     println!("outputs in {}:", dir.display());

@@ -16,12 +16,142 @@ use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sigh
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
 use skytrack_vision::camera::Intrinsics;
 
+use skytrack_render::{AdapterChoice, AdapterReport, Renderer};
+
 use crate::analytic::{RunError, invalid};
+use crate::frames::{FrameKinds, FrameWriter, camera_view, static_boxes, vehicle_boxes};
 use crate::record::{
     AnyTracker, RunRecord, StepRecord, TrackerRun, TrackerSummary, Visibility, WriteError,
     lqr_design,
 };
 use crate::scenario::{LoadedScenario, MeasurementModel, Scenario};
+
+/// What images to save while running.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameOptions {
+    /// The `frames/` folder of the run.
+    pub dir: PathBuf,
+    /// Colour only, or colour and ids.
+    pub kinds: FrameKinds,
+    /// Frames per second of simulated time; `None`: one per control period.
+    pub rate_hz: Option<f64>,
+    /// Which adapter renders.
+    pub adapter: AdapterChoice,
+}
+
+/// The renderers of a run (one per distinct image size) and the frames they have written.
+struct FrameSink {
+    options: FrameOptions,
+    /// (image size, renderer, indices of the UAVs with that camera size).
+    renderers: Vec<((u32, u32), Renderer, Vec<usize>)>,
+    writer: FrameWriter,
+    next: usize,
+    rendered: usize,
+}
+
+impl FrameSink {
+    fn new(
+        options: FrameOptions,
+        s: &Scenario,
+        loaded: &LoadedScenario,
+        world: &World,
+    ) -> Result<Self, RunError> {
+        if let Some(r) = options.rate_hz
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(invalid(
+                "frame-rate",
+                format!("expected frames per second > 0, got {r}"),
+            ));
+        }
+        let mut renderers: Vec<((u32, u32), Renderer, Vec<usize>)> = Vec::new();
+        for (j, u) in s.uavs.iter().enumerate() {
+            let size = (u.camera.width_px, u.camera.height_px);
+            match renderers.iter_mut().find(|(sz, _, _)| *sz == size) {
+                Some((_, _, uavs)) => uavs.push(j),
+                None => {
+                    let mut r = Renderer::new(&options.adapter, size.0, size.1)
+                        .map_err(|e| invalid("frames", e.to_string()))?;
+                    r.set_static(&static_boxes(&loaded.scene, world));
+                    renderers.push((size, r, vec![j]));
+                }
+            }
+        }
+        Ok(Self {
+            options,
+            renderers,
+            writer: FrameWriter::new(),
+            next: 0,
+            rendered: 0,
+        })
+    }
+
+    fn adapter(&self) -> Option<AdapterReport> {
+        self.renderers.first().map(|(_, r, _)| r.adapter().clone())
+    }
+
+    /// Renders the frames due in [t0, t0 + Ts): the world advanced to each frame time, every
+    /// UAV's reference copy moved along (2.1) with its held input, its gimbal held.
+    fn render_period(
+        &mut self,
+        world: &mut World,
+        t0: f64,
+        s: &Scenario,
+        poses: &[(
+            Vector4<f64>,
+            Vector2<f64>,
+            skytrack_vision::camera::GimbalAngles,
+        )],
+        intrinsics: &[Intrinsics],
+    ) -> Result<(), RunError> {
+        let period = 1.0 / self.options.rate_hz.unwrap_or(1.0 / s.ts_s);
+        let mut frames = Vec::new();
+        loop {
+            let t = self.next as f64 * period;
+            if t >= t0 + s.ts_s - 1e-9 || t >= s.duration_s - 1e-9 {
+                return Ok(());
+            }
+            world.advance_to(t);
+            let tau = (t - t0).max(0.0);
+            let dynamic = vehicle_boxes(world);
+            for (_, renderer, uavs) in &mut self.renderers {
+                let cams: Vec<_> = uavs
+                    .iter()
+                    .map(|&j| {
+                        let (x, u, att) = &poses[j];
+                        let p = Vector2::new(x[0], x[1])
+                            + Vector2::new(x[2], x[3]) * tau
+                            + u * (tau * tau / 2.0);
+                        camera_view(
+                            &Vector3::new(p[0], p[1], s.uavs[j].altitude_m),
+                            att,
+                            &intrinsics[j],
+                        )
+                    })
+                    .collect();
+                renderer
+                    .render(&cams, &dynamic, &mut frames)
+                    .map_err(|e| invalid("frames", e.to_string()))?;
+                for (&j, frame) in uavs.iter().zip(frames.drain(..)) {
+                    let dir = self.options.dir.join(format!("uav{j}"));
+                    if self.options.kinds == FrameKinds::Ids {
+                        self.writer
+                            .ids(
+                                dir.join("ids").join(format!("{:06}.png", self.next)),
+                                &frame,
+                            )
+                            .map_err(|e| invalid("frames", e))?;
+                    }
+                    self.writer
+                        .colour(dir.join(format!("{:06}.png", self.next)), frame)
+                        .map_err(|e| invalid("frames", e))?;
+                    self.rendered += 1;
+                }
+            }
+            self.next += 1;
+        }
+    }
+}
 
 /// A finished scenario run.
 pub struct ScenarioRun {
@@ -31,6 +161,10 @@ pub struct ScenarioRun {
     pub record: RunRecord,
     /// Building footprints, for the plot.
     pub footprints: Vec<[Vector2<f64>; 4]>,
+    /// The adapter that rendered the frames, if any were rendered.
+    pub adapter: Option<AdapterReport>,
+    /// Image files written.
+    pub frames_written: usize,
 }
 
 struct Copy {
@@ -42,9 +176,11 @@ struct Copy {
     cost: f64,
 }
 
-/// Runs the scenario; `progress(k, steps)` is called after each control step.
+/// Runs the scenario, saving frames when asked; `progress(k, steps)` is called after each
+/// control step.
 pub fn run_scenario(
     loaded: &LoadedScenario,
+    frames: Option<FrameOptions>,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<ScenarioRun, RunError> {
     let s = &loaded.scenario;
@@ -105,6 +241,10 @@ pub fn run_scenario(
         .collect::<Result<_, _>>()
         .map_err(|e| invalid("scenario", e.to_string()))?;
 
+    let mut sink = match frames {
+        Some(f) => Some(FrameSink::new(f, s, loaded, &world)?),
+        None => None,
+    };
     let mut truth = vec![Vec::with_capacity(steps); motions.len()];
     let centre_height = VEHICLE_SIZE_M[2] / 2.0;
     for k in 0..steps {
@@ -183,8 +323,29 @@ pub fn run_scenario(
             });
             c.x = st.state;
         }
+        if let Some(sink) = &mut sink {
+            // Each UAV's first tracker copy is the one filmed: its state and input of this step.
+            let poses: Vec<_> = (0..s.uavs.len())
+                .map(|j| {
+                    let c = &copies[j * s.trackers.len()];
+                    let r = c.steps[k];
+                    (r.uav, r.applied, c.gimbal.angles)
+                })
+                .collect();
+            sink.render_period(&mut world, k as f64 * s.ts_s, s, &poses, &intrinsics)?;
+        }
         progress(k + 1, steps);
     }
+    let (adapter, frames_written) = match sink {
+        Some(sink) => {
+            let adapter = sink.adapter();
+            let rendered = sink.rendered;
+            let written = sink.writer.finish().map_err(|e| invalid("frames", e))?;
+            debug_assert!(written >= rendered);
+            (adapter, written)
+        }
+        None => (None, 0),
+    };
     let footprints = world.buildings().iter().map(|b| b.corners()).collect();
     let trackers = copies
         .into_iter()
@@ -201,6 +362,8 @@ pub fn run_scenario(
         loaded: loaded.clone(),
         record: RunRecord { truth, trackers },
         footprints,
+        adapter,
+        frames_written,
     })
 }
 
@@ -221,8 +384,26 @@ pub struct ScenarioSummary {
     pub buildings: usize,
     /// Number of control steps.
     pub steps: usize,
+    /// The adapter that rendered frames (absent when nothing was rendered).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub renderer: Option<RendererSummary>,
+    /// Image files written under `frames/`.
+    pub frames_written: usize,
     /// One entry per (UAV, tracker) copy, with its visibility shares.
     pub trackers: Vec<TrackerSummary>,
+}
+
+/// The adapter in `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RendererSummary {
+    /// Adapter name.
+    pub adapter: String,
+    /// Backend.
+    pub backend: String,
+    /// Device type.
+    pub device_type: String,
+    /// Driver.
+    pub driver: String,
 }
 
 impl ScenarioRun {
@@ -236,6 +417,13 @@ impl ScenarioRun {
             scene: self.loaded.scene.name.clone(),
             buildings: self.footprints.len(),
             steps: self.record.truth.first().map_or(0, Vec::len),
+            renderer: self.adapter.as_ref().map(|a| RendererSummary {
+                adapter: a.name.clone(),
+                backend: a.backend.clone(),
+                device_type: a.device_type.clone(),
+                driver: a.driver.clone(),
+            }),
+            frames_written: self.frames_written,
             trackers: self.record.summaries(),
         }
     }

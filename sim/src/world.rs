@@ -214,6 +214,13 @@ impl World {
         Some(Vector3::new(p.x as f64, p.y as f64, p.z as f64))
     }
 
+    /// Heading of target `i`'s box, counter-clockwise from east (rad).
+    pub fn target_yaw_rad(&self, i: usize) -> Option<f64> {
+        let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
+        let fwd = body.rotation() * Vector::X;
+        Some((fwd.y as f64).atan2(fwd.x as f64))
+    }
+
     /// The line-of-sight sample points of target `i`: the box centre and its four top corners.
     pub fn target_sample_points(&self, i: usize) -> Option<[Vector3<f64>; 5]> {
         let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;

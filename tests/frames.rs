@@ -1,0 +1,235 @@
+//! End-to-end tests of the image sequences and of the one projection the renderer and the
+//! camera model share.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use glam::{DMat4, DVec3, Vec3};
+use nalgebra::{Point2, Vector3};
+use skytrack::frames::{TARGET_ID_BASE, camera_view};
+use skytrack_render::projection::{camera_from_world, clip_from_camera, pixel_of};
+use skytrack_render::{AdapterChoice, BoxInstance, Renderer, Surface};
+use skytrack_vision::camera::{GimbalAngles, Intrinsics};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("skytrack-frames-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn skytrack(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skytrack"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn run_dir(out: &Output) -> PathBuf {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    PathBuf::from(
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("outputs in "))
+            .expect("the run says where its files are")
+            .trim_end_matches(':'),
+    )
+}
+
+/// An oblique gimbal pose and its renderer matrix.
+fn oblique() -> (Vector3<f64>, GimbalAngles, Intrinsics, DMat4) {
+    let a = Vector3::new(-20.0, 15.0, 60.0);
+    let att = GimbalAngles {
+        yaw_rad: 2.2,
+        pitch_rad: -0.9,
+        roll_rad: 0.0,
+    };
+    let k = Intrinsics::from_vertical_fov(640, 480, 55f64.to_radians());
+    let v = camera_view(&a, &att, &k);
+    let clip = clip_from_camera(640, 480, v.focal_px, v.centre_px)
+        * camera_from_world(v.world_from_camera, v.position);
+    (a, att, k, clip)
+}
+
+#[test]
+fn renderer_and_camera_model_project_to_the_same_pixel() {
+    let (a, att, k, clip) = oblique();
+    let camera_from_world = att.world_from_camera().inverse();
+    // Points around where the boresight meets the ground, at several heights.
+    let look = att.world_from_camera() * Vector3::z();
+    let hit = a + look * (-a[2] / look[2]);
+    let mut checked = 0;
+    for offset in [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(-12.0, 7.0, 0.0),
+        Vector3::new(9.0, -4.0, 12.0),
+        Vector3::new(20.0, 15.0, 1.5),
+        Vector3::new(-25.0, -18.0, 30.0),
+    ] {
+        let p = hit + offset;
+        let Some(want) = k.project(&(camera_from_world * (p - a))) else {
+            continue;
+        };
+        if !k.contains(&want) {
+            continue;
+        }
+        let got = pixel_of(&clip, 640, 480, DVec3::new(p[0], p[1], p[2])).unwrap();
+        assert!(
+            (got[0] - want[0]).abs() < 0.5 && (got[1] - want[1]).abs() < 0.5,
+            "{got:?} vs {want}"
+        );
+        checked += 1;
+    }
+    assert!(
+        checked >= 4,
+        "enough test points fall inside the image ({checked})"
+    );
+}
+
+#[test]
+fn a_rendered_car_sits_where_the_camera_model_projects_it() {
+    let (a, att, k, _) = oblique();
+    let look = att.world_from_camera() * Vector3::z();
+    // A car on the ground where the boresight meets it: it must render at the image centre.
+    let t = -a[2] / look[2];
+    let ground_hit = a + look * t;
+    let mut r = Renderer::new(&AdapterChoice::Auto, 640, 480).unwrap_or_else(|e| panic!("{e}"));
+    r.set_static(&[BoxInstance {
+        centre: Vec3::new(0.0, 0.0, -0.5),
+        half_extents: Vec3::new(500.0, 500.0, 0.5),
+        yaw_rad: 0.0,
+        colour: [0.5, 0.5, 0.5],
+        id: 1,
+        surface: Surface::Grid,
+    }]);
+    // A thin 4 × 4 m plate, so its centroid is the projection of its centre.
+    let plate = BoxInstance {
+        centre: Vec3::new(ground_hit[0] as f32, ground_hit[1] as f32, 0.02),
+        half_extents: Vec3::new(2.0, 2.0, 0.02),
+        yaw_rad: 0.0,
+        colour: [0.9, 0.1, 0.1],
+        id: TARGET_ID_BASE,
+        surface: Surface::Plain,
+    };
+    let mut frames = Vec::new();
+    r.render(&[camera_view(&a, &att, &k)], &[plate], &mut frames)
+        .unwrap();
+    let f = &frames[0];
+    let (mut n, mut su, mut sv) = (0.0, 0.0, 0.0);
+    for (i, id) in f.ids.iter().enumerate() {
+        if *id == TARGET_ID_BASE {
+            n += 1.0;
+            su += (i % 640) as f64 + 0.5;
+            sv += (i / 640) as f64 + 0.5;
+        }
+    }
+    let want = k
+        .project(
+            &(att.world_from_camera().inverse()
+                * (Vector3::new(ground_hit[0], ground_hit[1], 0.04) - a)),
+        )
+        .unwrap();
+    assert!(n > 100.0);
+    // The perspective centroid of a plate is within a fraction of a pixel of its centre's image.
+    assert!(
+        (su / n - want[0]).abs() < 1.0 && (sv / n - want[1]).abs() < 1.0,
+        "{} {} vs {want}",
+        su / n,
+        sv / n
+    );
+    assert!((want - Point2::new(320.0, 240.0)).norm() < 0.5);
+}
+
+#[test]
+fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
+    let base = temp_dir("seq");
+    let scenario = base.join("short.toml");
+    let text = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/default.toml"))
+        .unwrap()
+        .replace("duration_s = 90.0", "duration_s = 4.0")
+        .replace(
+            "trackers = [\"lqr\", \"kf\", \"dg1\", \"dg2\"]",
+            "trackers = [\"lqr\"]",
+        );
+    std::fs::write(&scenario, text).unwrap();
+    let dir = run_dir(&skytrack(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--frames",
+        "ids",
+        "--frame-rate",
+        "5",
+        "--out",
+        base.to_str().unwrap(),
+    ]));
+    let frames = dir.join("frames/uav0");
+    // 4 s at 5 frames/s.
+    let colour: Vec<_> = (0..20)
+        .map(|n| frames.join(format!("{n:06}.png")))
+        .collect();
+    assert!(colour.iter().all(|p| p.is_file()));
+    assert!(!frames.join("000020.png").exists());
+    let img = image::open(&colour[0]).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (640, 480));
+    // The car (red) is in the first frame: the gimbal starts on the hand-off cue.
+    let red = img
+        .pixels()
+        .filter(|p| p[0] > 150 && p[1] < 60 && p[2] < 60)
+        .count();
+    assert!(red > 20, "{red} red pixels");
+    // The id image is 16-bit and holds the car's id exactly, on as many pixels as are red.
+    let ids = image::open(frames.join("ids/000000.png")).unwrap();
+    let ids = ids.as_luma16().expect("16-bit grey").clone();
+    let car = ids
+        .pixels()
+        .filter(|p| p[0] == TARGET_ID_BASE as u16)
+        .count();
+    assert!(
+        car > 20 && (car as f64 - red as f64).abs() <= 0.25 * car as f64,
+        "{car} vs {red}"
+    );
+    assert!(
+        ids.pixels()
+            .all(|p| p[0] == 0 || p[0] == 1 || p[0] == TARGET_ID_BASE as u16 || p[0] >= 1000)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["frames_written"], 40);
+    assert!(
+        summary["renderer"]["adapter"]
+            .as_str()
+            .is_some_and(|a| !a.is_empty())
+    );
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn a_missing_adapter_is_a_clear_error_and_analytic_runs_still_work() {
+    let base = temp_dir("noadapter");
+    let out = skytrack(&[
+        "run",
+        &format!("{ROOT}/assets/scenarios/open-cv.toml"),
+        "--frames",
+        "--adapter",
+        "no-such-gpu-anywhere",
+        "--out",
+        base.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no suitable graphics adapter") && err.contains("mesa-vulkan-drivers"),
+        "{err}"
+    );
+    let ok = skytrack(&["run", "--analytic", "--out", base.to_str().unwrap()]);
+    assert!(ok.status.success());
+    let _ = Path::new(&base);
+    std::fs::remove_dir_all(&base).unwrap();
+}
