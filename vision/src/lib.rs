@@ -1,9 +1,16 @@
-//! `skytrack-vision`: the camera model and, to come, target detection and flat-Earth
-//! geolocation.
+//! `skytrack-vision`: the camera model, target detection and flat-Earth geolocation.
 //!
-//! Pure math, no I/O. [`camera`] holds the one definition of the gimbal attitude
-//! (`world_from_camera` from 3-2-1 Euler angles) and of the pinhole projection, shared by the
-//! simulator's frustum test and, later, by the renderer and the geolocation (2.7).
+//! Pure math, no I/O, nothing of Rapier or wgpu:
+//!
+//! - [`camera`]: the one definition of the gimbal attitude (`world_from_camera` from 3-2-1
+//!   Euler angles) and of the pinhole projection, shared with the renderer;
+//! - [`detect`]: the target in a frame — from the exact id image, or from the colour image alone
+//!   by colour segmentation and connected components — as pixel count, sub-pixel centroid and
+//!   bounding box;
+//! - [`geolocate`]: centroid → line of sight in ENU → ground point by the flat-Earth
+//!   approximation (2.7), with its first-order covariance under pixel and attitude noise.
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod detect;
+pub mod geolocate;
