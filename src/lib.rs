@@ -2,6 +2,7 @@
 //!
 //! - [`analytic`]: the analytic closed loop — a target from a motion class, noisy measurements
 //!   with optional gaps, one UAV per tracker, every tracker on the same measurement stream;
+//! - [`contact_sheet`]: a grid of rendered frames with the detections drawn on;
 //! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`);
 //! - [`frames`]: image sequences — the world as render instances and a PNG writer thread;
 //! - [`metrics`]: tracking-error statistics, gaps and the realised-cost ratio η;
@@ -13,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod analytic;
+pub mod contact_sheet;
 pub mod fit;
 pub mod frames;
 pub mod metrics;

@@ -223,7 +223,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Run(args)) => run(*args),
         Some(Command::Fit(args)) => fit(args),
-        None => run_scenario_file(None, None, Path::new("out"), None),
+        None => run_scenario_file(None, None, Path::new("out"), None, AdapterChoice::from_env()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -247,8 +247,8 @@ fn run(args: RunArgs) -> Result<()> {
             args.scenario.as_deref(),
             args.seed,
             &args.out,
-            args.frames
-                .map(|kinds| (kinds, args.frame_rate, args.adapter.clone())),
+            args.frames.map(|kinds| (kinds, args.frame_rate)),
+            args.adapter.clone(),
         );
     }
     let d = AnalyticConfig::default();
@@ -310,7 +310,8 @@ fn run_scenario_file(
     path: Option<&Path>,
     seed: Option<u64>,
     out: &Path,
-    frames: Option<(FrameKinds, Option<f64>, AdapterChoice)>,
+    frames: Option<(FrameKinds, Option<f64>)>,
+    adapter: AdapterChoice,
 ) -> Result<()> {
     let mut loaded = match path {
         Some(p) => scenario::load_file(p)?,
@@ -337,14 +338,13 @@ fn run_scenario_file(
     );
     let dir = create_run_dir(out, &format!("{stem}-seed{}", loaded.scenario.seed))
         .with_context(|| format!("creating a run folder under {}", out.display()))?;
-    let frames = frames.map(|(kinds, rate_hz, adapter)| FrameOptions {
+    let frames = frames.map(|(kinds, rate_hz)| FrameOptions {
         dir: dir.join("frames"),
         kinds,
         rate_hz,
-        adapter,
     });
     let mut last_tenth = 0;
-    let result = scenario_run::run_scenario(&loaded, frames, |k: usize, n: usize| {
+    let result = scenario_run::run_scenario(&loaded, &adapter, frames, |k: usize, n: usize| {
         let tenth = k * 10 / n.max(1);
         if tenth > last_tenth {
             last_tenth = tenth;
@@ -353,8 +353,8 @@ fn run_scenario_file(
     })?;
     if let Some(a) = &result.adapter {
         eprintln!(
-            "rendered {} frame file(s) on {} ({})",
-            result.frames_written, a.name, a.backend
+            "rendered {} image(s) on {} ({}); {} frame file(s) written",
+            result.images_rendered, a.name, a.backend, result.frames_written
         );
     }
     let files = result.write(&dir)?;

@@ -147,6 +147,19 @@ pub struct Visibility {
     pub line_of_sight: bool,
     /// Share of the target's sample points visible.
     pub los_fraction: f64,
+    /// Whether the target was detected in the rendered frame (rendered copies only).
+    pub rendered: Option<bool>,
+}
+
+/// What the vision found in a rendered frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionRecord {
+    /// Target pixels.
+    pub pixels: usize,
+    /// Centroid (px), before the injected pixel noise.
+    pub centroid: Vector2<f64>,
+    /// First-order covariance of the geolocated position (m²), if it reached the ground.
+    pub covariance: Option<Matrix2<f64>>,
 }
 
 /// One logged step of one UAV copy.
@@ -156,8 +169,10 @@ pub struct StepRecord {
     pub uav: Vector4<f64>,
     /// The measurement the tracker got, if any.
     pub measurement: Option<Vector2<f64>>,
-    /// The three visibility models (absent in the analytic loop, which has no world).
+    /// The visibility models (absent in the analytic loop, which has no world).
     pub visibility: Option<Visibility>,
+    /// The detection in the rendered frame (rendered copies only).
+    pub detection: Option<DetectionRecord>,
     /// The tracker's command u_k.
     pub commanded: Vector2<f64>,
     /// The acceleration applied after saturation.
@@ -181,6 +196,8 @@ pub struct TrackerRun {
     pub uav: usize,
     /// Index of the target it tracks.
     pub target: usize,
+    /// The measurement model of this copy (scenario runs).
+    pub gating: Option<&'static str>,
     /// One record per step.
     pub steps: Vec<StepRecord>,
     /// Realised cost J = Σ eᵀQe + uᵀRu, e = x − [p_t; v_t] (truth), u applied.
@@ -207,7 +224,7 @@ pub struct DataGuidedReport {
 }
 
 /// Shares of steps by visibility model, for one UAV copy.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VisibilitySummary {
     /// Share of steps visible under the ideal FOV.
     pub ideal_fov_share: f64,
@@ -217,6 +234,28 @@ pub struct VisibilitySummary {
     pub fov_visible_los_blocked_share: f64,
     /// Share of steps where line of sight sees the target outside the ideal FOV.
     pub los_visible_fov_outside_share: f64,
+    /// Share of steps with a detection in the rendered frame (rendered copies).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rendered_share: Option<f64>,
+    /// Every pair of the models present: both visible, only the first, only the second, neither.
+    pub agreement: Vec<Agreement>,
+}
+
+/// How two visibility models agree over a run (shares of steps).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Agreement {
+    /// First model.
+    pub a: &'static str,
+    /// Second model.
+    pub b: &'static str,
+    /// Both say visible.
+    pub both: f64,
+    /// Only the first.
+    pub only_a: f64,
+    /// Only the second.
+    pub only_b: f64,
+    /// Neither.
+    pub neither: f64,
 }
 
 /// Per-tracker metrics for the summary and the printed table.
@@ -228,6 +267,9 @@ pub struct TrackerSummary {
     pub uav: usize,
     /// Target index.
     pub target: usize,
+    /// Measurement model (scenario runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gating: Option<&'static str>,
     /// d_k statistics over all steps.
     pub error: ErrorStats,
     /// Realised cost J.
@@ -240,6 +282,8 @@ pub struct TrackerSummary {
     pub speed_saturated_steps: usize,
     /// Measurement availability for this copy.
     pub measurements: GapStats,
+    /// ‖ȳ_k − p_t‖ over the steps with a measurement: the error of the measurements themselves.
+    pub measurement_error: ErrorStats,
     /// Visibility by model (scenario runs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub visibility: Option<VisibilitySummary>,
@@ -287,28 +331,59 @@ impl RunRecord {
                 let lqr_cost = self
                     .trackers
                     .iter()
-                    .find(|o| o.name == "lqr" && o.uav == t.uav)
+                    .find(|o| o.name == "lqr" && o.uav == t.uav && o.gating == t.gating)
                     .map(|o| o.cost);
                 let mask: Vec<bool> = t.steps.iter().map(|s| s.measurement.is_some()).collect();
+                let truth = &self.truth[t.target];
+                let measurement_errors: Vec<f64> = t
+                    .steps
+                    .iter()
+                    .zip(truth)
+                    .filter_map(|(s, tr)| s.measurement.map(|m| (m - tr.position).norm()))
+                    .collect();
                 let vis: Vec<Visibility> = t.steps.iter().filter_map(|s| s.visibility).collect();
                 let share = |f: &dyn Fn(&Visibility) -> bool| {
                     vis.iter().filter(|v| f(v)).count() as f64 / vis.len().max(1) as f64
                 };
+                let rendered = vis.iter().all(|v| v.rendered.is_some());
+                let mut models: Vec<(&'static str, fn(&Visibility) -> bool)> =
+                    vec![("ideal_fov", |v| v.ideal_fov), ("line_of_sight", |v| v.line_of_sight)];
+                if rendered {
+                    models.push(("rendered", |v| v.rendered == Some(true)));
+                }
+                let mut agreement = Vec::new();
+                for i in 0..models.len() {
+                    for j in i + 1..models.len() {
+                        let ((a, fa), (b, fb)) = (models[i], models[j]);
+                        agreement.push(Agreement {
+                            a,
+                            b,
+                            both: share(&|v| fa(v) && fb(v)),
+                            only_a: share(&|v| fa(v) && !fb(v)),
+                            only_b: share(&|v| !fa(v) && fb(v)),
+                            neither: share(&|v| !fa(v) && !fb(v)),
+                        });
+                    }
+                }
                 TrackerSummary {
                     name: t.name.clone(),
                     uav: t.uav,
                     target: t.target,
+                    gating: t.gating,
                     error: ErrorStats::of(&t.steps.iter().map(|s| s.error_m).collect::<Vec<_>>()),
                     cost: t.cost,
                     eta_vs_lqr: lqr_cost.and_then(|j| relative_performance(j, t.cost)),
                     accel_saturated_steps: t.steps.iter().filter(|s| s.accel_saturated).count(),
                     speed_saturated_steps: t.steps.iter().filter(|s| s.speed_saturated).count(),
                     measurements: GapStats::of(&mask),
+                    measurement_error: ErrorStats::of(&measurement_errors),
                     visibility: (!vis.is_empty()).then(|| VisibilitySummary {
                         ideal_fov_share: share(&|v| v.ideal_fov),
                         line_of_sight_share: share(&|v| v.line_of_sight),
                         fov_visible_los_blocked_share: share(&|v| v.ideal_fov && !v.line_of_sight),
                         los_visible_fov_outside_share: share(&|v| v.line_of_sight && !v.ideal_fov),
+                        rendered_share: rendered.then(|| share(&|v| v.rendered == Some(true))),
+                        agreement,
                     }),
                     data_guided: t.data_guided.clone(),
                 }
@@ -319,9 +394,10 @@ impl RunRecord {
     /// `steps.csv`: one row per step per UAV copy.
     pub fn steps_csv(&self) -> String {
         let mut out = String::from(
-            "k,t_s,uav,tracker,target,target_x,target_y,target_vx,target_vy,measured,meas_x,meas_y,\
-             uav_x,uav_y,uav_vx,uav_vy,cmd_ux,cmd_uy,ux,uy,accel_saturated,speed_saturated,\
-             estimate_x,estimate_y,error_m,ideal_fov,line_of_sight,rendered,los_fraction\n",
+            "k,t_s,uav,tracker,gating,target,target_x,target_y,target_vx,target_vy,measured,meas_x,\
+             meas_y,uav_x,uav_y,uav_vx,uav_vy,cmd_ux,cmd_uy,ux,uy,accel_saturated,speed_saturated,\
+             estimate_x,estimate_y,error_m,ideal_fov,line_of_sight,rendered,los_fraction,\
+             target_pixels,centroid_u,centroid_v,cov_xx,cov_xy,cov_yy\n",
         );
         let opt = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
         let flag = |v: Option<bool>| v.map(|b| u8::from(b).to_string()).unwrap_or_default();
@@ -329,13 +405,16 @@ impl RunRecord {
             for (k, (s, r)) in self.truth[t.target].iter().zip(&t.steps).enumerate() {
                 let m = r.measurement;
                 let v = r.visibility;
+                let d = r.detection;
+                let cov = d.and_then(|d| d.covariance);
                 let _ = writeln!(
                     out,
-                    "{k},{:.3},{},{},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{:.6},{:.6},{:.6},\
-                     {:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.6},{},{},,{}",
+                    "{k},{:.3},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{:.6},{:.6},{:.6},\
+                     {:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{}",
                     s.t_s,
                     t.uav,
                     t.name,
+                    t.gating.unwrap_or(""),
                     t.target,
                     s.position[0],
                     s.position[1],
@@ -359,7 +438,14 @@ impl RunRecord {
                     r.error_m,
                     flag(v.map(|v| v.ideal_fov)),
                     flag(v.map(|v| v.line_of_sight)),
+                    flag(v.and_then(|v| v.rendered)),
                     opt(v.map(|v| v.los_fraction)),
+                    d.map(|d| d.pixels.to_string()).unwrap_or_default(),
+                    opt(d.map(|d| d.centroid[0])),
+                    opt(d.map(|d| d.centroid[1])),
+                    opt(cov.map(|c| c[(0, 0)])),
+                    opt(cov.map(|c| c[(0, 1)])),
+                    opt(cov.map(|c| c[(1, 1)])),
                 );
             }
         }
@@ -370,14 +456,15 @@ impl RunRecord {
     pub fn table(&self) -> String {
         let summaries = self.summaries();
         let mut out = format!(
-            "{:<4} {:<9} {:>10} {:>10} {:>10} {:>9} {:>9}\n",
-            "uav", "tracker", "mean d [m]", "rms d [m]", "max d [m]", "η vs lqr", "measured"
+            "{:<4} {:<14} {:<9} {:>10} {:>10} {:>10} {:>9} {:>9}\n",
+            "uav", "measurement", "tracker", "mean d [m]", "rms d [m]", "max d [m]", "η vs lqr", "measured"
         );
         for t in &summaries {
             let _ = writeln!(
                 out,
-                "{:<4} {:<9} {:>10.2} {:>10.2} {:>10.2} {:>9} {:>8.0}%",
+                "{:<4} {:<14} {:<9} {:>10.2} {:>10.2} {:>10.2} {:>9} {:>8.0}%",
                 t.uav,
+                t.gating.unwrap_or("analytic"),
                 t.name,
                 t.error.mean_m,
                 t.error.rms_m,
@@ -419,10 +506,15 @@ impl RunRecord {
             .trackers
             .iter()
             .map(|t| plot::UavSeries {
-                label: if self.trackers.iter().any(|o| o.uav != 0) {
-                    format!("uav{} · {}", t.uav, t.name)
-                } else {
-                    t.name.clone()
+                label: {
+                    let mut l = t.name.clone();
+                    if self.trackers.iter().any(|o| o.uav != 0) {
+                        l = format!("uav{} · {l}", t.uav);
+                    }
+                    if let Some(g) = t.gating.filter(|_| self.trackers.iter().any(|o| o.gating != t.gating)) {
+                        l = format!("{l} · {g}");
+                    }
+                    l
                 },
                 path: t
                     .steps

@@ -28,17 +28,59 @@ const EMBEDDED_SCENES: [(&str, &str); 2] = [
     ("city", include_str!("../assets/scenes/city.toml")),
 ];
 
-/// Which visibility model decides whether a step has a measurement.
+/// Where a step's measurement comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MeasurementModel {
-    /// The dissertation's disc test d_k < c(h).
+    /// Truth + noise when the dissertation's disc test d_k < c(h) passes.
     IdealFov,
-    /// Ray-traced line of sight through the camera frustum.
+    /// Truth + noise when the ray-traced line of sight through the camera frustum is clear.
     #[default]
     LineOfSight,
-    /// Every step (no occlusion at all).
+    /// Truth + noise at every step (no occlusion at all).
     Always,
+    /// The camera frame is rendered, the target detected and geolocated (2.7).
+    Rendered,
+}
+
+impl MeasurementModel {
+    /// The name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            MeasurementModel::IdealFov => "ideal_fov",
+            MeasurementModel::LineOfSight => "line_of_sight",
+            MeasurementModel::Always => "always",
+            MeasurementModel::Rendered => "rendered",
+        }
+    }
+}
+
+/// `measurement = "rendered"` or `measurement = ["ideal_fov", "rendered"]`: one model, or several
+/// to compare on the same targets (each gets its own copies of every UAV and tracker).
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<MeasurementModel>, D::Error> {
+    use serde::de::{self, IntoDeserializer, SeqAccess, Visitor};
+    struct OneOrMany;
+    impl<'de> Visitor<'de> for OneOrMany {
+        type Value = Vec<MeasurementModel>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a measurement model (ideal_fov, line_of_sight, always, rendered) or a list of them")
+        }
+        fn visit_str<E: de::Error>(self, s: &str) -> Result<Self::Value, E> {
+            MeasurementModel::deserialize(s.into_deserializer()).map(|m| vec![m])
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut models = Vec::new();
+            while let Some(m) = seq.next_element()? {
+                models.push(m);
+            }
+            Ok(models)
+        }
+    }
+    d.deserialize_any(OneOrMany)
+}
+
+fn default_measurement() -> Vec<MeasurementModel> {
+    vec![MeasurementModel::default()]
 }
 
 /// A scenario file.
@@ -62,9 +104,9 @@ pub struct Scenario {
     /// Seed of the measurement-noise streams.
     #[serde(default = "defaults::seed")]
     pub seed: u64,
-    /// Visibility model that gates the measurements.
-    #[serde(default)]
-    pub measurement: MeasurementModel,
+    /// Where measurements come from; several models are compared side by side.
+    #[serde(default = "default_measurement", deserialize_with = "one_or_many")]
+    pub measurement: Vec<MeasurementModel>,
     /// Trackers compared; each flies its own copy of every UAV.
     #[serde(default = "defaults::trackers")]
     pub trackers: Vec<TrackerKind>,
@@ -117,6 +159,18 @@ mod defaults {
     }
     pub fn los_fraction() -> f64 {
         0.2
+    }
+    pub fn pixel_noise() -> f64 {
+        0.5
+    }
+    pub fn attitude_noise() -> f64 {
+        0.1
+    }
+    pub fn min_pixels() -> usize {
+        20
+    }
+    pub fn target_height() -> f64 {
+        skytrack_sim::world::VEHICLE_SIZE_M[2] / 2.0
     }
 }
 
@@ -289,6 +343,33 @@ pub struct UavSpec {
     /// Share of the target's sample points that must be visible for line of sight.
     #[serde(default = "defaults::los_fraction")]
     pub los_min_visible_fraction: f64,
+    /// Rendered mode: centroid noise per image axis (px).
+    #[serde(default = "defaults::pixel_noise")]
+    pub pixel_noise_std_px: f64,
+    /// Rendered mode: gimbal-angle noise per angle (deg).
+    #[serde(default = "defaults::attitude_noise")]
+    pub attitude_noise_std_deg: f64,
+    /// Rendered mode: which detector finds the target.
+    #[serde(default)]
+    pub detector: DetectorKind,
+    /// Rendered mode: fewest target pixels that count as a detection.
+    #[serde(default = "defaults::min_pixels")]
+    pub min_target_pixels: usize,
+    /// Rendered mode: h₀ of (2.7), the height of the target's reference point (m); default the
+    /// vehicle's centre height, which makes the flat-Earth estimate unbiased on flat ground.
+    #[serde(default = "defaults::target_height")]
+    pub target_height_m: f64,
+}
+
+/// How rendered frames are searched for the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorKind {
+    /// The renderer's exact per-object id image.
+    #[default]
+    Ids,
+    /// The colour image alone: colour segmentation and connected components.
+    Colour,
 }
 
 /// A scenario or scene file that could not be used, located in its file.
@@ -821,7 +902,7 @@ start = [0.0, -30.0, 0.0, 0.0]
     fn minimal_scenario_loads_with_defaults() {
         let l = load("s.toml", MINIMAL, Path::new(".")).unwrap();
         assert_eq!(l.scenario.ts_s, 2.0);
-        assert_eq!(l.scenario.measurement, MeasurementModel::LineOfSight);
+        assert_eq!(l.scenario.measurement, vec![MeasurementModel::LineOfSight]);
         assert_eq!(l.scenario.uavs[0].camera, CameraSpec::default());
         assert_eq!(l.scene.name, "open");
     }

@@ -1,30 +1,35 @@
-//! The physics-backed closed loop of a scenario, in analytic measurement mode: the Rapier world
-//! moves the targets; each step every UAV copy points its gimbal, all visibility models are
-//! evaluated, and the scenario's model decides whether the tracker gets truth + noise or nothing.
+//! The physics-backed closed loop of a scenario: the Rapier world moves the targets; each step
+//! every UAV copy points its gimbal, the visibility models are evaluated, and the copy's
+//! measurement model decides what its tracker gets — truth + noise when `ideal_fov` or
+//! `line_of_sight` says visible (or `always`), or, in `rendered` mode, what the vision finds in
+//! the camera frame: detection, flat-Earth geolocation (2.7) with noisy centroid and attitude.
 //!
-//! Every tracker flies its own copy of every UAV, so copies share the target motion and the
-//! noise draws (one seeded stream per UAV), while each copy's visibility follows its own path.
+//! Every tracker flies its own copy of every UAV under every measurement model of the scenario,
+//! so copies share the target motion and the noise draws (one seeded stream per UAV), while each
+//! copy's visibility follows its own path.
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Vector2, Vector3, Vector4};
+use nalgebra::{Point2, Vector2, Vector3, Vector4};
 use rand::{SeedableRng, rngs::StdRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Normal, StandardNormal};
 use serde::Serialize;
 use skytrack_control::uav::UavModel;
+use skytrack_render::{AdapterChoice, AdapterReport, CameraView, Frame, Renderer};
 use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
-use skytrack_vision::camera::Intrinsics;
-
-use skytrack_render::{AdapterChoice, AdapterReport, Renderer};
+use skytrack_vision::camera::{GimbalAngles, Intrinsics};
+use skytrack_vision::detect::{ColourTest, Detection, detect_colour, detect_id};
+use skytrack_vision::geolocate::{SensorNoise, geolocate_with_covariance};
 
 use crate::analytic::{RunError, invalid};
-use crate::frames::{FrameKinds, FrameWriter, camera_view, static_boxes, vehicle_boxes};
+use crate::contact_sheet::ContactSheet;
+use crate::frames::{FrameKinds, FrameWriter, TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
 use crate::record::{
-    AnyTracker, RunRecord, StepRecord, TrackerRun, TrackerSummary, Visibility, WriteError,
-    lqr_design,
+    AnyTracker, DetectionRecord, RunRecord, StepRecord, TrackerRun, TrackerSummary, Visibility,
+    WriteError, lqr_design,
 };
-use crate::scenario::{LoadedScenario, MeasurementModel, Scenario};
+use crate::scenario::{DetectorKind, LoadedScenario, MeasurementModel, Scenario};
 
 /// What images to save while running.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,121 +40,53 @@ pub struct FrameOptions {
     pub kinds: FrameKinds,
     /// Frames per second of simulated time; `None`: one per control period.
     pub rate_hz: Option<f64>,
-    /// Which adapter renders.
-    pub adapter: AdapterChoice,
 }
 
-/// The renderers of a run (one per distinct image size) and the frames they have written.
-struct FrameSink {
-    options: FrameOptions,
-    /// (image size, renderer, indices of the UAVs with that camera size).
-    renderers: Vec<((u32, u32), Renderer, Vec<usize>)>,
-    writer: FrameWriter,
-    next: usize,
-    rendered: usize,
+/// One renderer per distinct camera size, made on first use.
+struct Renderers {
+    choice: AdapterChoice,
+    by_size: Vec<((u32, u32), Renderer)>,
+    statics: Vec<skytrack_render::BoxInstance>,
 }
 
-impl FrameSink {
-    fn new(
-        options: FrameOptions,
-        s: &Scenario,
-        loaded: &LoadedScenario,
-        world: &World,
-    ) -> Result<Self, RunError> {
-        if let Some(r) = options.rate_hz
-            && !(r.is_finite() && r > 0.0)
-        {
-            return Err(invalid(
-                "frame-rate",
-                format!("expected frames per second > 0, got {r}"),
-            ));
+impl Renderers {
+    fn get(&mut self, size: (u32, u32)) -> Result<&mut Renderer, RunError> {
+        if !self.by_size.iter().any(|(s, _)| *s == size) {
+            let mut r = Renderer::new(&self.choice, size.0, size.1).map_err(|e| invalid("adapter", e.to_string()))?;
+            r.set_static(&self.statics);
+            self.by_size.push((size, r));
         }
-        let mut renderers: Vec<((u32, u32), Renderer, Vec<usize>)> = Vec::new();
-        for (j, u) in s.uavs.iter().enumerate() {
-            let size = (u.camera.width_px, u.camera.height_px);
-            match renderers.iter_mut().find(|(sz, _, _)| *sz == size) {
-                Some((_, _, uavs)) => uavs.push(j),
-                None => {
-                    let mut r = Renderer::new(&options.adapter, size.0, size.1)
-                        .map_err(|e| invalid("frames", e.to_string()))?;
-                    r.set_static(&static_boxes(&loaded.scene, world));
-                    renderers.push((size, r, vec![j]));
-                }
+        let i = self.by_size.iter().position(|(s, _)| *s == size).unwrap_or(0);
+        Ok(&mut self.by_size[i].1)
+    }
+
+    /// Renders each camera (grouped by size into one submission each); frames come back in the
+    /// order of `cameras`.
+    fn render(
+        &mut self,
+        cameras: &[((u32, u32), CameraView)],
+        dynamic: &[skytrack_render::BoxInstance],
+    ) -> Result<Vec<Frame>, RunError> {
+        let mut out: Vec<Option<Frame>> = vec![None; cameras.len()];
+        let mut sizes: Vec<(u32, u32)> = cameras.iter().map(|(s, _)| *s).collect();
+        sizes.sort_unstable();
+        sizes.dedup();
+        let mut frames = Vec::new();
+        for size in sizes {
+            let idx: Vec<usize> = (0..cameras.len()).filter(|&i| cameras[i].0 == size).collect();
+            let views: Vec<CameraView> = idx.iter().map(|&i| cameras[i].1).collect();
+            self.get(size)?
+                .render(&views, dynamic, &mut frames)
+                .map_err(|e| invalid("adapter", e.to_string()))?;
+            for (&i, f) in idx.iter().zip(frames.drain(..)) {
+                out[i] = Some(f);
             }
         }
-        Ok(Self {
-            options,
-            renderers,
-            writer: FrameWriter::new(),
-            next: 0,
-            rendered: 0,
-        })
+        Ok(out.into_iter().map(Option::unwrap_or_default).collect())
     }
 
     fn adapter(&self) -> Option<AdapterReport> {
-        self.renderers.first().map(|(_, r, _)| r.adapter().clone())
-    }
-
-    /// Renders the frames due in [t0, t0 + Ts): the world advanced to each frame time, every
-    /// UAV's reference copy moved along (2.1) with its held input, its gimbal held.
-    fn render_period(
-        &mut self,
-        world: &mut World,
-        t0: f64,
-        s: &Scenario,
-        poses: &[(
-            Vector4<f64>,
-            Vector2<f64>,
-            skytrack_vision::camera::GimbalAngles,
-        )],
-        intrinsics: &[Intrinsics],
-    ) -> Result<(), RunError> {
-        let period = 1.0 / self.options.rate_hz.unwrap_or(1.0 / s.ts_s);
-        let mut frames = Vec::new();
-        loop {
-            let t = self.next as f64 * period;
-            if t >= t0 + s.ts_s - 1e-9 || t >= s.duration_s - 1e-9 {
-                return Ok(());
-            }
-            world.advance_to(t);
-            let tau = (t - t0).max(0.0);
-            let dynamic = vehicle_boxes(world);
-            for (_, renderer, uavs) in &mut self.renderers {
-                let cams: Vec<_> = uavs
-                    .iter()
-                    .map(|&j| {
-                        let (x, u, att) = &poses[j];
-                        let p = Vector2::new(x[0], x[1])
-                            + Vector2::new(x[2], x[3]) * tau
-                            + u * (tau * tau / 2.0);
-                        camera_view(
-                            &Vector3::new(p[0], p[1], s.uavs[j].altitude_m),
-                            att,
-                            &intrinsics[j],
-                        )
-                    })
-                    .collect();
-                renderer
-                    .render(&cams, &dynamic, &mut frames)
-                    .map_err(|e| invalid("frames", e.to_string()))?;
-                for (&j, frame) in uavs.iter().zip(frames.drain(..)) {
-                    let dir = self.options.dir.join(format!("uav{j}"));
-                    if self.options.kinds == FrameKinds::Ids {
-                        self.writer
-                            .ids(
-                                dir.join("ids").join(format!("{:06}.png", self.next)),
-                                &frame,
-                            )
-                            .map_err(|e| invalid("frames", e))?;
-                    }
-                    self.writer
-                        .colour(dir.join(format!("{:06}.png", self.next)), frame)
-                        .map_err(|e| invalid("frames", e))?;
-                    self.rendered += 1;
-                }
-            }
-            self.next += 1;
-        }
+        self.by_size.first().map(|(_, r)| r.adapter().clone())
     }
 }
 
@@ -161,14 +98,19 @@ pub struct ScenarioRun {
     pub record: RunRecord,
     /// Building footprints, for the plot.
     pub footprints: Vec<[Vector2<f64>; 4]>,
-    /// The adapter that rendered the frames, if any were rendered.
+    /// The adapter that rendered, if anything was rendered.
     pub adapter: Option<AdapterReport>,
-    /// Image files written.
+    /// Image files written under `frames/`.
     pub frames_written: usize,
+    /// A few rendered frames of the first rendered copy, with what the vision found.
+    pub contact_sheet: Option<ContactSheet>,
+    /// Camera images rendered in all.
+    pub images_rendered: usize,
 }
 
 struct Copy {
     uav: usize,
+    gating: MeasurementModel,
     tracker: AnyTracker,
     x: Vector4<f64>,
     gimbal: Gimbal,
@@ -176,39 +118,56 @@ struct Copy {
     cost: f64,
 }
 
+/// The noise of one UAV at one step, shared by all its copies.
+struct NoiseDraw {
+    geolocation: Vector2<f64>,
+    pixel: Vector2<f64>,
+    attitude: Vector3<f64>,
+}
+
 /// Runs the scenario, saving frames when asked; `progress(k, steps)` is called after each
 /// control step.
 pub fn run_scenario(
     loaded: &LoadedScenario,
+    adapter: &AdapterChoice,
     frames: Option<FrameOptions>,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<ScenarioRun, RunError> {
     let s = &loaded.scenario;
     let motions = loaded.target_motions();
-    let mut world = World::new(&loaded.scene, &motions, s.physics_dt_s)
-        .map_err(|e| invalid("scenario", e.to_string()))?;
+    let mut world =
+        World::new(&loaded.scene, &motions, s.physics_dt_s).map_err(|e| invalid("scenario", e.to_string()))?;
     let steps = (s.duration_s / s.ts_s + 1e-9).round() as usize;
     let t = &s.tracking;
+    if let Some(r) = frames.as_ref().and_then(|f| f.rate_hz)
+        && !(r.is_finite() && r > 0.0)
+    {
+        return Err(invalid("frame-rate", format!("expected frames per second > 0, got {r}")));
+    }
 
     let mut models = Vec::new();
     let mut designs = Vec::new();
-    let mut copies = Vec::new();
-    for (j, u) in s.uavs.iter().enumerate() {
+    for u in &s.uavs {
         let model = UavModel::new(s.ts_s, u.max_accel_mps2, u.max_speed_mps)?;
-        let design = lqr_design(model, t.q_diag, t.r_diag)?;
-        let params = loaded.tracker_params(j);
-        for kind in &s.trackers {
-            copies.push(Copy {
-                uav: j,
-                tracker: AnyTracker::new(*kind, &design, &params)?,
-                x: Vector4::from(u.start),
-                gimbal: Gimbal::nadir(u.gimbal_max_rate_deg_s.to_radians()),
-                steps: Vec::with_capacity(steps),
-                cost: 0.0,
-            });
-        }
+        designs.push(lqr_design(model, t.q_diag, t.r_diag)?);
         models.push(model);
-        designs.push(design);
+    }
+    let mut copies = Vec::new();
+    for &gating in &s.measurement {
+        for (j, u) in s.uavs.iter().enumerate() {
+            let params = loaded.tracker_params(j);
+            for kind in &s.trackers {
+                copies.push(Copy {
+                    uav: j,
+                    gating,
+                    tracker: AnyTracker::new(*kind, &designs[j], &params)?,
+                    x: Vector4::from(u.start),
+                    gimbal: Gimbal::nadir(u.gimbal_max_rate_deg_s.to_radians()),
+                    steps: Vec::with_capacity(steps),
+                    cost: 0.0,
+                });
+            }
+        }
     }
     let fovs: Vec<FovModel> = s
         .uavs
@@ -222,29 +181,31 @@ pub fn run_scenario(
     let intrinsics: Vec<Intrinsics> = s
         .uavs
         .iter()
-        .map(|u| {
-            Intrinsics::from_vertical_fov(
-                u.camera.width_px,
-                u.camera.height_px,
-                u.camera.vertical_fov_deg.to_radians(),
-            )
-        })
+        .map(|u| Intrinsics::from_vertical_fov(u.camera.width_px, u.camera.height_px, u.camera.vertical_fov_deg.to_radians()))
         .collect();
     // One noise stream per UAV, drawn every step whether or not the target is seen.
     let mut rngs: Vec<StdRng> = (0..s.uavs.len())
         .map(|j| StdRng::seed_from_u64(s.seed ^ (j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)))
         .collect();
-    let noises: Vec<Normal<f64>> = s
+    let geolocation_noise: Vec<Normal<f64>> = s
         .uavs
         .iter()
         .map(|u| Normal::new(0.0, u.noise_var_m2.sqrt()))
         .collect::<Result<_, _>>()
         .map_err(|e| invalid("scenario", e.to_string()))?;
 
-    let mut sink = match frames {
-        Some(f) => Some(FrameSink::new(f, s, loaded, &world)?),
-        None => None,
+    let rendering = s.measurement.contains(&MeasurementModel::Rendered) || frames.is_some();
+    let mut renderers = Renderers {
+        choice: adapter.clone(),
+        by_size: Vec::new(),
+        statics: if rendering { static_boxes(&loaded.scene, &world) } else { Vec::new() },
     };
+    let writer = frames.as_ref().map(|_| FrameWriter::new());
+    let mut next_frame = 0usize;
+    let mut images_rendered = 0usize;
+    let first_rendered = copies.iter().position(|c| c.gating == MeasurementModel::Rendered);
+    let mut sheet = first_rendered.map(|_| ContactSheet::new(steps));
+
     let mut truth = vec![Vec::with_capacity(steps); motions.len()];
     let centre_height = VEHICLE_SIZE_M[2] / 2.0;
     for k in 0..steps {
@@ -254,17 +215,28 @@ pub fn run_scenario(
                 tr.push(state);
             }
         }
-        let noise: Vec<Vector2<f64>> = rngs
+        let draws: Vec<NoiseDraw> = rngs
             .iter_mut()
-            .zip(&noises)
-            .map(|(r, n)| Vector2::new(n.sample(r), n.sample(r)))
+            .zip(&geolocation_noise)
+            .map(|(r, n)| {
+                let geolocation = Vector2::new(n.sample(r), n.sample(r));
+                let mut z = || -> f64 { StandardNormal.sample(r) };
+                NoiseDraw {
+                    geolocation,
+                    pixel: Vector2::new(z(), z()),
+                    attitude: Vector3::new(z(), z(), z()),
+                }
+            })
             .collect();
+
+        // Gimbals and the world-based visibility for every copy.
+        let mut views = Vec::with_capacity(copies.len());
         for c in &mut copies {
             let u = &s.uavs[c.uav];
             let target = &truth[u.target][k];
-            let centre = world.target_centre(u.target).unwrap_or_else(|| {
-                Vector3::new(target.position[0], target.position[1], centre_height)
-            });
+            let centre = world
+                .target_centre(u.target)
+                .unwrap_or_else(|| Vector3::new(target.position[0], target.position[1], centre_height));
             let a = Vector3::new(c.x[0], c.x[1], u.altitude_m);
             // Point at the tracker's estimate (the truth only with perfect pointing); before
             // there is one, at the scenario's hand-off cue, or straight down.
@@ -277,8 +249,7 @@ pub fn run_scenario(
                     .or(u.initial_aim_m.map(|p| Vector2::new(p[0], p[1])))
                     .map(|e| Vector3::new(e[0], e[1], centre_height))
             };
-            let aim = aim.unwrap_or(Vector3::new(a[0], a[1], 0.0));
-            c.gimbal.point_at(&a, &aim, s.ts_s);
+            c.gimbal.point_at(&a, &aim.unwrap_or(Vector3::new(a[0], a[1], 0.0)), s.ts_s);
             let camera = Camera {
                 position: a,
                 attitude: c.gimbal.angles,
@@ -287,25 +258,100 @@ pub fn run_scenario(
             let (fov_visible, _) = ideal_fov(&fovs[c.uav], &a, &centre);
             let los = line_of_sight(&world, &camera, u.target, u.los_min_visible_fraction)
                 .ok_or_else(|| invalid("scenario", "target vanished from the world"))?;
-            let measured = match s.measurement {
-                MeasurementModel::IdealFov => fov_visible,
-                MeasurementModel::LineOfSight => los.visible,
-                MeasurementModel::Always => true,
+            views.push((a, fov_visible, los));
+        }
+
+        // Rendered copies: one frame each, all in as few submissions as there are camera sizes.
+        let rendered_idx: Vec<usize> =
+            (0..copies.len()).filter(|&i| copies[i].gating == MeasurementModel::Rendered).collect();
+        let rendered_frames = if rendered_idx.is_empty() {
+            Vec::new()
+        } else {
+            let cams: Vec<_> = rendered_idx
+                .iter()
+                .map(|&i| {
+                    let c = &copies[i];
+                    let size = (intrinsics[c.uav].width_px, intrinsics[c.uav].height_px);
+                    (size, camera_view(&views[i].0, &c.gimbal.angles, &intrinsics[c.uav]))
+                })
+                .collect();
+            renderers.render(&cams, &vehicle_boxes(&world))?
+        };
+        images_rendered += rendered_frames.len();
+
+        for (i, c) in copies.iter_mut().enumerate() {
+            let u = &s.uavs[c.uav];
+            let target = &truth[u.target][k];
+            let (a, fov_visible, los) = views[i];
+            let noise = &draws[c.uav];
+            let mut detection = None;
+            let mut rendered = None;
+            let measurement = match c.gating {
+                MeasurementModel::IdealFov => fov_visible.then(|| target.position + noise.geolocation),
+                MeasurementModel::LineOfSight => los.visible.then(|| target.position + noise.geolocation),
+                MeasurementModel::Always => Some(target.position + noise.geolocation),
+                MeasurementModel::Rendered => {
+                    let frame = rendered_idx
+                        .iter()
+                        .position(|&r| r == i)
+                        .map(|p| &rendered_frames[p])
+                        .ok_or_else(|| invalid("scenario", "a rendered copy has no frame"))?;
+                    let found: Option<Detection> = match u.detector {
+                        DetectorKind::Ids => {
+                            detect_id(&frame.ids, frame.width, TARGET_ID_BASE + u.target as u32, u.min_target_pixels)
+                        }
+                        DetectorKind::Colour => detect_colour(
+                            &frame.colour,
+                            frame.width,
+                            frame.height,
+                            &ColourTest::default(),
+                            u.min_target_pixels,
+                        ),
+                    };
+                    rendered = Some(found.is_some());
+                    let sensor = SensorNoise {
+                        pixel_std_px: u.pixel_noise_std_px,
+                        attitude_std_rad: u.attitude_noise_std_deg.to_radians(),
+                    };
+                    let measured = found.and_then(|d| {
+                        // The vision reports a noisy centroid and noisy gimbal angles.
+                        let px = d.centroid + noise.pixel * sensor.pixel_std_px;
+                        let att = GimbalAngles {
+                            yaw_rad: c.gimbal.angles.yaw_rad + noise.attitude[0] * sensor.attitude_std_rad,
+                            pitch_rad: c.gimbal.angles.pitch_rad + noise.attitude[1] * sensor.attitude_std_rad,
+                            roll_rad: c.gimbal.angles.roll_rad + noise.attitude[2] * sensor.attitude_std_rad,
+                        };
+                        let g = geolocate_with_covariance(&a, &att, &intrinsics[c.uav], &Point2::from(px.coords), u.target_height_m, &sensor);
+                        detection = Some(DetectionRecord {
+                            pixels: d.pixel_count,
+                            centroid: d.centroid.coords,
+                            covariance: g.map(|g| g.covariance),
+                        });
+                        g.map(|g| g.position + noise.geolocation)
+                    });
+                    if detection.is_none()
+                        && let Some(d) = found
+                    {
+                        detection = Some(DetectionRecord {
+                            pixels: d.pixel_count,
+                            centroid: d.centroid.coords,
+                            covariance: None,
+                        });
+                    }
+                    if Some(i) == first_rendered
+                        && let Some(sheet) = &mut sheet
+                    {
+                        sheet.offer(k, frame, found.as_ref());
+                    }
+                    measured
+                }
             };
-            let measurement = measured.then(|| target.position + noise[c.uav]);
             let tracker = c.tracker.as_tracker();
             let commanded = tracker.step(&c.x, measurement);
             let st = models[c.uav].step(&c.x, &commanded);
             let design = &designs[c.uav];
-            let e = c.x
-                - Vector4::new(
-                    target.position[0],
-                    target.position[1],
-                    target.velocity[0],
-                    target.velocity[1],
-                );
-            c.cost += (e.transpose() * &design.q * e)[0]
-                + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
+            let e = c.x - Vector4::new(target.position[0], target.position[1], target.velocity[0], target.velocity[1]);
+            c.cost += (e.transpose() * &design.q * e)[0] + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
             c.steps.push(StepRecord {
                 uav: c.x,
                 measurement,
@@ -313,7 +359,9 @@ pub fn run_scenario(
                     ideal_fov: fov_visible,
                     line_of_sight: los.visible,
                     los_fraction: los.visible_fraction,
+                    rendered,
                 }),
+                detection,
                 commanded,
                 applied: st.applied_accel,
                 accel_saturated: st.accel_saturated,
@@ -323,28 +371,51 @@ pub fn run_scenario(
             });
             c.x = st.state;
         }
-        if let Some(sink) = &mut sink {
-            // Each UAV's first tracker copy is the one filmed: its state and input of this step.
-            let poses: Vec<_> = (0..s.uavs.len())
-                .map(|j| {
-                    let c = &copies[j * s.trackers.len()];
-                    let r = c.steps[k];
-                    (r.uav, r.applied, c.gimbal.angles)
-                })
-                .collect();
-            sink.render_period(&mut world, k as f64 * s.ts_s, s, &poses, &intrinsics)?;
+
+        if let (Some(opts), Some(writer)) = (&frames, &writer) {
+            // Each UAV's first copy is the one filmed: its state and input of this step, its
+            // gimbal held through the period.
+            let period = 1.0 / opts.rate_hz.unwrap_or(1.0 / s.ts_s);
+            let t0 = k as f64 * s.ts_s;
+            loop {
+                let tf = next_frame as f64 * period;
+                if tf >= t0 + s.ts_s - 1e-9 || tf >= s.duration_s - 1e-9 {
+                    break;
+                }
+                world.advance_to(tf);
+                let tau = (tf - t0).max(0.0);
+                let cams: Vec<_> = (0..s.uavs.len())
+                    .map(|j| {
+                        let c = &copies[j * s.trackers.len()];
+                        let r = &c.steps[k];
+                        let p = Vector2::new(r.uav[0], r.uav[1])
+                            + Vector2::new(r.uav[2], r.uav[3]) * tau
+                            + r.applied * (tau * tau / 2.0);
+                        let pos = Vector3::new(p[0], p[1], s.uavs[j].altitude_m);
+                        ((intrinsics[j].width_px, intrinsics[j].height_px), camera_view(&pos, &c.gimbal.angles, &intrinsics[j]))
+                    })
+                    .collect();
+                let images = renderers.render(&cams, &vehicle_boxes(&world))?;
+                images_rendered += images.len();
+                for (j, frame) in images.into_iter().enumerate() {
+                    let dir = opts.dir.join(format!("uav{j}"));
+                    if opts.kinds == FrameKinds::Ids {
+                        writer
+                            .ids(dir.join("ids").join(format!("{next_frame:06}.png")), &frame)
+                            .map_err(|e| invalid("frames", e))?;
+                    }
+                    writer
+                        .colour(dir.join(format!("{next_frame:06}.png")), frame)
+                        .map_err(|e| invalid("frames", e))?;
+                }
+                next_frame += 1;
+            }
         }
         progress(k + 1, steps);
     }
-    let (adapter, frames_written) = match sink {
-        Some(sink) => {
-            let adapter = sink.adapter();
-            let rendered = sink.rendered;
-            let written = sink.writer.finish().map_err(|e| invalid("frames", e))?;
-            debug_assert!(written >= rendered);
-            (adapter, written)
-        }
-        None => (None, 0),
+    let frames_written = match writer {
+        Some(w) => w.finish().map_err(|e| invalid("frames", e))?,
+        None => 0,
     };
     let footprints = world.buildings().iter().map(|b| b.corners()).collect();
     let trackers = copies
@@ -353,6 +424,7 @@ pub fn run_scenario(
             name: c.tracker.as_tracker().name().to_string(),
             uav: c.uav,
             target: s.uavs[c.uav].target,
+            gating: Some(c.gating.name()),
             data_guided: c.tracker.report(),
             steps: c.steps,
             cost: c.cost,
@@ -362,8 +434,10 @@ pub fn run_scenario(
         loaded: loaded.clone(),
         record: RunRecord { truth, trackers },
         footprints,
-        adapter,
+        adapter: renderers.adapter(),
         frames_written,
+        contact_sheet: sheet,
+        images_rendered,
     })
 }
 
@@ -384,12 +458,14 @@ pub struct ScenarioSummary {
     pub buildings: usize,
     /// Number of control steps.
     pub steps: usize,
-    /// The adapter that rendered frames (absent when nothing was rendered).
+    /// The adapter that rendered (absent when nothing was rendered).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub renderer: Option<RendererSummary>,
+    /// Camera images rendered (measurements and saved frames).
+    pub images_rendered: usize,
     /// Image files written under `frames/`.
     pub frames_written: usize,
-    /// One entry per (UAV, tracker) copy, with its visibility shares.
+    /// One entry per (measurement model, UAV, tracker) copy, with its visibility shares.
     pub trackers: Vec<TrackerSummary>,
 }
 
@@ -423,27 +499,27 @@ impl ScenarioRun {
                 device_type: a.device_type.clone(),
                 driver: a.driver.clone(),
             }),
+            images_rendered: self.images_rendered,
             frames_written: self.frames_written,
             trackers: self.record.summaries(),
         }
     }
 
-    /// Writes steps.csv, summary.json and the plots into `dir`.
+    /// Writes steps.csv, summary.json, the plots and (for rendered runs) the contact sheet.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, RunError> {
         let summary = serde_json::to_value(self.summary()).map_err(|e| WriteError::Io {
             path: dir.join("summary.json"),
             source: e.into(),
         })?;
         let s = &self.loaded.scenario;
-        let gating = match s.measurement {
-            MeasurementModel::IdealFov => "ideal-FOV",
-            MeasurementModel::LineOfSight => "line-of-sight",
-            MeasurementModel::Always => "no",
-        };
-        let title = format!(
-            "{} scene, {gating} gating, seed {}",
-            self.loaded.scene.name, s.seed
-        );
-        Ok(self.record.write(dir, &summary, &title, &self.footprints)?)
+        let gating: Vec<&str> = s.measurement.iter().map(|m| m.name()).collect();
+        let title = format!("{} scene, {} measurements, seed {}", self.loaded.scene.name, gating.join(" / "), s.seed);
+        let mut files = self.record.write(dir, &summary, &title, &self.footprints)?;
+        if let Some(sheet) = &self.contact_sheet {
+            let path = dir.join("contact_sheet.png");
+            sheet.write(&path).map_err(|reason| WriteError::Plot { path: path.clone(), reason })?;
+            files.push(path);
+        }
+        Ok(files)
     }
 }

@@ -14,6 +14,16 @@ pub enum AdapterChoice {
     Name(String),
 }
 
+impl AdapterChoice {
+    /// The choice in `SKYTRACK_ADAPTER`, or `Auto`.
+    pub fn from_env() -> Self {
+        std::env::var("SKYTRACK_ADAPTER")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_default()
+    }
+}
+
 impl std::str::FromStr for AdapterChoice {
     type Err = String;
     /// `auto`, `vulkan`, `gl`, or part of an adapter's name (e.g. `llvmpipe`).
