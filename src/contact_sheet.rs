@@ -26,7 +26,13 @@ impl ContactSheet {
     pub fn new(steps: usize) -> Self {
         let n = COLUMNS * ROWS;
         let mut wanted: Vec<usize> = (0..n)
-            .map(|i| if n > 1 { i * steps.saturating_sub(1) / (n - 1) } else { 0 })
+            .map(|i| {
+                if n > 1 {
+                    i * steps.saturating_sub(1) / (n - 1)
+                } else {
+                    0
+                }
+            })
             .collect();
         wanted.dedup();
         Self {
@@ -46,9 +52,13 @@ impl ContactSheet {
         let mut tile = vec![0u8; TILE_W * tile_h * 3];
         for y in 0..tile_h {
             for x in 0..TILE_W {
-                let (sx, sy) = (((x as f64 + 0.5) * scale) as usize, ((y as f64 + 0.5) * scale) as usize);
+                let (sx, sy) = (
+                    ((x as f64 + 0.5) * scale) as usize,
+                    ((y as f64 + 0.5) * scale) as usize,
+                );
                 let i = (sy.min(h - 1) * w + sx.min(w - 1)) * 4;
-                tile[(y * TILE_W + x) * 3..(y * TILE_W + x) * 3 + 3].copy_from_slice(&frame.colour[i..i + 3]);
+                tile[(y * TILE_W + x) * 3..(y * TILE_W + x) * 3 + 3]
+                    .copy_from_slice(&frame.colour[i..i + 3]);
             }
         }
         let mut put = |x: i64, y: i64, c: [u8; 3]| {
@@ -107,10 +117,16 @@ impl ContactSheet {
     /// Writes the sheet as a PNG (tiles left to right, top to bottom, in step order).
     pub fn write(&self, path: &Path) -> Result<(), String> {
         let tile_h = self.tiles.iter().map(|t| t.2).max().unwrap_or(1);
-        let (sheet_w, sheet_h) = (COLUMNS * TILE_W + (COLUMNS + 1) * BORDER, ROWS * tile_h + (ROWS + 1) * BORDER);
+        let (sheet_w, sheet_h) = (
+            COLUMNS * TILE_W + (COLUMNS + 1) * BORDER,
+            ROWS * tile_h + (ROWS + 1) * BORDER,
+        );
         let mut img = vec![255u8; sheet_w * sheet_h * 3];
         for (n, (_, tile, th)) in self.tiles.iter().enumerate().take(COLUMNS * ROWS) {
-            let (ox, oy) = (BORDER + (n % COLUMNS) * (TILE_W + BORDER), BORDER + (n / COLUMNS) * (tile_h + BORDER));
+            let (ox, oy) = (
+                BORDER + (n % COLUMNS) * (TILE_W + BORDER),
+                BORDER + (n / COLUMNS) * (tile_h + BORDER),
+            );
             for y in 0..*th {
                 let src = &tile[y * TILE_W * 3..(y + 1) * TILE_W * 3];
                 let dst = ((oy + y) * sheet_w + ox) * 3;
@@ -121,7 +137,12 @@ impl ContactSheet {
         use image::codecs::png::{CompressionType, FilterType, PngEncoder};
         let mut png = Vec::new();
         PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
-            .write_image(&img, sheet_w as u32, sheet_h as u32, image::ExtendedColorType::Rgb8)
+            .write_image(
+                &img,
+                sheet_w as u32,
+                sheet_h as u32,
+                image::ExtendedColorType::Rgb8,
+            )
             .map_err(|e| e.to_string())?;
         write_atomic(path, &png).map_err(|e| e.to_string())
     }

@@ -223,7 +223,13 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Run(args)) => run(*args),
         Some(Command::Fit(args)) => fit(args),
-        None => run_scenario_file(None, None, Path::new("out"), None, AdapterChoice::from_env()),
+        None => run_scenario_file(
+            None,
+            None,
+            Path::new("out"),
+            None,
+            AdapterChoice::from_env(),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

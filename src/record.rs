@@ -151,6 +151,9 @@ pub struct Visibility {
     pub rendered: Option<bool>,
 }
 
+/// A visibility model's verdict read off a step's [`Visibility`].
+type VisibilityTest = fn(&Visibility) -> bool;
+
 /// What the vision found in a rendered frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DetectionRecord {
@@ -346,8 +349,10 @@ impl RunRecord {
                     vis.iter().filter(|v| f(v)).count() as f64 / vis.len().max(1) as f64
                 };
                 let rendered = vis.iter().all(|v| v.rendered.is_some());
-                let mut models: Vec<(&'static str, fn(&Visibility) -> bool)> =
-                    vec![("ideal_fov", |v| v.ideal_fov), ("line_of_sight", |v| v.line_of_sight)];
+                let mut models: Vec<(&'static str, VisibilityTest)> = vec![
+                    ("ideal_fov", |v| v.ideal_fov),
+                    ("line_of_sight", |v| v.line_of_sight),
+                ];
                 if rendered {
                     models.push(("rendered", |v| v.rendered == Some(true)));
                 }
@@ -457,7 +462,14 @@ impl RunRecord {
         let summaries = self.summaries();
         let mut out = format!(
             "{:<4} {:<14} {:<9} {:>10} {:>10} {:>10} {:>9} {:>9}\n",
-            "uav", "measurement", "tracker", "mean d [m]", "rms d [m]", "max d [m]", "η vs lqr", "measured"
+            "uav",
+            "measurement",
+            "tracker",
+            "mean d [m]",
+            "rms d [m]",
+            "max d [m]",
+            "η vs lqr",
+            "measured"
         );
         for t in &summaries {
             let _ = writeln!(
@@ -511,7 +523,10 @@ impl RunRecord {
                     if self.trackers.iter().any(|o| o.uav != 0) {
                         l = format!("uav{} · {l}", t.uav);
                     }
-                    if let Some(g) = t.gating.filter(|_| self.trackers.iter().any(|o| o.gating != t.gating)) {
+                    if let Some(g) = t
+                        .gating
+                        .filter(|_| self.trackers.iter().any(|o| o.gating != t.gating))
+                    {
                         l = format!("{l} · {g}");
                     }
                     l

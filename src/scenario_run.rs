@@ -24,7 +24,9 @@ use skytrack_vision::geolocate::{SensorNoise, geolocate_with_covariance};
 
 use crate::analytic::{RunError, invalid};
 use crate::contact_sheet::ContactSheet;
-use crate::frames::{FrameKinds, FrameWriter, TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
+use crate::frames::{
+    FrameKinds, FrameWriter, TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes,
+};
 use crate::record::{
     AnyTracker, DetectionRecord, RunRecord, StepRecord, TrackerRun, TrackerSummary, Visibility,
     WriteError, lqr_design,
@@ -52,11 +54,16 @@ struct Renderers {
 impl Renderers {
     fn get(&mut self, size: (u32, u32)) -> Result<&mut Renderer, RunError> {
         if !self.by_size.iter().any(|(s, _)| *s == size) {
-            let mut r = Renderer::new(&self.choice, size.0, size.1).map_err(|e| invalid("adapter", e.to_string()))?;
+            let mut r = Renderer::new(&self.choice, size.0, size.1)
+                .map_err(|e| invalid("adapter", e.to_string()))?;
             r.set_static(&self.statics);
             self.by_size.push((size, r));
         }
-        let i = self.by_size.iter().position(|(s, _)| *s == size).unwrap_or(0);
+        let i = self
+            .by_size
+            .iter()
+            .position(|(s, _)| *s == size)
+            .unwrap_or(0);
         Ok(&mut self.by_size[i].1)
     }
 
@@ -73,7 +80,9 @@ impl Renderers {
         sizes.dedup();
         let mut frames = Vec::new();
         for size in sizes {
-            let idx: Vec<usize> = (0..cameras.len()).filter(|&i| cameras[i].0 == size).collect();
+            let idx: Vec<usize> = (0..cameras.len())
+                .filter(|&i| cameras[i].0 == size)
+                .collect();
             let views: Vec<CameraView> = idx.iter().map(|&i| cameras[i].1).collect();
             self.get(size)?
                 .render(&views, dynamic, &mut frames)
@@ -135,14 +144,17 @@ pub fn run_scenario(
 ) -> Result<ScenarioRun, RunError> {
     let s = &loaded.scenario;
     let motions = loaded.target_motions();
-    let mut world =
-        World::new(&loaded.scene, &motions, s.physics_dt_s).map_err(|e| invalid("scenario", e.to_string()))?;
+    let mut world = World::new(&loaded.scene, &motions, s.physics_dt_s)
+        .map_err(|e| invalid("scenario", e.to_string()))?;
     let steps = (s.duration_s / s.ts_s + 1e-9).round() as usize;
     let t = &s.tracking;
     if let Some(r) = frames.as_ref().and_then(|f| f.rate_hz)
         && !(r.is_finite() && r > 0.0)
     {
-        return Err(invalid("frame-rate", format!("expected frames per second > 0, got {r}")));
+        return Err(invalid(
+            "frame-rate",
+            format!("expected frames per second > 0, got {r}"),
+        ));
     }
 
     let mut models = Vec::new();
@@ -181,7 +193,13 @@ pub fn run_scenario(
     let intrinsics: Vec<Intrinsics> = s
         .uavs
         .iter()
-        .map(|u| Intrinsics::from_vertical_fov(u.camera.width_px, u.camera.height_px, u.camera.vertical_fov_deg.to_radians()))
+        .map(|u| {
+            Intrinsics::from_vertical_fov(
+                u.camera.width_px,
+                u.camera.height_px,
+                u.camera.vertical_fov_deg.to_radians(),
+            )
+        })
         .collect();
     // One noise stream per UAV, drawn every step whether or not the target is seen.
     let mut rngs: Vec<StdRng> = (0..s.uavs.len())
@@ -198,12 +216,18 @@ pub fn run_scenario(
     let mut renderers = Renderers {
         choice: adapter.clone(),
         by_size: Vec::new(),
-        statics: if rendering { static_boxes(&loaded.scene, &world) } else { Vec::new() },
+        statics: if rendering {
+            static_boxes(&loaded.scene, &world)
+        } else {
+            Vec::new()
+        },
     };
     let writer = frames.as_ref().map(|_| FrameWriter::new());
     let mut next_frame = 0usize;
     let mut images_rendered = 0usize;
-    let first_rendered = copies.iter().position(|c| c.gating == MeasurementModel::Rendered);
+    let first_rendered = copies
+        .iter()
+        .position(|c| c.gating == MeasurementModel::Rendered);
     let mut sheet = first_rendered.map(|_| ContactSheet::new(steps));
 
     let mut truth = vec![Vec::with_capacity(steps); motions.len()];
@@ -234,9 +258,9 @@ pub fn run_scenario(
         for c in &mut copies {
             let u = &s.uavs[c.uav];
             let target = &truth[u.target][k];
-            let centre = world
-                .target_centre(u.target)
-                .unwrap_or_else(|| Vector3::new(target.position[0], target.position[1], centre_height));
+            let centre = world.target_centre(u.target).unwrap_or_else(|| {
+                Vector3::new(target.position[0], target.position[1], centre_height)
+            });
             let a = Vector3::new(c.x[0], c.x[1], u.altitude_m);
             // Point at the tracker's estimate (the truth only with perfect pointing); before
             // there is one, at the scenario's hand-off cue, or straight down.
@@ -249,7 +273,8 @@ pub fn run_scenario(
                     .or(u.initial_aim_m.map(|p| Vector2::new(p[0], p[1])))
                     .map(|e| Vector3::new(e[0], e[1], centre_height))
             };
-            c.gimbal.point_at(&a, &aim.unwrap_or(Vector3::new(a[0], a[1], 0.0)), s.ts_s);
+            c.gimbal
+                .point_at(&a, &aim.unwrap_or(Vector3::new(a[0], a[1], 0.0)), s.ts_s);
             let camera = Camera {
                 position: a,
                 attitude: c.gimbal.angles,
@@ -262,8 +287,9 @@ pub fn run_scenario(
         }
 
         // Rendered copies: one frame each, all in as few submissions as there are camera sizes.
-        let rendered_idx: Vec<usize> =
-            (0..copies.len()).filter(|&i| copies[i].gating == MeasurementModel::Rendered).collect();
+        let rendered_idx: Vec<usize> = (0..copies.len())
+            .filter(|&i| copies[i].gating == MeasurementModel::Rendered)
+            .collect();
         let rendered_frames = if rendered_idx.is_empty() {
             Vec::new()
         } else {
@@ -272,7 +298,10 @@ pub fn run_scenario(
                 .map(|&i| {
                     let c = &copies[i];
                     let size = (intrinsics[c.uav].width_px, intrinsics[c.uav].height_px);
-                    (size, camera_view(&views[i].0, &c.gimbal.angles, &intrinsics[c.uav]))
+                    (
+                        size,
+                        camera_view(&views[i].0, &c.gimbal.angles, &intrinsics[c.uav]),
+                    )
                 })
                 .collect();
             renderers.render(&cams, &vehicle_boxes(&world))?
@@ -287,8 +316,12 @@ pub fn run_scenario(
             let mut detection = None;
             let mut rendered = None;
             let measurement = match c.gating {
-                MeasurementModel::IdealFov => fov_visible.then(|| target.position + noise.geolocation),
-                MeasurementModel::LineOfSight => los.visible.then(|| target.position + noise.geolocation),
+                MeasurementModel::IdealFov => {
+                    fov_visible.then(|| target.position + noise.geolocation)
+                }
+                MeasurementModel::LineOfSight => {
+                    los.visible.then(|| target.position + noise.geolocation)
+                }
                 MeasurementModel::Always => Some(target.position + noise.geolocation),
                 MeasurementModel::Rendered => {
                     let frame = rendered_idx
@@ -297,9 +330,12 @@ pub fn run_scenario(
                         .map(|p| &rendered_frames[p])
                         .ok_or_else(|| invalid("scenario", "a rendered copy has no frame"))?;
                     let found: Option<Detection> = match u.detector {
-                        DetectorKind::Ids => {
-                            detect_id(&frame.ids, frame.width, TARGET_ID_BASE + u.target as u32, u.min_target_pixels)
-                        }
+                        DetectorKind::Ids => detect_id(
+                            &frame.ids,
+                            frame.width,
+                            TARGET_ID_BASE + u.target as u32,
+                            u.min_target_pixels,
+                        ),
                         DetectorKind::Colour => detect_colour(
                             &frame.colour,
                             frame.width,
@@ -317,11 +353,21 @@ pub fn run_scenario(
                         // The vision reports a noisy centroid and noisy gimbal angles.
                         let px = d.centroid + noise.pixel * sensor.pixel_std_px;
                         let att = GimbalAngles {
-                            yaw_rad: c.gimbal.angles.yaw_rad + noise.attitude[0] * sensor.attitude_std_rad,
-                            pitch_rad: c.gimbal.angles.pitch_rad + noise.attitude[1] * sensor.attitude_std_rad,
-                            roll_rad: c.gimbal.angles.roll_rad + noise.attitude[2] * sensor.attitude_std_rad,
+                            yaw_rad: c.gimbal.angles.yaw_rad
+                                + noise.attitude[0] * sensor.attitude_std_rad,
+                            pitch_rad: c.gimbal.angles.pitch_rad
+                                + noise.attitude[1] * sensor.attitude_std_rad,
+                            roll_rad: c.gimbal.angles.roll_rad
+                                + noise.attitude[2] * sensor.attitude_std_rad,
                         };
-                        let g = geolocate_with_covariance(&a, &att, &intrinsics[c.uav], &Point2::from(px.coords), u.target_height_m, &sensor);
+                        let g = geolocate_with_covariance(
+                            &a,
+                            &att,
+                            &intrinsics[c.uav],
+                            &Point2::from(px.coords),
+                            u.target_height_m,
+                            &sensor,
+                        );
                         detection = Some(DetectionRecord {
                             pixels: d.pixel_count,
                             centroid: d.centroid.coords,
@@ -350,8 +396,15 @@ pub fn run_scenario(
             let commanded = tracker.step(&c.x, measurement);
             let st = models[c.uav].step(&c.x, &commanded);
             let design = &designs[c.uav];
-            let e = c.x - Vector4::new(target.position[0], target.position[1], target.velocity[0], target.velocity[1]);
-            c.cost += (e.transpose() * &design.q * e)[0] + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
+            let e = c.x
+                - Vector4::new(
+                    target.position[0],
+                    target.position[1],
+                    target.velocity[0],
+                    target.velocity[1],
+                );
+            c.cost += (e.transpose() * &design.q * e)[0]
+                + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
             c.steps.push(StepRecord {
                 uav: c.x,
                 measurement,
@@ -392,7 +445,10 @@ pub fn run_scenario(
                             + Vector2::new(r.uav[2], r.uav[3]) * tau
                             + r.applied * (tau * tau / 2.0);
                         let pos = Vector3::new(p[0], p[1], s.uavs[j].altitude_m);
-                        ((intrinsics[j].width_px, intrinsics[j].height_px), camera_view(&pos, &c.gimbal.angles, &intrinsics[j]))
+                        (
+                            (intrinsics[j].width_px, intrinsics[j].height_px),
+                            camera_view(&pos, &c.gimbal.angles, &intrinsics[j]),
+                        )
                     })
                     .collect();
                 let images = renderers.render(&cams, &vehicle_boxes(&world))?;
@@ -513,11 +569,19 @@ impl ScenarioRun {
         })?;
         let s = &self.loaded.scenario;
         let gating: Vec<&str> = s.measurement.iter().map(|m| m.name()).collect();
-        let title = format!("{} scene, {} measurements, seed {}", self.loaded.scene.name, gating.join(" / "), s.seed);
+        let title = format!(
+            "{} scene, {} measurements, seed {}",
+            self.loaded.scene.name,
+            gating.join(" / "),
+            s.seed
+        );
         let mut files = self.record.write(dir, &summary, &title, &self.footprints)?;
         if let Some(sheet) = &self.contact_sheet {
             let path = dir.join("contact_sheet.png");
-            sheet.write(&path).map_err(|reason| WriteError::Plot { path: path.clone(), reason })?;
+            sheet.write(&path).map_err(|reason| WriteError::Plot {
+                path: path.clone(),
+                reason,
+            })?;
             files.push(path);
         }
         Ok(files)
