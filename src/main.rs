@@ -350,6 +350,7 @@ fn run_scenario_file(
         rate_hz,
     });
     let mut last_tenth = 0;
+    let started = std::time::Instant::now();
     let result = scenario_run::run_scenario(&loaded, &adapter, frames, |k: usize, n: usize| {
         let tenth = k * 10 / n.max(1);
         if tenth > last_tenth {
@@ -357,10 +358,16 @@ fn run_scenario_file(
             eprintln!("  step {k}/{n}");
         }
     })?;
+    let seconds = started.elapsed().as_secs_f64();
     if let Some(a) = &result.adapter {
         eprintln!(
-            "rendered {} image(s) on {} ({}); {} frame file(s) written",
-            result.images_rendered, a.name, a.backend, result.frames_written
+            "rendered {} image(s) on {} ({}) in a {:.2} s run ({:.0} images/s end to end); {} frame file(s) written",
+            result.images_rendered,
+            a.name,
+            a.backend,
+            seconds,
+            result.images_rendered as f64 / seconds.max(1e-9),
+            result.frames_written
         );
     }
     let files = result.write(&dir)?;

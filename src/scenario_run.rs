@@ -44,58 +44,62 @@ pub struct FrameOptions {
     pub rate_hz: Option<f64>,
 }
 
-/// One renderer per distinct camera size, made on first use.
+/// One renderer per distinct camera size, made on first use, each with its reused frames.
 struct Renderers {
     choice: AdapterChoice,
-    by_size: Vec<((u32, u32), Renderer)>,
+    by_size: Vec<((u32, u32), Renderer, Vec<Frame>)>,
     statics: Vec<skytrack_render::BoxInstance>,
 }
 
+/// Where a camera's image is after [`Renderers::render`]: (size group, position in it).
+type FrameSlot = (usize, usize);
+
 impl Renderers {
-    fn get(&mut self, size: (u32, u32)) -> Result<&mut Renderer, RunError> {
-        if !self.by_size.iter().any(|(s, _)| *s == size) {
-            let mut r = Renderer::new(&self.choice, size.0, size.1)
-                .map_err(|e| invalid("adapter", e.to_string()))?;
-            r.set_static(&self.statics);
-            self.by_size.push((size, r));
+    fn group(&mut self, size: (u32, u32)) -> Result<usize, RunError> {
+        if let Some(g) = self.by_size.iter().position(|(s, _, _)| *s == size) {
+            return Ok(g);
         }
-        let i = self
-            .by_size
-            .iter()
-            .position(|(s, _)| *s == size)
-            .unwrap_or(0);
-        Ok(&mut self.by_size[i].1)
+        let mut r = Renderer::new(&self.choice, size.0, size.1)
+            .map_err(|e| invalid("adapter", e.to_string()))?;
+        r.set_static(&self.statics);
+        self.by_size.push((size, r, Vec::new()));
+        Ok(self.by_size.len() - 1)
     }
 
-    /// Renders each camera (grouped by size into one submission each); frames come back in the
-    /// order of `cameras`.
+    /// Renders every camera, one submission per camera size, into the reused frames; returns
+    /// where each camera's image is, in the order of `cameras`.
     fn render(
         &mut self,
         cameras: &[((u32, u32), CameraView)],
         dynamic: &[skytrack_render::BoxInstance],
-    ) -> Result<Vec<Frame>, RunError> {
-        let mut out: Vec<Option<Frame>> = vec![None; cameras.len()];
+    ) -> Result<Vec<FrameSlot>, RunError> {
+        let mut slots = vec![(0, 0); cameras.len()];
         let mut sizes: Vec<(u32, u32)> = cameras.iter().map(|(s, _)| *s).collect();
         sizes.sort_unstable();
         sizes.dedup();
-        let mut frames = Vec::new();
         for size in sizes {
+            let g = self.group(size)?;
             let idx: Vec<usize> = (0..cameras.len())
                 .filter(|&i| cameras[i].0 == size)
                 .collect();
             let views: Vec<CameraView> = idx.iter().map(|&i| cameras[i].1).collect();
-            self.get(size)?
-                .render(&views, dynamic, &mut frames)
+            let (_, renderer, frames) = &mut self.by_size[g];
+            renderer
+                .render(&views, dynamic, frames)
                 .map_err(|e| invalid("adapter", e.to_string()))?;
-            for (&i, f) in idx.iter().zip(frames.drain(..)) {
-                out[i] = Some(f);
+            for (p, &i) in idx.iter().enumerate() {
+                slots[i] = (g, p);
             }
         }
-        Ok(out.into_iter().map(Option::unwrap_or_default).collect())
+        Ok(slots)
+    }
+
+    fn frame(&self, (g, p): FrameSlot) -> &Frame {
+        &self.by_size[g].2[p]
     }
 
     fn adapter(&self) -> Option<AdapterReport> {
-        self.by_size.first().map(|(_, r)| r.adapter().clone())
+        self.by_size.first().map(|(_, r, _)| r.adapter().clone())
     }
 }
 
@@ -290,7 +294,7 @@ pub fn run_scenario(
         let rendered_idx: Vec<usize> = (0..copies.len())
             .filter(|&i| copies[i].gating == MeasurementModel::Rendered)
             .collect();
-        let rendered_frames = if rendered_idx.is_empty() {
+        let rendered_slots = if rendered_idx.is_empty() {
             Vec::new()
         } else {
             let cams: Vec<_> = rendered_idx
@@ -306,7 +310,7 @@ pub fn run_scenario(
                 .collect();
             renderers.render(&cams, &vehicle_boxes(&world))?
         };
-        images_rendered += rendered_frames.len();
+        images_rendered += rendered_slots.len();
 
         for (i, c) in copies.iter_mut().enumerate() {
             let u = &s.uavs[c.uav];
@@ -327,7 +331,7 @@ pub fn run_scenario(
                     let frame = rendered_idx
                         .iter()
                         .position(|&r| r == i)
-                        .map(|p| &rendered_frames[p])
+                        .map(|p| renderers.frame(rendered_slots[p]))
                         .ok_or_else(|| invalid("scenario", "a rendered copy has no frame"))?;
                     let found: Option<Detection> = match u.detector {
                         DetectorKind::Ids => detect_id(
@@ -451,9 +455,10 @@ pub fn run_scenario(
                         )
                     })
                     .collect();
-                let images = renderers.render(&cams, &vehicle_boxes(&world))?;
-                images_rendered += images.len();
-                for (j, frame) in images.into_iter().enumerate() {
+                let slots = renderers.render(&cams, &vehicle_boxes(&world))?;
+                images_rendered += slots.len();
+                for (j, slot) in slots.into_iter().enumerate() {
+                    let frame = renderers.frame(slot).clone();
                     let dir = opts.dir.join(format!("uav{j}"));
                     if opts.kinds == FrameKinds::Ids {
                         writer
