@@ -20,7 +20,7 @@ use skytrack_sim::motion::{MotionClass, TargetMotion};
 pub use crate::record::TrackerKind;
 use crate::record::{
     AnyTracker, RunRecord, StepRecord, TrackerParams, TrackerRun, TrackerSummary, WriteError,
-    lqr_design,
+    lqr_design, stage_cost,
 };
 
 /// The motion classes the analytic loop offers, with the default parameters of each.
@@ -369,9 +369,7 @@ pub fn run_analytic(config: &AnalyticConfig) -> Result<AnalyticRun, RunError> {
             let t = tracker.as_tracker();
             let commanded = t.step(&x, *m);
             let st = model.step(&x, &commanded);
-            let e = x - Vector4::new(s.position[0], s.position[1], s.velocity[0], s.velocity[1]);
-            cost += (e.transpose() * &design.q * e)[0]
-                + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
+            cost += stage_cost(&design, &x, s, &st.applied_accel);
             records.push(StepRecord {
                 uav: x,
                 measurement: *m,
@@ -437,16 +435,12 @@ impl AnalyticRun {
 
     /// Writes steps.csv, summary.json, trajectories.png and error.png into `dir`.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, RunError> {
-        let summary = serde_json::to_value(self.summary()).map_err(|e| WriteError::Io {
-            path: dir.join("summary.json"),
-            source: e.into(),
-        })?;
         let title = format!(
             "{} target, σ² = {} m², seed {}",
             self.config.class.name(),
             self.config.noise_var_m2,
             self.config.seed
         );
-        Ok(self.record.write(dir, &summary, &title, &[])?)
+        Ok(self.record.write(dir, &self.summary(), &title, &[])?)
     }
 }

@@ -10,6 +10,7 @@ use skytrack::analytic::{AnalyticConfig, TargetClass, TrackerKind, run_analytic}
 use skytrack::fit::{FitOptions, Track, fit_track};
 use skytrack::frames::FrameKinds;
 use skytrack::output::create_run_dir;
+use skytrack::record::RunRecord;
 use skytrack::scenario_run::FrameOptions;
 use skytrack::{scenario, scenario_run};
 use skytrack_render::AdapterChoice;
@@ -289,26 +290,11 @@ fn run(args: RunArgs) -> Result<()> {
         ..d
     };
     let result = run_analytic(&config)?;
-    let stem = format!(
-        "analytic-{}-seed{}",
-        serde_json::to_value(config.class)?
-            .as_str()
-            .unwrap_or("run"),
-        config.seed
-    );
+    let stem = format!("analytic-{}-seed{}", config.class.name(), config.seed);
     let dir = create_run_dir(&args.out, &stem)
         .with_context(|| format!("creating a run folder under {}", args.out.display()))?;
     let files = result.write(&dir)?;
-    println!("{}", result.record.table());
-    println!("outputs in {}:", dir.display());
-    for f in files {
-        println!(
-            "  {}",
-            f.file_name()
-                .map(|n| n.to_string_lossy())
-                .unwrap_or_default()
-        );
-    }
+    print_outputs(&result.record, &dir, &files);
     Ok(())
 }
 
@@ -371,7 +357,13 @@ fn run_scenario_file(
         );
     }
     let files = result.write(&dir)?;
-    println!("{}", result.record.table());
+    print_outputs(&result.record, &dir, &files);
+    Ok(())
+}
+
+/// The results table and where the files went.
+fn print_outputs(record: &RunRecord, dir: &Path, files: &[PathBuf]) {
+    println!("{}", record.table());
     println!("outputs in {}:", dir.display());
     for f in files {
         println!(
@@ -381,7 +373,6 @@ fn run_scenario_file(
                 .unwrap_or_default()
         );
     }
-    Ok(())
 }
 
 fn fit(args: FitArgs) -> Result<()> {

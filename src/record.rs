@@ -138,6 +138,22 @@ pub fn lqr_design(
     )
 }
 
+/// One step's realised LQ cost eᵀQe + uᵀRu with e = x − [p_t; v_t] against the truth.
+pub fn stage_cost(
+    design: &LqrDesign,
+    x: &Vector4<f64>,
+    target: &TargetState,
+    applied: &Vector2<f64>,
+) -> f64 {
+    let e = x - Vector4::new(
+        target.position[0],
+        target.position[1],
+        target.velocity[0],
+        target.velocity[1],
+    );
+    (e.transpose() * &design.q * e)[0] + (applied.transpose() * &design.r * applied)[0]
+}
+
 /// Visibility of the target at one step, under each model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Visibility {
@@ -495,7 +511,7 @@ impl RunRecord {
     pub fn write(
         &self,
         dir: &Path,
-        summary: &serde_json::Value,
+        summary: &impl Serialize,
         title: &str,
         buildings: &[[Vector2<f64>; 4]],
     ) -> Result<Vec<PathBuf>, WriteError> {

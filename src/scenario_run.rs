@@ -29,7 +29,7 @@ use crate::frames::{
 };
 use crate::record::{
     AnyTracker, DetectionRecord, RunRecord, StepRecord, TrackerRun, TrackerSummary, Visibility,
-    WriteError, lqr_design,
+    WriteError, lqr_design, stage_cost,
 };
 use crate::scenario::{DetectorKind, LoadedScenario, MeasurementModel, Scenario};
 
@@ -399,16 +399,7 @@ pub fn run_scenario(
             let tracker = c.tracker.as_tracker();
             let commanded = tracker.step(&c.x, measurement);
             let st = models[c.uav].step(&c.x, &commanded);
-            let design = &designs[c.uav];
-            let e = c.x
-                - Vector4::new(
-                    target.position[0],
-                    target.position[1],
-                    target.velocity[0],
-                    target.velocity[1],
-                );
-            c.cost += (e.transpose() * &design.q * e)[0]
-                + (st.applied_accel.transpose() * &design.r * st.applied_accel)[0];
+            c.cost += stage_cost(&designs[c.uav], &c.x, target, &st.applied_accel);
             c.steps.push(StepRecord {
                 uav: c.x,
                 measurement,
@@ -568,10 +559,6 @@ impl ScenarioRun {
 
     /// Writes steps.csv, summary.json, the plots and (for rendered runs) the contact sheet.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, RunError> {
-        let summary = serde_json::to_value(self.summary()).map_err(|e| WriteError::Io {
-            path: dir.join("summary.json"),
-            source: e.into(),
-        })?;
         let s = &self.loaded.scenario;
         let gating: Vec<&str> = s.measurement.iter().map(|m| m.name()).collect();
         let title = format!(
@@ -580,7 +567,9 @@ impl ScenarioRun {
             gating.join(" / "),
             s.seed
         );
-        let mut files = self.record.write(dir, &summary, &title, &self.footprints)?;
+        let mut files = self
+            .record
+            .write(dir, &self.summary(), &title, &self.footprints)?;
         if let Some(sheet) = &self.contact_sheet {
             let path = dir.join("contact_sheet.png");
             sheet.write(&path).map_err(|reason| WriteError::Plot {

@@ -1,39 +1,26 @@
 //! End-to-end tests of `skytrack run --analytic`: the files it writes, their content, determinism,
 //! and the comparison the issue asks for (data-guided vs the LQR baseline).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use common::summary;
 use serde_json::Value;
 
+/// A base folder for a test's runs (created by the first run).
 fn out_base(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skytrack-run-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::temp_dir(&format!("analytic-{tag}"));
+    std::fs::remove_dir_all(&dir).unwrap();
     dir
 }
 
-/// Runs the analytic loop into a fresh base folder; returns the run folder it created.
+/// Runs the analytic loop into `base`; returns the run folder it created.
 fn run(base: &Path, args: &[&str]) -> PathBuf {
-    let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .args(["run", "--analytic", "--out", base.to_str().unwrap()])
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    let line = stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("outputs in "))
-        .expect("the run says where its files are");
-    PathBuf::from(line.trim_end_matches(':'))
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    let mut all = vec!["run", "--analytic", "--out", base.to_str().unwrap()];
+    all.extend_from_slice(args);
+    common::run(Path::new(common::ROOT), &all)
 }
 
 fn mean_error(s: &Value, tracker: &str) -> f64 {

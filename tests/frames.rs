@@ -1,8 +1,12 @@
 //! End-to-end tests of the image sequences and of the one projection the renderer and the
 //! camera model share.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::path::Path;
+use std::process::Output;
+
+use common::{ROOT, run_dir, temp_dir};
 
 use glam::{DMat4, DVec3, Vec3};
 use nalgebra::{Point2, Vector3};
@@ -11,36 +15,8 @@ use skytrack_render::projection::{camera_from_world, clip_from_camera, pixel_of}
 use skytrack_render::{AdapterChoice, BoxInstance, Renderer, Surface};
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skytrack-frames-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn skytrack(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn run_dir(out: &Output) -> PathBuf {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    PathBuf::from(
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs in "))
-            .expect("the run says where its files are")
-            .trim_end_matches(':'),
-    )
+    common::skytrack_in(Path::new(ROOT), args)
 }
 
 /// An oblique gimbal pose and its renderer matrix.
@@ -164,16 +140,19 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
             "trackers = [\"lqr\"]",
         );
     std::fs::write(&scenario, text).unwrap();
-    let dir = run_dir(&skytrack(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--frames",
-        "ids",
-        "--frame-rate",
-        "5",
-        "--out",
-        base.to_str().unwrap(),
-    ]));
+    let dir = run_dir(
+        Path::new(ROOT),
+        &skytrack(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--frames",
+            "ids",
+            "--frame-rate",
+            "5",
+            "--out",
+            base.to_str().unwrap(),
+        ]),
+    );
     let frames = dir.join("frames/uav0");
     // 4 s at 5 frames/s.
     let colour: Vec<_> = (0..20)
@@ -235,6 +214,5 @@ fn a_missing_adapter_is_a_clear_error_and_analytic_runs_still_work() {
     );
     let ok = skytrack(&["run", "--analytic", "--out", base.to_str().unwrap()]);
     assert!(ok.status.success());
-    let _ = Path::new(&base);
     std::fs::remove_dir_all(&base).unwrap();
 }

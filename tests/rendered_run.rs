@@ -2,44 +2,13 @@
 //! the open, agreement of rendered detection with the ray-traced line of sight in the city, the
 //! colour-only detector, and the main job's outputs.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
+use common::{ROOT, run, steps, summary, temp_dir};
 use serde_json::Value;
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skytrack-rendered-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(cwd: &Path, args: &[&str]) -> PathBuf {
-    let out: Output = Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .current_dir(cwd)
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    cwd.join(
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs in "))
-            .expect("the run says where its files are")
-            .trim_end_matches(':'),
-    )
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
 
 /// An open-terrain rendered run: a car driving east at 4 m/s, a UAV at 50 m starting just
 /// behind it (nearly overhead once tracking), a Kalman tracker.
@@ -69,18 +38,6 @@ initial_aim_m = [0.0, 0.0]
     let path = dir.join(format!("open-{pixel_std}-{detector}.toml"));
     std::fs::write(&path, text).unwrap();
     path
-}
-
-fn rows(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let csv = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    (
-        header,
-        lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect(),
-    )
 }
 
 #[test]
@@ -124,7 +81,7 @@ fn measurement_errors_are_consistent_with_their_covariance() {
             open_scenario(&base, 3.0, 0.3, "ids").to_str().unwrap(),
         ],
     );
-    let (h, rows) = rows(&dir);
+    let (h, rows) = steps(&dir);
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();
     let mut nees = Vec::new();
     for r in &rows {

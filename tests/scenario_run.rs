@@ -1,56 +1,20 @@
 //! End-to-end tests of `skytrack run SCENARIO`: the physics-backed loop with its visibility
 //! models, the embedded default, determinism, and located errors for bad scenario files.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-use serde_json::Value;
+use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skytrack-scn-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn skytrack(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .current_dir(cwd)
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn run_dir(out: &Output) -> PathBuf {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    PathBuf::from(
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs in "))
-            .expect("the run says where its files are")
-            .trim_end_matches(':'),
-    )
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
+use common::{ROOT, run_dir, skytrack_in as skytrack, summary, temp_dir};
 
 #[test]
 fn city_occlusion_shows_fov_and_line_of_sight_disagreeing() {
     let base = temp_dir("occlusion");
     let scenario = format!("{ROOT}/assets/scenarios/city-occlusion.toml");
-    let dir = run_dir(&skytrack(
+    let dir = run_dir(
         &base,
-        &["run", &scenario, "--out", base.to_str().unwrap()],
-    ));
+        &skytrack(&base, &["run", &scenario, "--out", base.to_str().unwrap()]),
+    );
     let s = summary(&dir);
     assert_eq!(s["mode"], "scenario");
     assert_eq!(s["scene"], "city");
@@ -100,15 +64,15 @@ fn city_occlusion_shows_fov_and_line_of_sight_disagreeing() {
 fn same_seed_gives_byte_identical_steps() {
     let base = temp_dir("determinism");
     let scenario = format!("{ROOT}/assets/scenarios/default.toml");
-    let a = run_dir(&skytrack(&base, &["run", &scenario, "--out", "a"]));
-    let b = run_dir(&skytrack(&base, &["run", &scenario, "--out", "b"]));
-    let read = |d: &Path| std::fs::read(base.join(d).join("steps.csv")).unwrap();
+    let a = run_dir(&base, &skytrack(&base, &["run", &scenario, "--out", "a"]));
+    let b = run_dir(&base, &skytrack(&base, &["run", &scenario, "--out", "b"]));
+    let read = |d: &Path| std::fs::read(d.join("steps.csv")).unwrap();
     assert_eq!(read(&a), read(&b));
     // A different seed changes the noise, hence the log.
-    let c = run_dir(&skytrack(
+    let c = run_dir(
         &base,
-        &["run", &scenario, "--out", "c", "--seed", "2"],
-    ));
+        &skytrack(&base, &["run", &scenario, "--out", "c", "--seed", "2"]),
+    );
     assert_ne!(read(&a), read(&c));
     std::fs::remove_dir_all(&base).unwrap();
 }
@@ -117,8 +81,7 @@ fn same_seed_gives_byte_identical_steps() {
 fn embedded_default_runs_from_any_folder() {
     let base = temp_dir("default");
     let out = skytrack(&base, &["run"]);
-    let dir = run_dir(&out);
-    let dir = base.join(dir);
+    let dir = run_dir(&base, &out);
     for f in ["steps.csv", "summary.json", "trajectories.png", "error.png"] {
         assert!(dir.join(f).is_file(), "{f}");
     }
