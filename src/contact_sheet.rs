@@ -104,16 +104,6 @@ impl ContactSheet {
         self.tiles.push((k, tile, tile_h));
     }
 
-    /// Tiles collected so far.
-    pub fn len(&self) -> usize {
-        self.tiles.len()
-    }
-
-    /// Whether no tile was collected.
-    pub fn is_empty(&self) -> bool {
-        self.tiles.is_empty()
-    }
-
     /// Writes the sheet as a PNG (tiles left to right, top to bottom, in step order).
     pub fn write(&self, path: &Path) -> Result<(), String> {
         let tile_h = self.tiles.iter().map(|t| t.2).max().unwrap_or(1);

@@ -492,11 +492,6 @@ impl OnlineDmd {
         })
     }
 
-    /// The options it was built with.
-    pub fn options(&self) -> &DmdOptions {
-        &self.options
-    }
-
     /// Pairs seen so far.
     pub fn pairs(&self) -> usize {
         self.sums.pairs
@@ -536,12 +531,6 @@ impl OnlineDmd {
             p_hat: p / self.options.rho,
         });
         Ok(())
-    }
-
-    /// Forgets the initialisation and all pairs.
-    pub fn reset(&mut self) {
-        self.sums = GramSums::new(self.options.observable.dim());
-        self.state = None;
     }
 
     /// The current operator with the options' correction and constraint applied.
