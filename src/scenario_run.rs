@@ -396,8 +396,14 @@ pub fn run_scenario(
                     measured
                 }
             };
+            // A rendered measurement carries its geolocation covariance, plus the optional
+            // geolocation-level noise added on top.
+            let covariance = detection
+                .and_then(|d| d.covariance)
+                .filter(|_| measurement.is_some())
+                .map(|cov| cov + nalgebra::Matrix2::identity() * u.noise_var_m2);
             let tracker = c.tracker.as_tracker();
-            let commanded = tracker.step(&c.x, measurement);
+            let commanded = tracker.step_with_covariance(&c.x, measurement, covariance);
             let st = models[c.uav].step(&c.x, &commanded);
             c.cost += stage_cost(&designs[c.uav], &c.x, target, &st.applied_accel);
             c.steps.push(StepRecord {

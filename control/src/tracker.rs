@@ -27,6 +27,17 @@ pub trait Tracker {
     /// measured planar position at t_k, `None` when there is none. Returns u_k (m/s²), before
     /// the model's saturation.
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64>;
+    /// [`Tracker::step`] with the measurement's own covariance (m²), when the sensor reports one
+    /// (rendered geolocation does). Trackers that cannot use it ignore it.
+    fn step_with_covariance(
+        &mut self,
+        uav: &Vector4<f64>,
+        measurement: Option<Vector2<f64>>,
+        covariance: Option<Matrix2<f64>>,
+    ) -> Vector2<f64> {
+        let _ = covariance;
+        self.step(uav, measurement)
+    }
     /// Where the tracker believes the target is at the last step's time, if it has any idea.
     fn target_estimate(&self) -> Option<Vector2<f64>>;
 }
@@ -187,31 +198,43 @@ impl Tracker for KalmanTracker {
     }
 
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64> {
+        self.step_with_covariance(uav, measurement, None)
+    }
+
+    /// Uses the measurement's covariance as R when given (floored at 10⁻⁴ m² per axis to stay
+    /// invertible), else the configured variance.
+    fn step_with_covariance(
+        &mut self,
+        uav: &Vector4<f64>,
+        measurement: Option<Vector2<f64>>,
+        covariance: Option<Matrix2<f64>>,
+    ) -> Vector2<f64> {
         // Predict one period (every step after the first measurement).
         if let Some((x, p)) = &mut self.estimate {
             *x = self.transition * *x;
             *p = self.transition * *p * self.transition.transpose() + self.process_cov;
         }
         if let Some(y) = measurement {
-            let r = self.config.measurement_var;
+            let r = match covariance {
+                Some(c) if c.iter().all(|v| v.is_finite()) => c + Matrix2::identity() * 1e-4,
+                _ => Matrix2::identity() * self.config.measurement_var,
+            };
             match &mut self.estimate {
                 None => {
                     let s2 = self.config.initial_speed_std.powi(2);
-                    self.estimate = Some((
-                        Vector4::new(y[0], y[1], 0.0, 0.0),
-                        Matrix4::from_diagonal(&Vector4::new(r, r, s2, s2)),
-                    ));
+                    let mut p0 = Matrix4::from_diagonal(&Vector4::new(0.0, 0.0, s2, s2));
+                    p0.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
+                    self.estimate = Some((Vector4::new(y[0], y[1], 0.0, 0.0), p0));
                 }
                 Some((x, p)) => {
                     let h = nalgebra::Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
-                    let s = h * *p * h.transpose() + Matrix2::identity() * r;
+                    let s = h * *p * h.transpose() + r;
                     if let Some(s_inv) = s.try_inverse() {
                         let gain = *p * h.transpose() * s_inv;
                         *x += gain * (y - h * *x);
                         // Joseph form keeps P symmetric positive definite.
                         let i_kh = Matrix4::identity() - gain * h;
-                        *p = i_kh * *p * i_kh.transpose()
-                            + gain * Matrix2::identity() * r * gain.transpose();
+                        *p = i_kh * *p * i_kh.transpose() + gain * r * gain.transpose();
                     }
                 }
             }
@@ -716,6 +739,38 @@ mod tests {
             ..cfg
         };
         assert!(KalmanTracker::new(d, bad).is_err());
+    }
+
+    #[test]
+    fn kalman_weighs_a_measurement_by_its_covariance() {
+        // After one prediction from a known state, an update with covariance c moves the
+        // position estimate by P⁻(P⁻ + c)⁻¹ times the innovation: less for a larger c.
+        let d = design(false);
+        let cfg = KalmanConfig {
+            process_noise_psd: 0.5,
+            measurement_var: 1.0,
+            initial_speed_std: 8.0,
+        };
+        let x = Vector4::zeros();
+        let moved = |cov: Option<Matrix2<f64>>| {
+            let mut kf = KalmanTracker::new(d.clone(), cfg).unwrap();
+            kf.step(&x, Some(Vector2::new(0.0, 0.0)));
+            kf.step_with_covariance(&x, Some(Vector2::new(10.0, 0.0)), cov);
+            kf.target_estimate().unwrap()[0]
+        };
+        let tight = moved(Some(Matrix2::identity() * 0.01));
+        let loose = moved(Some(Matrix2::identity() * 100.0));
+        let configured = moved(None);
+        assert!(
+            tight > configured && configured > loose,
+            "{tight} {configured} {loose}"
+        );
+        // Closed form for the x axis: P⁻ = [[1 + 4·64 + q11, …]]; gain = P⁻_pp / (P⁻_pp + c).
+        let (t, q): (f64, f64) = (2.0, 0.5);
+        let p_pp = 1.0 + t * t * 64.0 + q * t.powi(3) / 3.0;
+        for (c, got) in [(0.01 + 1e-4, tight), (100.0 + 1e-4, loose)] {
+            assert!((got - 10.0 * p_pp / (p_pp + c)).abs() < 1e-9, "{got}");
+        }
     }
 
     #[test]
