@@ -344,6 +344,19 @@ impl Renderer {
         })
     }
 
+    /// Grows the instance buffer to hold `n` instances, re-uploading the static ones.
+    fn reserve_instances(&mut self, n: usize) {
+        if n > self.instance_capacity {
+            self.instance_capacity = n.next_power_of_two();
+            self.instances = Self::instance_buffer(&self.device, self.instance_capacity);
+            self.queue.write_buffer(
+                &self.instances,
+                0,
+                bytemuck::cast_slice(&self.static_instances),
+            );
+        }
+    }
+
     fn instance_buffer(device: &wgpu::Device, n: usize) -> wgpu::Buffer {
         device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("instances"),
@@ -366,6 +379,12 @@ impl Renderer {
     /// Sets the boxes drawn in every frame (ground, buildings).
     pub fn set_static(&mut self, boxes: &[BoxInstance]) {
         self.static_instances = boxes.iter().map(GpuInstance::from).collect();
+        self.reserve_instances(self.static_instances.len());
+        self.queue.write_buffer(
+            &self.instances,
+            0,
+            bytemuck::cast_slice(&self.static_instances),
+        );
     }
 
     fn slot(&self) -> CameraSlot {
@@ -438,14 +457,16 @@ impl Renderer {
             let slot = self.slot();
             self.slots.push(slot);
         }
-        let mut all = self.static_instances.clone();
-        all.extend(dynamic.iter().map(GpuInstance::from));
-        if all.len() > self.instance_capacity {
-            self.instance_capacity = all.len().next_power_of_two();
-            self.instances = Self::instance_buffer(&self.device, self.instance_capacity);
+        // The static boxes are already on the GPU (set_static); only the dynamic ones go up.
+        let n_static = self.static_instances.len();
+        let total = n_static + dynamic.len();
+        self.reserve_instances(total);
+        if !dynamic.is_empty() {
+            let moving: Vec<GpuInstance> = dynamic.iter().map(GpuInstance::from).collect();
+            let offset = (n_static * std::mem::size_of::<GpuInstance>()) as u64;
+            self.queue
+                .write_buffer(&self.instances, offset, bytemuck::cast_slice(&moving));
         }
-        self.queue
-            .write_buffer(&self.instances, 0, bytemuck::cast_slice(&all));
         let to_sun = Vec3::new(0.35, -0.45, 0.82).normalize();
         let mut encoder = self.device.create_command_encoder(&Default::default());
         for (cam, slot) in cameras.iter().zip(&self.slots) {
@@ -500,7 +521,7 @@ impl Renderer {
                 pass.set_bind_group(0, &slot.bind_group, &[]);
                 pass.set_vertex_buffer(0, self.cube.slice(..));
                 pass.set_vertex_buffer(1, self.instances.slice(..));
-                pass.draw(0..36, 0..all.len() as u32);
+                pass.draw(0..36, 0..total as u32);
             }
             let size = wgpu::Extent3d {
                 width: self.width,
@@ -588,7 +609,6 @@ impl Renderer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::projection::pixel_of;
 
     const W: u32 = 640;
     const H: u32 = 480;
@@ -692,9 +712,14 @@ mod tests {
             (f.width, f.height, f.ids.len(), f.colour.len()),
             (W, H, (W * H) as usize, (W * H * 4) as usize)
         );
-        // Analytic silhouette: the convex hull of the 8 projected corners.
-        let clip = clip_from_camera(W, H, cam.focal_px, cam.centre_px)
-            * camera_from_world(cam.world_from_camera, cam.position);
+        // Analytic silhouette: the convex hull of the 8 corners through the pinhole written out
+        // for this nadir camera (x_cam = east, y_cam = south, z_cam = down from 50 m).
+        let pinhole = |p: DVec3| {
+            [
+                320.0 + focal() * p.x / (50.0 - p.z),
+                240.0 + focal() * (-p.y) / (50.0 - p.z),
+            ]
+        };
         let (c, s) = (0.4f64.cos(), 0.4f64.sin());
         let mut corners = Vec::new();
         for (dx, dy, dz) in [
@@ -709,7 +734,7 @@ mod tests {
         ] {
             let (lx, ly, lz) = (2.25 * dx, 0.9 * dy, 0.75 * dz);
             let p = DVec3::new(6.0 + c * lx - s * ly, -4.0 + s * lx + c * ly, 0.75 + lz);
-            corners.push(pixel_of(&clip, W, H, p).unwrap());
+            corners.push(pinhole(p));
         }
         let (area, centroid) = hull(&corners);
         let (n, got) = id_stats(f, 7);
