@@ -11,7 +11,6 @@
 //! - [`record`]: what a run records and the files made from it;
 //! - [`scenario`]: scenario files (TOML) with located errors;
 //! - [`scenario_run`]: the physics-backed closed loop of a scenario.
-#![warn(missing_docs)]
 
 pub mod analytic;
 pub mod contact_sheet;

@@ -1,5 +1,6 @@
 //! End-to-end tests of `skytrack run --analytic`: the files it writes, their content, determinism,
 //! and the comparison the issue asks for (data-guided vs the LQR baseline).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! End-to-end tests of `skytrack fit`: every option, against values computed here independently.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

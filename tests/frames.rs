@@ -1,5 +1,6 @@
 //! End-to-end tests of the image sequences and of the one projection the renderer and the
 //! camera model share.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! End-to-end tests of rendered measurement mode: geolocation accuracy and noise consistency in
 //! the open, agreement of rendered detection with the ray-traced line of sight in the city, the
 //! colour-only detector, and the main job's outputs.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
 

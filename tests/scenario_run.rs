@@ -1,5 +1,6 @@
 //! End-to-end tests of `skytrack run SCENARIO`: the physics-backed loop with its visibility
 //! models, the embedded default, determinism, and located errors for bad scenario files.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
 

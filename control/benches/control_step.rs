@@ -1,5 +1,6 @@
 //! `control_step`: one data-guided step — the online rank-1 update, the feed-forward re-solve
 //! (Stein equation) and the control law — after the warm-up, on a noisy spiral target.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
 

@@ -11,7 +11,6 @@
 //!   fit by constraint generation (3.9)–(3.13), and the affine lifting;
 //! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
 //!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2).
-#![warn(missing_docs)]
 
 pub mod dmd;
 mod error;

@@ -2,6 +2,7 @@
 //! 3 × 3 block grid of buildings 10–60 m, one car), at 640×480 and 1280×720, with one and with
 //! three cameras per submission. Throughput is reported in frames (one camera image each).
 //! `SKYTRACK_ADAPTER` (auto, vulkan, gl, or part of a name) picks the adapter.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
 

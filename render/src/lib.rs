@@ -10,7 +10,6 @@
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
 //!   y down, z forward (DESIGN.md §2), so that pixel centres match the camera model's;
 //! - [`renderer`]: pipelines, reused per-camera targets and readback buffers, multi-camera frames.
-#![warn(missing_docs)]
 
 pub mod adapter;
 pub mod projection;

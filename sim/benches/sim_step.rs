@@ -1,5 +1,6 @@
 //! `sim_step`: one control period (Ts = 2 s, 120 physics steps of 1/60 s) of the city scene with
 //! one car on a route, plus both visibility models for three UAV cameras.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
 

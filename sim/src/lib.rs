@@ -5,7 +5,6 @@
 //! Rapier world — city scenes, vehicle bodies driven by these commands, UAVs, gimbals and
 //! line-of-sight visibility — arrives with the issue "Physics world". The crate knows nothing of
 //! wgpu.
-#![warn(missing_docs)]
 
 pub mod motion;
 pub mod scene;

@@ -1,5 +1,6 @@
 //! `vision_frame`: detect the target in one 640×480 frame and geolocate it with its covariance —
 //! from the id image, and from the colour image (segmentation + connected components).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
 

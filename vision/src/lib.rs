@@ -9,7 +9,6 @@
 //!   bounding box;
 //! - [`geolocate`]: centroid → line of sight in ENU → ground point by the flat-Earth
 //!   approximation (2.7), with its first-order covariance under pixel and attitude noise.
-#![warn(missing_docs)]
 
 pub mod camera;
 pub mod detect;
