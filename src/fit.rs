@@ -4,6 +4,8 @@
 //! `y` are both empty is a missing measurement. The sampling period is the smallest time step of
 //! the track unless given. Pairs and weights follow DESIGN.md §4 (see `skytrack_control::dmd`).
 
+use std::path::Path;
+
 use nalgebra::Vector2;
 use serde::Serialize;
 use skytrack_control::ControlError;
@@ -11,6 +13,11 @@ use skytrack_control::dmd::{
     DmdOptions, LearnedOperator, Observable, OnlineDmd, fit_batch, snapshot_pairs,
     weighted_residual,
 };
+
+use crate::scenario::source::{ReadError, clip, read_text};
+
+/// Largest track file read (bytes): about a million rows.
+pub const MAX_TRACK_BYTES: u64 = 64 << 20;
 
 /// A recorded track: time stamps with optional positions.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,6 +47,15 @@ pub enum FitError {
         /// Why.
         reason: String,
     },
+    /// The file itself cannot be used (missing, not a regular file, too large).
+    #[error("{source_name}")]
+    Read {
+        /// File name as given.
+        source_name: String,
+        /// Why.
+        #[source]
+        source: ReadError,
+    },
     /// An option is out of range.
     #[error("--{option}: {reason}")]
     Option {
@@ -51,6 +67,23 @@ pub enum FitError {
 }
 
 impl Track {
+    /// Reads and parses a track file (a regular UTF-8 file of at most [`MAX_TRACK_BYTES`]);
+    /// `source_name` is used in error messages.
+    pub fn read(path: &Path, source_name: &str) -> Result<Self, FitError> {
+        let text = read_text(path, MAX_TRACK_BYTES).map_err(|source| match source {
+            ReadError::NotUtf8 { line, .. } => FitError::Malformed {
+                source_name: source_name.to_string(),
+                line,
+                reason: "not UTF-8 text".into(),
+            },
+            source => FitError::Read {
+                source_name: source_name.to_string(),
+                source,
+            },
+        })?;
+        Self::parse(&text, source_name)
+    }
+
     /// Parses the CSV text of a track; `source_name` is used in error messages.
     pub fn parse(text: &str, source_name: &str) -> Result<Self, FitError> {
         let bad = |line: usize, reason: String| FitError::Malformed {
@@ -74,7 +107,7 @@ impl Track {
         if names != ["t", "x", "y"] {
             return Err(bad(
                 hline,
-                format!("expected the header `t,x,y`, found `{header}`"),
+                format!("expected the header `t,x,y`, found `{}`", clip(header)),
             ));
         }
         let mut samples: Vec<(f64, Option<Vector2<f64>>)> = Vec::new();
@@ -84,8 +117,9 @@ impl Track {
                 return Err(bad(
                     line,
                     format!(
-                        "expected 3 fields `t,x,y`, found {} in `{row}`",
-                        fields.len()
+                        "expected 3 fields `t,x,y`, found {} in `{}`",
+                        fields.len(),
+                        clip(row)
                     ),
                 ));
             }
@@ -94,7 +128,10 @@ impl Track {
                     Ok(v) if v.is_finite() => Ok(v),
                     _ => Err(bad(
                         line,
-                        format!("field `{name}`: expected a finite number, found `{s}`"),
+                        format!(
+                            "field `{name}`: expected a finite number, found `{}`",
+                            clip(s)
+                        ),
                     )),
                 }
             };

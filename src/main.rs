@@ -1,18 +1,26 @@
 //! The `skytrack` command line: `run` (closed-loop experiments) and `fit` (learn a target's
-//! operator from a recorded track).
+//! operator from a recorded track). Only the CLI lives here: parsing options, signals, the run
+//! folder's life, progress lines and the exit code; everything else is the library's.
+//!
+//! Exit codes: 0 done; 1 the run failed (renderer, disk, …); 2 the input or an option was
+//! refused (nothing was run or written); 130 interrupted by SIGINT; 143 by SIGTERM.
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use skytrack::analytic::{AnalyticConfig, TargetClass, TrackerKind, run_analytic};
 use skytrack::fit::{FitOptions, Track, fit_track};
-use skytrack::frames::FrameKinds;
-use skytrack::output::create_run_dir;
-use skytrack::record::RunRecord;
-use skytrack::scenario_run::FrameOptions;
-use skytrack::{scenario, scenario_run};
+use skytrack::output::frames::FrameWriter;
+use skytrack::output::summary::{AnalyticSummary, ScenarioSummary};
+use skytrack::output::{RunFolder, table::table, write_run};
+use skytrack::run::summary::summaries;
+use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
+use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
+use skytrack::scenario::{self, TrackerKind};
 use skytrack_render::AdapterChoice;
 
 #[derive(Parser)]
@@ -36,7 +44,35 @@ enum Command {
     Fit(FitArgs),
 }
 
-#[derive(Args)]
+/// Limits a run may not exceed (checked before it starts).
+#[derive(Args, Clone)]
+struct BudgetArgs {
+    /// Most logged copy-steps (control steps × UAV copies).
+    #[arg(long, default_value_t = Budget::default().copy_steps)]
+    max_copy_steps: u64,
+    /// Most physics steps.
+    #[arg(long, default_value_t = Budget::default().physics_steps)]
+    max_physics_steps: u64,
+    /// Most rendered camera images (measurements and saved frames).
+    #[arg(long, default_value_t = Budget::default().images)]
+    max_images: u64,
+    /// Most frame files saved.
+    #[arg(long, default_value_t = Budget::default().frame_files)]
+    max_frame_files: u64,
+}
+
+impl BudgetArgs {
+    fn budget(&self) -> Budget {
+        Budget {
+            copy_steps: self.max_copy_steps,
+            physics_steps: self.max_physics_steps,
+            images: self.max_images,
+            frame_files: self.max_frame_files,
+        }
+    }
+}
+
+#[derive(Parser)]
 #[command(allow_negative_numbers = true)]
 struct RunArgs {
     /// Scenario file (TOML); without one, the embedded default scenario runs.
@@ -55,12 +91,14 @@ struct RunArgs {
     /// per-object id images (16-bit PNG) under frames/uav{j}/ids/.
     #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "colour", conflicts_with = "analytic")]
     frames: Option<FrameKinds>,
-    /// Frames per second of simulated time (default: one per control period).
+    /// Frames per second of simulated time, in (0, 1000] (default: one per control period).
     #[arg(long, requires = "frames")]
     frame_rate: Option<f64>,
     /// Graphics adapter: auto, vulkan, gl, or part of an adapter's name (e.g. llvmpipe).
     #[arg(long, env = "SKYTRACK_ADAPTER", default_value = "auto")]
     adapter: AdapterChoice,
+    #[command(flatten)]
+    budget: BudgetArgs,
     /// Target motion class (default cv).
     #[arg(long, value_enum)]
     class: Option<TargetClass>,
@@ -148,6 +186,41 @@ impl RunArgs {
         .filter_map(|(name, given)| given.then_some(name))
         .collect()
     }
+
+    /// The analytic configuration: the defaults with the options given.
+    fn analytic_config(&self) -> AnalyticConfig {
+        let d = AnalyticConfig::default();
+        let (max_accel, max_speed) = if self.unsaturated {
+            (f64::INFINITY, f64::INFINITY)
+        } else {
+            (
+                self.max_accel.unwrap_or(d.max_accel_mps2),
+                self.max_speed.unwrap_or(d.max_speed_mps),
+            )
+        };
+        AnalyticConfig {
+            class: self.class.unwrap_or(d.class),
+            ts_s: self.ts.unwrap_or(d.ts_s),
+            duration_s: self.duration.unwrap_or(d.duration_s),
+            altitude_m: self.altitude.unwrap_or(d.altitude_m),
+            fov_half_angle_deg: self.fov_half_angle_deg.unwrap_or(d.fov_half_angle_deg),
+            noise_var_m2: self.noise_var.unwrap_or(d.noise_var_m2),
+            gaps: self.gaps.clone().map(|g| g.0).unwrap_or_default(),
+            seed: self.seed.unwrap_or(d.seed),
+            snapshots: self.snapshots.unwrap_or(d.snapshots),
+            rho: self.rho.unwrap_or(d.rho),
+            stable: self.stable,
+            noise_correction: !self.no_noise_correction,
+            affine: self.affine,
+            beta: self.beta.unwrap_or(d.beta),
+            max_accel_mps2: max_accel,
+            max_speed_mps: max_speed,
+            target_max_speed_mps: self.target_max_speed.unwrap_or(d.target_max_speed_mps),
+            kf_process_noise: self.kf_process_noise.unwrap_or(d.kf_process_noise),
+            trackers: self.trackers.clone().unwrap_or(d.trackers.clone()),
+            ..d
+        }
+    }
 }
 
 #[derive(Clone)]
@@ -159,9 +232,12 @@ fn parse_gaps(s: &str) -> Result<Gaps, String> {
         .filter(|p| !p.is_empty())
         .map(|part| {
             let num = |x: &str| {
-                x.trim()
-                    .parse::<usize>()
-                    .map_err(|_| format!("`{part}`: expected a step index or a range like 10-14"))
+                x.trim().parse::<usize>().map_err(|_| {
+                    format!(
+                        "`{}`: expected a step index or a range like 10-14",
+                        scenario::source::clip(part)
+                    )
+                })
             };
             match part.split_once('-') {
                 Some((a, b)) => Ok((num(a)?, num(b)?)),
@@ -218,152 +294,260 @@ fn ensure_runtime_dir() {
     }
 }
 
+/// SIGINT and SIGTERM raise `cancel` (the run stops before its next step) and record which
+/// arrived; a second signal while `cancel` is raised ends the process at once.
+struct Signals {
+    cancel: Arc<AtomicBool>,
+    term: Arc<AtomicBool>,
+}
+
+impl Signals {
+    fn install() -> Self {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        use signal_hook::flag;
+        let cancel = Arc::new(AtomicBool::new(false));
+        let term = Arc::new(AtomicBool::new(false));
+        for (signal, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+            // Registration fails only for forbidden signals; these two are allowed.
+            let _ = flag::register_conditional_shutdown(signal, code, Arc::clone(&cancel));
+            let _ = flag::register(signal, Arc::clone(&cancel));
+        }
+        let _ = flag::register(SIGTERM, Arc::clone(&term));
+        Self { cancel, term }
+    }
+
+    fn exit_code(&self) -> u8 {
+        if self.term.load(Ordering::Relaxed) {
+            143
+        } else {
+            130
+        }
+    }
+}
+
+/// A failure and the exit code it gets.
+struct Failure {
+    error: anyhow::Error,
+    code: u8,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure {
+            error: e.into(),
+            code: 1,
+        }
+    }
+}
+
+/// The input or an option was refused: exit code 2.
+fn refused(e: impl Into<anyhow::Error>) -> Failure {
+    Failure {
+        error: e.into(),
+        code: 2,
+    }
+}
+
 fn main() -> ExitCode {
     ensure_runtime_dir();
+    let signals = Signals::install();
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Run(args)) => run(*args),
+        Some(Command::Run(args)) => run(&args, &signals),
         Some(Command::Fit(args)) => fit(args),
-        None => run_scenario_file(
-            None,
-            None,
-            Path::new("out"),
-            None,
-            AdapterChoice::from_env(),
-        ),
+        None => run_scenario(None, &RunArgs::parse_from(["run"]), &signals),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
         }
     }
 }
 
-fn run(args: RunArgs) -> Result<()> {
-    if !args.analytic {
-        let given = args.analytic_options_given();
-        if !given.is_empty() {
-            bail!(
-                "{} only apply to the analytic loop (`--analytic`); a scenario sets these in its file",
-                given.join(", ")
-            );
-        }
-        return run_scenario_file(
-            args.scenario.as_deref(),
-            args.seed,
-            &args.out,
-            args.frames.map(|kinds| (kinds, args.frame_rate)),
-            args.adapter.clone(),
-        );
+fn run(args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
+    if args.analytic {
+        return run_analytic(args, signals);
     }
-    let d = AnalyticConfig::default();
-    let (max_accel, max_speed) = if args.unsaturated {
-        (f64::INFINITY, f64::INFINITY)
-    } else {
-        (
-            args.max_accel.unwrap_or(d.max_accel_mps2),
-            args.max_speed.unwrap_or(d.max_speed_mps),
-        )
-    };
-    let config = AnalyticConfig {
-        class: args.class.unwrap_or(d.class),
-        ts_s: args.ts.unwrap_or(d.ts_s),
-        duration_s: args.duration.unwrap_or(d.duration_s),
-        altitude_m: args.altitude.unwrap_or(d.altitude_m),
-        fov_half_angle_deg: args.fov_half_angle_deg.unwrap_or(d.fov_half_angle_deg),
-        noise_var_m2: args.noise_var.unwrap_or(d.noise_var_m2),
-        gaps: args.gaps.map(|g| g.0).unwrap_or_default(),
-        seed: args.seed.unwrap_or(d.seed),
-        snapshots: args.snapshots.unwrap_or(d.snapshots),
-        rho: args.rho.unwrap_or(d.rho),
-        stable: args.stable,
-        noise_correction: !args.no_noise_correction,
-        affine: args.affine,
-        beta: args.beta.unwrap_or(d.beta),
-        max_accel_mps2: max_accel,
-        max_speed_mps: max_speed,
-        target_max_speed_mps: args.target_max_speed.unwrap_or(d.target_max_speed_mps),
-        kf_process_noise: args.kf_process_noise.unwrap_or(d.kf_process_noise),
-        trackers: args.trackers.unwrap_or(d.trackers.clone()),
-        ..d
-    };
-    let result = run_analytic(&config)?;
-    let stem = format!("analytic-{}-seed{}", config.class.name(), config.seed);
-    let dir = create_run_dir(&args.out, &stem)
-        .with_context(|| format!("creating a run folder under {}", args.out.display()))?;
-    let files = result.write(&dir)?;
-    print_outputs(&result.record, &dir, &files);
+    let given = args.analytic_options_given();
+    if !given.is_empty() {
+        return Err(refused(anyhow::anyhow!(
+            "{} only apply to the analytic loop (`--analytic`); a scenario sets these in its file",
+            given.join(", ")
+        )));
+    }
+    run_scenario(args.scenario.as_deref(), args, signals)
+}
+
+/// Progress on stderr: a line per tenth of the run.
+fn progress_lines() -> impl Fn(usize, usize) {
+    let last_tenth = Cell::new(0);
+    move |k: usize, n: usize| {
+        let tenth = k * 10 / n.max(1);
+        if tenth > last_tenth.get() {
+            last_tenth.set(tenth);
+            eprintln!("  step {k}/{n}");
+        }
+    }
+}
+
+/// Runs `body` in a fresh run folder: the folder becomes final when `body` succeeds, and is
+/// left marked incomplete (or removed when empty) when it fails; returns the final folder and
+/// the files written.
+fn in_run_folder<T>(
+    out: &Path,
+    stem: &str,
+    signals: &Signals,
+    body: impl FnOnce(&Path) -> Result<T, Failure>,
+) -> Result<(PathBuf, T), Failure> {
+    let folder = RunFolder::create(out, stem)
+        .with_context(|| format!("creating a run folder under {}", out.display()))?;
+    match body(folder.path()) {
+        Ok(value) => Ok((folder.complete()?, value)),
+        Err(mut f) => {
+            if f.error
+                .downcast_ref::<RunError>()
+                .is_some_and(|e| matches!(e, RunError::Interrupted { .. }))
+            {
+                f.code = signals.exit_code();
+            }
+            if let Some(kept) = folder.abandon(&format!("{:#}", f.error)) {
+                // One line: the cause, then where what was written is.
+                f.error = anyhow::anyhow!(
+                    "{:#}; what was written is in {} (marked incomplete)",
+                    f.error,
+                    kept.display()
+                );
+            }
+            Err(f)
+        }
+    }
+}
+
+fn run_analytic(args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
+    let setup = args.analytic_config().setup().map_err(refused)?;
+    let budget = args.budget.budget();
+    budget.check(&Cost::of_analytic(&setup)).map_err(refused)?;
+    let stem = format!(
+        "analytic-{}-seed{}",
+        setup.config.class.name(),
+        setup.config.seed
+    );
+    let (dir, (record, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
+        let options = RunOptions {
+            budget,
+            cancel: Some(&signals.cancel),
+            ..RunOptions::default()
+        };
+        let record = skytrack::run::analytic(&setup, &options)?;
+        let title = format!(
+            "{} target, σ² = {} m², seed {}",
+            setup.config.class.name(),
+            setup.config.noise_var_m2,
+            setup.config.seed
+        );
+        let files = write_run(dir, &record, &AnalyticSummary::new(&setup, &record), &title)?;
+        Ok((record, files))
+    })?;
+    print_outputs(&record, &dir, &files);
     Ok(())
 }
 
-fn run_scenario_file(
-    path: Option<&Path>,
-    seed: Option<u64>,
-    out: &Path,
-    frames: Option<(FrameKinds, Option<f64>)>,
-    adapter: AdapterChoice,
-) -> Result<()> {
-    let mut loaded = match path {
-        Some(p) => scenario::load_file(p)?,
-        None => scenario::load(
-            scenario::DEFAULT_SCENARIO_NAME,
-            scenario::DEFAULT_SCENARIO,
-            Path::new("."),
-        )?,
-    };
-    if let Some(seed) = seed {
-        loaded.scenario.seed = seed;
+fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
+    let mut s = match path {
+        Some(p) => scenario::load_file(p),
+        None => scenario::load_default(),
     }
+    .map_err(refused)?;
+    if let Some(seed) = args.seed {
+        s = s.with_seed(seed);
+    }
+    let budget = args.budget.budget();
+    let frames = args.frames.map(|kinds| (kinds, args.frame_rate));
+    Cost::of_scenario(&s, frames)
+        .and_then(|cost| Ok(budget.check(&cost)?))
+        .map_err(refused)?;
     let stem = match path.and_then(|p| p.file_stem()) {
-        Some(s) => s.to_string_lossy().into_owned(),
+        Some(stem) => scenario::source::clip(&stem.to_string_lossy()),
         None => "default".into(),
     };
     eprintln!(
         "running {} ({} scene, {} s, {} UAV(s) × {} tracker(s))",
-        loaded.source_name,
-        loaded.scene.name,
-        loaded.scenario.duration_s,
-        loaded.scenario.uavs.len(),
-        loaded.scenario.trackers.len()
+        s.source_name,
+        s.scene.name,
+        s.duration_s(),
+        s.uavs.len(),
+        s.trackers().len()
     );
-    let dir = create_run_dir(out, &format!("{stem}-seed{}", loaded.scenario.seed))
-        .with_context(|| format!("creating a run folder under {}", out.display()))?;
-    let frames = frames.map(|(kinds, rate_hz)| FrameOptions {
-        dir: dir.join("frames"),
-        kinds,
-        rate_hz,
-    });
-    let mut last_tenth = 0;
     let started = std::time::Instant::now();
-    let result = scenario_run::run_scenario(&loaded, &adapter, frames, |k: usize, n: usize| {
-        let tenth = k * 10 / n.max(1);
-        if tenth > last_tenth {
-            last_tenth = tenth;
-            eprintln!("  step {k}/{n}");
-        }
-    })?;
-    let seconds = started.elapsed().as_secs_f64();
-    if let Some(a) = &result.adapter {
+    let (dir, (record, files)) = in_run_folder(
+        &args.out,
+        &format!("{stem}-seed{}", s.seed()),
+        signals,
+        |dir| {
+            let writer = args.frames.map(|_| FrameWriter::new(&dir.join("frames")));
+            let progress = progress_lines();
+            let options = RunOptions {
+                adapter: args.adapter.clone(),
+                frames: writer
+                    .as_ref()
+                    .zip(args.frames)
+                    .map(|(w, kinds)| FrameRequest {
+                        kinds,
+                        rate_hz: args.frame_rate,
+                        sink: w,
+                    }),
+                budget,
+                progress: Some(&progress),
+                cancel: Some(&signals.cancel),
+            };
+            let result = skytrack::run::scenario(&s, &options);
+            // Every queued frame is written (or the writer's failure known) before going on.
+            let written = writer.map(FrameWriter::finish).transpose();
+            let record = result?;
+            let written = written.context("saving frames")?.unwrap_or(0);
+            if written != record.frame_images {
+                return Err(anyhow::anyhow!(
+                    "saving frames: {written} file(s) written of {} handed over",
+                    record.frame_images
+                )
+                .into());
+            }
+            report_rendering(&record, started.elapsed().as_secs_f64());
+            let gating: Vec<&str> = s.models().iter().map(|m| m.name()).collect();
+            let title = format!(
+                "{} scene, {} measurements, seed {}",
+                s.scene.name,
+                gating.join(" / "),
+                s.seed()
+            );
+            let files = write_run(dir, &record, &ScenarioSummary::new(&s, &record), &title)?;
+            Ok((record, files))
+        },
+    )?;
+    print_outputs(&record, &dir, &files);
+    Ok(())
+}
+
+/// The rendering throughput line on stderr.
+fn report_rendering(record: &RunRecord, seconds: f64) {
+    if let Some(a) = &record.adapter {
         eprintln!(
             "rendered {} image(s) on {} ({}) in a {:.2} s run ({:.0} images/s end to end); {} frame file(s) written",
-            result.images_rendered,
+            record.images_rendered,
             a.name,
             a.backend,
             seconds,
-            result.images_rendered as f64 / seconds.max(1e-9),
-            result.frames_written
+            record.images_rendered as f64 / seconds.max(1e-9),
+            record.frame_images
         );
     }
-    let files = result.write(&dir)?;
-    print_outputs(&result.record, &dir, &files);
-    Ok(())
 }
 
 /// The results table and where the files went.
 fn print_outputs(record: &RunRecord, dir: &Path, files: &[PathBuf]) {
-    println!("{}", record.table());
+    println!("{}", table(&summaries(record)));
     println!("outputs in {}:", dir.display());
     for f in files {
         println!(
@@ -375,10 +559,9 @@ fn print_outputs(record: &RunRecord, dir: &Path, files: &[PathBuf]) {
     }
 }
 
-fn fit(args: FitArgs) -> Result<()> {
-    let name = args.track.display().to_string();
-    let text = std::fs::read_to_string(&args.track).with_context(|| format!("reading {name}"))?;
-    let track = Track::parse(&text, &name)?;
+fn fit(args: FitArgs) -> Result<(), Failure> {
+    let name = scenario::source::clip(&args.track.display().to_string());
+    let track = Track::read(&args.track, &name).map_err(refused)?;
     let report = fit_track(
         &track,
         &name,
@@ -390,7 +573,8 @@ fn fit(args: FitArgs) -> Result<()> {
             stable: args.stable,
             affine: args.affine,
         },
-    )?;
+    )
+    .map_err(refused)?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

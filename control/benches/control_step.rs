@@ -6,18 +6,19 @@ use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+use skytrack_control::Measurement;
 use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
 use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedTracker, FeedforwardUpdate, LqrDesign, Tracker,
 };
 use skytrack_control::uav::UavModel;
 
-fn spiral(k: usize) -> Vector2<f64> {
+fn spiral(k: usize) -> Measurement {
     let (s, c) = (0.08 * k as f64).sin_cos();
     let r = 150.0 * 0.99f64.powi(k as i32);
     // Deterministic ±1 m wiggle stands in for sensor noise.
     let w = ((k * 7919) as f64 * 0.618_033_988_75).fract() * 2.0 - 1.0;
-    Vector2::new(r * c + w, r * s - w)
+    Measurement::with_variance(Vector2::new(r * c + w, r * s - w), 1.0).unwrap()
 }
 
 fn warmed_up(dmd: DmdOptions) -> (DataGuidedTracker, Vector4<f64>, usize) {

@@ -9,15 +9,18 @@
 //! - [`dmd`]: learning the target's linear operator from snapshot pairs — weighted batch fit,
 //!   online rank-1 updates (3.18)–(3.19), noise-bias correction (3.8), the stability-constrained
 //!   fit by constraint generation (3.9)–(3.13), and the affine lifting;
+//! - [`measurement`]: the checked measurement (position and covariance) trackers consume;
 //! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
 //!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2).
 
 pub mod dmd;
 mod error;
 pub mod linalg;
+pub mod measurement;
 pub mod riccati;
 pub mod stein;
 pub mod tracker;
 pub mod uav;
 
 pub use error::ControlError;
+pub use measurement::{InvalidMeasurement, Measurement};

@@ -15,6 +15,7 @@ use nalgebra::{DMatrix, DVector, Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::ControlError;
 use crate::dmd::{DmdOptions, LearnedOperator, OnlineDmd, SnapshotPair};
+use crate::measurement::Measurement;
 use crate::riccati::{DareSolution, solve_dare};
 use crate::stein::solve_stein;
 use crate::uav::UavModel;
@@ -24,20 +25,9 @@ pub trait Tracker {
     /// Short name used in logs and tables.
     fn name(&self) -> &str;
     /// One control step. `uav` is the UAV's state x_k = [p, v]; `measurement` the target's
-    /// measured planar position at t_k, `None` when there is none. Returns u_k (m/s²), before
-    /// the model's saturation.
-    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64>;
-    /// [`Tracker::step`] with the measurement's own covariance (m²), when the sensor reports one
-    /// (rendered geolocation does). Trackers that cannot use it ignore it.
-    fn step_with_covariance(
-        &mut self,
-        uav: &Vector4<f64>,
-        measurement: Option<Vector2<f64>>,
-        covariance: Option<Matrix2<f64>>,
-    ) -> Vector2<f64> {
-        let _ = covariance;
-        self.step(uav, measurement)
-    }
+    /// measured planar position at t_k with its covariance, `None` in a gap. Returns u_k (m/s²),
+    /// before the model's saturation. Trackers that have no use for the covariance ignore it.
+    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64>;
     /// Where the tracker believes the target is at the last step's time, if it has any idea.
     fn target_estimate(&self) -> Option<Vector2<f64>>;
 }
@@ -100,9 +90,9 @@ impl Tracker for LqrTracker {
         "lqr"
     }
 
-    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64> {
-        if measurement.is_some() {
-            self.held = measurement;
+    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
+        if let Some(m) = measurement {
+            self.held = Some(m.position_m());
         }
         match self.held {
             // u = −K (x − [ȳ; 0]); with nothing seen yet, no command.
@@ -123,8 +113,6 @@ impl Tracker for LqrTracker {
 pub struct KalmanConfig {
     /// Spectral density q of the white-noise acceleration driving the target (m²/s³).
     pub process_noise_psd: f64,
-    /// Measurement noise variance per axis (m²); must be positive.
-    pub measurement_var: f64,
     /// Standard deviation of the target's speed before any data (m/s), for the initial covariance.
     pub initial_speed_std: f64,
 }
@@ -133,7 +121,6 @@ impl KalmanConfig {
     fn validate(&self) -> Result<(), ControlError> {
         for (name, v) in [
             ("kf_process_noise", self.process_noise_psd),
-            ("kf_measurement_var", self.measurement_var),
             ("kf_initial_speed_std", self.initial_speed_std),
         ] {
             if !(v.is_finite() && v > 0.0) {
@@ -197,28 +184,17 @@ impl Tracker for KalmanTracker {
         "kf"
     }
 
-    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64> {
-        self.step_with_covariance(uav, measurement, None)
-    }
-
-    /// Uses the measurement's covariance as R when given (floored at 10⁻⁴ m² per axis to stay
-    /// invertible), else the configured variance.
-    fn step_with_covariance(
-        &mut self,
-        uav: &Vector4<f64>,
-        measurement: Option<Vector2<f64>>,
-        covariance: Option<Matrix2<f64>>,
-    ) -> Vector2<f64> {
+    /// R is the measurement's own covariance plus 10⁻⁴ m² per axis, which keeps the innovation
+    /// covariance invertible for exact (zero-covariance) measurements.
+    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
         // Predict one period (every step after the first measurement).
         if let Some((x, p)) = &mut self.estimate {
             *x = self.transition * *x;
             *p = self.transition * *p * self.transition.transpose() + self.process_cov;
         }
-        if let Some(y) = measurement {
-            let r = match covariance {
-                Some(c) if c.iter().all(|v| v.is_finite()) => c + Matrix2::identity() * 1e-4,
-                _ => Matrix2::identity() * self.config.measurement_var,
-            };
+        if let Some(m) = measurement {
+            let y = m.position_m();
+            let r = m.covariance_m2() + Matrix2::identity() * 1e-4;
             match &mut self.estimate {
                 None => {
                     let s2 = self.config.initial_speed_std.powi(2);
@@ -431,7 +407,7 @@ impl Tracker for DataGuidedTracker {
         &self.name
     }
 
-    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Vector2<f64>>) -> Vector2<f64> {
+    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
         let obs = self.config.dmd.observable;
         // What the model in the loop predicted for now (3.20), from last step's z.
         let predicted = match (&self.control, &self.z) {
@@ -440,7 +416,7 @@ impl Tracker for DataGuidedTracker {
         };
         let mut new_pair = false;
         self.last_residual_m = None;
-        match measurement {
+        match measurement.map(|m| m.position_m()) {
             Some(y) => {
                 if let Some(x) = self.previous_measurement {
                     new_pair = self.learner.push(&SnapshotPair { x, y }).is_ok();
@@ -521,10 +497,15 @@ mod tests {
         let mut errors = Vec::new();
         for (k, t) in target.iter().enumerate() {
             errors.push((Vector2::new(x[0], x[1]) - t).norm());
-            let u = tracker.step(&x, visible(k).then_some(*t));
+            let u = tracker.step(&x, visible(k).then(|| exact(*t)));
             x = model.step(&x, &u).state;
         }
         errors
+    }
+
+    /// A noise-free measurement of `p`.
+    fn exact(p: Vector2<f64>) -> Measurement {
+        Measurement::with_variance(p, 0.0).unwrap()
     }
 
     fn constant_velocity(n: usize) -> Vec<Vector2<f64>> {
@@ -560,8 +541,8 @@ mod tests {
         fn name(&self) -> &str {
             "known"
         }
-        fn step(&mut self, uav: &Vector4<f64>, m: Option<Vector2<f64>>) -> Vector2<f64> {
-            let y = m.expect("always measured in these tests");
+        fn step(&mut self, uav: &Vector4<f64>, m: Option<Measurement>) -> Vector2<f64> {
+            let y = m.expect("always measured in these tests").position_m();
             let z = self.aug.operator.observable.lift(&y);
             self.aug.control(&self.design, uav, &z)
         }
@@ -590,8 +571,8 @@ mod tests {
         let errors = closed_loop(&mut lqr, &d.model, &constant_velocity(200), |_| true);
         let settled = *errors.last().unwrap();
         assert!((settled - lag).abs() < 1e-9, "{settled} vs {lag}");
-        // DESIGN.md §10: ~17.6 m.
-        assert!((lag - 17.6).abs() < 0.05, "{lag}");
+        // The same closed form from scipy's DARE (DESIGN.md §10 rounds it to 17.6 m).
+        assert!((lag - 17.626_706_587_705_05).abs() < 1e-9, "{lag}");
     }
 
     #[test]
@@ -625,9 +606,16 @@ mod tests {
         let mean = |e: Vec<f64>| e.iter().sum::<f64>() / e.len() as f64;
         let dg = mean(closed_loop(&mut known, &d.model, &spiral(STEPS), |_| true));
         let base = mean(closed_loop(&mut lqr, &d.model, &spiral(STEPS), |_| true));
-        // DESIGN.md §10 (numpy reference): 8.0 m vs 20.7 m.
-        assert!((dg - 8.0).abs() < 0.1, "data-guided mean error {dg}");
-        assert!((base - 20.7).abs() < 0.1, "LQR mean error {base}");
+        // An independent numpy/scipy replica of the same closed loops (DESIGN.md §10 rounds these
+        // to 8.0 m and 20.7 m); the two agree to solver precision.
+        assert!(
+            (dg - 8.022_393_732_910_265).abs() < 1e-8,
+            "data-guided mean error {dg}"
+        );
+        assert!(
+            (base - 20.668_286_425_126_333).abs() < 1e-8,
+            "LQR mean error {base}"
+        );
     }
 
     fn dg_config(m: usize, update: FeedforwardUpdate) -> DataGuidedConfig {
@@ -638,6 +626,11 @@ mod tests {
         }
     }
 
+    /// The LQR gain of the UAV model (Ts = 2 s, Q = diag(1, 1, 0.1, 0.1), R = 0.5 I), from scipy's
+    /// `solve_discrete_are`, independently of this crate's solver: K = [k_p I, k_v I].
+    const SCIPY_K_P: f64 = 0.293_924_785_209_386_64;
+    const SCIPY_K_V: f64 = 0.772_326_840_369_290_7;
+
     #[test]
     fn data_guided_is_the_baseline_during_warm_up() {
         let d = design(true);
@@ -645,14 +638,15 @@ mod tests {
         let mut dg =
             DataGuidedTracker::new("dg", d.clone(), dg_config(m, FeedforwardUpdate::EveryStep))
                 .unwrap();
-        let mut lqr = LqrTracker::new(d.clone());
         let target = spiral(STEPS);
         let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
         for (k, t) in target.iter().enumerate() {
-            let u_dg = dg.step(&x, Some(*t));
-            let u_lqr = lqr.step(&x, Some(*t));
+            let u_dg = dg.step(&x, Some(exact(*t)));
             if k + 1 < m {
-                assert_eq!(u_dg, u_lqr, "step {k}");
+                // u = −K (x − [ȳ; 0]) with scipy's K, written out.
+                let want = -(Vector2::new(x[0] - t[0], x[1] - t[1]) * SCIPY_K_P
+                    + Vector2::new(x[2], x[3]) * SCIPY_K_V);
+                assert!((u_dg - want).norm() < 1e-9, "step {k}: {u_dg} vs {want}");
                 assert!(dg.augmented().is_none());
             } else {
                 assert!(dg.augmented().is_some(), "step {k}: m = {m} snapshots seen");
@@ -686,7 +680,7 @@ mod tests {
         let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
         for (k, t) in target.iter().enumerate() {
             let visible = !(15..25).contains(&k);
-            let u = dg.step(&x, visible.then_some(*t));
+            let u = dg.step(&x, visible.then(|| exact(*t)));
             if k >= 15 {
                 // Exact data ⇒ exact model ⇒ the estimate through the gap is the truth.
                 let est = dg.target_estimate().unwrap();
@@ -725,7 +719,6 @@ mod tests {
         let d = design(true);
         let cfg = KalmanConfig {
             process_noise_psd: 0.01,
-            measurement_var: 1.0,
             initial_speed_std: 8.0,
         };
         let mut kf = KalmanTracker::new(d.clone(), cfg).unwrap();
@@ -735,7 +728,7 @@ mod tests {
         let v = kf.state_estimate().unwrap();
         assert!((Vector2::new(v[2], v[3]) - Vector2::new(6.0, 3.0)).norm() < 1e-3);
         let bad = KalmanConfig {
-            measurement_var: 0.0,
+            process_noise_psd: 0.0,
             ..cfg
         };
         assert!(KalmanTracker::new(d, bad).is_err());
@@ -748,26 +741,28 @@ mod tests {
         let d = design(false);
         let cfg = KalmanConfig {
             process_noise_psd: 0.5,
-            measurement_var: 1.0,
             initial_speed_std: 8.0,
         };
         let x = Vector4::zeros();
-        let moved = |cov: Option<Matrix2<f64>>| {
+        let moved = |var: f64| {
             let mut kf = KalmanTracker::new(d.clone(), cfg).unwrap();
-            kf.step(&x, Some(Vector2::new(0.0, 0.0)));
-            kf.step_with_covariance(&x, Some(Vector2::new(10.0, 0.0)), cov);
+            kf.step(
+                &x,
+                Some(Measurement::with_variance(Vector2::zeros(), 1.0).unwrap()),
+            );
+            kf.step(
+                &x,
+                Some(Measurement::with_variance(Vector2::new(10.0, 0.0), var).unwrap()),
+            );
             kf.target_estimate().unwrap()[0]
         };
-        let tight = moved(Some(Matrix2::identity() * 0.01));
-        let loose = moved(Some(Matrix2::identity() * 100.0));
-        let configured = moved(None);
-        assert!(
-            tight > configured && configured > loose,
-            "{tight} {configured} {loose}"
-        );
-        // Closed form for the x axis: P⁻ = [[1 + 4·64 + q11, …]]; gain = P⁻_pp / (P⁻_pp + c).
+        let (tight, loose) = (moved(0.01), moved(100.0));
+        assert!(tight > loose, "{tight} {loose}");
+        // Closed form for the x axis: P⁻_pp = (1 + 10⁻⁴) + Ts²·64 + q Ts³/3 (the first update's
+        // R, the initial speed variance carried one period, the process noise);
+        // gain = P⁻_pp / (P⁻_pp + c + 10⁻⁴).
         let (t, q): (f64, f64) = (2.0, 0.5);
-        let p_pp = 1.0 + t * t * 64.0 + q * t.powi(3) / 3.0;
+        let p_pp = 1.0 + 1e-4 + t * t * 64.0 + q * t.powi(3) / 3.0;
         for (c, got) in [(0.01 + 1e-4, tight), (100.0 + 1e-4, loose)] {
             assert!((got - 10.0 * p_pp / (p_pp + c)).abs() < 1e-9, "{got}");
         }

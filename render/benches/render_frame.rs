@@ -39,6 +39,8 @@ fn camera(position: DVec3, target: DVec3, width: u32, height: u32) -> CameraView
     let fwd = (target - position).normalize();
     let right = fwd.cross(DVec3::Z).normalize();
     CameraView {
+        width_px: width,
+        height_px: height,
         position,
         world_from_camera: DMat3::from_cols(right, fwd.cross(right), fwd),
         focal_px: height as f64 / 2.0 / 30f64.to_radians().tan(),
@@ -60,15 +62,15 @@ fn bench(c: &mut Criterion) {
         surface: Surface::Plain,
     }];
     let mut group = c.benchmark_group("render_frame");
+    let mut r = Renderer::new(&choice).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!(
+        "adapter: {} ({}, {})",
+        r.adapter().name,
+        r.adapter().backend,
+        r.adapter().device_type
+    );
+    r.set_static(&city());
     for (w, h) in [(640u32, 480u32), (1280, 720)] {
-        let mut r = Renderer::new(&choice, w, h).unwrap_or_else(|e| panic!("{e}"));
-        eprintln!(
-            "adapter: {} ({}, {})",
-            r.adapter().name,
-            r.adapter().backend,
-            r.adapter().device_type
-        );
-        r.set_static(&city());
         let target = DVec3::new(-27.5, 0.0, 0.75);
         let cams = [
             camera(DVec3::new(-27.5, -30.0, 50.0), target, w, h),

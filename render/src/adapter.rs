@@ -1,6 +1,6 @@
 //! Adapter selection: the best real GPU, else a CPU adapter from Mesa, or what the user forces.
 
-use crate::renderer::RenderError;
+use crate::error::RenderError;
 
 /// Which adapter to use.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]

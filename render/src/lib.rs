@@ -7,13 +7,17 @@
 //! knows nothing of Rapier.
 //!
 //! - [`adapter`]: choosing and describing the adapter;
+//! - [`error`]: what can fail;
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
 //!   y down, z forward (DESIGN.md §2), so that pixel centres match the camera model's;
-//! - [`renderer`]: pipelines, reused per-camera targets and readback buffers, multi-camera frames.
+//! - [`renderer`]: one device and pipeline, camera slots keyed by image size (targets and
+//!   readback buffers reused), all cameras of a call in one submission.
 
 pub mod adapter;
+pub mod error;
 pub mod projection;
 pub mod renderer;
 
 pub use adapter::{AdapterChoice, AdapterReport};
-pub use renderer::{BoxInstance, CameraView, Frame, RenderError, Renderer, Surface};
+pub use error::RenderError;
+pub use renderer::{BoxInstance, CameraView, Frame, Renderer, Surface};

@@ -1,54 +1,20 @@
-//! The renderer: one instanced pipeline drawing unit cubes scaled, turned and placed per
-//! instance, into per-camera colour (RGBA8) and id (R32Uint) targets with a depth buffer.
+//! The renderer: one device per run and one instanced pipeline drawing unit cubes scaled,
+//! turned and placed per instance, into per-camera colour (RGBA8) and id (R32Uint) targets with a
+//! depth buffer.
 //!
-//! Targets, uniform buffers and readback buffers are made once per camera slot and reused;
-//! every camera of a frame is encoded into one command buffer and submitted once, and all
-//! readbacks are mapped together.
+//! Cameras may differ in image size. Targets, uniform buffers and readback buffers live in camera
+//! slots keyed by size, made on first use and reused; every camera of a call is encoded into one
+//! command buffer and submitted once, all readbacks are mapped together, and every mapping's
+//! result is checked before its bytes are read.
+
+use std::sync::{Arc, Mutex};
 
 use glam::{DMat3, DVec3, Vec3};
 use wgpu::util::DeviceExt;
 
 use crate::adapter::{AdapterChoice, AdapterReport, select};
+use crate::error::RenderError;
 use crate::projection::{camera_from_world, clip_from_camera};
-
-/// Why rendering is not possible or failed.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// No adapter matched.
-    #[error(
-        "no suitable graphics adapter (wanted {wanted}; found: {}). On Debian install Mesa's CPU \
-         drivers: `apt-get install libvulkan1 mesa-vulkan-drivers` (Vulkan lavapipe) or \
-         `apt-get install libegl1 libgl1-mesa-dri` (GL llvmpipe)",
-        if found.is_empty() { "none".to_string() } else { found.join(", ") }
-    )]
-    NoAdapter {
-        /// The choice that was asked for.
-        wanted: String,
-        /// Adapters that exist.
-        found: Vec<String>,
-    },
-    /// The device could not be created.
-    #[error("creating the device on {adapter}: {reason}")]
-    Device {
-        /// The adapter.
-        adapter: String,
-        /// Why.
-        reason: String,
-    },
-    /// An image size the renderer cannot use.
-    #[error("image size {width}×{height} px: {reason}")]
-    Size {
-        /// Width.
-        width: u32,
-        /// Height.
-        height: u32,
-        /// Why.
-        reason: String,
-    },
-    /// Reading a frame back failed.
-    #[error("reading a frame back: {0}")]
-    Readback(String),
-}
 
 /// How a box's surface is shaded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -77,9 +43,13 @@ pub struct BoxInstance {
     pub surface: Surface,
 }
 
-/// A camera to render from (the image size is the renderer's).
+/// A camera to render from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraView {
+    /// Image width (px).
+    pub width_px: u32,
+    /// Image height (px).
+    pub height_px: u32,
     /// Optical centre in ENU (m).
     pub position: DVec3,
     /// Rotation from the optical frame (x right, y down, z forward) to ENU.
@@ -148,7 +118,11 @@ const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// The GPU resources of one camera image of one size.
 struct CameraSlot {
+    width: u32,
+    height: u32,
+    padded_row_bytes: u32,
     uniform: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     colour: wgpu::Texture,
@@ -170,10 +144,9 @@ pub struct Renderer {
     instances: wgpu::Buffer,
     instance_capacity: usize,
     static_instances: Vec<GpuInstance>,
-    slots: Vec<CameraSlot>,
-    width: u32,
-    height: u32,
-    padded_row_bytes: u32,
+    /// Camera slots by image size; a call with n cameras of one size uses the first n.
+    slots: Vec<((u32, u32), Vec<CameraSlot>)>,
+    max_side: u32,
     report: AdapterReport,
 }
 
@@ -210,25 +183,11 @@ fn cube_vertices() -> Vec<Vertex> {
 }
 
 impl Renderer {
-    /// Chooses an adapter, creates the device and the pipeline for `width` × `height` images.
-    pub fn new(choice: &AdapterChoice, width: u32, height: u32) -> Result<Self, RenderError> {
+    /// Chooses an adapter and creates the device and the pipeline.
+    pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
         let (_instance, adapter) = select(choice)?;
         let report = AdapterReport::of(&adapter.get_info());
         let limits = adapter.limits();
-        if width == 0
-            || height == 0
-            || width > limits.max_texture_dimension_2d
-            || height > limits.max_texture_dimension_2d
-        {
-            return Err(RenderError::Size {
-                width,
-                height,
-                reason: format!(
-                    "each side must be 1…{} px on this adapter",
-                    limits.max_texture_dimension_2d
-                ),
-            });
-        }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("skytrack"),
             required_features: wgpu::Features::empty(),
@@ -237,9 +196,9 @@ impl Renderer {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| RenderError::Device {
+        .map_err(|source| RenderError::Device {
             adapter: report.name.clone(),
-            reason: e.to_string(),
+            source,
         })?;
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("boxes"),
@@ -337,9 +296,7 @@ impl Renderer {
             instance_capacity,
             static_instances: Vec::new(),
             slots: Vec::new(),
-            width,
-            height,
-            padded_row_bytes: (width * 4).div_ceil(256) * 256,
+            max_side: limits.max_texture_dimension_2d,
             report,
         })
     }
@@ -371,9 +328,21 @@ impl Renderer {
         &self.report
     }
 
-    /// Image size (px).
-    pub fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
+    /// The largest image side this adapter renders (px).
+    pub fn max_image_side(&self) -> u32 {
+        self.max_side
+    }
+
+    /// Checks that a `width` × `height` image can be rendered on this adapter.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        if width == 0 || height == 0 || width > self.max_side || height > self.max_side {
+            return Err(RenderError::Size {
+                width,
+                height,
+                max_side: self.max_side,
+            });
+        }
+        Ok(())
     }
 
     /// Sets the boxes drawn in every frame (ground, buildings).
@@ -387,8 +356,9 @@ impl Renderer {
         );
     }
 
-    fn slot(&self) -> CameraSlot {
+    fn slot(&self, width: u32, height: u32) -> CameraSlot {
         let d = &self.device;
+        let padded_row_bytes = (width * 4).div_ceil(256) * 256;
         let uniform = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera"),
             size: std::mem::size_of::<CameraUniform>() as u64,
@@ -404,8 +374,8 @@ impl Renderer {
             }],
         });
         let size = wgpu::Extent3d {
-            width: self.width,
-            height: self.height,
+            width,
+            height,
             depth_or_array_layers: 1,
         };
         let texture = |format, usage| {
@@ -427,12 +397,15 @@ impl Renderer {
         let readback = || {
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
-                size: (self.padded_row_bytes * self.height) as u64,
+                size: u64::from(padded_row_bytes) * u64::from(height),
                 usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                 mapped_at_creation: false,
             })
         };
         CameraSlot {
+            width,
+            height,
+            padded_row_bytes,
             uniform,
             bind_group,
             colour_view: colour.create_view(&Default::default()),
@@ -445,17 +418,49 @@ impl Renderer {
         }
     }
 
+    /// Makes sure there are `n` slots of images `width` × `height`; returns that size's group.
+    fn reserve_slots(&mut self, width: u32, height: u32, n: usize) -> usize {
+        let g = match self.slots.iter().position(|(s, _)| *s == (width, height)) {
+            Some(g) => g,
+            None => {
+                self.slots.push(((width, height), Vec::new()));
+                self.slots.len() - 1
+            }
+        };
+        while self.slots[g].1.len() < n {
+            let slot = self.slot(width, height);
+            self.slots[g].1.push(slot);
+        }
+        g
+    }
+
     /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
-    /// the images back into `frames` (resized to one per camera; their buffers are reused).
+    /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
+    /// their buffers are reused). Cameras may have different image sizes.
     pub fn render(
         &mut self,
         cameras: &[CameraView],
         dynamic: &[BoxInstance],
         frames: &mut Vec<Frame>,
     ) -> Result<(), RenderError> {
-        while self.slots.len() < cameras.len() {
-            let slot = self.slot();
-            self.slots.push(slot);
+        // Which slot each camera uses: (size group, index within the group).
+        let mut used: Vec<((u32, u32), usize)> = Vec::new();
+        let mut assigned = Vec::with_capacity(cameras.len());
+        for cam in cameras {
+            self.check_size(cam.width_px, cam.height_px)?;
+            let size = (cam.width_px, cam.height_px);
+            let n = match used.iter_mut().find(|(s, _)| *s == size) {
+                Some((_, n)) => {
+                    *n += 1;
+                    *n
+                }
+                None => {
+                    used.push((size, 1));
+                    1
+                }
+            };
+            let g = self.reserve_slots(size.0, size.1, n);
+            assigned.push((g, n - 1));
         }
         // The static boxes are already on the GPU (set_static); only the dynamic ones go up.
         let n_static = self.static_instances.len();
@@ -469,8 +474,9 @@ impl Renderer {
         }
         let to_sun = Vec3::new(0.35, -0.45, 0.82).normalize();
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        for (cam, slot) in cameras.iter().zip(&self.slots) {
-            let clip = clip_from_camera(self.width, self.height, cam.focal_px, cam.centre_px)
+        for (cam, &(g, i)) in cameras.iter().zip(&assigned) {
+            let slot = &self.slots[g].1[i];
+            let clip = clip_from_camera(slot.width, slot.height, cam.focal_px, cam.centre_px)
                 * camera_from_world(cam.world_from_camera, cam.position);
             let uniform = CameraUniform {
                 clip_from_world: clip.as_mat4().to_cols_array(),
@@ -478,132 +484,177 @@ impl Renderer {
             };
             self.queue
                 .write_buffer(&slot.uniform, 0, bytemuck::bytes_of(&uniform));
-            {
-                let clear = |c: wgpu::Color| wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(c),
-                    store: wgpu::StoreOp::Store,
-                };
-                let sky = wgpu::Color {
-                    r: 0.62,
-                    g: 0.75,
-                    b: 0.9,
-                    a: 1.0,
-                };
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("frame"),
-                    color_attachments: &[
-                        Some(wgpu::RenderPassColorAttachment {
-                            view: &slot.colour_view,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: clear(sky),
-                        }),
-                        Some(wgpu::RenderPassColorAttachment {
-                            view: &slot.ids_view,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: clear(wgpu::Color::TRANSPARENT),
-                        }),
-                    ],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &slot.depth_view,
-                        depth_ops: Some(wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(1.0),
-                            store: wgpu::StoreOp::Discard,
-                        }),
-                        stencil_ops: None,
-                    }),
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &slot.bind_group, &[]);
-                pass.set_vertex_buffer(0, self.cube.slice(..));
-                pass.set_vertex_buffer(1, self.instances.slice(..));
-                pass.draw(0..36, 0..total as u32);
-            }
-            let size = wgpu::Extent3d {
-                width: self.width,
-                height: self.height,
-                depth_or_array_layers: 1,
-            };
-            for (texture, buffer) in [
-                (&slot.colour, &slot.colour_readback),
-                (&slot.ids, &slot.ids_readback),
-            ] {
-                encoder.copy_texture_to_buffer(
-                    wgpu::TexelCopyTextureInfo {
-                        texture,
-                        mip_level: 0,
-                        origin: wgpu::Origin3d::ZERO,
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    wgpu::TexelCopyBufferInfo {
-                        buffer,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(self.padded_row_bytes),
-                            rows_per_image: Some(self.height),
-                        },
-                    },
-                    size,
-                );
-            }
+            encode_camera(
+                &mut encoder,
+                &self.pipeline,
+                &self.cube,
+                &self.instances,
+                slot,
+                total,
+            );
         }
         self.queue.submit([encoder.finish()]);
-        let used = &self.slots[..cameras.len()];
-        for slot in used {
-            for b in [&slot.colour_readback, &slot.ids_readback] {
-                b.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        // Map every readback; each callback reports its result into `mapped`.
+        let mapped: Arc<Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>> =
+            Arc::new(Mutex::new(vec![None; 2 * cameras.len()]));
+        for (n, &(g, i)) in assigned.iter().enumerate() {
+            let slot = &self.slots[g].1[i];
+            for (k, b) in [&slot.colour_readback, &slot.ids_readback]
+                .into_iter()
+                .enumerate()
+            {
+                let mapped = Arc::clone(&mapped);
+                b.slice(..).map_async(wgpu::MapMode::Read, move |result| {
+                    if let Ok(mut m) = mapped.lock() {
+                        m[2 * n + k] = Some(result);
+                    }
+                });
             }
         }
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
+            .map_err(RenderError::Poll)?;
+        let results = mapped
+            .lock()
+            .map_err(|_| RenderError::MapIncomplete)?
+            .clone();
+        for r in results {
+            r.ok_or(RenderError::MapIncomplete)?
+                .map_err(RenderError::Map)?;
+        }
         frames.resize_with(cameras.len(), Frame::default);
-        let (w, h, row) = (
-            self.width as usize,
-            self.height as usize,
-            self.padded_row_bytes as usize,
-        );
-        for (slot, frame) in used.iter().zip(frames.iter_mut()) {
-            frame.width = self.width;
-            frame.height = self.height;
-            frame.colour.clear();
-            frame.ids.clear();
-            {
-                let data = slot
-                    .colour_readback
-                    .slice(..)
-                    .get_mapped_range()
-                    .map_err(|e| RenderError::Readback(format!("{e:?}")))?;
-                for r in 0..h {
-                    frame
-                        .colour
-                        .extend_from_slice(&data[r * row..r * row + w * 4]);
-                }
-            }
-            {
-                let data = slot
-                    .ids_readback
-                    .slice(..)
-                    .get_mapped_range()
-                    .map_err(|e| RenderError::Readback(format!("{e:?}")))?;
-                for r in 0..h {
-                    let bytes = &data[r * row..r * row + w * 4];
-                    frame.ids.extend(
-                        bytes
-                            .chunks_exact(4)
-                            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
-                    );
-                }
-            }
-            slot.colour_readback.unmap();
-            slot.ids_readback.unmap();
+        for (&(g, i), frame) in assigned.iter().zip(frames.iter_mut()) {
+            read_back(&self.slots[g].1[i], frame)?;
         }
         Ok(())
     }
+}
+
+/// Records one camera's render pass and the copies of its images into the readback buffers.
+fn encode_camera(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::RenderPipeline,
+    cube: &wgpu::Buffer,
+    instances: &wgpu::Buffer,
+    slot: &CameraSlot,
+    total_instances: usize,
+) {
+    {
+        let clear = |c: wgpu::Color| wgpu::Operations {
+            load: wgpu::LoadOp::Clear(c),
+            store: wgpu::StoreOp::Store,
+        };
+        let sky = wgpu::Color {
+            r: 0.62,
+            g: 0.75,
+            b: 0.9,
+            a: 1.0,
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("frame"),
+            color_attachments: &[
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &slot.colour_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear(sky),
+                }),
+                Some(wgpu::RenderPassColorAttachment {
+                    view: &slot.ids_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear(wgpu::Color::TRANSPARENT),
+                }),
+            ],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &slot.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, &slot.bind_group, &[]);
+        pass.set_vertex_buffer(0, cube.slice(..));
+        pass.set_vertex_buffer(1, instances.slice(..));
+        pass.draw(0..36, 0..total_instances as u32);
+    }
+    let size = wgpu::Extent3d {
+        width: slot.width,
+        height: slot.height,
+        depth_or_array_layers: 1,
+    };
+    for (texture, buffer) in [
+        (&slot.colour, &slot.colour_readback),
+        (&slot.ids, &slot.ids_readback),
+    ] {
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(slot.padded_row_bytes),
+                    rows_per_image: Some(slot.height),
+                },
+            },
+            size,
+        );
+    }
+}
+
+/// Copies a slot's mapped readback buffers into `frame` (dropping the row padding) and unmaps
+/// them.
+fn read_back(slot: &CameraSlot, frame: &mut Frame) -> Result<(), RenderError> {
+    let (w, h, row) = (
+        slot.width as usize,
+        slot.height as usize,
+        slot.padded_row_bytes as usize,
+    );
+    frame.width = slot.width;
+    frame.height = slot.height;
+    frame.colour.clear();
+    frame.ids.clear();
+    {
+        let data = slot
+            .colour_readback
+            .slice(..)
+            .get_mapped_range()
+            .map_err(RenderError::MappedRange)?;
+        for r in 0..h {
+            frame
+                .colour
+                .extend_from_slice(&data[r * row..r * row + w * 4]);
+        }
+    }
+    {
+        let data = slot
+            .ids_readback
+            .slice(..)
+            .get_mapped_range()
+            .map_err(RenderError::MappedRange)?;
+        for r in 0..h {
+            let bytes = &data[r * row..r * row + w * 4];
+            frame.ids.extend(
+                bytes
+                    .chunks_exact(4)
+                    .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])),
+            );
+        }
+    }
+    slot.colour_readback.unmap();
+    slot.ids_readback.unmap();
+    Ok(())
 }
 
 #[cfg(test)]
@@ -614,7 +665,7 @@ mod tests {
     const H: u32 = 480;
 
     fn renderer(choice: &AdapterChoice) -> Renderer {
-        Renderer::new(choice, W, H).unwrap_or_else(|e| panic!("{e}"))
+        Renderer::new(choice).unwrap_or_else(|e| panic!("{e}"))
     }
 
     fn focal() -> f64 {
@@ -624,6 +675,8 @@ mod tests {
     /// Looking straight down from `position`, image right = east, image down = south.
     fn nadir(position: DVec3) -> CameraView {
         CameraView {
+            width_px: W,
+            height_px: H,
             position,
             world_from_camera: DMat3::from_cols(DVec3::X, DVec3::NEG_Y, DVec3::NEG_Z),
             focal_px: focal(),
@@ -777,6 +830,8 @@ mod tests {
         let right = fwd.cross(DVec3::Z).normalize();
         let down = fwd.cross(right);
         let cam = CameraView {
+            width_px: W,
+            height_px: H,
             position,
             world_from_camera: DMat3::from_cols(right, down, fwd),
             focal_px: focal(),
@@ -829,14 +884,70 @@ mod tests {
     }
 
     #[test]
-    fn gl_and_vulkan_agree_where_both_exist() {
-        let (Ok(mut gl), Ok(mut vk)) = (
-            Renderer::new(&AdapterChoice::Backend(wgpu::Backend::Gl), W, H),
-            Renderer::new(&AdapterChoice::Backend(wgpu::Backend::Vulkan), W, H),
-        ) else {
-            // One backend is missing on this machine: nothing to compare.
-            return;
+    fn cameras_of_different_sizes_share_one_call() {
+        let mut r = renderer(&AdapterChoice::Auto);
+        r.set_static(&[ground()]);
+        let b = car(Vec3::new(0.0, 0.0, 0.75), 0.0);
+        let big = nadir(DVec3::new(0.0, 0.0, 50.0));
+        // Half the image size and half the focal length: the same view at half resolution.
+        let small = CameraView {
+            width_px: W / 2,
+            height_px: H / 2,
+            focal_px: focal() / 2.0,
+            centre_px: [W as f64 / 4.0, H as f64 / 4.0],
+            ..big
         };
+        let mut frames = Vec::new();
+        r.render(&[small, big, small], &[b], &mut frames).unwrap();
+        assert_eq!(
+            frames
+                .iter()
+                .map(|f| (f.width, f.height))
+                .collect::<Vec<_>>(),
+            [(W / 2, H / 2), (W, H), (W / 2, H / 2)]
+        );
+        assert_eq!(frames[0].ids, frames[2].ids, "same camera, same image");
+        let (n_big, c_big) = id_stats(&frames[1], 7);
+        let (n_small, c_small) = id_stats(&frames[0], 7);
+        // A quarter of the pixels (to edge effects), the centroid at half the coordinates.
+        let ratio = n_big as f64 / n_small as f64;
+        assert!((3.5..4.6).contains(&ratio), "{ratio}");
+        assert!(
+            (c_big[0] / 2.0 - c_small[0]).abs() < 0.5 && (c_big[1] / 2.0 - c_small[1]).abs() < 0.5
+        );
+        // An impossible size is refused with the adapter's limit, before anything is drawn.
+        let huge = CameraView {
+            width_px: r.max_image_side() + 1,
+            ..big
+        };
+        let e = r.render(&[huge], &[b], &mut frames).unwrap_err();
+        assert!(matches!(e, RenderError::Size { .. }), "{e}");
+    }
+
+    /// Whether Mesa's CPU driver for `backend` is installed (Debian's file layout): the lavapipe
+    /// ICD of `mesa-vulkan-drivers`, the Mesa EGL vendor of `libegl-mesa0`.
+    fn mesa_driver_installed(backend: wgpu::Backend) -> bool {
+        let (dir, prefix) = match backend {
+            wgpu::Backend::Vulkan => ("/usr/share/vulkan/icd.d", "lvp_icd"),
+            _ => ("/usr/share/glvnd/egl_vendor.d", "50_mesa"),
+        };
+        std::fs::read_dir(dir).is_ok_and(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with(prefix))
+        })
+    }
+
+    #[test]
+    fn gl_and_vulkan_agree_where_both_exist() {
+        let installed = [wgpu::Backend::Gl, wgpu::Backend::Vulkan].map(mesa_driver_installed);
+        if installed != [true, true] {
+            eprintln!("skipped: Mesa drivers installed (gl, vulkan) = {installed:?}");
+            return;
+        }
+        // Both drivers are installed: each backend must be found, or this machine is broken.
+        let mut gl = renderer(&AdapterChoice::Backend(wgpu::Backend::Gl));
+        let mut vk = renderer(&AdapterChoice::Backend(wgpu::Backend::Vulkan));
         let cam = nadir(DVec3::new(3.0, 1.0, 40.0));
         let b = [
             car(Vec3::new(6.0, -4.0, 0.75), 0.7),

@@ -1,11 +1,14 @@
-//! `skytrack-sim`: the simulated world the UAVs fly over.
+//! `skytrack-sim`: the simulated world the UAVs fly over. It knows nothing of wgpu.
 //!
-//! Today this crate holds the target motion classes ([`motion`]): the commanded planar velocity
-//! of a ground vehicle (DESIGN.md §3), which the analytic closed loop integrates directly. The
-//! Rapier world — city scenes, vehicle bodies driven by these commands, UAVs, gimbals and
-//! line-of-sight visibility — arrives with the issue "Physics world". The crate knows nothing of
-//! wgpu.
+//! - [`motion`]: the target motion classes — the commanded planar velocity of a ground vehicle
+//!   (DESIGN.md §3), which the analytic closed loop integrates directly;
+//! - [`scene`]: city scenes (ground, buildings, routes) and their validation;
+//! - [`world`]: the Rapier world — buildings as static colliders, vehicles servoed to their
+//!   motion class;
+//! - [`visibility`]: the ideal-FOV disc, ray-traced line of sight, the gimbal;
+//! - [`fixed_array`]: strict reading of fixed-length arrays in scene and scenario files.
 
+pub mod fixed_array;
 pub mod motion;
 pub mod scene;
 pub mod visibility;

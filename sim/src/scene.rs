@@ -17,6 +17,7 @@ pub struct Scene {
     /// Short name for logs.
     pub name: String,
     /// Ground extent [east, north] (m), centred on the origin.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub ground_size_m: [f64; 2],
     /// Explicit buildings.
     #[serde(default)]
@@ -34,8 +35,10 @@ pub struct Scene {
 #[serde(deny_unknown_fields)]
 pub struct Building {
     /// Footprint centre [east, north] (m).
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub centre_m: [f64; 2],
     /// Footprint size [along its x, along its y] (m).
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub size_m: [f64; 2],
     /// Height (m).
     pub height_m: f64,
@@ -49,14 +52,18 @@ pub struct Building {
 #[serde(deny_unknown_fields)]
 pub struct CityGrid {
     /// South-west corner of the first block [east, north] (m).
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub origin_m: [f64; 2],
     /// Number of blocks [east, north].
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub blocks: [usize; 2],
     /// Block footprint [east, north] (m).
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub block_size_m: [f64; 2],
     /// Street width between blocks (m).
     pub street_width_m: f64,
     /// Building heights are drawn uniformly from [min, max] (m).
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub height_range_m: [f64; 2],
     /// Seed of the height draw.
     pub seed: u64,
@@ -69,6 +76,7 @@ pub struct Route {
     /// Name that scenarios refer to.
     pub name: String,
     /// Waypoints [east, north] (m), in driving order.
+    #[serde(deserialize_with = "crate::fixed_array::exact_each")]
     pub waypoints_m: Vec<[f64; 2]>,
     /// Drive back to the first waypoint and go round again.
     #[serde(default)]
@@ -85,6 +93,22 @@ pub struct SceneError {
     pub reason: String,
 }
 
+/// Largest coordinate magnitude anywhere in a scene (m): a world 200 km across.
+pub const MAX_COORDINATE_M: f64 = 100_000.0;
+/// Most buildings a scene may hold, explicit and generated together.
+pub const MAX_BUILDINGS: usize = 10_000;
+/// Most waypoints a route may have.
+pub const MAX_ROUTE_WAYPOINTS: usize = 10_000;
+/// Smallest building footprint side and height (m): thinner boxes are modelling mistakes that
+/// still block rays.
+pub const MIN_BUILDING_SIZE_M: f64 = 0.5;
+/// Largest building footprint side (m).
+pub const MAX_BUILDING_SIDE_M: f64 = 10_000.0;
+/// Largest building height (m).
+pub const MAX_BUILDING_HEIGHT_M: f64 = 2_000.0;
+/// Ground extent per side (m).
+pub const GROUND_SIZE_RANGE_M: [f64; 2] = [10.0, 2.0 * MAX_COORDINATE_M];
+
 fn check(ok: bool, field: impl Into<String>, reason: impl Into<String>) -> Result<(), SceneError> {
     if ok {
         Ok(())
@@ -96,79 +120,129 @@ fn check(ok: bool, field: impl Into<String>, reason: impl Into<String>) -> Resul
     }
 }
 
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
+fn within(v: f64, [lo, hi]: [f64; 2]) -> bool {
+    v.is_finite() && (lo..=hi).contains(&v)
+}
+
+fn coordinates(v: &[f64]) -> bool {
+    v.iter()
+        .all(|x| within(*x, [-MAX_COORDINATE_M, MAX_COORDINATE_M]))
 }
 
 impl Scene {
-    /// Checks every value, naming the field at fault.
+    /// Checks every value against its documented range, naming the field at fault.
     pub fn validate(&self) -> Result<(), SceneError> {
+        let m = MAX_COORDINATE_M;
         check(
-            finite(&self.ground_size_m) && self.ground_size_m.iter().all(|s| *s > 0.0),
-            "ground_size_m",
-            "expected two positive sizes in metres",
+            !self.name.trim().is_empty() && self.name.chars().count() <= 64,
+            "name",
+            "expected a name of 1 to 64 characters",
         )?;
+        let [g0, g1] = GROUND_SIZE_RANGE_M;
+        check(
+            self.ground_size_m
+                .iter()
+                .all(|s| within(*s, GROUND_SIZE_RANGE_M)),
+            "ground_size_m",
+            format!("expected two sizes in [{g0}, {g1}] m"),
+        )?;
+        let side = [MIN_BUILDING_SIZE_M, MAX_BUILDING_SIDE_M];
+        let height = [MIN_BUILDING_SIZE_M, MAX_BUILDING_HEIGHT_M];
         for (i, b) in self.buildings.iter().enumerate() {
             let f = |name: &str| format!("buildings[{i}].{name}");
             check(
-                finite(&b.centre_m),
+                coordinates(&b.centre_m),
                 f("centre_m"),
-                "expected finite coordinates",
+                format!("expected coordinates within ±{m} m"),
             )?;
             check(
-                finite(&b.size_m) && b.size_m.iter().all(|s| *s > 0.0),
+                b.size_m.iter().all(|s| within(*s, side)),
                 f("size_m"),
-                "expected two positive sizes in metres",
+                format!("expected two sizes in [{}, {}] m", side[0], side[1]),
             )?;
             check(
-                b.height_m.is_finite() && b.height_m > 0.0,
+                within(b.height_m, height),
                 f("height_m"),
-                "expected a positive height in metres",
+                format!("expected a height in [{}, {}] m", height[0], height[1]),
             )?;
             check(
-                b.yaw_deg.is_finite(),
+                within(b.yaw_deg, [-360.0, 360.0]),
                 f("yaw_deg"),
-                "expected a finite angle in degrees",
+                "expected an angle in [-360, 360] degrees",
             )?;
         }
+        let mut count = self.buildings.len();
         if let Some(g) = &self.city_grid {
             check(
-                finite(&g.origin_m),
+                coordinates(&g.origin_m),
                 "city_grid.origin_m",
-                "expected finite coordinates",
+                format!("expected coordinates within ±{m} m"),
             )?;
+            let blocks = g.blocks[0].saturating_mul(g.blocks[1]);
             check(
-                g.blocks.iter().all(|n| *n > 0),
+                g.blocks.iter().all(|n| *n > 0) && blocks <= MAX_BUILDINGS,
                 "city_grid.blocks",
-                "expected at least one block each way",
+                format!(
+                    "expected at least one block each way and at most {MAX_BUILDINGS} in all, got \
+                     {} × {}",
+                    g.blocks[0], g.blocks[1]
+                ),
             )?;
+            count = count.saturating_add(blocks);
             check(
-                finite(&g.block_size_m) && g.block_size_m.iter().all(|s| *s > 0.0),
+                g.block_size_m.iter().all(|s| within(*s, side)),
                 "city_grid.block_size_m",
-                "expected two positive sizes in metres",
+                format!("expected two sizes in [{}, {}] m", side[0], side[1]),
             )?;
             check(
-                g.street_width_m.is_finite() && g.street_width_m > 0.0,
+                within(g.street_width_m, [1.0, 1_000.0]),
                 "city_grid.street_width_m",
-                "expected a positive width in metres",
+                "expected a width in [1, 1000] m",
             )?;
             let [lo, hi] = g.height_range_m;
             check(
-                lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi,
+                within(lo, height) && within(hi, height) && lo <= hi,
                 "city_grid.height_range_m",
-                "expected [min, max] with 0 < min ≤ max",
+                format!(
+                    "expected [min, max] with {} ≤ min ≤ max ≤ {} m",
+                    height[0], height[1]
+                ),
+            )?;
+            // The far corner of the grid must stay in the world too.
+            let far = [0, 1].map(|a| {
+                g.origin_m[a] + g.blocks[a] as f64 * (g.block_size_m[a] + g.street_width_m)
+            });
+            check(
+                coordinates(&far),
+                "city_grid",
+                format!("the grid reaches beyond ±{m} m"),
             )?;
         }
+        check(
+            count <= MAX_BUILDINGS,
+            "buildings",
+            format!("{count} buildings in all; the limit is {MAX_BUILDINGS}"),
+        )?;
         for (i, r) in self.routes.iter().enumerate() {
             check(
-                r.waypoints_m.len() >= 2,
-                format!("routes[{i}].waypoints_m"),
-                "a route needs at least two waypoints",
+                !r.name.trim().is_empty(),
+                format!("routes[{i}].name"),
+                "expected a non-empty name",
             )?;
             check(
-                r.waypoints_m.iter().all(|w| finite(w)),
+                (2..=MAX_ROUTE_WAYPOINTS).contains(&r.waypoints_m.len()),
                 format!("routes[{i}].waypoints_m"),
-                "expected finite coordinates",
+                format!("a route needs 2 to {MAX_ROUTE_WAYPOINTS} waypoints"),
+            )?;
+            check(
+                r.waypoints_m.iter().all(|w| coordinates(w)),
+                format!("routes[{i}].waypoints_m"),
+                format!("expected coordinates within ±{m} m"),
+            )?;
+            check(
+                r.waypoints_m.windows(2).all(|w| w[0] != w[1]),
+                format!("routes[{i}].waypoints_m"),
+                "consecutive waypoints must differ",
             )?;
             check(
                 self.routes[..i].iter().all(|o| o.name != r.name),
@@ -218,6 +292,29 @@ impl Scene {
 }
 
 impl Building {
+    /// Whether the footprint overlaps the rectangle centred at `centre_m` with half sides
+    /// `half_extents_m` (along its own axes) turned `yaw_rad` counter-clockwise from east.
+    /// Separating-axis test on the four edge normals; touching counts as overlap.
+    pub fn overlaps_rectangle(
+        &self,
+        centre_m: Vector2<f64>,
+        half_extents_m: [f64; 2],
+        yaw_rad: f64,
+    ) -> bool {
+        let (s, c) = yaw_rad.sin_cos();
+        let (sb, cb) = self.yaw_deg.to_radians().sin_cos();
+        let axes_a = [Vector2::new(cb, sb), Vector2::new(-sb, cb)];
+        let axes_b = [Vector2::new(c, s), Vector2::new(-s, c)];
+        let half_a = [self.size_m[0] / 2.0, self.size_m[1] / 2.0];
+        let d = centre_m - Vector2::new(self.centre_m[0], self.centre_m[1]);
+        axes_a.iter().chain(&axes_b).all(|n| {
+            let reach = |axes: &[Vector2<f64>; 2], half: [f64; 2]| {
+                half[0] * axes[0].dot(n).abs() + half[1] * axes[1].dot(n).abs()
+            };
+            d.dot(n).abs() <= reach(&axes_a, half_a) + reach(&axes_b, half_extents_m)
+        })
+    }
+
     /// The footprint's corners [east, north] (m), counter-clockwise.
     pub fn corners(&self) -> [Vector2<f64>; 4] {
         let (s, c) = self.yaw_deg.to_radians().sin_cos();
@@ -276,6 +373,38 @@ mod tests {
     }
 
     #[test]
+    fn rectangle_overlap_by_hand() {
+        // A 10 × 10 m block at the origin, a 4.5 × 1.8 m car.
+        let b = Building {
+            centre_m: [0.0, 0.0],
+            size_m: [10.0, 10.0],
+            height_m: 5.0,
+            yaw_deg: 0.0,
+        };
+        let car = [2.25, 0.9];
+        assert!(
+            b.overlaps_rectangle(Vector2::new(0.0, 0.0), car, 0.0),
+            "inside"
+        );
+        // East edge at x = 5; the car's west end reaches x − 2.25.
+        assert!(b.overlaps_rectangle(Vector2::new(7.2, 0.0), car, 0.0));
+        assert!(!b.overlaps_rectangle(Vector2::new(7.3, 0.0), car, 0.0));
+        // Turned 90°, the car reaches only 0.9 m west.
+        assert!(!b.overlaps_rectangle(Vector2::new(6.0, 0.0), car, std::f64::consts::FRAC_PI_2));
+        assert!(b.overlaps_rectangle(Vector2::new(5.8, 0.0), car, std::f64::consts::FRAC_PI_2));
+        // Diagonal: a block turned 45° has its corner at x = 5√2 ≈ 7.071 on the axis; a car
+        // facing east reaches 2.25 m west of its centre.
+        let d = Building { yaw_deg: 45.0, ..b };
+        assert!(d.overlaps_rectangle(Vector2::new(9.3, 0.0), car, 0.0));
+        assert!(!d.overlaps_rectangle(Vector2::new(9.4, 0.0), car, 0.0));
+        // Separated only along the car's own axis (the SAT needs all four normals): a car turned
+        // 45° near the block's corner.
+        let q = std::f64::consts::FRAC_PI_4;
+        assert!(!b.overlaps_rectangle(Vector2::new(6.8, 6.8), car, -q));
+        assert!(b.overlaps_rectangle(Vector2::new(5.5, 5.5), car, -q));
+    }
+
+    #[test]
     fn validation_names_the_field() {
         let mut s = grid_scene();
         s.buildings.push(Building {
@@ -288,6 +417,25 @@ mod tests {
         let mut s = grid_scene();
         s.city_grid.as_mut().unwrap().height_range_m = [50.0, 10.0];
         assert_eq!(s.validate().unwrap_err().field, "city_grid.height_range_m");
+        let mut s = grid_scene();
+        s.city_grid.as_mut().unwrap().blocks = [1000, 1000];
+        let e = s.validate().unwrap_err();
+        assert_eq!(e.field, "city_grid.blocks", "{e}");
+        let mut s = grid_scene();
+        s.buildings.push(Building {
+            centre_m: [0.0, 0.0],
+            size_m: [1.0, 0.0],
+            height_m: 3.0,
+            yaw_deg: 0.0,
+        });
+        assert_eq!(s.validate().unwrap_err().field, "buildings[0].size_m");
+        let mut s = grid_scene();
+        s.routes.push(Route {
+            name: "r".into(),
+            waypoints_m: vec![[0.0, 0.0], [0.0, 0.0]],
+            closed: false,
+        });
+        assert_eq!(s.validate().unwrap_err().field, "routes[0].waypoints_m");
     }
 }
 

@@ -1,13 +1,10 @@
 //! The contact sheet: a grid of a few rendered frames with what the vision found drawn on them —
 //! a green box and cross on the detected target, a red frame where nothing was detected — so a
-//! person sees at a glance that detection works.
-
-use std::path::Path;
+//! person sees at a glance that detection works. Collected while the run renders; the output
+//! module encodes it.
 
 use skytrack_render::Frame;
 use skytrack_vision::detect::Detection;
-
-use crate::output::write_atomic;
 
 const COLUMNS: usize = 4;
 const ROWS: usize = 2;
@@ -15,7 +12,7 @@ const TILE_W: usize = 320;
 const BORDER: usize = 4;
 
 /// Collects the tiles while a run renders.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ContactSheet {
     wanted: Vec<usize>,
     tiles: Vec<(usize, Vec<u8>, usize)>,
@@ -104,8 +101,9 @@ impl ContactSheet {
         self.tiles.push((k, tile, tile_h));
     }
 
-    /// Writes the sheet as a PNG (tiles left to right, top to bottom, in step order).
-    pub fn write(&self, path: &Path) -> Result<(), String> {
+    /// The sheet as an RGB8 image (width, height, pixels): tiles left to right, top to bottom,
+    /// in step order, on white.
+    pub fn image(&self) -> (u32, u32, Vec<u8>) {
         let tile_h = self.tiles.iter().map(|t| t.2).max().unwrap_or(1);
         let (sheet_w, sheet_h) = (
             COLUMNS * TILE_W + (COLUMNS + 1) * BORDER,
@@ -123,17 +121,6 @@ impl ContactSheet {
                 img[dst..dst + TILE_W * 3].copy_from_slice(src);
             }
         }
-        use image::ImageEncoder;
-        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-        let mut png = Vec::new();
-        PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
-            .write_image(
-                &img,
-                sheet_w as u32,
-                sheet_h as u32,
-                image::ExtendedColorType::Rgb8,
-            )
-            .map_err(|e| e.to_string())?;
-        write_atomic(path, &png).map_err(|e| e.to_string())
+        (sheet_w as u32, sheet_h as u32, img)
     }
 }

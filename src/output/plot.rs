@@ -1,18 +1,45 @@
 //! PNG figures of a run: plotters draws into an RGB buffer, `image` encodes it (fast PNG
 //! setting), and the file is written atomically. The font is DejaVu Sans, shipped in
-//! `assets/fonts/` and embedded, so nothing is looked up on the machine.
+//! `assets/fonts/` and embedded, so nothing is looked up on the machine. Points that are not
+//! finite are left out, and a plot whose extent no axis can show is refused rather than drawn.
 
 use std::path::Path;
 use std::sync::Once;
 
 use nalgebra::Vector2;
+use plotters::coord::Shift;
+use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
-use crate::output::write_atomic;
+use super::{OutputError, encode_rgb_png, write_atomic};
+use crate::run::RunRecord;
+
+/// Largest extent a plot axis shows (m, or s): far beyond any world a scenario can describe.
+const MAX_EXTENT: f64 = 1e9;
+
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// plotters failed.
+    #[error("plotting")]
+    Draw(#[source] DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>),
+    /// The data span more than an axis can show.
+    #[error("the data span {extent:e} m, more than a plot shows ({MAX_EXTENT:e} m)")]
+    Extent {
+        /// The extent.
+        extent: f64,
+    },
+}
+
+fn err(
+    e: DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>,
+) -> PlotError {
+    PlotError::Draw(e)
+}
 
 const FONT_FAMILY: &str = "sans-serif";
-const FONT_TTF: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+const FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static FONT: Once = Once::new();
 
 /// Line colours of successive series (trackers).
@@ -32,32 +59,70 @@ fn register() {
     });
 }
 
-fn err(e: impl std::fmt::Debug) -> String {
-    format!("{e:?}")
+fn save_rgb(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), OutputError> {
+    write_atomic(path, &encode_rgb_png(path, w, h, rgb)?)
 }
 
-fn save_rgb(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), String> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let mut png = Vec::new();
-    PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
-        .write_image(rgb, w, h, image::ExtendedColorType::Rgb8)
-        .map_err(err)?;
-    write_atomic(path, &png).map_err(err)
+fn plot_error(path: &Path) -> impl FnOnce(PlotError) -> OutputError + '_ {
+    move |source| OutputError::Plot {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// One UAV copy's series for the plots.
-pub struct UavSeries {
+struct UavSeries {
     /// Legend label.
-    pub label: String,
+    label: String,
     /// UAV planar positions per step.
-    pub path: Vec<Vector2<f64>>,
+    path: Vec<Vector2<f64>>,
     /// Whether the copy had a measurement at each step.
-    pub measured: Vec<bool>,
+    measured: Vec<bool>,
     /// The measurements it had.
-    pub measurements: Vec<Vector2<f64>>,
+    measurements: Vec<Vector2<f64>>,
     /// d_k per step.
-    pub errors: Vec<f64>,
+    errors: Vec<f64>,
+}
+
+/// Each copy's series, labelled by tracker, and by UAV and model where the run has several.
+fn series(record: &RunRecord) -> Vec<UavSeries> {
+    let several_uavs = record.copies.iter().any(|o| o.uav != 0);
+    record
+        .copies
+        .iter()
+        .map(|t| {
+            let mut label = t.tracker.name().to_string();
+            if several_uavs {
+                label = format!("uav{} · {label}", t.uav);
+            }
+            if let Some(g) = t
+                .gating
+                .filter(|_| record.copies.iter().any(|o| o.gating != t.gating))
+            {
+                label = format!("{label} · {}", g.name());
+            }
+            UavSeries {
+                label,
+                path: t
+                    .steps
+                    .iter()
+                    .map(|s| Vector2::new(s.uav[0], s.uav[1]))
+                    .collect(),
+                measured: t.steps.iter().map(|s| s.measurement.is_some()).collect(),
+                measurements: t.steps.iter().filter_map(|s| s.measurement).collect(),
+                errors: t.steps.iter().map(|s| s.error_m).collect(),
+            }
+        })
+        .collect()
+}
+
+/// The target the plots show: the first copy's.
+fn plotted_target(record: &RunRecord) -> usize {
+    record.copies.first().map_or(0, |t| t.target)
+}
+
+fn finite(p: &Vector2<f64>) -> bool {
+    p[0].is_finite() && p[1].is_finite()
 }
 
 fn colour(i: usize) -> RGBColor {
@@ -66,40 +131,55 @@ fn colour(i: usize) -> RGBColor {
 
 /// Top-down view: buildings (grey), the target's true path, the first copy's measurements, the
 /// steps each copy had no measurement (× in its colour, on the target's path), and each UAV path.
-pub fn trajectories(
-    path: &Path,
-    title: &str,
-    target: &[Vector2<f64>],
-    series: &[UavSeries],
-    buildings: &[[Vector2<f64>; 4]],
-) -> Result<(), String> {
-    register();
+pub fn trajectories(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
     let size = (900u32, 800u32);
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw_trajectories(&root, title, record).map_err(plot_error(path))?;
+    }
+    save_rgb(path, size, &buf)
+}
+
+fn draw_trajectories(
+    root: &DrawingArea<BitMapBackend, Shift>,
+    title: &str,
+    record: &RunRecord,
+) -> Result<(), PlotError> {
+    register();
+    let target: Vec<Vector2<f64>> = record.truth[plotted_target(record)]
+        .iter()
+        .map(|s| s.position)
+        .collect();
+    let series = series(record);
+    let buildings = &record.buildings;
+    {
         root.fill(&WHITE).map_err(err)?;
         let all = target.iter().chain(
             series
                 .iter()
                 .flat_map(|s| s.path.iter().chain(&s.measurements)),
         );
-        let (mut lo, mut hi) = (
-            Vector2::repeat(f64::INFINITY),
-            Vector2::repeat(f64::NEG_INFINITY),
-        );
-        for p in all {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
+        let (mut lo, mut hi) = (Vector2::repeat(0.0), Vector2::repeat(0.0));
+        for (n, p) in all.filter(|p| finite(p)).enumerate() {
+            (lo, hi) = if n == 0 {
+                (*p, *p)
+            } else {
+                (lo.inf(p), hi.sup(p))
+            };
+        }
+        let extent = (hi - lo).amax();
+        if extent > MAX_EXTENT {
+            return Err(PlotError::Extent { extent });
         }
         // Equal scale on both axes, 5 % margin.
         let centre = (lo + hi) / 2.0;
-        let half = ((hi - lo).amax() / 2.0 * 1.05).max(1.0);
+        let half = (extent / 2.0 * 1.05).max(1.0);
         let (xr, yr) = (
             centre[0] - half..centre[0] + half,
             centre[1] - half..centre[1] + half,
         );
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_FAMILY, 22))
             .margin(12)
             .x_label_area_size(40)
@@ -133,7 +213,7 @@ pub fn trajectories(
         }
         chart
             .draw_series(LineSeries::new(
-                target.iter().map(|p| (p[0], p[1])),
+                target.iter().filter(|p| finite(p)).map(|p| (p[0], p[1])),
                 BLACK.stroke_width(2),
             ))
             .map_err(err)?
@@ -155,7 +235,7 @@ pub fn trajectories(
             let c = colour(i);
             chart
                 .draw_series(LineSeries::new(
-                    s.path.iter().map(|q| (q[0], q[1])),
+                    s.path.iter().filter(|q| finite(q)).map(|q| (q[0], q[1])),
                     c.stroke_width(2),
                 ))
                 .map_err(err)?
@@ -209,22 +289,33 @@ pub fn trajectories(
             .map_err(err)?;
         root.present().map_err(err)?;
     }
-    save_rgb(path, size, &buf)
+    Ok(())
 }
 
 /// Tracking error d_k against time for each copy, with the first copy's steps without
 /// measurement shaded.
-pub fn errors(
-    path: &Path,
-    title: &str,
-    times_s: &[f64],
-    series: &[UavSeries],
-) -> Result<(), String> {
-    register();
+pub fn errors(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
     let size = (1000u32, 560u32);
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw_errors(&root, title, record).map_err(plot_error(path))?;
+    }
+    save_rgb(path, size, &buf)
+}
+
+fn draw_errors(
+    root: &DrawingArea<BitMapBackend, Shift>,
+    title: &str,
+    record: &RunRecord,
+) -> Result<(), PlotError> {
+    register();
+    let times_s: Vec<f64> = record.truth[plotted_target(record)]
+        .iter()
+        .map(|s| s.t_s)
+        .collect();
+    let series = series(record);
+    {
         root.fill(&WHITE).map_err(err)?;
         let t_end = times_s.last().copied().unwrap_or(1.0).max(1e-9);
         let dt = if times_s.len() > 1 {
@@ -235,10 +326,14 @@ pub fn errors(
         let y_max = series
             .iter()
             .flat_map(|s| s.errors.iter().copied())
+            .filter(|e| e.is_finite())
             .fold(0.0, f64::max)
             .max(1e-3)
             * 1.08;
-        let mut chart = ChartBuilder::on(&root)
+        if y_max > MAX_EXTENT {
+            return Err(PlotError::Extent { extent: y_max });
+        }
+        let mut chart = ChartBuilder::on(root)
             .caption(format!("tracking error — {title}"), (FONT_FAMILY, 22))
             .margin(12)
             .x_label_area_size(40)
@@ -276,7 +371,11 @@ pub fn errors(
             let c = colour(i);
             chart
                 .draw_series(LineSeries::new(
-                    times_s.iter().copied().zip(s.errors.iter().copied()),
+                    times_s
+                        .iter()
+                        .copied()
+                        .zip(s.errors.iter().copied())
+                        .filter(|(_, e)| e.is_finite()),
                     c.stroke_width(2),
                 ))
                 .map_err(err)?
@@ -295,5 +394,5 @@ pub fn errors(
             .map_err(err)?;
         root.present().map_err(err)?;
     }
-    save_rgb(path, size, &buf)
+    Ok(())
 }

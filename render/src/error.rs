@@ -1,0 +1,51 @@
+//! The crate's one error type, on its own so that adapter selection and the renderer both use it
+//! without importing each other.
+
+/// Why rendering is not possible or failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter matched.
+    #[error(
+        "no suitable graphics adapter (wanted {wanted}; found: {}). On Debian install Mesa's CPU \
+         drivers: `apt-get install libvulkan1 mesa-vulkan-drivers` (Vulkan lavapipe) or \
+         `apt-get install libegl1 libgl1-mesa-dri` (GL llvmpipe)",
+        if found.is_empty() { "none".to_string() } else { found.join(", ") }
+    )]
+    NoAdapter {
+        /// The choice that was asked for.
+        wanted: String,
+        /// Adapters that exist.
+        found: Vec<String>,
+    },
+    /// The device could not be created.
+    #[error("creating the device on {adapter}")]
+    Device {
+        /// The adapter.
+        adapter: String,
+        /// Why.
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    /// An image size the adapter cannot render.
+    #[error("image size {width}×{height} px: each side must be 1…{max_side} px on this adapter")]
+    Size {
+        /// Width (px).
+        width: u32,
+        /// Height (px).
+        height: u32,
+        /// The adapter's largest texture side (px).
+        max_side: u32,
+    },
+    /// Waiting for the GPU failed.
+    #[error("waiting for the GPU")]
+    Poll(#[source] wgpu::PollError),
+    /// Mapping a readback buffer failed.
+    #[error("mapping a frame for readback")]
+    Map(#[source] wgpu::BufferAsyncError),
+    /// A mapped readback buffer could not be read.
+    #[error("reading a mapped frame")]
+    MappedRange(#[source] wgpu::MapRangeError),
+    /// A readback buffer's mapping never completed.
+    #[error("a frame's readback did not complete")]
+    MapIncomplete,
+}

@@ -1,0 +1,162 @@
+//! Image sequences on disk: `frames/uav{j}/{n:06}.png` (colour) and, with ids,
+//! `frames/uav{j}/ids/{n:06}.png` (16-bit grey). A writer thread encodes the PNGs (fast
+//! compression) and writes them atomically while the loop renders on; the first write that
+//! fails stops the writer, and the run learns why at its next frame.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use skytrack_render::Frame;
+
+use super::{OutputError, encode_png, write_atomic};
+use crate::run::{FrameKinds, FrameSink, SinkError};
+
+enum Job {
+    Colour {
+        path: PathBuf,
+        frame: Frame,
+    },
+    Ids {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        ids: Vec<u16>,
+    },
+}
+
+/// The writer thread stopped: why.
+#[derive(Debug, thiserror::Error)]
+pub enum FrameWriteError {
+    /// A frame could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The writer thread panicked.
+    #[error("the PNG writer thread panicked")]
+    Panicked,
+    /// The writer is gone without saying why (it was finished already).
+    #[error("the PNG writer has stopped")]
+    Stopped,
+}
+
+/// Encodes and writes frames on a background thread; implements [`FrameSink`].
+pub struct FrameWriter {
+    dir: PathBuf,
+    jobs: Mutex<Option<SyncSender<Job>>>,
+    worker: Mutex<Option<JoinHandle<Result<usize, OutputError>>>>,
+}
+
+fn work(jobs: Receiver<Job>) -> Result<usize, OutputError> {
+    let mut written = 0;
+    for job in jobs {
+        let (path, png) = match job {
+            Job::Colour { path, frame } => {
+                let png = encode_png(
+                    &path,
+                    frame.width,
+                    frame.height,
+                    &frame.colour,
+                    image::ExtendedColorType::Rgba8,
+                )?;
+                (path, png)
+            }
+            Job::Ids {
+                path,
+                width,
+                height,
+                ids,
+            } => {
+                // The encoder takes 16-bit samples in native byte order (PNG stores big-endian).
+                let bytes: Vec<u8> = ids.iter().flat_map(|v| v.to_ne_bytes()).collect();
+                let png = encode_png(&path, width, height, &bytes, image::ExtendedColorType::L16)?;
+                (path, png)
+            }
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        }
+        write_atomic(&path, &png)?;
+        written += 1;
+    }
+    Ok(written)
+}
+
+impl FrameWriter {
+    /// A writer into `dir` (the run's `frames/` folder) with a bounded queue (back-pressure
+    /// instead of unbounded memory).
+    pub fn new(dir: &Path) -> Self {
+        let (tx, rx) = sync_channel(16);
+        Self {
+            dir: dir.to_path_buf(),
+            jobs: Mutex::new(Some(tx)),
+            worker: Mutex::new(Some(std::thread::spawn(move || work(rx)))),
+        }
+    }
+
+    /// Waits for the writer thread and returns how many files it wrote, or why it stopped.
+    fn join(&self) -> Result<usize, FrameWriteError> {
+        if let Ok(mut jobs) = self.jobs.lock() {
+            *jobs = None;
+        }
+        let worker = self.worker.lock().ok().and_then(|mut w| w.take());
+        match worker {
+            Some(w) => match w.join() {
+                Ok(result) => Ok(result?),
+                Err(_) => Err(FrameWriteError::Panicked),
+            },
+            None => Err(FrameWriteError::Stopped),
+        }
+    }
+
+    fn send(&self, job: Job) -> Result<(), FrameWriteError> {
+        let sent = match self.jobs.lock() {
+            Ok(jobs) => jobs.as_ref().is_some_and(|tx| tx.send(job).is_ok()),
+            Err(_) => false,
+        };
+        if sent {
+            return Ok(());
+        }
+        // The writer stopped: its result says why.
+        self.join().and(Err(FrameWriteError::Stopped))
+    }
+
+    /// Waits for every queued frame; returns how many files were written.
+    pub fn finish(self) -> Result<usize, FrameWriteError> {
+        self.join()
+    }
+}
+
+impl FrameSink for FrameWriter {
+    fn frame(
+        &self,
+        uav: usize,
+        index: usize,
+        frame: &Frame,
+        kinds: FrameKinds,
+    ) -> Result<(), SinkError> {
+        let dir = self.dir.join(format!("uav{uav}"));
+        if kinds == FrameKinds::Ids {
+            // Ids above 65535 saturate; the scene's ids stay far below.
+            let ids = frame
+                .ids
+                .iter()
+                .map(|v| u16::try_from(*v).unwrap_or(u16::MAX))
+                .collect();
+            self.send(Job::Ids {
+                path: dir.join("ids").join(format!("{index:06}.png")),
+                width: frame.width,
+                height: frame.height,
+                ids,
+            })?;
+        }
+        self.send(Job::Colour {
+            path: dir.join(format!("{index:06}.png")),
+            frame: frame.clone(),
+        })?;
+        Ok(())
+    }
+}

@@ -1,0 +1,319 @@
+//! Everything a run leaves on disk, made from its record: the run folder, `steps.csv`,
+//! `summary.json`, the plots, the contact sheet and the image sequences.
+//!
+//! - [`RunFolder`]: a run writes into `NAME.incomplete/`, which becomes `NAME/` only once every
+//!   file is written; a failed or interrupted run leaves `NAME.incomplete/` with `INCOMPLETE.txt`
+//!   saying why (or nothing, if nothing was written);
+//! - [`write_atomic`]: every file through a temporary file and a rename, the temporary removed on
+//!   failure;
+//! - [`steps_csv`], [`summary`], [`plot`], [`table`], [`frames`]: the files and the printed table.
+
+pub mod frames;
+pub mod plot;
+pub mod steps_csv;
+pub mod summary;
+pub mod table;
+
+use std::fs;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use serde::Serialize;
+
+use crate::run::RunRecord;
+
+/// Why writing a run's outputs failed.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file or folder could not be written.
+    #[error("writing {}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: io::Error,
+    },
+    /// A PNG could not be encoded.
+    #[error("encoding {}", path.display())]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: image::ImageError,
+    },
+    /// A plot could not be drawn.
+    #[error("drawing {}", path.display())]
+    Plot {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: plot::PlotError,
+    },
+    /// A summary could not be serialised.
+    #[error("serialising {}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+fn io_error(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename; on any
+/// failure the temporary file is removed, so only complete files ever exist.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(path.file_name().unwrap_or_default());
+    tmp_name.push(".tmp");
+    let tmp = path.with_file_name(tmp_name);
+    let written = fs::File::create(&tmp)
+        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.flush()))
+        .and_then(|()| fs::rename(&tmp, path));
+    written.map_err(|source| {
+        let _ = fs::remove_file(&tmp);
+        OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
+/// Encodes an 8-bit RGB image as PNG (fast compression).
+pub fn encode_rgb_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+) -> Result<Vec<u8>, OutputError> {
+    encode_png(path, width, height, rgb, image::ExtendedColorType::Rgb8)
+}
+
+/// Encodes an image as PNG with the fast setting (DESIGN.md §7: ~0.8 ms at 640×480).
+pub fn encode_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+    colour: image::ExtendedColorType,
+) -> Result<Vec<u8>, OutputError> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut png = Vec::new();
+    PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
+        .write_image(bytes, width, height, colour)
+        .map_err(|source| OutputError::Encode {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    Ok(png)
+}
+
+/// Name of the marker file in a folder left by a failed or interrupted run.
+pub const INCOMPLETE_MARKER: &str = "INCOMPLETE.txt";
+/// Suffix of a run folder that is being written or was left by a failed run.
+pub const INCOMPLETE_SUFFIX: &str = ".incomplete";
+
+/// The folder of one run, written as `NAME.incomplete/` and renamed to `NAME/` when complete.
+#[derive(Debug)]
+pub struct RunFolder {
+    work: PathBuf,
+    done: PathBuf,
+}
+
+impl RunFolder {
+    /// Reserves `base/{stem}-{YYYYMMDD-HHMMSS}` (UTC), adding `-2`, `-3`, … while that name or
+    /// its `.incomplete` working folder exists, and creates the working folder. `create_dir` is
+    /// atomic, so two runs started in the same second still get distinct folders.
+    pub fn create(base: &Path, stem: &str) -> Result<Self, OutputError> {
+        fs::create_dir_all(base).map_err(io_error(base))?;
+        let secs = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        let name = format!("{stem}-{}", utc_timestamp(secs));
+        let mut n = 1u64;
+        loop {
+            let done = if n == 1 {
+                base.join(&name)
+            } else {
+                base.join(format!("{name}-{n}"))
+            };
+            let mut work = done.clone().into_os_string();
+            work.push(INCOMPLETE_SUFFIX);
+            let work = PathBuf::from(work);
+            n += 1;
+            if done.exists() {
+                continue;
+            }
+            match fs::create_dir(&work) {
+                Ok(()) => return Ok(Self { work, done }),
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+                Err(source) => return Err(OutputError::Io { path: work, source }),
+            }
+        }
+    }
+
+    /// The working folder files are written into.
+    pub fn path(&self) -> &Path {
+        &self.work
+    }
+
+    /// The folder's name once complete.
+    pub fn final_path(&self) -> &Path {
+        &self.done
+    }
+
+    /// Renames the working folder to its final name; returns the final path.
+    pub fn complete(self) -> Result<PathBuf, OutputError> {
+        fs::rename(&self.work, &self.done).map_err(io_error(&self.work))?;
+        Ok(self.done)
+    }
+
+    /// Leaves the folder of a run that failed: removed if nothing was written into it, else
+    /// kept as `NAME.incomplete/` with [`INCOMPLETE_MARKER`] saying `why`. Returns the folder
+    /// kept, if any. Best effort: a disk too full for the marker still leaves the folder, whose
+    /// name says it is incomplete.
+    pub fn abandon(self, why: &str) -> Option<PathBuf> {
+        let empty = fs::read_dir(&self.work).is_ok_and(|mut d| d.next().is_none());
+        if empty && fs::remove_dir(&self.work).is_ok() {
+            return None;
+        }
+        let text = format!(
+            "This run did not finish: {why}\nThe files here are complete but the run's outputs \
+             are not: steps.csv and summary.json are written last, and only by a run that finished.\n"
+        );
+        let _ = write_atomic(&self.work.join(INCOMPLETE_MARKER), text.as_bytes());
+        Some(self.work)
+    }
+}
+
+/// Writes a run's `steps.csv`, `summary.json` (the given summary), `trajectories.png`,
+/// `error.png` and, for rendered runs, `contact_sheet.png` into `dir`; returns the files written.
+pub fn write_run(
+    dir: &Path,
+    record: &RunRecord,
+    summary: &impl Serialize,
+    title: &str,
+) -> Result<Vec<PathBuf>, OutputError> {
+    let csv = dir.join("steps.csv");
+    write_atomic(&csv, steps_csv::steps_csv(record).as_bytes())?;
+    let json = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary).map_err(|source| OutputError::Json {
+        path: json.clone(),
+        source,
+    })?;
+    write_atomic(&json, text.as_bytes())?;
+    let traj = dir.join("trajectories.png");
+    plot::trajectories(&traj, title, record)?;
+    let err = dir.join("error.png");
+    plot::errors(&err, title, record)?;
+    let mut files = vec![csv, json, traj, err];
+    if let Some(sheet) = &record.contact_sheet {
+        let path = dir.join("contact_sheet.png");
+        let (w, h, rgb) = sheet.image();
+        write_atomic(&path, &encode_rgb_png(&path, w, h, &rgb)?)?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// `YYYYMMDD-HHMMSS` for seconds since the Unix epoch (UTC, proleptic Gregorian).
+fn utc_timestamp(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Civil-from-days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timestamps_match_known_dates() {
+        assert_eq!(utc_timestamp(0), "19700101-000000");
+        // 2000-02-29 12:34:56 UTC (a leap day) = 951827696.
+        assert_eq!(utc_timestamp(951_827_696), "20000229-123456");
+        // 2026-12-14 00:00:00 UTC = 1797206400.
+        assert_eq!(utc_timestamp(1_797_206_400), "20261214-000000");
+    }
+
+    fn base(tag: &str) -> PathBuf {
+        let b = std::env::temp_dir().join(format!("skytrack-out-{tag}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&b);
+        b
+    }
+
+    #[test]
+    fn run_folders_never_collide_and_become_final_only_when_complete() {
+        let base = base("folders");
+        let a = RunFolder::create(&base, "run").unwrap();
+        let b = RunFolder::create(&base, "run").unwrap();
+        assert_ne!(a.path(), b.path());
+        assert!(a.path().to_string_lossy().ends_with(".incomplete"));
+        assert!(!a.final_path().exists());
+        let f = a.path().join("x.txt");
+        write_atomic(&f, b"hello").unwrap();
+        write_atomic(&f, b"again").unwrap();
+        assert_eq!(fs::read(&f).unwrap(), b"again");
+        let leftovers: Vec<_> = fs::read_dir(a.path()).unwrap().collect();
+        assert_eq!(leftovers.len(), 1, "no temporary file is left behind");
+        let done = a.complete().unwrap();
+        assert_eq!(fs::read(done.join("x.txt")).unwrap(), b"again");
+        // A third run does not take the finished run's name.
+        let c = RunFolder::create(&base, "run").unwrap();
+        assert_ne!(c.final_path(), done.as_path());
+        // Abandoned: an empty working folder disappears, a used one is marked.
+        let b_path = b.path().to_path_buf();
+        assert_eq!(b.abandon("test"), None);
+        assert!(!b_path.exists());
+        write_atomic(&c.path().join("frame.png"), b"png").unwrap();
+        let kept = c.abandon("interrupted").unwrap();
+        let marker = fs::read_to_string(kept.join(INCOMPLETE_MARKER)).unwrap();
+        assert!(marker.contains("interrupted"), "{marker}");
+        fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary_file() {
+        let base = base("failed");
+        fs::create_dir_all(&base).unwrap();
+        // The target is a folder: the rename fails after the temporary was written.
+        let target = base.join("taken");
+        fs::create_dir_all(target.join("inside")).unwrap();
+        let e = write_atomic(&target, b"data").unwrap_err();
+        assert!(e.to_string().contains("taken"), "{e}");
+        let names: Vec<String> = fs::read_dir(&base)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["taken"]);
+        fs::remove_dir_all(&base).unwrap();
+    }
+}

@@ -1,0 +1,191 @@
+//! The closed loops, as library calls without side effects: [`scenario`] and [`analytic`] take a
+//! validated input and [`RunOptions`] and return a [`RunRecord`]. They write no files; saved
+//! frames go to the [`FrameSink`] the caller passes, progress to its callback, and a raised
+//! cancel flag stops a run between steps.
+//!
+//! - [`copy`]: [`UavCopy`], one UAV flown by one tracker, advanced one step at a time;
+//! - [`scenario`]: the physics-backed loop as a sequence of named stages;
+//! - [`analytic`]: the loop without a world;
+//! - [`record`], [`summary`]: what a run records and what that says;
+//! - [`budget`]: the resource budget checked before a run starts;
+//! - [`scene_render`], [`contact_sheet`]: the world as render input, and frames for a person.
+
+pub mod analytic;
+pub mod budget;
+pub mod contact_sheet;
+pub mod copy;
+pub mod record;
+pub mod scenario;
+pub mod scene_render;
+pub mod summary;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use skytrack_control::ControlError;
+use skytrack_render::{AdapterChoice, Frame, RenderError};
+use skytrack_sim::scene::SceneError;
+
+pub use analytic::analytic;
+pub use budget::{Budget, BudgetError, Cost};
+pub use copy::{CopyOf, Diverged, UavCopy};
+pub use record::{CopyRecord, GapReason, RunRecord, StepRecord};
+pub use scenario::scenario;
+
+/// A draw of N(0, σ²): σ times a standard normal draw (the same numbers rand_distr's `Normal`
+/// gives, without its constructor's error for a σ that validation already checked).
+pub(crate) fn gaussian(rng: &mut impl rand::Rng, sigma: f64) -> f64 {
+    use rand_distr::Distribution;
+    let z: f64 = rand_distr::StandardNormal.sample(rng);
+    sigma * z
+}
+
+/// Largest `--frame-rate` (frames per simulated second).
+pub const MAX_FRAME_RATE_HZ: f64 = 1000.0;
+
+/// Which images a run saves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrameKinds {
+    /// Colour frames only.
+    Colour,
+    /// Colour frames and 16-bit id images.
+    Ids,
+}
+
+/// An error of a frame sink, kept with its type for the caller to report.
+pub type SinkError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Where saved frames go.
+pub trait FrameSink {
+    /// Takes frame number `index` of UAV `uav`: its colour image, and with
+    /// [`FrameKinds::Ids`] its id image too.
+    fn frame(
+        &self,
+        uav: usize,
+        index: usize,
+        frame: &Frame,
+        kinds: FrameKinds,
+    ) -> Result<(), SinkError>;
+}
+
+/// Image sequences to save while running.
+#[derive(Clone, Copy)]
+pub struct FrameRequest<'a> {
+    /// Colour only, or colour and ids.
+    pub kinds: FrameKinds,
+    /// Frames per second of simulated time; `None`: one per control period.
+    pub rate_hz: Option<f64>,
+    /// Where they go.
+    pub sink: &'a dyn FrameSink,
+}
+
+/// How to run: the adapter, frames to save, the budget, progress and cancellation.
+#[derive(Clone)]
+pub struct RunOptions<'a> {
+    /// The graphics adapter (used only when something is rendered).
+    pub adapter: AdapterChoice,
+    /// Frames to save (scenario runs).
+    pub frames: Option<FrameRequest<'a>>,
+    /// Limits checked before the run starts.
+    pub budget: Budget,
+    /// Called after each control step with (steps done, steps in all).
+    pub progress: Option<&'a dyn Fn(usize, usize)>,
+    /// When raised, the run stops before its next step with [`RunError::Interrupted`].
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        Self {
+            adapter: AdapterChoice::Auto,
+            frames: None,
+            budget: Budget::default(),
+            progress: None,
+            cancel: None,
+        }
+    }
+}
+
+impl RunOptions<'_> {
+    fn check_cancel(&self, step: usize, steps: usize) -> Result<(), RunError> {
+        match self.cancel {
+            Some(c) if c.load(Ordering::Relaxed) => Err(RunError::Interrupted { step, steps }),
+            _ => Ok(()),
+        }
+    }
+
+    fn report(&self, step: usize, steps: usize) {
+        if let Some(p) = self.progress {
+            p(step, steps);
+        }
+    }
+}
+
+/// Why a run stopped without a record.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The run would exceed its budget.
+    #[error(transparent)]
+    Budget(#[from] BudgetError),
+    /// `--frame-rate` out of range.
+    #[error("--frame-rate: expected frames per second in (0, {MAX_FRAME_RATE_HZ}], got {0}")]
+    FrameRate(f64),
+    /// The renderer could not start or render.
+    #[error("renderer")]
+    Render(#[source] RenderError),
+    /// A UAV's camera size cannot be rendered on the adapter found.
+    #[error("uavs[{uav}].camera: {width}×{height} px cannot be rendered on this adapter")]
+    Camera {
+        /// The UAV.
+        uav: usize,
+        /// Image width (px).
+        width: u32,
+        /// Image height (px).
+        height: u32,
+        /// Why.
+        #[source]
+        source: RenderError,
+    },
+    /// The physics world could not be built.
+    #[error("building the physics world")]
+    World(#[source] SceneError),
+    /// A target left the world.
+    #[error(
+        "targets[{target}] drove off the ground at t = {t_s:.1} s (the scene's ground spans ±{half_x} \
+         × ±{half_y} m); enlarge ground_size_m in the scene or shorten duration_s"
+    )]
+    OffGround {
+        /// The target.
+        target: usize,
+        /// When (s).
+        t_s: f64,
+        /// Half the ground's east extent (m).
+        half_x: f64,
+        /// Half the ground's north extent (m).
+        half_y: f64,
+    },
+    /// A tracker could not be built.
+    #[error("building a tracker")]
+    Tracker(#[source] ControlError),
+    /// A tracker's command was not finite.
+    #[error(transparent)]
+    Diverged(#[from] Diverged),
+    /// The frame sink failed (disk full, …).
+    #[error("saving frames")]
+    Frames(#[source] SinkError),
+    /// The cancel flag was raised.
+    #[error("interrupted before step {step} of {steps}")]
+    Interrupted {
+        /// Steps done.
+        step: usize,
+        /// Steps in all.
+        steps: usize,
+    },
+}
+
+impl RunError {
+    /// Whether the error is about what the user asked for (a limit, an option), not about the
+    /// run going wrong.
+    pub fn is_usage(&self) -> bool {
+        matches!(self, RunError::Budget(_) | RunError::FrameRate(_))
+    }
+}

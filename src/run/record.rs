@@ -1,0 +1,153 @@
+//! What a run records: the targets' truth and, per UAV copy, one [`StepRecord`] per control step
+//! — the same for the analytic and the scenario loop. Output writers take a [`RunRecord`] and
+//! nothing else from the run.
+
+use nalgebra::{Matrix2, Vector2, Vector4};
+use serde::Serialize;
+use skytrack_control::InvalidMeasurement;
+use skytrack_render::AdapterReport;
+use skytrack_sim::motion::TargetState;
+
+use super::contact_sheet::ContactSheet;
+use crate::scenario::{MeasurementModel, TrackerKind};
+
+/// Visibility of the target at one step, under each model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Visibility {
+    /// The ideal-FOV disc test (2.5)–(2.6).
+    pub ideal_fov: bool,
+    /// Ray-traced line of sight (buildings and camera frustum).
+    pub line_of_sight: bool,
+    /// Share of the target's sample points visible.
+    pub los_fraction: f64,
+    /// Whether the target was detected in the rendered frame (rendered copies only).
+    pub rendered: Option<bool>,
+}
+
+/// What the vision found in a rendered frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionRecord {
+    /// Target pixels.
+    pub pixels: usize,
+    /// Centroid (px), before the injected pixel noise.
+    pub centroid: Vector2<f64>,
+    /// First-order covariance of the geolocated position (m²), if it reached the ground.
+    pub covariance: Option<Matrix2<f64>>,
+}
+
+/// Why a step has no measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum GapReason {
+    /// The analytic loop's gap mask (`--gaps`).
+    GapMask,
+    /// The copy's gating model (ideal FOV, line of sight) said the target is not visible.
+    NotVisible,
+    /// Rendered: the target was not found in the frame.
+    NotDetected,
+    /// Rendered: the line of sight through the centroid does not reach the ground plane.
+    MissesGround,
+    /// The measurement was refused at the chokepoint (non-finite, bad covariance).
+    Refused(InvalidMeasurement),
+}
+
+impl GapReason {
+    /// The name used in `steps.csv` and the summary.
+    pub fn name(self) -> &'static str {
+        match self {
+            GapReason::GapMask => "gap_mask",
+            GapReason::NotVisible => "not_visible",
+            GapReason::NotDetected => "not_detected",
+            GapReason::MissesGround => "misses_ground",
+            GapReason::Refused(r) => r.name(),
+        }
+    }
+}
+
+/// One logged step of one UAV copy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepRecord {
+    /// The UAV state x_k at the start of the step.
+    pub uav: Vector4<f64>,
+    /// The measured position the tracker got, if any.
+    pub measurement: Option<Vector2<f64>>,
+    /// Why there was none.
+    pub gap: Option<GapReason>,
+    /// The visibility models (absent in the analytic loop, which has no world).
+    pub visibility: Option<Visibility>,
+    /// The detection in the rendered frame (rendered copies only).
+    pub detection: Option<DetectionRecord>,
+    /// The tracker's command u_k.
+    pub commanded: Vector2<f64>,
+    /// The acceleration applied after saturation.
+    pub applied: Vector2<f64>,
+    /// Acceleration limit active.
+    pub accel_saturated: bool,
+    /// Speed limit active.
+    pub speed_saturated: bool,
+    /// Where the tracker believed the target was.
+    pub estimate: Option<Vector2<f64>>,
+    /// d_k = ‖p_a − p_t‖ against the truth (m).
+    pub error_m: f64,
+}
+
+/// Diagnostics of a data-guided tracker at the end of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DataGuidedReport {
+    /// Feed-forward re-solves.
+    pub feedforward_updates: usize,
+    /// Fits or designs that failed.
+    pub failures: usize,
+    /// Steps the augmented law commanded.
+    pub augmented_steps: usize,
+    /// The operator in the loop at the end (row-major), if any.
+    pub operator: Option<Vec<Vec<f64>>>,
+    /// Its eigenvalues [re, im].
+    pub eigenvalues: Option<Vec<[f64; 2]>>,
+    /// Its spectral radius.
+    pub spectral_radius: Option<f64>,
+}
+
+/// What one UAV copy did over the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CopyRecord {
+    /// The tracker it flew.
+    pub tracker: TrackerKind,
+    /// Index of the UAV this is a copy of.
+    pub uav: usize,
+    /// Index of the target it tracks.
+    pub target: usize,
+    /// The measurement model of this copy (scenario runs; `None` in the analytic loop).
+    pub gating: Option<MeasurementModel>,
+    /// One record per step.
+    pub steps: Vec<StepRecord>,
+    /// Realised cost J = Σ eᵀQe + uᵀRu, e = x − [p_t; v_t] (truth), u applied.
+    pub cost: f64,
+    /// Data-guided diagnostics (for dg trackers).
+    pub data_guided: Option<DataGuidedReport>,
+}
+
+/// A finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRecord {
+    /// True state of each target at each step.
+    pub truth: Vec<Vec<TargetState>>,
+    /// One entry per UAV copy, ordered by measurement model, then UAV, then tracker.
+    pub copies: Vec<CopyRecord>,
+    /// Building footprints (scenario runs), for the plot.
+    pub buildings: Vec<[Vector2<f64>; 4]>,
+    /// The adapter that rendered, if anything was rendered.
+    pub adapter: Option<AdapterReport>,
+    /// Camera images rendered (measurements and saved frames).
+    pub images_rendered: usize,
+    /// Frame images handed to the frame sink (colour and id images count one each).
+    pub frame_images: usize,
+    /// A few frames of the first rendered copy with what the vision found (rendered runs).
+    pub contact_sheet: Option<ContactSheet>,
+}
+
+impl RunRecord {
+    /// Number of control steps.
+    pub fn steps(&self) -> usize {
+        self.truth.first().map_or(0, Vec::len)
+    }
+}

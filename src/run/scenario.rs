@@ -1,0 +1,616 @@
+//! The physics-backed closed loop of a scenario.
+//!
+//! Every tracker flies its own copy of every UAV under every measurement model of the scenario.
+//! Copies are grouped, not indexed: a [`Fleet`] holds one [`ModelCopies`] per measurement model,
+//! each holding one [`Team`] per tracker, whose members are that tracker's copies of the UAVs
+//! (the group that would exchange data in cooperative tracking). Copies share the target motion
+//! and the noise draws (one seeded stream per UAV), while each copy's visibility follows its own
+//! flight.
+//!
+//! One control step k is a sequence of stages, each a function below:
+//! 1. [`advance_world`] — Rapier steps the targets to t_k; their true states are logged;
+//! 2. [`draw_noise`] — each UAV's noise stream draws this step's noise (whether or not used);
+//! 3. [`point_gimbals`] — each copy's gimbal turns toward its tracker's estimate;
+//! 4. [`sense_visibility`] — ideal FOV and ray-traced line of sight for every copy;
+//! 5. [`render_views`] — the rendered copies' camera frames, all in one renderer call;
+//! 6. [`measure`] — what each copy's measurement model gives: truth + noise when its gating
+//!    model says visible, or detection and flat-Earth geolocation (2.7) in the frame; anything
+//!    else is a gap with a reason;
+//! 7. [`track`] — each copy's tracker and UAV model advance ([`UavCopy::advance`]), and the
+//!    step is recorded with its visibility and detection;
+//! 8. [`film`] — each UAV's filmed copy renders the frames due in the period, to the sink.
+
+use nalgebra::{Matrix2, Point2, Vector2, Vector3};
+use rand::{SeedableRng, rngs::StdRng};
+use skytrack_control::Measurement;
+use skytrack_render::{Frame, Renderer};
+use skytrack_sim::motion::TargetState;
+use skytrack_sim::visibility::{Camera, Gimbal, LineOfSight, ideal_fov, line_of_sight};
+use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+use skytrack_vision::camera::GimbalAngles;
+use skytrack_vision::detect::{ColourTest, Detection, detect_colour, detect_id};
+use skytrack_vision::geolocate::geolocate_with_covariance;
+
+use super::contact_sheet::ContactSheet;
+use super::copy::{CopyOf, UavCopy};
+use super::record::{DetectionRecord, GapReason, RunRecord, Visibility};
+use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
+use super::{Cost, FrameKinds, FrameRequest, RunError, RunOptions, gaussian};
+use crate::scenario::{DetectorKind, MeasurementModel, Scenario, UavSetup};
+
+/// One UAV copy with its gimbal and what it sensed this step.
+struct CameraCopy {
+    copy: UavCopy,
+    gimbal: Gimbal,
+    sensed: Option<Sensed>,
+}
+
+/// What a copy's camera saw at this step, before measuring.
+struct Sensed {
+    /// Camera position a = [p, h] (m).
+    position: Vector3<f64>,
+    ideal_fov: bool,
+    los: LineOfSight,
+    /// Index of its frame in this step's rendered frames (rendered copies).
+    frame: Option<usize>,
+}
+
+/// One tracker's copies of all the UAVs, under one measurement model: the group that would
+/// exchange data in cooperative tracking.
+struct Team {
+    /// One per UAV, in the scenario's order.
+    members: Vec<CameraCopy>,
+}
+
+/// All copies flown under one measurement model.
+struct ModelCopies {
+    model: MeasurementModel,
+    teams: Vec<Team>,
+}
+
+/// Every copy of the run.
+struct Fleet {
+    models: Vec<ModelCopies>,
+}
+
+impl Fleet {
+    fn new(s: &Scenario) -> Result<Self, RunError> {
+        let steps = s.steps();
+        let models = s
+            .models()
+            .iter()
+            .map(|&model| {
+                let teams = s
+                    .trackers()
+                    .iter()
+                    .map(|&tracker| {
+                        let members = s
+                            .uavs
+                            .iter()
+                            .enumerate()
+                            .map(|(j, u)| {
+                                let of = CopyOf {
+                                    uav: j,
+                                    target: u.target,
+                                    gating: Some(model),
+                                };
+                                Ok(CameraCopy {
+                                    copy: UavCopy::new(
+                                        tracker,
+                                        of,
+                                        &u.design,
+                                        &u.trackers,
+                                        u.start,
+                                        steps,
+                                    )
+                                    .map_err(RunError::Tracker)?,
+                                    gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
+                                    sensed: None,
+                                })
+                            })
+                            .collect::<Result<Vec<_>, RunError>>()?;
+                        Ok(Team { members })
+                    })
+                    .collect::<Result<Vec<_>, RunError>>()?;
+                Ok(ModelCopies { model, teams })
+            })
+            .collect::<Result<Vec<_>, RunError>>()?;
+        Ok(Self { models })
+    }
+
+    /// Every copy with its measurement model, in record order: model, then UAV, then tracker.
+    fn copies_mut(&mut self) -> impl Iterator<Item = (MeasurementModel, &mut CameraCopy)> {
+        self.models.iter_mut().flat_map(|m| {
+            let model = m.model;
+            let uavs = m.teams.first().map_or(0, |t| t.members.len());
+            let mut by_uav: Vec<Vec<&mut CameraCopy>> = (0..uavs).map(|_| Vec::new()).collect();
+            for team in &mut m.teams {
+                for (j, c) in team.members.iter_mut().enumerate() {
+                    by_uav[j].push(c);
+                }
+            }
+            by_uav.into_iter().flatten().map(move |c| (model, c))
+        })
+    }
+
+    /// The copy whose camera is filmed for UAV `uav`: the first model's first tracker's.
+    fn filmed(&self, uav: usize) -> Option<&CameraCopy> {
+        self.models.first()?.teams.first()?.members.get(uav)
+    }
+
+    fn finish(self) -> Vec<super::record::CopyRecord> {
+        let mut out = Vec::new();
+        for m in self.models {
+            let uavs = m.teams.first().map_or(0, |t| t.members.len());
+            let mut teams: Vec<std::vec::IntoIter<CameraCopy>> =
+                m.teams.into_iter().map(|t| t.members.into_iter()).collect();
+            for _ in 0..uavs {
+                for t in &mut teams {
+                    if let Some(c) = t.next() {
+                        out.push(c.copy.finish());
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The renderer of a run and this step's frames of the rendered copies.
+struct Rendering {
+    renderer: Renderer,
+    frames: Vec<Frame>,
+    images: usize,
+}
+
+/// The noise of one UAV at one step, shared by all its copies.
+struct NoiseDraw {
+    geolocation: Vector2<f64>,
+    pixel: Vector2<f64>,
+    attitude: Vector3<f64>,
+}
+
+/// Runs the scenario. Checks the budget first; renders only if a model or the frames need it.
+pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunError> {
+    let frames = options.frames;
+    let cost = Cost::of_scenario(s, frames.map(|f| (f.kinds, f.rate_hz)))?;
+    options.budget.check(&cost)?;
+    let steps = s.steps();
+    let mut world =
+        World::new(&s.scene, &s.targets, s.file.physics_dt_s).map_err(RunError::World)?;
+    let mut fleet = Fleet::new(s)?;
+    let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
+        let mut renderer = Renderer::new(&options.adapter).map_err(RunError::Render)?;
+        for (j, u) in s.uavs.iter().enumerate() {
+            let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
+            renderer
+                .check_size(w, h)
+                .map_err(|source| RunError::Camera {
+                    uav: j,
+                    width: w,
+                    height: h,
+                    source,
+                })?;
+        }
+        renderer.set_static(&static_boxes(&s.scene, &world));
+        Some(Rendering {
+            renderer,
+            frames: Vec::new(),
+            images: 0,
+        })
+    } else {
+        None
+    };
+    // One noise stream per UAV, drawn every step whether or not the target is seen.
+    let mut rngs: Vec<StdRng> = (0..s.uavs.len())
+        .map(|j| StdRng::seed_from_u64(s.seed() ^ (j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)))
+        .collect();
+    // The contact sheet shows the first rendered copy in record order.
+    let mut sheet = s
+        .models()
+        .contains(&MeasurementModel::Rendered)
+        .then(|| ContactSheet::new(steps));
+    let mut truth = vec![Vec::with_capacity(steps); s.targets.len()];
+    let mut filmed = 0usize;
+    let mut frame_images = 0usize;
+
+    for k in 0..steps {
+        options.check_cancel(k, steps)?;
+        let now = advance_world(&mut world, s, k)?;
+        for (tr, state) in truth.iter_mut().zip(&now) {
+            tr.push(*state);
+        }
+        let draws = draw_noise(&mut rngs, s);
+        point_gimbals(&mut fleet, s, &world, &now);
+        sense_visibility(&mut fleet, s, &world)?;
+        if let Some(r) = &mut rendering {
+            render_views(&mut fleet, s, &world, r)?;
+        }
+        track(
+            &mut fleet,
+            s,
+            &now,
+            &draws,
+            rendering.as_ref(),
+            sheet.as_mut(),
+            k,
+        )?;
+        if let (Some(request), Some(r)) = (&frames, &mut rendering) {
+            let (n, images) = film(&fleet, s, &mut world, r, request, k, filmed, options)?;
+            filmed = n;
+            frame_images += images;
+        }
+        options.report(k + 1, steps);
+    }
+    Ok(RunRecord {
+        truth,
+        copies: fleet.finish(),
+        buildings: world.buildings().iter().map(|b| b.corners()).collect(),
+        adapter: rendering.as_ref().map(|r| r.renderer.adapter().clone()),
+        images_rendered: rendering.as_ref().map_or(0, |r| r.images),
+        frame_images,
+        contact_sheet: sheet,
+    })
+}
+
+/// Stage 1: steps the world to t_k and reads every target's true state; a target that fell off
+/// the ground stops the run.
+fn advance_world(world: &mut World, s: &Scenario, k: usize) -> Result<Vec<TargetState>, RunError> {
+    let t = k as f64 * s.ts_s();
+    world.advance_to(t);
+    (0..s.targets.len())
+        .map(|i| {
+            let on_ground = world
+                .target_centre(i)
+                .is_some_and(|c| c[2] > -VEHICLE_SIZE_M[2]);
+            let state = world.target_state(i).filter(|_| on_ground);
+            state.ok_or(RunError::OffGround {
+                target: i,
+                t_s: t,
+                half_x: s.scene.ground_size_m[0] / 2.0,
+                half_y: s.scene.ground_size_m[1] / 2.0,
+            })
+        })
+        .collect()
+}
+
+/// Stage 2: this step's noise for every UAV.
+fn draw_noise(rngs: &mut [StdRng], s: &Scenario) -> Vec<NoiseDraw> {
+    rngs.iter_mut()
+        .zip(&s.uavs)
+        .map(|(r, u)| {
+            let sigma = u.noise_var_m2.sqrt();
+            let geolocation = Vector2::new(gaussian(r, sigma), gaussian(r, sigma));
+            let mut z = || gaussian(r, 1.0);
+            NoiseDraw {
+                geolocation,
+                pixel: Vector2::new(z(), z()),
+                attitude: Vector3::new(z(), z(), z()),
+            }
+        })
+        .collect()
+}
+
+/// The centre of target `i`'s box, or where its planar truth puts it at the box's height.
+fn target_centre(world: &World, i: usize, state: &TargetState) -> Vector3<f64> {
+    world.target_centre(i).unwrap_or_else(|| {
+        Vector3::new(
+            state.position[0],
+            state.position[1],
+            VEHICLE_SIZE_M[2] / 2.0,
+        )
+    })
+}
+
+/// The camera position a = [p, h] of a copy.
+fn camera_position(c: &CameraCopy, u: &UavSetup) -> Vector3<f64> {
+    let x = c.copy.state();
+    Vector3::new(x[0], x[1], u.altitude_m)
+}
+
+/// Stage 3: every gimbal turns toward its tracker's estimate (the truth only with perfect
+/// pointing); before there is one, toward the hand-off cue, or straight down.
+fn point_gimbals(fleet: &mut Fleet, s: &Scenario, world: &World, now: &[TargetState]) {
+    let centre_height = VEHICLE_SIZE_M[2] / 2.0;
+    for (_, c) in fleet.copies_mut() {
+        let u = &s.uavs[c.copy.of().uav];
+        let a = camera_position(c, u);
+        let aim = if u.perfect_pointing {
+            Some(target_centre(world, u.target, &now[u.target]))
+        } else {
+            c.copy
+                .target_estimate()
+                .or(u.initial_aim_m)
+                .map(|e| Vector3::new(e[0], e[1], centre_height))
+        };
+        c.gimbal
+            .point_at(&a, &aim.unwrap_or(Vector3::new(a[0], a[1], 0.0)), s.ts_s());
+    }
+}
+
+/// Stage 4: the ideal-FOV disc and the ray-traced line of sight, for every copy.
+fn sense_visibility(fleet: &mut Fleet, s: &Scenario, world: &World) -> Result<(), RunError> {
+    for (_, c) in fleet.copies_mut() {
+        let u = &s.uavs[c.copy.of().uav];
+        let a = camera_position(c, u);
+        let centre = world
+            .target_centre(u.target)
+            .ok_or(RunError::World(missing(u.target)))?;
+        let camera = Camera {
+            position: a,
+            attitude: c.gimbal.angles,
+            intrinsics: u.intrinsics,
+        };
+        let (fov_visible, _) = ideal_fov(&u.fov, &a, &centre);
+        let los = line_of_sight(world, &camera, u.target, u.los_min_visible_fraction)
+            .ok_or(RunError::World(missing(u.target)))?;
+        c.sensed = Some(Sensed {
+            position: a,
+            ideal_fov: fov_visible,
+            los,
+            frame: None,
+        });
+    }
+    Ok(())
+}
+
+fn missing(target: usize) -> skytrack_sim::scene::SceneError {
+    skytrack_sim::scene::SceneError {
+        field: format!("targets[{target}]"),
+        reason: "the target is not in the world".into(),
+    }
+}
+
+/// Stage 5: one frame per rendered copy, all in one renderer call.
+fn render_views(
+    fleet: &mut Fleet,
+    s: &Scenario,
+    world: &World,
+    r: &mut Rendering,
+) -> Result<(), RunError> {
+    let mut views = Vec::new();
+    for (model, c) in fleet.copies_mut() {
+        if model != MeasurementModel::Rendered {
+            continue;
+        }
+        let u = &s.uavs[c.copy.of().uav];
+        if let Some(sensed) = &mut c.sensed {
+            sensed.frame = Some(views.len());
+            views.push(camera_view(
+                &sensed.position,
+                &c.gimbal.angles,
+                &u.intrinsics,
+            ));
+        }
+    }
+    if !views.is_empty() {
+        r.renderer
+            .render(&views, &vehicle_boxes(world), &mut r.frames)
+            .map_err(RunError::Render)?;
+        r.images += views.len();
+    }
+    Ok(())
+}
+
+/// What measuring gave one copy.
+struct Measured {
+    measurement: Result<Measurement, GapReason>,
+    /// Rendered copies: what the detector found.
+    found: Option<Detection>,
+    detection: Option<DetectionRecord>,
+    rendered: Option<bool>,
+}
+
+/// The one chokepoint between sensors and trackers: a position with its covariance becomes a
+/// [`Measurement`] or, if refused (non-finite, bad covariance), a gap with the reason.
+fn checked(position: Vector2<f64>, covariance: Matrix2<f64>) -> Result<Measurement, GapReason> {
+    Measurement::new(position, covariance).map_err(GapReason::Refused)
+}
+
+/// Stage 6 for one copy: its measurement model's verdict.
+fn measure(
+    model: MeasurementModel,
+    c: &CameraCopy,
+    u: &UavSetup,
+    truth: &TargetState,
+    noise: &NoiseDraw,
+    frame: Option<&Frame>,
+) -> Measured {
+    let sensed = c.sensed.as_ref();
+    let gated = |visible: bool| Measured {
+        measurement: if visible {
+            checked(
+                truth.position + noise.geolocation,
+                Matrix2::identity() * u.noise_var_m2,
+            )
+        } else {
+            Err(GapReason::NotVisible)
+        },
+        found: None,
+        detection: None,
+        rendered: None,
+    };
+    match model {
+        MeasurementModel::IdealFov => gated(sensed.is_some_and(|v| v.ideal_fov)),
+        MeasurementModel::LineOfSight => gated(sensed.is_some_and(|v| v.los.visible)),
+        MeasurementModel::Always => gated(true),
+        MeasurementModel::Rendered => {
+            let (Some(frame), Some(sensed)) = (frame, sensed) else {
+                return Measured {
+                    measurement: Err(GapReason::NotDetected),
+                    found: None,
+                    detection: None,
+                    rendered: Some(false),
+                };
+            };
+            let found = detect(frame, u, c.copy.of().target);
+            geolocate(found, c.gimbal.angles, sensed.position, u, noise)
+        }
+    }
+}
+
+/// The target in a rendered frame, by the UAV's detector.
+fn detect(frame: &Frame, u: &UavSetup, target: usize) -> Option<Detection> {
+    match u.detector {
+        DetectorKind::Ids => detect_id(
+            &frame.ids,
+            frame.width,
+            TARGET_ID_BASE + target as u32,
+            u.min_target_pixels,
+        ),
+        DetectorKind::Colour => detect_colour(
+            &frame.colour,
+            frame.width,
+            frame.height,
+            &ColourTest::default(),
+            u.min_target_pixels,
+        ),
+    }
+}
+
+/// A detection geolocated by (2.7) from the noisy centroid and noisy gimbal angles the vision
+/// reports; its covariance is the first-order one plus the geolocation-level σ² I.
+fn geolocate(
+    found: Option<Detection>,
+    attitude: GimbalAngles,
+    position: Vector3<f64>,
+    u: &UavSetup,
+    noise: &NoiseDraw,
+) -> Measured {
+    let Some(d) = found else {
+        return Measured {
+            measurement: Err(GapReason::NotDetected),
+            found: None,
+            detection: None,
+            rendered: Some(false),
+        };
+    };
+    let sensor = u.sensor;
+    let px = d.centroid + noise.pixel * sensor.pixel_std_px;
+    let att = GimbalAngles {
+        yaw_rad: attitude.yaw_rad + noise.attitude[0] * sensor.attitude_std_rad,
+        pitch_rad: attitude.pitch_rad + noise.attitude[1] * sensor.attitude_std_rad,
+        roll_rad: attitude.roll_rad + noise.attitude[2] * sensor.attitude_std_rad,
+    };
+    let g = geolocate_with_covariance(
+        &position,
+        &att,
+        &u.intrinsics,
+        &Point2::from(px.coords),
+        u.target_height_m,
+        &sensor,
+    );
+    Measured {
+        measurement: match g {
+            Some(g) => checked(
+                g.position + noise.geolocation,
+                g.covariance + Matrix2::identity() * u.noise_var_m2,
+            ),
+            None => Err(GapReason::MissesGround),
+        },
+        found: Some(d),
+        detection: Some(DetectionRecord {
+            pixels: d.pixel_count,
+            centroid: d.centroid.coords,
+            covariance: g.map(|g| g.covariance),
+        }),
+        rendered: Some(true),
+    }
+}
+
+/// Stages 6 and 7: measure, advance every copy and record the step with what it sensed.
+fn track(
+    fleet: &mut Fleet,
+    s: &Scenario,
+    now: &[TargetState],
+    draws: &[NoiseDraw],
+    rendering: Option<&Rendering>,
+    mut sheet: Option<&mut ContactSheet>,
+    k: usize,
+) -> Result<(), RunError> {
+    for (model, c) in fleet.copies_mut() {
+        let of = c.copy.of();
+        let u = &s.uavs[of.uav];
+        let frame = c
+            .sensed
+            .as_ref()
+            .and_then(|v| v.frame)
+            .and_then(|i| rendering.and_then(|r| r.frames.get(i)));
+        let measured = measure(model, c, u, &now[of.target], &draws[of.uav], frame);
+        if model == MeasurementModel::Rendered
+            && let (Some(frame), Some(sheet)) = (frame, sheet.take())
+        {
+            sheet.offer(k, frame, measured.found.as_ref());
+        }
+        let sensed = c.sensed.take();
+        let record = c.copy.advance(measured.measurement, &now[of.target])?;
+        record.visibility = sensed.map(|v| Visibility {
+            ideal_fov: v.ideal_fov,
+            line_of_sight: v.los.visible,
+            los_fraction: v.los.visible_fraction,
+            rendered: measured.rendered,
+        });
+        record.detection = measured.detection;
+    }
+    Ok(())
+}
+
+/// Stage 8: the frames due in period k, rendered from each UAV's filmed copy (its state and
+/// input of this step, its gimbal held through the period) and handed to the sink. Returns the
+/// next frame number and the images handed over.
+#[allow(clippy::too_many_arguments)]
+fn film(
+    fleet: &Fleet,
+    s: &Scenario,
+    world: &mut World,
+    r: &mut Rendering,
+    request: &FrameRequest,
+    k: usize,
+    mut next_frame: usize,
+    options: &RunOptions,
+) -> Result<(usize, usize), RunError> {
+    let ts = s.ts_s();
+    let period = 1.0 / request.rate_hz.unwrap_or(1.0 / ts);
+    let t0 = k as f64 * ts;
+    let mut images = 0;
+    loop {
+        let tf = next_frame as f64 * period;
+        if tf >= t0 + ts - 1e-9 || tf >= s.duration_s() - 1e-9 {
+            break;
+        }
+        options.check_cancel(k, s.steps())?;
+        world.advance_to(tf);
+        let tau = (tf - t0).max(0.0);
+        let mut uavs = Vec::with_capacity(s.uavs.len());
+        let mut views = Vec::with_capacity(s.uavs.len());
+        for (j, u) in s.uavs.iter().enumerate() {
+            let Some(c) = fleet.filmed(j) else { continue };
+            let Some(step) = c.copy.steps().get(k) else {
+                continue;
+            };
+            let p = Vector2::new(step.uav[0], step.uav[1])
+                + Vector2::new(step.uav[2], step.uav[3]) * tau
+                + step.applied * (tau * tau / 2.0);
+            let pos = Vector3::new(p[0], p[1], u.altitude_m);
+            uavs.push(j);
+            views.push(camera_view(&pos, &c.gimbal.angles, &u.intrinsics));
+        }
+        r.renderer
+            .render(&views, &vehicle_boxes(world), &mut r.frames)
+            .map_err(RunError::Render)?;
+        r.images += views.len();
+        for (&j, frame) in uavs.iter().zip(&r.frames) {
+            request
+                .sink
+                .frame(j, next_frame, frame, request.kinds)
+                .map_err(RunError::Frames)?;
+            images += if request.kinds == FrameKinds::Ids {
+                2
+            } else {
+                1
+            };
+        }
+        next_frame += 1;
+    }
+    Ok((next_frame, images))
+}

@@ -1,0 +1,87 @@
+//! The world as the renderer sees it: the ground and buildings as static boxes, the vehicles
+//! where they are now, and a UAV camera's view from its position, gimbal and intrinsics. This is
+//! where the simulator's types meet the renderer's (the two crates do not know each other).
+
+use glam::{DMat3, DVec3, Vec3};
+use nalgebra::Vector3;
+use skytrack_render::{BoxInstance, CameraView, Surface};
+use skytrack_sim::scene::Scene;
+use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+use skytrack_vision::camera::{GimbalAngles, Intrinsics};
+
+/// Id of the ground in id images; 0 is "nothing" (sky).
+pub const GROUND_ID: u32 = 1;
+/// Id of target i is `TARGET_ID_BASE + i`.
+pub const TARGET_ID_BASE: u32 = 2;
+/// Id of building b is `BUILDING_ID_BASE + b`.
+pub const BUILDING_ID_BASE: u32 = 1000;
+
+/// The ground and the buildings of a scene, for `Renderer::set_static`.
+pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
+    let [gx, gy] = scene.ground_size_m;
+    let mut out = vec![BoxInstance {
+        centre: Vec3::new(0.0, 0.0, -0.5),
+        half_extents: Vec3::new(gx as f32 / 2.0, gy as f32 / 2.0, 0.5),
+        yaw_rad: 0.0,
+        colour: [0.50, 0.55, 0.50],
+        id: GROUND_ID,
+        surface: Surface::Grid,
+    }];
+    for (i, b) in world.buildings().iter().enumerate() {
+        out.push(BoxInstance {
+            centre: Vec3::new(
+                b.centre_m[0] as f32,
+                b.centre_m[1] as f32,
+                b.height_m as f32 / 2.0,
+            ),
+            half_extents: Vec3::new(
+                b.size_m[0] as f32 / 2.0,
+                b.size_m[1] as f32 / 2.0,
+                b.height_m as f32 / 2.0,
+            ),
+            yaw_rad: b.yaw_deg.to_radians() as f32,
+            colour: [0.80, 0.76, 0.70],
+            id: BUILDING_ID_BASE + i as u32,
+            surface: Surface::Plain,
+        });
+    }
+    out
+}
+
+/// The target vehicles where they are now.
+pub fn vehicle_boxes(world: &World) -> Vec<BoxInstance> {
+    let [l, w, h] = VEHICLE_SIZE_M;
+    (0..world.target_count())
+        .filter_map(|i| {
+            let c = world.target_centre(i)?;
+            Some(BoxInstance {
+                centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
+                half_extents: Vec3::new(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0),
+                yaw_rad: world.target_yaw_rad(i)? as f32,
+                colour: [0.92, 0.12, 0.10],
+                id: TARGET_ID_BASE + i as u32,
+                surface: Surface::Plain,
+            })
+        })
+        .collect()
+}
+
+/// The render camera of a UAV: its position, the gimbal's `world_from_camera`, its intrinsics.
+pub fn camera_view(
+    position: &Vector3<f64>,
+    attitude: &GimbalAngles,
+    intrinsics: &Intrinsics,
+) -> CameraView {
+    let r = attitude.world_from_camera();
+    let m = r.matrix();
+    let col = |j: usize| DVec3::new(m[(0, j)], m[(1, j)], m[(2, j)]);
+    let c = intrinsics.centre();
+    CameraView {
+        width_px: intrinsics.width_px,
+        height_px: intrinsics.height_px,
+        position: DVec3::new(position[0], position[1], position[2]),
+        world_from_camera: DMat3::from_cols(col(0), col(1), col(2)),
+        focal_px: intrinsics.focal_px,
+        centre_px: [c[0], c[1]],
+    }
+}

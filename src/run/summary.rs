@@ -1,0 +1,394 @@
+//! What a run's record says, computed (no I/O): tracking-error statistics, measurement gaps,
+//! the realised-cost ratio η against the baseline copy, visibility shares and the agreement of
+//! every pair of visibility models — per UAV copy.
+
+use serde::Serialize;
+
+use super::record::{CopyRecord, RunRecord, Visibility};
+use crate::scenario::TrackerKind;
+
+/// Mean, RMS, max and final of a tracking-error series d_k (m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Mean of d_k.
+    pub mean_m: f64,
+    /// Root mean square of d_k.
+    pub rms_m: f64,
+    /// Largest d_k.
+    pub max_m: f64,
+    /// d_k at the last step.
+    pub final_m: f64,
+}
+
+impl ErrorStats {
+    /// Statistics of `errors`; all zero for an empty series.
+    pub fn of(errors: &[f64]) -> Self {
+        if errors.is_empty() {
+            return Self {
+                mean_m: 0.0,
+                rms_m: 0.0,
+                max_m: 0.0,
+                final_m: 0.0,
+            };
+        }
+        let n = errors.len() as f64;
+        Self {
+            mean_m: errors.iter().sum::<f64>() / n,
+            rms_m: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+            max_m: errors.iter().copied().fold(0.0, f64::max),
+            final_m: errors[errors.len() - 1],
+        }
+    }
+}
+
+/// Runs of consecutive steps without a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GapStats {
+    /// Steps with a measurement.
+    pub measured_steps: usize,
+    /// Share of steps with a measurement.
+    pub measured_share: f64,
+    /// Number of gaps (maximal runs of missing steps).
+    pub count: usize,
+    /// Mean gap length (steps); 0 without gaps.
+    pub mean_length_steps: f64,
+    /// Longest gap (steps).
+    pub max_length_steps: usize,
+}
+
+impl GapStats {
+    /// Gap statistics of a per-step "measured" mask.
+    pub fn of(measured: &[bool]) -> Self {
+        let mut lengths = Vec::new();
+        let mut run = 0;
+        for &m in measured {
+            if m {
+                if run > 0 {
+                    lengths.push(run);
+                }
+                run = 0;
+            } else {
+                run += 1;
+            }
+        }
+        if run > 0 {
+            lengths.push(run);
+        }
+        let measured_steps = measured.iter().filter(|m| **m).count();
+        Self {
+            measured_steps,
+            measured_share: if measured.is_empty() {
+                0.0
+            } else {
+                measured_steps as f64 / measured.len() as f64
+            },
+            count: lengths.len(),
+            mean_length_steps: if lengths.is_empty() {
+                0.0
+            } else {
+                lengths.iter().sum::<usize>() as f64 / lengths.len() as f64
+            },
+            max_length_steps: lengths.iter().copied().max().unwrap_or(0),
+        }
+    }
+}
+
+/// Relative performance η (3.26) from realised closed-loop costs: (J_LQR − J) / J_LQR.
+/// Positive: the tracker did better than the LQR baseline on the same run.
+pub fn relative_performance(cost_lqr: f64, cost: f64) -> Option<f64> {
+    (cost_lqr > 0.0).then(|| (cost_lqr - cost) / cost_lqr)
+}
+
+/// A visibility model's verdict read off a step's [`Visibility`].
+type VisibilityTest = fn(&Visibility) -> bool;
+
+/// Shares of steps by visibility model, for one UAV copy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VisibilitySummary {
+    /// Share of steps visible under the ideal FOV.
+    pub ideal_fov_share: f64,
+    /// Share of steps visible by line of sight.
+    pub line_of_sight_share: f64,
+    /// Share of steps where the ideal FOV says visible but line of sight is blocked.
+    pub fov_visible_los_blocked_share: f64,
+    /// Share of steps where line of sight sees the target outside the ideal FOV.
+    pub los_visible_fov_outside_share: f64,
+    /// Share of steps with a detection in the rendered frame (rendered copies).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rendered_share: Option<f64>,
+    /// Every pair of the models present: both visible, only the first, only the second, neither.
+    pub agreement: Vec<Agreement>,
+}
+
+/// How two visibility models agree over a run (shares of steps).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Agreement {
+    /// First model.
+    pub a: &'static str,
+    /// Second model.
+    pub b: &'static str,
+    /// Both say visible.
+    pub both: f64,
+    /// Only the first.
+    pub only_a: f64,
+    /// Only the second.
+    pub only_b: f64,
+    /// Neither.
+    pub neither: f64,
+}
+
+impl VisibilitySummary {
+    /// The shares over `vis` (one entry per step); `None` without any step.
+    pub fn of(vis: &[Visibility]) -> Option<Self> {
+        if vis.is_empty() {
+            return None;
+        }
+        let share = |f: &dyn Fn(&Visibility) -> bool| {
+            vis.iter().filter(|v| f(v)).count() as f64 / vis.len() as f64
+        };
+        let rendered = vis.iter().all(|v| v.rendered.is_some());
+        let mut models: Vec<(&'static str, VisibilityTest)> = vec![
+            ("ideal_fov", |v| v.ideal_fov),
+            ("line_of_sight", |v| v.line_of_sight),
+        ];
+        if rendered {
+            models.push(("rendered", |v| v.rendered == Some(true)));
+        }
+        let mut agreement = Vec::new();
+        for i in 0..models.len() {
+            for j in i + 1..models.len() {
+                let ((a, fa), (b, fb)) = (models[i], models[j]);
+                agreement.push(Agreement {
+                    a,
+                    b,
+                    both: share(&|v| fa(v) && fb(v)),
+                    only_a: share(&|v| fa(v) && !fb(v)),
+                    only_b: share(&|v| !fa(v) && fb(v)),
+                    neither: share(&|v| !fa(v) && !fb(v)),
+                });
+            }
+        }
+        Some(Self {
+            ideal_fov_share: share(&|v| v.ideal_fov),
+            line_of_sight_share: share(&|v| v.line_of_sight),
+            fov_visible_los_blocked_share: share(&|v| v.ideal_fov && !v.line_of_sight),
+            los_visible_fov_outside_share: share(&|v| v.line_of_sight && !v.ideal_fov),
+            rendered_share: rendered.then(|| share(&|v| v.rendered == Some(true))),
+            agreement,
+        })
+    }
+}
+
+/// Steps without a measurement, by reason.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GapReasonCount {
+    /// The reason, as in `steps.csv`'s `gap_reason` column.
+    pub reason: &'static str,
+    /// Steps with it.
+    pub steps: usize,
+}
+
+/// Per-copy metrics for the summary and the printed table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackerSummary {
+    /// Tracker name.
+    pub name: &'static str,
+    /// UAV index.
+    pub uav: usize,
+    /// Target index.
+    pub target: usize,
+    /// Measurement model (scenario runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gating: Option<&'static str>,
+    /// d_k statistics over all steps.
+    pub error: ErrorStats,
+    /// Realised cost J.
+    pub cost: f64,
+    /// η = (J_LQR − J)/J_LQR (3.26) against the LQR copy of the same UAV, when one ran.
+    pub eta_vs_lqr: Option<f64>,
+    /// Steps with the acceleration limit active.
+    pub accel_saturated_steps: usize,
+    /// Steps with the speed limit active.
+    pub speed_saturated_steps: usize,
+    /// Measurement availability for this copy.
+    pub measurements: GapStats,
+    /// ‖ȳ_k − p_t‖ over the steps with a measurement: the error of the measurements themselves.
+    pub measurement_error: ErrorStats,
+    /// Visibility by model (scenario runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub visibility: Option<VisibilitySummary>,
+    /// Data-guided diagnostics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub data_guided: Option<super::record::DataGuidedReport>,
+    /// Steps without a measurement by reason, in order of first occurrence.
+    pub gap_reasons: Vec<GapReasonCount>,
+}
+
+impl TrackerSummary {
+    /// The metrics of `copy`; `baseline` is the baseline tracker's copy of the same UAV under the
+    /// same measurement model, when one ran (η is measured against it).
+    pub fn of(copy: &CopyRecord, record: &RunRecord, baseline: Option<&CopyRecord>) -> Self {
+        let t = copy;
+        let mask: Vec<bool> = t.steps.iter().map(|s| s.measurement.is_some()).collect();
+        let truth = &record.truth[t.target];
+        let measurement_errors: Vec<f64> = t
+            .steps
+            .iter()
+            .zip(truth)
+            .filter_map(|(s, tr)| s.measurement.map(|m| (m - tr.position).norm()))
+            .collect();
+        let vis: Vec<Visibility> = t.steps.iter().filter_map(|s| s.visibility).collect();
+        let mut gap_reasons: Vec<GapReasonCount> = Vec::new();
+        for reason in t.steps.iter().filter_map(|s| s.gap) {
+            match gap_reasons.iter_mut().find(|g| g.reason == reason.name()) {
+                Some(g) => g.steps += 1,
+                None => gap_reasons.push(GapReasonCount {
+                    reason: reason.name(),
+                    steps: 1,
+                }),
+            }
+        }
+        TrackerSummary {
+            name: t.tracker.name(),
+            uav: t.uav,
+            target: t.target,
+            gating: t.gating.map(|g| g.name()),
+            error: ErrorStats::of(&t.steps.iter().map(|s| s.error_m).collect::<Vec<_>>()),
+            cost: t.cost,
+            eta_vs_lqr: baseline.and_then(|b| relative_performance(b.cost, t.cost)),
+            accel_saturated_steps: t.steps.iter().filter(|s| s.accel_saturated).count(),
+            speed_saturated_steps: t.steps.iter().filter(|s| s.speed_saturated).count(),
+            measurements: GapStats::of(&mask),
+            measurement_error: ErrorStats::of(&measurement_errors),
+            visibility: VisibilitySummary::of(&vis),
+            data_guided: t.data_guided.clone(),
+            gap_reasons,
+        }
+    }
+}
+
+/// Per-copy metrics of a whole run, in the record's order; η pairs every copy with the
+/// [`TrackerKind::BASELINE`] copy of the same UAV under the same measurement model.
+pub fn summaries(record: &RunRecord) -> Vec<TrackerSummary> {
+    record
+        .copies
+        .iter()
+        .map(|c| {
+            let baseline = record.copies.iter().find(|o| {
+                o.tracker == TrackerKind::BASELINE && o.uav == c.uav && o.gating == c.gating
+            });
+            TrackerSummary::of(c, record, baseline)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_stats_by_hand() {
+        let s = ErrorStats::of(&[3.0, 4.0, 0.0, 5.0]);
+        assert_eq!(s.mean_m, 3.0);
+        assert!((s.rms_m - (50.0f64 / 4.0).sqrt()).abs() < 1e-15);
+        assert_eq!(s.max_m, 5.0);
+        assert_eq!(s.final_m, 5.0);
+    }
+
+    #[test]
+    fn gaps_are_maximal_runs() {
+        let m = [
+            true, false, false, true, true, false, true, false, false, false,
+        ];
+        let g = GapStats::of(&m);
+        assert_eq!(g.count, 3);
+        assert_eq!(g.max_length_steps, 3);
+        assert!((g.mean_length_steps - 2.0).abs() < 1e-15);
+        assert_eq!(g.measured_steps, 4);
+        assert!((g.measured_share - 0.4).abs() < 1e-15);
+        assert_eq!(GapStats::of(&[true; 5]).count, 0);
+    }
+
+    #[test]
+    fn eta_is_relative_saving() {
+        assert_eq!(relative_performance(200.0, 50.0), Some(0.75));
+        assert_eq!(relative_performance(0.0, 1.0), None);
+    }
+
+    fn vis(ideal_fov: bool, line_of_sight: bool, rendered: Option<bool>) -> Visibility {
+        Visibility {
+            ideal_fov,
+            line_of_sight,
+            los_fraction: 0.0,
+            rendered,
+        }
+    }
+
+    #[test]
+    fn agreement_shares_by_hand() {
+        // Four steps: (fov, los, rendered) = (1,1,1), (1,0,0), (0,1,1), (0,0,1).
+        let steps = [
+            vis(true, true, Some(true)),
+            vis(true, false, Some(false)),
+            vis(false, true, Some(true)),
+            vis(false, false, Some(true)),
+        ];
+        let s = VisibilitySummary::of(&steps).unwrap();
+        assert_eq!((s.ideal_fov_share, s.line_of_sight_share), (0.5, 0.5));
+        assert_eq!(s.fov_visible_los_blocked_share, 0.25);
+        assert_eq!(s.los_visible_fov_outside_share, 0.25);
+        assert_eq!(s.rendered_share, Some(0.75));
+        let pair = |a: &str, b: &str| {
+            let g = s.agreement.iter().find(|g| g.a == a && g.b == b).unwrap();
+            [g.both, g.only_a, g.only_b, g.neither]
+        };
+        assert_eq!(pair("ideal_fov", "line_of_sight"), [0.25, 0.25, 0.25, 0.25]);
+        assert_eq!(pair("ideal_fov", "rendered"), [0.25, 0.25, 0.5, 0.0]);
+        assert_eq!(pair("line_of_sight", "rendered"), [0.5, 0.0, 0.25, 0.25]);
+        assert_eq!(s.agreement.len(), 3);
+        // Without rendered copies there is one pair and no rendered share.
+        let s = VisibilitySummary::of(&[vis(true, false, None)]).unwrap();
+        assert_eq!((s.agreement.len(), s.rendered_share), (1, None));
+        assert!(VisibilitySummary::of(&[]).is_none());
+    }
+
+    fn copy(
+        tracker: TrackerKind,
+        uav: usize,
+        gating: Option<crate::scenario::MeasurementModel>,
+        cost: f64,
+    ) -> CopyRecord {
+        CopyRecord {
+            tracker,
+            uav,
+            target: 0,
+            gating,
+            steps: Vec::new(),
+            cost,
+            data_guided: None,
+        }
+    }
+
+    #[test]
+    fn eta_pairs_each_copy_with_its_own_baseline() {
+        use crate::scenario::MeasurementModel::{IdealFov, Rendered};
+        let record = RunRecord {
+            truth: vec![Vec::new()],
+            copies: vec![
+                copy(TrackerKind::Lqr, 0, Some(IdealFov), 100.0),
+                copy(TrackerKind::Dg2, 0, Some(IdealFov), 40.0),
+                copy(TrackerKind::Lqr, 1, Some(IdealFov), 10.0),
+                copy(TrackerKind::Dg2, 1, Some(IdealFov), 20.0),
+                copy(TrackerKind::Dg2, 0, Some(Rendered), 50.0),
+            ],
+            buildings: Vec::new(),
+            adapter: None,
+            images_rendered: 0,
+            frame_images: 0,
+            contact_sheet: None,
+        };
+        let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
+        // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.
+        assert_eq!(eta, [Some(0.0), Some(0.6), Some(0.0), Some(-1.0), None]);
+    }
+}

@@ -1,0 +1,367 @@
+//! The analytic loop's options: a target of one motion class measured as truth + Gaussian noise
+//! with an optional gap mask, one UAV, the trackers to compare. Defaults are the dissertation's
+//! Table 3.1. [`AnalyticConfig::setup`] validates every option (naming it as the CLI spells it)
+//! and builds the domain types the loop takes.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+use skytrack_control::ControlError;
+use skytrack_control::tracker::LqrDesign;
+use skytrack_control::uav::UavModel;
+use skytrack_sim::motion::{MotionClass, TargetMotion};
+
+use super::convert::{TrackerParams, lqr_design};
+use super::format::{TrackerKind, TrackingSpec};
+use super::validate::MAX_DURATION_S;
+
+/// The motion classes the analytic loop offers, with the default parameters of each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TargetClass {
+    /// Constant velocity (6, 3) m/s from (100, 40) m.
+    Cv,
+    /// Linear system: a spiral about the origin from (150, 20) m, ×0.99 and 0.08 rad per 2 s.
+    Linear,
+    /// Nonlinear with time-varying input: a 200 × 100 m figure-eight, period 120 s.
+    Nonlinear,
+    /// Aggressive: hard acceleration to v̄_t and hard braking along a heading, then cruise.
+    Aggressive,
+}
+
+impl TargetClass {
+    /// The name used on the command line and in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetClass::Cv => "cv",
+            TargetClass::Linear => "linear",
+            TargetClass::Nonlinear => "nonlinear",
+            TargetClass::Aggressive => "aggressive",
+        }
+    }
+
+    /// The motion this class stands for, limited to `max_speed_mps`.
+    pub fn motion(self, max_speed_mps: f64) -> TargetMotion {
+        let (class, start) = match self {
+            TargetClass::Cv => (
+                MotionClass::ConstantVelocity {
+                    velocity: Vector2::new(6.0, 3.0),
+                },
+                Vector2::new(100.0, 40.0),
+            ),
+            TargetClass::Linear => (
+                MotionClass::Linear {
+                    centre: Vector2::zeros(),
+                    decay_per_s: -(0.99f64.ln()) / 2.0,
+                    turn_rate_rad_s: 0.04,
+                },
+                Vector2::new(150.0, 20.0),
+            ),
+            TargetClass::Nonlinear => (
+                MotionClass::FigureEight {
+                    half_width_m: 100.0,
+                    half_height_m: 50.0,
+                    period_s: 120.0,
+                },
+                Vector2::new(60.0, 20.0),
+            ),
+            TargetClass::Aggressive => (
+                MotionClass::Aggressive {
+                    heading_rad: 30f64.to_radians(),
+                    initial_speed_mps: 2.0,
+                    phases: vec![
+                        (6.0, 0.0),
+                        (3.0, 2.0),
+                        (10.0, 0.0),
+                        (3.0, -2.0),
+                        (8.0, 0.0),
+                        (4.0, 1.0),
+                    ],
+                },
+                Vector2::new(60.0, 20.0),
+            ),
+        };
+        TargetMotion {
+            class,
+            start,
+            max_speed_mps,
+        }
+    }
+}
+
+/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AnalyticConfig {
+    /// Target motion class.
+    pub class: TargetClass,
+    /// Control / sampling period Ts (s).
+    pub ts_s: f64,
+    /// Simulated time (s); the run has round(duration / Ts) steps.
+    pub duration_s: f64,
+    /// UAV altitude h (m).
+    pub altitude_m: f64,
+    /// Camera FOV half-angle θ (deg), for c(h) = h tan θ (2.5).
+    pub fov_half_angle_deg: f64,
+    /// Measurement noise variance σ² per axis (m²).
+    pub noise_var_m2: f64,
+    /// Steps without measurement, as inclusive ranges of step indices.
+    pub gaps: Vec<(usize, usize)>,
+    /// Seed of the measurement-noise stream.
+    pub seed: u64,
+    /// m, the number of snapshots before the data-guided law is used.
+    pub snapshots: usize,
+    /// Forgetting factor ρ.
+    pub rho: f64,
+    /// Stability-constrained fit (3.9)–(3.13).
+    pub stable: bool,
+    /// Noise-bias correction (3.8) with σ² (only when σ² > 0).
+    pub noise_correction: bool,
+    /// Affine observable [p; 1] instead of p.
+    pub affine: bool,
+    /// β of Algorithm 1's threshold ε = β c(h).
+    pub beta: f64,
+    /// Acceleration limit ū per axis (m/s²).
+    pub max_accel_mps2: f64,
+    /// UAV speed limit v̄_a (m/s).
+    pub max_speed_mps: f64,
+    /// Target speed limit v̄_t (m/s).
+    pub target_max_speed_mps: f64,
+    /// Diagonal of Q (position x, y, velocity x, y).
+    pub q_diag: [f64; 4],
+    /// Diagonal of R.
+    pub r_diag: [f64; 2],
+    /// Kalman filter's white-noise acceleration spectral density (m²/s³).
+    pub kf_process_noise: f64,
+    /// UAV start state [p_x, p_y, v_x, v_y].
+    pub uav_start: [f64; 4],
+    /// Trackers compared, in order.
+    pub trackers: Vec<TrackerKind>,
+}
+
+impl Default for AnalyticConfig {
+    fn default() -> Self {
+        let t = TrackingSpec::default();
+        Self {
+            class: TargetClass::Cv,
+            ts_s: 2.0,
+            duration_s: 60.0,
+            altitude_m: 50.0,
+            fov_half_angle_deg: 30.0,
+            noise_var_m2: 1.0,
+            gaps: Vec::new(),
+            seed: 1,
+            snapshots: t.snapshots,
+            rho: t.rho,
+            stable: t.stable,
+            noise_correction: t.noise_correction,
+            affine: t.affine,
+            beta: t.beta,
+            max_accel_mps2: 5.0,
+            max_speed_mps: 10.0,
+            target_max_speed_mps: 8.0,
+            q_diag: t.q_diag,
+            r_diag: t.r_diag,
+            kf_process_noise: t.kf_process_noise,
+            uav_start: [0.0, -30.0, 0.0, 0.0],
+            trackers: super::format::defaults::trackers(),
+        }
+    }
+}
+
+/// An analytic option out of range, named as the command line spells it.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyticError {
+    /// A value outside its range.
+    #[error("--{option}: {expected}")]
+    Invalid {
+        /// The option, without the dashes.
+        option: &'static str,
+        /// What was expected.
+        expected: String,
+    },
+    /// The LQ design has no solution for these options.
+    #[error("--ts, --max-accel, --max-speed: the LQ design has no solution")]
+    Design(#[source] ControlError),
+}
+
+fn invalid(option: &'static str, expected: String) -> AnalyticError {
+    AnalyticError::Invalid { option, expected }
+}
+
+fn check_range(
+    option: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    what: &str,
+) -> Result<(), AnalyticError> {
+    if super::validate::within(v, [lo, hi]) {
+        Ok(())
+    } else {
+        Err(invalid(
+            option,
+            format!("expected {what} in [{lo}, {hi}], got {v}"),
+        ))
+    }
+}
+
+/// A limit in (0, hi] or infinite (no limit).
+fn check_limit(option: &'static str, v: f64, hi: f64) -> Result<(), AnalyticError> {
+    if v == f64::INFINITY || (v.is_finite() && v > 0.0 && v <= hi) {
+        Ok(())
+    } else {
+        Err(invalid(
+            option,
+            format!("expected a limit in (0, {hi}] (or --unsaturated for none), got {v}"),
+        ))
+    }
+}
+
+/// A validated analytic run: the options and what the loop is built from.
+#[derive(Debug, Clone)]
+pub struct AnalyticSetup {
+    /// The options (echoed in `summary.json`).
+    pub config: AnalyticConfig,
+    /// Number of control steps.
+    pub steps: usize,
+    /// The target's motion.
+    pub motion: TargetMotion,
+    /// The UAV's LQ design.
+    pub design: LqrDesign,
+    /// The trackers' parameters.
+    pub params: TrackerParams,
+}
+
+impl AnalyticConfig {
+    /// Number of control steps, round(duration / Ts).
+    pub fn steps(&self) -> usize {
+        (self.duration_s / self.ts_s + 1e-9).round() as usize
+    }
+
+    /// c(h) = h tan θ (2.5).
+    pub fn footprint_radius_m(&self) -> f64 {
+        self.altitude_m * self.fov_half_angle_deg.to_radians().tan()
+    }
+
+    /// Checks every option against its range and builds the run's domain types.
+    pub fn setup(self) -> Result<AnalyticSetup, AnalyticError> {
+        check_range("ts", self.ts_s, 0.01, 600.0, "a control period (s)")?;
+        check_range(
+            "duration",
+            self.duration_s,
+            2.0 * self.ts_s,
+            MAX_DURATION_S,
+            "a simulated time of at least two periods (s)",
+        )?;
+        check_range(
+            "altitude",
+            self.altitude_m,
+            1.0,
+            10_000.0,
+            "an altitude (m)",
+        )?;
+        check_range(
+            "fov-half-angle-deg",
+            self.fov_half_angle_deg,
+            0.1,
+            89.9,
+            "an angle (deg)",
+        )?;
+        check_range(
+            "noise-var",
+            self.noise_var_m2,
+            0.0,
+            1e4,
+            "a variance σ² (m²)",
+        )?;
+        check_limit("max-accel", self.max_accel_mps2, 100.0)?;
+        check_limit(
+            "max-speed",
+            self.max_speed_mps,
+            super::validate::MAX_SPEED_MPS,
+        )?;
+        check_range(
+            "target-max-speed",
+            self.target_max_speed_mps,
+            0.01,
+            100.0,
+            "a speed (m/s)",
+        )?;
+        check_range(
+            "kf-process-noise",
+            self.kf_process_noise,
+            1e-6,
+            1e4,
+            "a spectral density (m²/s³)",
+        )?;
+        check_range("beta", self.beta, 0.0, 100.0, "β")?;
+        if !(self.rho.is_finite() && self.rho > 0.0 && self.rho <= 1.0) {
+            return Err(invalid(
+                "rho",
+                format!("expected 0 < ρ ≤ 1, got {}", self.rho),
+            ));
+        }
+        let min_m = 3 + usize::from(self.affine);
+        if !(min_m..=1000).contains(&self.snapshots) {
+            return Err(invalid(
+                "snapshots",
+                format!(
+                    "expected m in [{min_m}, 1000] ({min_m} is the least for the {} observable), got {}",
+                    if self.affine { "affine" } else { "position" },
+                    self.snapshots
+                ),
+            ));
+        }
+        let steps = self.steps();
+        if self.gaps.len() > 10_000 {
+            return Err(invalid("gaps", "expected at most 10000 ranges".into()));
+        }
+        for &(a, b) in &self.gaps {
+            if a > b || b >= steps {
+                return Err(invalid(
+                    "gaps",
+                    format!("gap {a}-{b} is not within steps 0-{}", steps - 1),
+                ));
+            }
+        }
+        let v = Vector2::new(self.uav_start[2], self.uav_start[3]).norm();
+        if self.uav_start.iter().any(|c| !c.is_finite()) || v > self.max_speed_mps {
+            return Err(invalid(
+                "uav-start",
+                "the start state must be finite and within the speed limit".into(),
+            ));
+        }
+        if !(1..=4).contains(&self.trackers.len()) {
+            return Err(invalid("trackers", "name one to four trackers".into()));
+        }
+        if (1..self.trackers.len()).any(|i| self.trackers[..i].contains(&self.trackers[i])) {
+            return Err(invalid("trackers", "each tracker may appear once".into()));
+        }
+        let design = UavModel::new(self.ts_s, self.max_accel_mps2, self.max_speed_mps)
+            .and_then(|model| lqr_design(model, self.q_diag, self.r_diag))
+            .map_err(AnalyticError::Design)?;
+        let tracking = TrackingSpec {
+            snapshots: self.snapshots,
+            rho: self.rho,
+            stable: self.stable,
+            affine: self.affine,
+            noise_correction: self.noise_correction,
+            beta: self.beta,
+            q_diag: self.q_diag,
+            r_diag: self.r_diag,
+            kf_process_noise: self.kf_process_noise,
+        };
+        let params = TrackerParams::new(
+            &tracking,
+            self.noise_var_m2,
+            self.footprint_radius_m(),
+            self.target_max_speed_mps,
+        );
+        Ok(AnalyticSetup {
+            motion: self.class.motion(self.target_max_speed_mps),
+            steps,
+            design,
+            params,
+            config: self,
+        })
+    }
+}

@@ -1,0 +1,387 @@
+//! From a validated scenario file to the domain types a run takes: target motions with routes
+//! resolved, per-UAV cameras, FOV models, sensor noise, LQ designs and tracker parameters. The
+//! checks that need the domain types (a target starting inside a building or on another target,
+//! a UAV's LQ design) happen here, so a [`Scenario`] that exists can run.
+
+use nalgebra::{Vector2, Vector4};
+use skytrack_control::ControlError;
+use skytrack_control::dmd::{DmdOptions, Observable};
+use skytrack_control::tracker::{KalmanConfig, LqrDesign};
+use skytrack_control::uav::UavModel;
+use skytrack_sim::motion::{MotionClass, TargetMotion};
+use skytrack_sim::scene::{Building, Scene};
+use skytrack_sim::visibility::FovModel;
+use skytrack_sim::world::VEHICLE_SIZE_M;
+use skytrack_vision::camera::Intrinsics;
+use skytrack_vision::geolocate::SensorNoise;
+
+use super::format::{
+    DetectorKind, MeasurementModel, MotionSpec, ScenarioFile, TrackerKind, TrackingSpec,
+};
+use super::validate::{Invalid, need};
+
+/// Everything needed to build any of the trackers for one UAV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerParams {
+    /// m, snapshots before the data-guided law.
+    pub snapshots: usize,
+    /// How the operator is learned.
+    pub dmd: DmdOptions,
+    /// Algorithm 1's ε = β c(h) (m).
+    pub residual_threshold_m: f64,
+    /// Kalman filter tuning.
+    pub kf: KalmanConfig,
+}
+
+impl TrackerParams {
+    /// The parameters from the tracking tuning, the UAV's noise variance σ² (for the correction
+    /// (3.8)), its footprint radius c(h) (for Algorithm 1's threshold) and the target's top speed
+    /// (the Kalman filter's prior on the target's velocity).
+    pub fn new(
+        t: &TrackingSpec,
+        noise_var_m2: f64,
+        footprint_radius_m: f64,
+        target_max_speed_mps: f64,
+    ) -> Self {
+        Self {
+            snapshots: t.snapshots,
+            dmd: DmdOptions {
+                rho: t.rho,
+                observable: if t.affine {
+                    Observable::Affine
+                } else {
+                    Observable::Position
+                },
+                noise_var: (t.noise_correction && noise_var_m2 > 0.0).then_some(noise_var_m2),
+                stable: t.stable,
+            },
+            residual_threshold_m: t.beta * footprint_radius_m,
+            kf: KalmanConfig {
+                process_noise_psd: t.kf_process_noise,
+                initial_speed_std: target_max_speed_mps,
+            },
+        }
+    }
+}
+
+/// The LQ design from diagonal weights.
+pub fn lqr_design(
+    model: UavModel,
+    q_diag: [f64; 4],
+    r_diag: [f64; 2],
+) -> Result<LqrDesign, ControlError> {
+    LqrDesign::new(
+        model,
+        nalgebra::Matrix4::from_diagonal(&Vector4::from(q_diag)),
+        nalgebra::Matrix2::from_diagonal(&Vector2::from(r_diag)),
+    )
+}
+
+/// One UAV of a scenario, ready to fly.
+#[derive(Debug, Clone)]
+pub struct UavSetup {
+    /// Fixed altitude h (m).
+    pub altitude_m: f64,
+    /// Start state [p_x, p_y, v_x, v_y].
+    pub start: Vector4<f64>,
+    /// Index of the target it tracks.
+    pub target: usize,
+    /// The ideal-FOV disc (2.5).
+    pub fov: FovModel,
+    /// The camera's pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Gimbal rate limit (rad/s).
+    pub gimbal_max_rate_rad_s: f64,
+    /// Point at the truth instead of the tracker's estimate.
+    pub perfect_pointing: bool,
+    /// The hand-off cue [east, north] (m).
+    pub initial_aim_m: Option<Vector2<f64>>,
+    /// σ² per axis of the geolocation-level noise (m²).
+    pub noise_var_m2: f64,
+    /// Share of sample points that must be visible for line of sight.
+    pub los_min_visible_fraction: f64,
+    /// Rendered mode: centroid and attitude noise.
+    pub sensor: SensorNoise,
+    /// Rendered mode: the detector.
+    pub detector: DetectorKind,
+    /// Rendered mode: fewest target pixels that count as a detection.
+    pub min_target_pixels: usize,
+    /// Rendered mode: h₀ of (2.7) (m).
+    pub target_height_m: f64,
+    /// The LQ design (model (2.1) with this UAV's limits, the scenario's weights).
+    pub design: LqrDesign,
+    /// The trackers' parameters for this UAV.
+    pub trackers: TrackerParams,
+}
+
+/// A validated scenario with its scene: what `run::scenario` takes.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where it came from (a path, or the embedded default's name).
+    pub source_name: String,
+    /// The file as read, with defaults filled in (echoed in `summary.json`).
+    pub file: ScenarioFile,
+    /// The scene it runs in.
+    pub scene: Scene,
+    /// The target motions, routes resolved.
+    pub targets: Vec<TargetMotion>,
+    /// The UAVs.
+    pub uavs: Vec<UavSetup>,
+}
+
+impl Scenario {
+    /// Control period Ts (s).
+    pub fn ts_s(&self) -> f64 {
+        self.file.ts_s
+    }
+
+    /// Simulated time (s).
+    pub fn duration_s(&self) -> f64 {
+        self.file.duration_s
+    }
+
+    /// Number of control steps, round(duration / Ts).
+    pub fn steps(&self) -> usize {
+        (self.file.duration_s / self.file.ts_s + 1e-9).round() as usize
+    }
+
+    /// Physics steps per control period (≥ 1 by validation).
+    pub fn physics_steps_per_period(&self) -> u64 {
+        (self.file.ts_s / self.file.physics_dt_s).round() as u64
+    }
+
+    /// The seed of the run's random streams.
+    pub fn seed(&self) -> u64 {
+        self.file.seed
+    }
+
+    /// The same scenario with another seed (the echo shows it).
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.file.seed = seed;
+        self
+    }
+
+    /// The measurement models compared.
+    pub fn models(&self) -> &[MeasurementModel] {
+        &self.file.measurement
+    }
+
+    /// The trackers compared.
+    pub fn trackers(&self) -> &[TrackerKind] {
+        &self.file.trackers
+    }
+}
+
+/// Where a design failed.
+pub(crate) enum ConvertError {
+    /// A value that the domain check refuses.
+    Invalid(Invalid),
+    /// UAV `uav`'s LQ design failed.
+    Design {
+        /// The UAV.
+        uav: usize,
+        /// Why.
+        source: ControlError,
+    },
+}
+
+impl From<Invalid> for ConvertError {
+    fn from(e: Invalid) -> Self {
+        ConvertError::Invalid(e)
+    }
+}
+
+/// The target motion of a spec (routes resolved against the validated scene).
+fn motion(
+    spec: &MotionSpec,
+    scene: &Scene,
+    max_speed_mps: f64,
+    key: &str,
+) -> Result<TargetMotion, Invalid> {
+    let v = |a: &[f64; 2]| Vector2::new(a[0], a[1]);
+    let (class, start) = match spec {
+        MotionSpec::Cv {
+            start_m,
+            velocity_mps,
+        } => (
+            MotionClass::ConstantVelocity {
+                velocity: v(velocity_mps),
+            },
+            v(start_m),
+        ),
+        MotionSpec::Linear {
+            start_m,
+            centre_m,
+            decay_per_s,
+            turn_rate_rad_s,
+        } => (
+            MotionClass::Linear {
+                centre: v(centre_m),
+                decay_per_s: *decay_per_s,
+                turn_rate_rad_s: *turn_rate_rad_s,
+            },
+            v(start_m),
+        ),
+        MotionSpec::FigureEight {
+            start_m,
+            half_width_m,
+            half_height_m,
+            period_s,
+        } => (
+            MotionClass::FigureEight {
+                half_width_m: *half_width_m,
+                half_height_m: *half_height_m,
+                period_s: *period_s,
+            },
+            v(start_m),
+        ),
+        MotionSpec::Aggressive {
+            start_m,
+            heading_deg,
+            initial_speed_mps,
+            phases,
+        } => (
+            MotionClass::Aggressive {
+                heading_rad: heading_deg.to_radians(),
+                initial_speed_mps: *initial_speed_mps,
+                phases: phases.iter().map(|[d, a]| (*d, *a)).collect(),
+            },
+            v(start_m),
+        ),
+        MotionSpec::Route { route, speed_mps } => {
+            let r = scene.route(route).ok_or_else(|| Invalid {
+                key: format!("{key}.route"),
+                expected: "a route of the scene".into(),
+            })?;
+            let waypoints: Vec<Vector2<f64>> = r.waypoints_m.iter().map(v).collect();
+            let start = waypoints.first().copied().unwrap_or_default();
+            (
+                MotionClass::Route {
+                    waypoints,
+                    speed_mps: *speed_mps,
+                    closed: r.closed,
+                },
+                start,
+            )
+        }
+    };
+    Ok(TargetMotion {
+        class,
+        start,
+        max_speed_mps,
+    })
+}
+
+/// The vehicle's footprint at its start, as a [`Building`]-shaped box for overlap tests.
+fn start_footprint(m: &TargetMotion) -> Building {
+    let v0 = m.velocity(0.0, &m.start);
+    let yaw = if v0.norm() > 1e-9 {
+        v0[1].atan2(v0[0])
+    } else {
+        0.0
+    };
+    Building {
+        centre_m: [m.start[0], m.start[1]],
+        size_m: [VEHICLE_SIZE_M[0], VEHICLE_SIZE_M[1]],
+        height_m: VEHICLE_SIZE_M[2],
+        yaw_deg: yaw.to_degrees(),
+    }
+}
+
+/// Builds the domain types of a validated file.
+pub(crate) fn convert(
+    source_name: &str,
+    file: ScenarioFile,
+    scene: Scene,
+) -> Result<Scenario, ConvertError> {
+    let mut targets = Vec::with_capacity(file.targets.len());
+    for (i, t) in file.targets.iter().enumerate() {
+        targets.push(motion(
+            &t.motion,
+            &scene,
+            t.max_speed_mps,
+            &format!("targets[{i}].motion"),
+        )?);
+    }
+    // Nobody starts inside a building or on another vehicle.
+    let buildings = scene.all_buildings();
+    let half = [VEHICLE_SIZE_M[0] / 2.0, VEHICLE_SIZE_M[1] / 2.0];
+    for (i, m) in targets.iter().enumerate() {
+        let car = start_footprint(m);
+        let yaw = car.yaw_deg.to_radians();
+        let key = format!("targets[{i}].motion");
+        if let Some(b) = buildings
+            .iter()
+            .position(|b| b.overlaps_rectangle(m.start, half, yaw))
+        {
+            need(
+                false,
+                key.clone(),
+                format!(
+                    "the target starts at ({}, {}) m inside building {b} of the scene (footprint \
+                     centre ({}, {}) m); start it on a street",
+                    m.start[0], m.start[1], buildings[b].centre_m[0], buildings[b].centre_m[1]
+                ),
+            )?;
+        }
+        if let Some(o) = targets[..i]
+            .iter()
+            .position(|o| start_footprint(o).overlaps_rectangle(m.start, half, yaw))
+        {
+            need(
+                false,
+                key,
+                format!("the target starts on top of target {o}; give each its own start"),
+            )?;
+        }
+    }
+    let mut uavs = Vec::with_capacity(file.uavs.len());
+    for (j, u) in file.uavs.iter().enumerate() {
+        let fov = FovModel {
+            half_angle_rad: u.fov_half_angle_deg.to_radians(),
+            min_altitude_m: u.altitude_band_m[0],
+            max_altitude_m: u.altitude_band_m[1],
+        };
+        let design = UavModel::new(file.ts_s, u.max_accel_mps2, u.max_speed_mps)
+            .and_then(|model| lqr_design(model, file.tracking.q_diag, file.tracking.r_diag))
+            .map_err(|source| ConvertError::Design { uav: j, source })?;
+        let footprint = u.altitude_m * u.fov_half_angle_deg.to_radians().tan();
+        uavs.push(UavSetup {
+            altitude_m: u.altitude_m,
+            start: Vector4::from(u.start),
+            target: u.target,
+            fov,
+            intrinsics: Intrinsics::from_vertical_fov(
+                u.camera.width_px,
+                u.camera.height_px,
+                u.camera.vertical_fov_deg.to_radians(),
+            ),
+            gimbal_max_rate_rad_s: u.gimbal_max_rate_deg_s.to_radians(),
+            perfect_pointing: u.perfect_pointing,
+            initial_aim_m: u.initial_aim_m.map(|p| Vector2::new(p[0], p[1])),
+            noise_var_m2: u.noise_var_m2,
+            los_min_visible_fraction: u.los_min_visible_fraction,
+            sensor: SensorNoise {
+                pixel_std_px: u.pixel_noise_std_px,
+                attitude_std_rad: u.attitude_noise_std_deg.to_radians(),
+            },
+            detector: u.detector,
+            min_target_pixels: u.min_target_pixels,
+            target_height_m: u.target_height_m,
+            design,
+            trackers: TrackerParams::new(
+                &file.tracking,
+                u.noise_var_m2,
+                footprint,
+                file.targets[u.target].max_speed_mps,
+            ),
+        });
+    }
+    Ok(Scenario {
+        source_name: source_name.to_string(),
+        file,
+        scene,
+        targets,
+        uavs,
+    })
+}

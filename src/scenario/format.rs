@@ -1,0 +1,401 @@
+//! The scenario file format (`assets/scenarios/*.toml`): what each field means, its unit and its
+//! default. Unknown fields are refused; fixed-length arrays must have exactly their length. The
+//! ranges each value must lie in are checked in `validate` and listed in the README.
+//!
+//! The same structs serialise the scenario echo in `summary.json`.
+
+use serde::{Deserialize, Serialize};
+use skytrack_sim::fixed_array::{exact, exact_each, exact_option};
+
+/// Which tracker a copy of a UAV flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrackerKind {
+    /// Position-feedback LQR baseline.
+    Lqr,
+    /// Constant-velocity Kalman filter + LQR.
+    Kf,
+    /// Data-guided augmented LQR, Algorithm 1 (re-solve when ℰ > β c(h)).
+    Dg1,
+    /// Data-guided augmented LQR, Algorithm 2 (re-solve every step).
+    Dg2,
+}
+
+impl TrackerKind {
+    /// The name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackerKind::Lqr => "lqr",
+            TrackerKind::Kf => "kf",
+            TrackerKind::Dg1 => "dg-alg1",
+            TrackerKind::Dg2 => "dg-alg2",
+        }
+    }
+
+    /// The tracker η (3.26) is measured against.
+    pub const BASELINE: TrackerKind = TrackerKind::Lqr;
+}
+
+/// Where a step's measurement comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeasurementModel {
+    /// Truth + noise when the dissertation's disc test d_k < c(h) passes.
+    IdealFov,
+    /// Truth + noise when the ray-traced line of sight through the camera frustum is clear.
+    #[default]
+    LineOfSight,
+    /// Truth + noise at every step (no occlusion at all).
+    Always,
+    /// The camera frame is rendered, the target detected and geolocated (2.7).
+    Rendered,
+}
+
+impl MeasurementModel {
+    /// The name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            MeasurementModel::IdealFov => "ideal_fov",
+            MeasurementModel::LineOfSight => "line_of_sight",
+            MeasurementModel::Always => "always",
+            MeasurementModel::Rendered => "rendered",
+        }
+    }
+}
+
+/// `measurement = "rendered"` or `measurement = ["ideal_fov", "rendered"]`: one model, or several
+/// to compare on the same targets (each gets its own copies of every UAV and tracker).
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<MeasurementModel>, D::Error> {
+    use serde::de::{self, IntoDeserializer, SeqAccess, Visitor};
+    struct OneOrMany;
+    impl<'de> Visitor<'de> for OneOrMany {
+        type Value = Vec<MeasurementModel>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a measurement model (ideal_fov, line_of_sight, always, rendered) or a list of them")
+        }
+        fn visit_str<E: de::Error>(self, s: &str) -> Result<Self::Value, E> {
+            MeasurementModel::deserialize(s.into_deserializer()).map(|m| vec![m])
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut models = Vec::new();
+            while let Some(m) = seq.next_element()? {
+                models.push(m);
+            }
+            Ok(models)
+        }
+    }
+    d.deserialize_any(OneOrMany)
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// What the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// `open` or `city` (the shipped scenes), or a scene file path relative to this file.
+    pub scene: String,
+    /// Control period Ts (s).
+    #[serde(default = "defaults::ts_s")]
+    pub ts_s: f64,
+    /// Simulated time (s).
+    #[serde(default = "defaults::duration_s")]
+    pub duration_s: f64,
+    /// Fixed physics step (s); Ts must be a whole number of them.
+    #[serde(default = "defaults::physics_dt_s")]
+    pub physics_dt_s: f64,
+    /// Seed of the measurement-noise streams.
+    #[serde(default = "defaults::seed")]
+    pub seed: u64,
+    /// Where measurements come from; several models are compared side by side.
+    #[serde(default = "defaults::measurement", deserialize_with = "one_or_many")]
+    pub measurement: Vec<MeasurementModel>,
+    /// Trackers compared; each flies its own copy of every UAV.
+    #[serde(default = "defaults::trackers")]
+    pub trackers: Vec<TrackerKind>,
+    /// Tracker tuning.
+    #[serde(default)]
+    pub tracking: TrackingSpec,
+    /// Target vehicles.
+    pub targets: Vec<TargetSpec>,
+    /// UAVs.
+    pub uavs: Vec<UavSpec>,
+}
+
+/// The defaults of the scenario format.
+pub(crate) mod defaults {
+    use super::*;
+    pub fn ts_s() -> f64 {
+        2.0
+    }
+    pub fn duration_s() -> f64 {
+        60.0
+    }
+    pub fn physics_dt_s() -> f64 {
+        1.0 / 60.0
+    }
+    pub fn seed() -> u64 {
+        1
+    }
+    pub fn measurement() -> Vec<MeasurementModel> {
+        vec![MeasurementModel::default()]
+    }
+    pub fn trackers() -> Vec<TrackerKind> {
+        vec![
+            TrackerKind::Lqr,
+            TrackerKind::Kf,
+            TrackerKind::Dg1,
+            TrackerKind::Dg2,
+        ]
+    }
+    pub fn max_speed() -> f64 {
+        8.0
+    }
+    pub fn fov_half_angle_deg() -> f64 {
+        30.0
+    }
+    pub fn altitude_band_m() -> [f64; 2] {
+        [10.0, 150.0]
+    }
+    pub fn gimbal_rate() -> f64 {
+        60.0
+    }
+    pub fn noise_var() -> f64 {
+        1.0
+    }
+    pub fn max_accel() -> f64 {
+        5.0
+    }
+    pub fn uav_max_speed() -> f64 {
+        10.0
+    }
+    pub fn los_fraction() -> f64 {
+        0.2
+    }
+    pub fn pixel_noise() -> f64 {
+        0.5
+    }
+    pub fn attitude_noise() -> f64 {
+        0.1
+    }
+    pub fn min_pixels() -> usize {
+        20
+    }
+    pub fn target_height() -> f64 {
+        skytrack_sim::world::VEHICLE_SIZE_M[2] / 2.0
+    }
+    pub fn q_diag() -> [f64; 4] {
+        [1.0, 1.0, 0.1, 0.1]
+    }
+    pub fn r_diag() -> [f64; 2] {
+        [0.5, 0.5]
+    }
+}
+
+/// Tracker tuning (the defaults are the analytic loop's, the dissertation's Table 3.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingSpec {
+    /// m, snapshots before the data-guided law.
+    pub snapshots: usize,
+    /// Forgetting factor ρ.
+    pub rho: f64,
+    /// Stability-constrained fit.
+    pub stable: bool,
+    /// Affine observable.
+    pub affine: bool,
+    /// Noise-bias correction (3.8) with each UAV's σ².
+    pub noise_correction: bool,
+    /// β of Algorithm 1.
+    pub beta: f64,
+    /// Diagonal of Q.
+    #[serde(deserialize_with = "exact")]
+    pub q_diag: [f64; 4],
+    /// Diagonal of R.
+    #[serde(deserialize_with = "exact")]
+    pub r_diag: [f64; 2],
+    /// Kalman filter's acceleration noise spectral density (m²/s³).
+    pub kf_process_noise: f64,
+}
+
+impl Default for TrackingSpec {
+    fn default() -> Self {
+        Self {
+            snapshots: 10,
+            rho: 1.0,
+            stable: false,
+            affine: false,
+            noise_correction: true,
+            beta: 0.2,
+            q_diag: defaults::q_diag(),
+            r_diag: defaults::r_diag(),
+            kf_process_noise: 0.5,
+        }
+    }
+}
+
+/// A target vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// Top speed v̄_t (m/s).
+    #[serde(default = "defaults::max_speed")]
+    pub max_speed_mps: f64,
+    /// How it moves.
+    pub motion: MotionSpec,
+}
+
+/// A motion class and its parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "class", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MotionSpec {
+    /// Constant velocity.
+    Cv {
+        /// Start [east, north] (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Velocity (m/s).
+        #[serde(deserialize_with = "exact")]
+        velocity_mps: [f64; 2],
+    },
+    /// Spiral ṗ = (−λ I + ω J)(p − c).
+    Linear {
+        /// Start (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Centre c (m).
+        #[serde(deserialize_with = "exact")]
+        centre_m: [f64; 2],
+        /// λ (1/s).
+        decay_per_s: f64,
+        /// ω (rad/s).
+        turn_rate_rad_s: f64,
+    },
+    /// Figure-eight.
+    FigureEight {
+        /// Start (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Half width (m).
+        half_width_m: f64,
+        /// Half height (m).
+        half_height_m: f64,
+        /// Period (s).
+        period_s: f64,
+    },
+    /// Hard acceleration and braking along a heading.
+    Aggressive {
+        /// Start (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Heading, counter-clockwise from east (deg).
+        heading_deg: f64,
+        /// Speed at t = 0 (m/s).
+        initial_speed_mps: f64,
+        /// [duration s, acceleration m/s²] phases.
+        #[serde(deserialize_with = "exact_each")]
+        phases: Vec<[f64; 2]>,
+    },
+    /// Follow a route of the scene.
+    Route {
+        /// Route name in the scene.
+        route: String,
+        /// Cruise speed (m/s).
+        speed_mps: f64,
+    },
+}
+
+/// Camera intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    /// Image width (px).
+    pub width_px: u32,
+    /// Image height (px).
+    pub height_px: u32,
+    /// Full vertical field of view (deg).
+    pub vertical_fov_deg: f64,
+}
+
+impl Default for CameraSpec {
+    fn default() -> Self {
+        Self {
+            width_px: 640,
+            height_px: 480,
+            vertical_fov_deg: 60.0,
+        }
+    }
+}
+
+/// A UAV with its camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavSpec {
+    /// Fixed altitude h (m).
+    pub altitude_m: f64,
+    /// Start state [p_x, p_y, v_x, v_y].
+    #[serde(deserialize_with = "exact")]
+    pub start: [f64; 4],
+    /// Index of the target it tracks.
+    #[serde(default)]
+    pub target: usize,
+    /// Ideal-FOV half-angle θ of (2.5) (deg).
+    #[serde(default = "defaults::fov_half_angle_deg")]
+    pub fov_half_angle_deg: f64,
+    /// (h₀, h_max) of (2.5) (m).
+    #[serde(default = "defaults::altitude_band_m", deserialize_with = "exact")]
+    pub altitude_band_m: [f64; 2],
+    /// Camera intrinsics.
+    #[serde(default)]
+    pub camera: CameraSpec,
+    /// Gimbal yaw/pitch rate limit (deg/s).
+    #[serde(default = "defaults::gimbal_rate")]
+    pub gimbal_max_rate_deg_s: f64,
+    /// Point the gimbal at the true target instead of the tracker's estimate.
+    #[serde(default)]
+    pub perfect_pointing: bool,
+    /// Where the gimbal looks before the tracker has an estimate (a hand-off cue) [east, north]
+    /// (m); without it the camera looks straight down until it first sees the target.
+    #[serde(default, deserialize_with = "exact_option")]
+    pub initial_aim_m: Option<[f64; 2]>,
+    /// Measurement noise variance σ² per axis (m²).
+    #[serde(default = "defaults::noise_var")]
+    pub noise_var_m2: f64,
+    /// Acceleration limit ū per axis (m/s²).
+    #[serde(default = "defaults::max_accel")]
+    pub max_accel_mps2: f64,
+    /// Speed limit v̄_a (m/s).
+    #[serde(default = "defaults::uav_max_speed")]
+    pub max_speed_mps: f64,
+    /// Share of the target's sample points that must be visible for line of sight.
+    #[serde(default = "defaults::los_fraction")]
+    pub los_min_visible_fraction: f64,
+    /// Rendered mode: centroid noise per image axis (px).
+    #[serde(default = "defaults::pixel_noise")]
+    pub pixel_noise_std_px: f64,
+    /// Rendered mode: gimbal-angle noise per angle (deg).
+    #[serde(default = "defaults::attitude_noise")]
+    pub attitude_noise_std_deg: f64,
+    /// Rendered mode: which detector finds the target.
+    #[serde(default)]
+    pub detector: DetectorKind,
+    /// Rendered mode: fewest target pixels that count as a detection.
+    #[serde(default = "defaults::min_pixels")]
+    pub min_target_pixels: usize,
+    /// Rendered mode: h₀ of (2.7), the height of the target's reference point (m); default the
+    /// vehicle's centre height, which makes the flat-Earth estimate unbiased on flat ground.
+    #[serde(default = "defaults::target_height")]
+    pub target_height_m: f64,
+}
+
+/// How rendered frames are searched for the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorKind {
+    /// The renderer's exact per-object id image.
+    #[default]
+    Ids,
+    /// The colour image alone: colour segmentation and connected components.
+    Colour,
+}
