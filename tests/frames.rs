@@ -11,7 +11,7 @@ use common::{ROOT, run_dir, temp_dir};
 
 use glam::{DMat4, DVec3, Vec3};
 use nalgebra::{Point2, Vector3};
-use skytrack::frames::{TARGET_ID_BASE, camera_view};
+use skytrack::run::scene_render::{TARGET_ID_BASE, camera_view};
 use skytrack_render::projection::{camera_from_world, clip_from_camera, pixel_of};
 use skytrack_render::{AdapterChoice, BoxInstance, Renderer, Surface};
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
@@ -77,7 +77,7 @@ fn a_rendered_car_sits_where_the_camera_model_projects_it() {
     // A car on the ground where the boresight meets it: it must render at the image centre.
     let t = -a[2] / look[2];
     let ground_hit = a + look * t;
-    let mut r = Renderer::new(&AdapterChoice::Auto, 640, 480).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = Renderer::new(&AdapterChoice::Auto).unwrap_or_else(|e| panic!("{e}"));
     r.set_static(&[BoxInstance {
         centre: Vec3::new(0.0, 0.0, -0.5),
         half_extents: Vec3::new(500.0, 500.0, 0.5),

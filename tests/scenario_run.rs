@@ -121,7 +121,7 @@ fn bad_scenarios_are_located_by_file_line_and_column() {
         ),
         (
             good.replace("scene = \"open\"", "scene = \"nowhere.toml\""),
-            "cannot read scene",
+            "cannot read scene file",
             "scene",
         ),
     ];

@@ -118,6 +118,9 @@ const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// What each readback's `map_async` callback reported (`None`: not called yet).
+type MapResults = Arc<Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>>;
+
 /// The GPU resources of one camera image of one size.
 struct CameraSlot {
     width: u32,
@@ -495,8 +498,7 @@ impl Renderer {
         }
         self.queue.submit([encoder.finish()]);
         // Map every readback; each callback reports its result into `mapped`.
-        let mapped: Arc<Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>> =
-            Arc::new(Mutex::new(vec![None; 2 * cameras.len()]));
+        let mapped: MapResults = Arc::new(Mutex::new(vec![None; 2 * cameras.len()]));
         for (n, &(g, i)) in assigned.iter().enumerate() {
             let slot = &self.slots[g].1[i];
             for (k, b) in [&slot.colour_readback, &slot.ids_readback]

@@ -264,8 +264,8 @@ mod tests {
         TrackerParams::new(&t, 1.0, 28.0, 8.0)
     }
 
-    fn design(max_accel: f64) -> LqrDesign {
-        let model = UavModel::new(2.0, max_accel, 10.0).unwrap();
+    fn design(max_accel: f64, max_speed: f64) -> LqrDesign {
+        let model = UavModel::new(2.0, max_accel, max_speed).unwrap();
         crate::scenario::lqr_design(model, [1.0, 1.0, 0.1, 0.1], [0.5, 0.5]).unwrap()
     }
 
@@ -281,7 +281,7 @@ mod tests {
     fn advance_applies_the_lqr_law_the_model_and_the_cost_by_hand() {
         // scipy's gain for this design: K = [k_p I, k_v I] (see the control crate's tests).
         let (kp, kv) = (0.293_924_785_209_386_64, 0.772_326_840_369_290_7);
-        let d = design(f64::INFINITY);
+        let d = design(f64::INFINITY, f64::INFINITY);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
         let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2).unwrap();
         let truth = target(10.0, 0.0, 1.0);
@@ -328,7 +328,7 @@ mod tests {
     #[test]
     fn advance_logs_saturation() {
         // ū = 0.5 m/s²: the first command (≈ 9.3 m/s² on y) is clipped per axis.
-        let d = design(0.5);
+        let d = design(0.5, 10.0);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
         let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1).unwrap();
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();

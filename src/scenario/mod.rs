@@ -65,7 +65,7 @@ pub enum ScenarioError {
     },
     /// The scene file that `scene` names cannot be used.
     #[error(
-        "{file}:{line}:{column}: scene: cannot use the scene file {scene} (name `open` or `city`, \
+        "{file}:{line}:{column}: scene: cannot read scene file {scene} (name `open` or `city`, \
          or a scene file relative to this scenario)"
     )]
     SceneRead {
