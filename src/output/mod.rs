@@ -186,47 +186,78 @@ impl RunFolder {
     /// kept, if any. Best effort: a disk too full for the marker still leaves the folder, whose
     /// name says it is incomplete.
     pub fn abandon(self, why: &str) -> Option<PathBuf> {
-        let empty = fs::read_dir(&self.work).is_ok_and(|mut d| d.next().is_none());
-        if empty && fs::remove_dir(&self.work).is_ok() {
+        if !holds_files(&self.work) && fs::remove_dir_all(&self.work).is_ok() {
             return None;
         }
         let text = format!(
-            "This run did not finish: {why}\nThe files here are complete but the run's outputs \
-             are not: steps.csv and summary.json are written last, and only by a run that finished.\n"
+            "This run did not finish: {why}\nEvery file here is complete (saved frames), but the run's \
+             outputs are not: steps.csv, summary.json and the plots exist only in the folder of a \
+             run that finished.\n"
         );
         let _ = write_atomic(&self.work.join(INCOMPLETE_MARKER), text.as_bytes());
         Some(self.work)
     }
 }
 
+/// Whether `dir` or a folder below it holds a file.
+fn holds_files(dir: &Path) -> bool {
+    fs::read_dir(dir).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_type().is_ok_and(|t| !t.is_dir()) || holds_files(&e.path()))
+    })
+}
+
 /// Writes a run's `steps.csv`, `summary.json` (the given summary), `trajectories.png`,
 /// `error.png` and, for rendered runs, `contact_sheet.png` into `dir`; returns the files written.
+/// If one fails, those already written are removed again: a folder holds all of a run's outputs
+/// or none of them.
 pub fn write_run(
     dir: &Path,
     record: &RunRecord,
     summary: &impl Serialize,
     title: &str,
 ) -> Result<Vec<PathBuf>, OutputError> {
+    let mut files = Vec::new();
+    let written = write_outputs(dir, record, summary, title, &mut files);
+    if written.is_err() {
+        for f in &files {
+            let _ = fs::remove_file(f);
+        }
+    }
+    written.map(|()| files)
+}
+
+fn write_outputs(
+    dir: &Path,
+    record: &RunRecord,
+    summary: &impl Serialize,
+    title: &str,
+    files: &mut Vec<PathBuf>,
+) -> Result<(), OutputError> {
     let csv = dir.join("steps.csv");
     write_atomic(&csv, steps_csv::steps_csv(record).as_bytes())?;
+    files.push(csv);
     let json = dir.join("summary.json");
     let text = serde_json::to_string_pretty(summary).map_err(|source| OutputError::Json {
         path: json.clone(),
         source,
     })?;
     write_atomic(&json, text.as_bytes())?;
+    files.push(json);
     let traj = dir.join("trajectories.png");
     plot::trajectories(&traj, title, record)?;
+    files.push(traj);
     let err = dir.join("error.png");
     plot::errors(&err, title, record)?;
-    let mut files = vec![csv, json, traj, err];
+    files.push(err);
     if let Some(sheet) = &record.contact_sheet {
         let path = dir.join("contact_sheet.png");
         let (w, h, rgb) = sheet.image();
         write_atomic(&path, &encode_rgb_png(&path, w, h, &rgb)?)?;
         files.push(path);
     }
-    Ok(files)
+    Ok(())
 }
 
 /// `YYYYMMDD-HHMMSS` for seconds since the Unix epoch (UTC, proleptic Gregorian).
@@ -289,8 +320,9 @@ mod tests {
         // A third run does not take the finished run's name.
         let c = RunFolder::create(&base, "run").unwrap();
         assert_ne!(c.final_path(), done.as_path());
-        // Abandoned: an empty working folder disappears, a used one is marked.
+        // Abandoned: a working folder without files disappears, a used one is marked.
         let b_path = b.path().to_path_buf();
+        fs::create_dir_all(b_path.join("frames/uav0")).unwrap();
         assert_eq!(b.abandon("test"), None);
         assert!(!b_path.exists());
         write_atomic(&c.path().join("frame.png"), b"png").unwrap();

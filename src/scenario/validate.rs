@@ -270,6 +270,21 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
                     ),
                 )?;
                 range(&m("speed_mps"), *speed_mps, [0.01, 100.0], "a speed (m/s)")?;
+                let on_ground = scene.route(route).is_some_and(|r| {
+                    r.waypoints_m
+                        .iter()
+                        .all(|w| w[0].abs() <= gx / 2.0 && w[1].abs() <= gy / 2.0)
+                });
+                need(
+                    on_ground,
+                    m("route"),
+                    format!(
+                        "route `{}` leaves the ground (±{} × ±{} m)",
+                        super::source::clip(route),
+                        gx / 2.0,
+                        gy / 2.0
+                    ),
+                )?;
                 None
             }
         };
