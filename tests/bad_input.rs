@@ -59,6 +59,10 @@ fn line_of(text: &str, needle: &str) -> usize {
         + 1
 }
 
+/// A case that edits a file: (name, (from, to), text on the line the error must point at,
+/// substrings the error must contain).
+type EditCase<'a> = (&'a str, (&'a str, &'a str), &'a str, &'a [&'a str]);
+
 /// What a case expects.
 struct Expect {
     code: i32,
@@ -212,7 +216,7 @@ fn scenario_case(dir: &Path, case: &str, edit: (&str, &str), extra: &[&str], at:
 #[test]
 fn bad_scenario_values_are_refused_and_located() {
     let dir = temp_dir("bad-values");
-    let cases: &[(&str, (&str, &str), &str, &[&str])] = &[
+    let cases: &[EditCase] = &[
         // NaN and infinity wherever a number goes.
         (
             "nan_altitude",
@@ -715,7 +719,7 @@ fn runs_over_budget_are_refused_with_the_option_that_raises_the_limit() {
 #[test]
 fn bad_scenes_are_refused_and_located_in_the_scene_file() {
     let dir = temp_dir("bad-scenes");
-    let cases: &[(&str, (&str, &str), &str, &[&str])] = &[
+    let cases: &[EditCase] = &[
         (
             "huge_grid",
             (
