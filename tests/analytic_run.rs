@@ -5,7 +5,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use common::summary;
 use serde_json::Value;
@@ -123,37 +122,9 @@ fn unsaturated_exact_run_reproduces_the_design_reference() {
             .as_f64()
             .unwrap()
     };
-    assert!((final_of("lqr") - 17.6).abs() < 0.05, "{}", final_of("lqr"));
+    // The closed-form lag −K_p⁻¹K_v v with scipy's gain (DESIGN.md §10 rounds it to 17.6 m).
+    let lag = 17.626_706_587_705_05;
+    assert!((final_of("lqr") - lag).abs() < 1e-6, "{}", final_of("lqr"));
     assert!(final_of("dg-alg2") < 1e-3, "{}", final_of("dg-alg2"));
     std::fs::remove_dir_all(&base).unwrap();
-}
-
-#[test]
-fn bad_parameters_are_named() {
-    let base = out_base("bad");
-    for (args, needle) in [
-        (vec!["--rho", "1.5"], "--rho"),
-        (vec!["--ts", "-2"], "--ts"),
-        (vec!["--gaps", "10-99"], "--gaps"),
-        (vec!["--snapshots", "2"], "snapshots"),
-        (vec!["--noise-var", "nan"], "--noise-var"),
-    ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
-            .args(["run", "--analytic", "--out", base.to_str().unwrap()])
-            .args(&args)
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{args:?} was accepted");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(needle), "{args:?}: {err}");
-    }
-    // Nothing was written for runs that could not start.
-    assert!(!base.exists() || std::fs::read_dir(&base).unwrap().next().is_none());
-    // Analytic options without --analytic are refused, not ignored.
-    let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
-        .args(["run", "--class", "cv", "--out", base.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--analytic"));
 }

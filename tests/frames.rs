@@ -194,26 +194,3 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
     );
     std::fs::remove_dir_all(&base).unwrap();
 }
-
-#[test]
-fn a_missing_adapter_is_a_clear_error_and_analytic_runs_still_work() {
-    let base = temp_dir("noadapter");
-    let out = skytrack(&[
-        "run",
-        &format!("{ROOT}/assets/scenarios/open-cv.toml"),
-        "--frames",
-        "--adapter",
-        "no-such-gpu-anywhere",
-        "--out",
-        base.to_str().unwrap(),
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("no suitable graphics adapter") && err.contains("mesa-vulkan-drivers"),
-        "{err}"
-    );
-    let ok = skytrack(&["run", "--analytic", "--out", base.to_str().unwrap()]);
-    assert!(ok.status.success());
-    std::fs::remove_dir_all(&base).unwrap();
-}

@@ -186,26 +186,16 @@ fn rendered_detection_agrees_with_line_of_sight_in_the_city() {
     std::fs::remove_dir_all(&base).unwrap();
 }
 
+/// The main job, run once for the whole suite: the embedded default scenario from an empty
+/// folder, with no arguments at all.
 #[test]
-fn the_main_job_writes_its_pictures() {
+fn the_main_job_runs_from_any_folder_and_writes_its_pictures() {
     let base = temp_dir("main");
     let out = Command::new(env!("CARGO_BIN_EXE_skytrack"))
         .current_dir(&base)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let dir = base.join(
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs in "))
-            .unwrap()
-            .trim_end_matches(':'),
-    );
+    let dir = common::run_dir(&base, &out);
     for f in [
         "steps.csv",
         "summary.json",
@@ -215,9 +205,31 @@ fn the_main_job_writes_its_pictures() {
     ] {
         assert!(dir.join(f).is_file(), "{f}");
     }
+    let s = summary(&dir);
+    assert_eq!(s["scenario_file"], "<embedded default scenario>");
+    assert_eq!(s["steps"], 45);
+    assert!(
+        s["renderer"]["adapter"]
+            .as_str()
+            .is_some_and(|a| !a.is_empty())
+    );
+    // Progress went to stderr, the table to stdout.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("step 45/45"));
     for tracker in ["lqr", "kf", "dg-alg1", "dg-alg2"] {
         assert!(stdout.contains(tracker), "{stdout}");
     }
+    // The car is hidden behind buildings on some steps, and each such gap says why.
+    let (h, rows) = steps(&dir);
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let gaps: Vec<&Vec<String>> = rows.iter().filter(|r| r[col("measured")] == "0").collect();
+    assert!(!gaps.is_empty());
+    assert!(gaps.iter().all(|r| r[col("gap_reason")] == "not_detected"));
+    assert!(
+        rows.iter()
+            .filter(|r| r[col("measured")] == "1")
+            .all(|r| r[col("gap_reason")].is_empty())
+    );
     let sheet = image::open(dir.join("contact_sheet.png")).unwrap();
     assert!(sheet.width() > 1000 && sheet.height() > 400);
     std::fs::remove_dir_all(&base).unwrap();

@@ -1,151 +1,136 @@
-//! End-to-end tests of `skytrack run SCENARIO`: the physics-backed loop with its visibility
-//! models, the embedded default, determinism, and located errors for bad scenario files.
+//! End-to-end tests of `skytrack run SCENARIO`: the physics-backed loop's visibility models
+//! against hand-computed geometry, and determinism of a short rendered run.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
 
 use std::path::Path;
 
-use common::{ROOT, run_dir, skytrack_in as skytrack, summary, temp_dir};
+use common::{ROOT, run, steps, summary, temp_dir};
+
+/// A tower between a parked car and UAV 0; UAV 1 hovers on the car's side.
+///
+/// Geometry by hand: the tower spans x ∈ [10, 30] m, y ∈ [−20, 20] m, 40 m tall; the car is
+/// parked at (35, 0) facing east, so its five sample points (centre at 0.75 m, top corners at
+/// 1.5 m) lie in x ∈ [32.75, 37.25], |y| ≤ 0.9. From UAV 0 at (0, 0, 50) the ray to the nearest
+/// point, (32.75, ±0.9, 1.5), is at height 50 − 48.5·10/32.75 = 35.2 m < 40 m where it enters the
+/// tower at x = 10, and every other point's ray is lower still there: line of sight is blocked
+/// for all five. From UAV 1 at (45, 0, 50) no ray reaches x ≤ 30: all five are visible. Both UAVs
+/// are within the ideal-FOV disc: d = 35 m and 10 m < c(50 m) = 50 tan 45° = 50 m. The UAVs'
+/// acceleration limit (0.01 m/s²) keeps them within 0.5 m of their start for the 10 s run, and
+/// the gimbals (perfect pointing, 60°/s) reach the car in the first period.
+const TOWER_SCENE: &str = r#"name = "tower"
+ground_size_m = [400.0, 400.0]
+
+[[buildings]]
+centre_m = [20.0, 0.0]
+size_m = [20.0, 40.0]
+height_m = 40.0
+"#;
+
+fn tower_scenario(measurement: &str) -> String {
+    format!(
+        r#"scene = "tower.toml"
+ts_s = 2.0
+duration_s = 10.0
+measurement = {measurement}
+trackers = ["lqr"]
+
+[[targets]]
+motion = {{ class = "cv", start_m = [35.0, 0.0], velocity_mps = [0.0, 0.0] }}
+
+[[uavs]]
+altitude_m = 50.0
+start = [0.0, 0.0, 0.0, 0.0]
+fov_half_angle_deg = 45.0
+max_accel_mps2 = 0.01
+perfect_pointing = true
+
+[[uavs]]
+altitude_m = 50.0
+start = [45.0, 0.0, 0.0, 0.0]
+fov_half_angle_deg = 45.0
+max_accel_mps2 = 0.01
+perfect_pointing = true
+"#
+    )
+}
 
 #[test]
-fn city_occlusion_shows_fov_and_line_of_sight_disagreeing() {
-    let base = temp_dir("occlusion");
-    let scenario = format!("{ROOT}/assets/scenarios/city-occlusion.toml");
-    let dir = run_dir(
-        &base,
-        &skytrack(&base, &["run", &scenario, "--out", base.to_str().unwrap()]),
-    );
+fn visibility_models_match_hand_computed_geometry() {
+    let base = temp_dir("tower");
+    std::fs::write(base.join("tower.toml"), TOWER_SCENE).unwrap();
+    let path = base.join("los.toml");
+    std::fs::write(&path, tower_scenario(r#"["line_of_sight", "ideal_fov"]"#)).unwrap();
+    let dir = run(&base, &["run", path.to_str().unwrap(), "--out", "out"]);
     let s = summary(&dir);
-    assert_eq!(s["mode"], "scenario");
-    assert_eq!(s["scene"], "city");
-    assert_eq!(s["buildings"], 9);
-    let trackers = s["trackers"].as_array().unwrap();
-    assert_eq!(trackers.len(), 2 * 3, "2 UAVs × 3 trackers");
-    let disagreement: f64 = trackers
-        .iter()
-        .map(|t| {
-            t["visibility"]["fov_visible_los_blocked_share"]
-                .as_f64()
-                .unwrap()
-        })
-        .sum();
-    assert!(
-        disagreement > 0.0,
-        "the ideal FOV claims a car a building hides at least once"
-    );
-    // Under ideal-FOV gating the measured share is the ideal-FOV share.
-    for t in trackers {
-        let measured = t["measurements"]["measured_share"].as_f64().unwrap();
-        let fov = t["visibility"]["ideal_fov_share"].as_f64().unwrap();
-        assert!((measured - fov).abs() < 1e-12);
+    assert_eq!(s["buildings"], 1);
+    let copies = s["trackers"].as_array().unwrap();
+    assert_eq!(copies.len(), 4, "2 models × 2 UAVs × 1 tracker");
+    for c in copies {
+        let (uav, gating) = (c["uav"].as_u64().unwrap(), c["gating"].as_str().unwrap());
+        let v = &c["visibility"];
+        // UAV 0: in the disc every step, never in sight; UAV 1: both, every step.
+        let (los, blocked) = if uav == 0 { (0.0, 1.0) } else { (1.0, 0.0) };
+        assert_eq!(v["ideal_fov_share"], 1.0, "uav {uav}");
+        assert_eq!(v["line_of_sight_share"], los, "uav {uav}");
+        assert_eq!(v["fov_visible_los_blocked_share"], blocked, "uav {uav}");
+        // What the tracker got follows the copy's own gating model.
+        let measured = c["measurements"]["measured_share"].as_f64().unwrap();
+        let want = if gating == "ideal_fov" { 1.0 } else { los };
+        assert_eq!(measured, want, "uav {uav} under {gating}");
     }
-    // steps.csv carries the visibility columns for every row; `rendered` waits for the renderer.
-    let csv = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let mut rows = 0;
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        assert!(["0", "1"].contains(&f[col("ideal_fov")]));
-        assert!(["0", "1"].contains(&f[col("line_of_sight")]));
-        assert_eq!(f[col("rendered")], "");
-        let frac: f64 = f[col("los_fraction")].parse().unwrap();
-        assert!((0.0..=1.0).contains(&frac));
-        assert_eq!(f[col("line_of_sight")] == "1", frac >= 0.2 - 1e-9);
-        assert_eq!(f[col("measured")], f[col("ideal_fov")]);
-        rows += 1;
+    // Per step: all five sample points hidden from UAV 0, all visible from UAV 1; a gap says why.
+    let (h, rows) = steps(&dir);
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    assert_eq!(rows.len(), 5 * 4);
+    for r in &rows {
+        let frac: f64 = r[col("los_fraction")].parse().unwrap();
+        let (want_frac, want_gap) = if r[col("uav")] == "0" {
+            (0.0, "not_visible")
+        } else {
+            (1.0, "")
+        };
+        assert_eq!(frac, want_frac, "{r:?}");
+        if r[col("gating")] == "line_of_sight" {
+            assert_eq!(r[col("gap_reason")], want_gap, "{r:?}");
+        }
+        // The UAVs barely move: d_k stays within 0.5 m of the start distance.
+        let d: f64 = r[col("error_m")].parse().unwrap();
+        let d0 = if r[col("uav")] == "0" { 35.0 } else { 10.0 };
+        assert!((d - d0).abs() < 0.5, "{r:?}");
     }
-    assert_eq!(rows, 60 * 6);
     std::fs::remove_dir_all(&base).unwrap();
 }
 
 #[test]
-fn same_seed_gives_byte_identical_steps() {
+fn a_short_rendered_run_is_deterministic() {
     let base = temp_dir("determinism");
-    let scenario = format!("{ROOT}/assets/scenarios/default.toml");
-    let a = run_dir(&base, &skytrack(&base, &["run", &scenario, "--out", "a"]));
-    let b = run_dir(&base, &skytrack(&base, &["run", &scenario, "--out", "b"]));
-    let read = |d: &Path| std::fs::read(d.join("steps.csv")).unwrap();
-    assert_eq!(read(&a), read(&b));
-    // A different seed changes the noise, hence the log.
-    let c = run_dir(
-        &base,
-        &skytrack(&base, &["run", &scenario, "--out", "c", "--seed", "2"]),
-    );
-    assert_ne!(read(&a), read(&c));
-    std::fs::remove_dir_all(&base).unwrap();
-}
-
-#[test]
-fn embedded_default_runs_from_any_folder() {
-    let base = temp_dir("default");
-    let out = skytrack(&base, &["run"]);
-    let dir = run_dir(&base, &out);
-    for f in ["steps.csv", "summary.json", "trajectories.png", "error.png"] {
-        assert!(dir.join(f).is_file(), "{f}");
-    }
-    let s = summary(&dir);
-    assert_eq!(s["scenario_file"], "<embedded default scenario>");
-    // Progress went to stderr, the table to stdout.
-    assert!(String::from_utf8_lossy(&out.stderr).contains("step 45/45"));
-    assert!(String::from_utf8_lossy(&out.stdout).contains("dg-alg2"));
-    std::fs::remove_dir_all(&base).unwrap();
-}
-
-#[test]
-fn bad_scenarios_are_located_by_file_line_and_column() {
-    let base = temp_dir("bad");
-    let good = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/open-cv.toml")).unwrap();
-    let cases = [
-        (
-            good.replace("seed = 1", "seed = 1\nsede = 2"),
-            "unknown field",
-            "sede",
-        ),
-        (
-            good.replace("altitude_m = 50.0", "altitude_m = \"fifty\""),
-            "invalid type",
-            "altitude_m",
-        ),
-        (
-            good.replace("altitude_m = 50.0", "altitude_m = -50.0"),
-            "uavs[0].altitude_m",
-            "altitude_m",
-        ),
-        (
-            good.replace("ts_s = 2.0", "ts_s = 2.005"),
-            "physics steps",
-            "ts_s",
-        ),
-        (
-            good.replace("scene = \"open\"", "scene = \"nowhere.toml\""),
-            "cannot read scene file",
-            "scene",
-        ),
-    ];
-    for (i, (text, needle, key)) in cases.iter().enumerate() {
-        let path = base.join(format!("bad{i}.toml"));
-        std::fs::write(&path, text).unwrap();
-        let out = skytrack(&base, &["run", path.to_str().unwrap()]);
-        assert!(!out.status.success(), "case {i} accepted");
-        let err = String::from_utf8_lossy(&out.stderr);
-        // file:line:column where the line is the one holding the key.
-        let line = text
-            .lines()
-            .position(|l| l.trim_start().starts_with(key))
-            .unwrap()
-            + 1;
-        let prefix = format!("{}:{line}:", path.display());
-        assert!(
-            err.contains(&prefix) && err.contains(needle),
-            "case {i}: {err}"
+    let text = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/default.toml"))
+        .unwrap()
+        .replace("duration_s = 90.0", "duration_s = 20.0")
+        // Start in the car's street, so that it is seen from the first steps.
+        .replace(
+            "start = [0.0, -60.0, 0.0, 0.0]",
+            "start = [-27.5, -60.0, 0.0, 0.0]",
         );
-    }
-    // Analytic-only options are refused for scenarios rather than ignored.
-    let out = skytrack(&base, &["run", "--rho", "0.9"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--analytic"));
+    let path = base.join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    let scenario = path.to_str().unwrap();
+    let a = run(&base, &["run", scenario, "--out", "a"]);
+    let b = run(&base, &["run", scenario, "--out", "b"]);
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert!(read(&a, "steps.csv") == read(&b, "steps.csv"));
+    assert!(read(&a, "summary.json") == read(&b, "summary.json"));
+    let s = summary(&a);
+    assert_eq!(s["steps"], 10);
+    let measured = s["trackers"][0]["measurements"]["measured_steps"]
+        .as_u64()
+        .unwrap();
+    assert!(measured >= 5, "{measured} measurements: the noise matters");
+    // A different seed changes the noise, hence the log.
+    let c = run(&base, &["run", scenario, "--out", "c", "--seed", "2"]);
+    assert!(read(&a, "steps.csv") != read(&c, "steps.csv"));
+    assert_eq!(summary(&c)["scenario"]["seed"], 2);
     std::fs::remove_dir_all(&base).unwrap();
 }

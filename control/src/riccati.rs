@@ -283,9 +283,9 @@ mod tests {
         let r = DMatrix::identity(2, 2) * 0.5;
         let sol = solve_dare(&uav.a(), &uav.b(), &q, &r).unwrap();
         assert!(sol.relative_residual <= 1e-10, "{}", sol.relative_residual);
-        // DESIGN.md §10: closed-loop spectral radius 0.21.
+        // ρ(A − BK) from scipy's gain (DESIGN.md §10 rounds it to 0.21).
         assert!(
-            (sol.closed_loop_radius - 0.21).abs() < 0.005,
+            (sol.closed_loop_radius - 0.207_836_208_780_356_63).abs() < 1e-9,
             "{}",
             sol.closed_loop_radius
         );
