@@ -181,11 +181,3 @@ pub enum RunError {
         steps: usize,
     },
 }
-
-impl RunError {
-    /// Whether the error is about what the user asked for (a limit, an option), not about the
-    /// run going wrong.
-    pub fn is_usage(&self) -> bool {
-        matches!(self, RunError::Budget(_) | RunError::FrameRate(_))
-    }
-}
