@@ -13,12 +13,12 @@
 //! 3. [`point_gimbals`] — each copy's gimbal turns toward its tracker's estimate;
 //! 4. [`sense_visibility`] — ideal FOV and ray-traced line of sight for every copy;
 //! 5. [`render_views`] — the rendered copies' camera frames, all in one renderer call;
-//! 6. [`measure`] — what each copy's measurement model gives: truth + noise when its gating
-//!    model says visible, or detection and flat-Earth geolocation (2.7) in the frame; anything
-//!    else is a gap with a reason;
+//! 6. [`measure_all`] — what each copy's measurement model gives: truth + noise when its gating
+//!    model says visible, or detection and flat-Earth geolocation (2.7) in the frame; all of it
+//!    through one chokepoint ([`checked`]), anything else is a gap with a reason;
 //! 7. [`track`] — each copy's tracker and UAV model advance ([`UavCopy::advance`]), and the
-//!    step is recorded with its visibility and detection;
-//! 8. [`film`] — each UAV's filmed copy renders the frames due in the period, to the sink.
+//!    step is recorded with its visibility, detection and gap reason;
+//! 8. `FilmRoll::film` — each UAV's filmed copy renders the frames due in the period, to the sink.
 
 use nalgebra::{Matrix2, Point2, Vector2, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
@@ -38,11 +38,12 @@ use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_box
 use super::{Cost, FrameKinds, FrameRequest, RunError, RunOptions, gaussian};
 use crate::scenario::{DetectorKind, MeasurementModel, Scenario, UavSetup};
 
-/// One UAV copy with its gimbal and what it sensed this step.
+/// One UAV copy with its gimbal and what it sensed and measured this step.
 struct CameraCopy {
     copy: UavCopy,
     gimbal: Gimbal,
     sensed: Option<Sensed>,
+    measured: Option<Measured>,
 }
 
 /// What a copy's camera saw at this step, before measuring.
@@ -106,6 +107,7 @@ impl Fleet {
                                     .map_err(RunError::Tracker)?,
                                     gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
                                     sensed: None,
+                                    measured: None,
                                 })
                             })
                             .collect::<Result<Vec<_>, RunError>>()?;
@@ -211,8 +213,11 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         .contains(&MeasurementModel::Rendered)
         .then(|| ContactSheet::new(steps));
     let mut truth = vec![Vec::with_capacity(steps); s.targets.len()];
-    let mut filmed = 0usize;
-    let mut frame_images = 0usize;
+    let mut film_roll = frames.as_ref().map(|request| FilmRoll {
+        request,
+        next_frame: 0,
+        images: 0,
+    });
 
     for k in 0..steps {
         options.check_cancel(k, steps)?;
@@ -226,7 +231,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         if let Some(r) = &mut rendering {
             render_views(&mut fleet, s, &world, r)?;
         }
-        track(
+        measure_all(
             &mut fleet,
             s,
             &now,
@@ -234,11 +239,10 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
             rendering.as_ref(),
             sheet.as_mut(),
             k,
-        )?;
-        if let (Some(request), Some(r)) = (&frames, &mut rendering) {
-            let (n, images) = film(&fleet, s, &mut world, r, request, k, filmed, options)?;
-            filmed = n;
-            frame_images += images;
+        );
+        track(&mut fleet, &now)?;
+        if let (Some(roll), Some(r)) = (&mut film_roll, &mut rendering) {
+            roll.film(&fleet, s, &mut world, r, k, options)?;
         }
         options.report(k + 1, steps);
     }
@@ -248,7 +252,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         buildings: world.buildings().iter().map(|b| b.corners()).collect(),
         adapter: rendering.as_ref().map(|r| r.renderer.adapter().clone()),
         images_rendered: rendering.as_ref().map_or(0, |r| r.images),
-        frame_images,
+        frame_images: film_roll.map_or(0, |f| f.images),
         contact_sheet: sheet,
     })
 }
@@ -518,8 +522,9 @@ fn geolocate(
     }
 }
 
-/// Stages 6 and 7: measure, advance every copy and record the step with what it sensed.
-fn track(
+/// Stage 6: every copy's measurement (or gap); the first rendered copy's frame goes on the
+/// contact sheet.
+fn measure_all(
     fleet: &mut Fleet,
     s: &Scenario,
     now: &[TargetState],
@@ -527,7 +532,7 @@ fn track(
     rendering: Option<&Rendering>,
     mut sheet: Option<&mut ContactSheet>,
     k: usize,
-) -> Result<(), RunError> {
+) {
     for (model, c) in fleet.copies_mut() {
         let of = c.copy.of();
         let u = &s.uavs[of.uav];
@@ -542,8 +547,23 @@ fn track(
         {
             sheet.offer(k, frame, measured.found.as_ref());
         }
+        c.measured = Some(measured);
+    }
+}
+
+/// Stage 7: every copy's tracker and UAV advance one step ([`UavCopy::advance`]), and the step
+/// is recorded with what the copy sensed and measured.
+fn track(fleet: &mut Fleet, now: &[TargetState]) -> Result<(), RunError> {
+    for (_, c) in fleet.copies_mut() {
+        let target = c.copy.of().target;
         let sensed = c.sensed.take();
-        let record = c.copy.advance(measured.measurement, &now[of.target])?;
+        let measured = c.measured.take().unwrap_or(Measured {
+            measurement: Err(GapReason::NotVisible),
+            found: None,
+            detection: None,
+            rendered: None,
+        });
+        let record = c.copy.advance(measured.measurement, &now[target])?;
         record.visibility = sensed.map(|v| Visibility {
             ideal_fov: v.ideal_fov,
             line_of_sight: v.los.visible,
@@ -555,62 +575,71 @@ fn track(
     Ok(())
 }
 
-/// Stage 8: the frames due in period k, rendered from each UAV's filmed copy (its state and
-/// input of this step, its gimbal held through the period) and handed to the sink. Returns the
-/// next frame number and the images handed over.
-#[allow(clippy::too_many_arguments)]
-fn film(
-    fleet: &Fleet,
-    s: &Scenario,
-    world: &mut World,
-    r: &mut Rendering,
-    request: &FrameRequest,
-    k: usize,
-    mut next_frame: usize,
-    options: &RunOptions,
-) -> Result<(usize, usize), RunError> {
-    let ts = s.ts_s();
-    let period = 1.0 / request.rate_hz.unwrap_or(1.0 / ts);
-    let t0 = k as f64 * ts;
-    let mut images = 0;
-    loop {
-        let tf = next_frame as f64 * period;
-        if tf >= t0 + ts - 1e-9 || tf >= s.duration_s() - 1e-9 {
-            break;
+/// The image sequences being saved: where they go and how far they got.
+struct FilmRoll<'a> {
+    request: &'a FrameRequest<'a>,
+    /// The number of the next frame (frames are numbered over the whole run).
+    next_frame: usize,
+    /// Images handed to the sink (colour and id images count one each).
+    images: usize,
+}
+
+impl FilmRoll<'_> {
+    /// Stage 8: the frames due in period k, rendered from each UAV's filmed copy (its state and
+    /// input of this step, its gimbal held through the period) and handed to the sink.
+    fn film(
+        &mut self,
+        fleet: &Fleet,
+        s: &Scenario,
+        world: &mut World,
+        r: &mut Rendering,
+        k: usize,
+        options: &RunOptions,
+    ) -> Result<(), RunError> {
+        let request = self.request;
+        let ts = s.ts_s();
+        let period = 1.0 / request.rate_hz.unwrap_or(1.0 / ts);
+        let t0 = k as f64 * ts;
+        loop {
+            let next_frame = self.next_frame;
+            let tf = next_frame as f64 * period;
+            if tf >= t0 + ts - 1e-9 || tf >= s.duration_s() - 1e-9 {
+                break;
+            }
+            options.check_cancel(k, s.steps())?;
+            world.advance_to(tf);
+            let tau = (tf - t0).max(0.0);
+            let mut uavs = Vec::with_capacity(s.uavs.len());
+            let mut views = Vec::with_capacity(s.uavs.len());
+            for (j, u) in s.uavs.iter().enumerate() {
+                let Some(c) = fleet.filmed(j) else { continue };
+                let Some(step) = c.copy.steps().get(k) else {
+                    continue;
+                };
+                let p = Vector2::new(step.uav[0], step.uav[1])
+                    + Vector2::new(step.uav[2], step.uav[3]) * tau
+                    + step.applied * (tau * tau / 2.0);
+                let pos = Vector3::new(p[0], p[1], u.altitude_m);
+                uavs.push(j);
+                views.push(camera_view(&pos, &c.gimbal.angles, &u.intrinsics));
+            }
+            r.renderer
+                .render(&views, &vehicle_boxes(world), &mut r.frames)
+                .map_err(RunError::Render)?;
+            r.images += views.len();
+            for (&j, frame) in uavs.iter().zip(&r.frames) {
+                request
+                    .sink
+                    .frame(j, next_frame, frame, request.kinds)
+                    .map_err(RunError::Frames)?;
+                self.images += if request.kinds == FrameKinds::Ids {
+                    2
+                } else {
+                    1
+                };
+            }
+            self.next_frame += 1;
         }
-        options.check_cancel(k, s.steps())?;
-        world.advance_to(tf);
-        let tau = (tf - t0).max(0.0);
-        let mut uavs = Vec::with_capacity(s.uavs.len());
-        let mut views = Vec::with_capacity(s.uavs.len());
-        for (j, u) in s.uavs.iter().enumerate() {
-            let Some(c) = fleet.filmed(j) else { continue };
-            let Some(step) = c.copy.steps().get(k) else {
-                continue;
-            };
-            let p = Vector2::new(step.uav[0], step.uav[1])
-                + Vector2::new(step.uav[2], step.uav[3]) * tau
-                + step.applied * (tau * tau / 2.0);
-            let pos = Vector3::new(p[0], p[1], u.altitude_m);
-            uavs.push(j);
-            views.push(camera_view(&pos, &c.gimbal.angles, &u.intrinsics));
-        }
-        r.renderer
-            .render(&views, &vehicle_boxes(world), &mut r.frames)
-            .map_err(RunError::Render)?;
-        r.images += views.len();
-        for (&j, frame) in uavs.iter().zip(&r.frames) {
-            request
-                .sink
-                .frame(j, next_frame, frame, request.kinds)
-                .map_err(RunError::Frames)?;
-            images += if request.kinds == FrameKinds::Ids {
-                2
-            } else {
-                1
-            };
-        }
-        next_frame += 1;
+        Ok(())
     }
-    Ok((next_frame, images))
 }
