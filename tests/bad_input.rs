@@ -70,6 +70,13 @@ struct Expect {
     needles: Vec<String>,
 }
 
+/// Refused (exit 2) with `needles` in the error, which must point at `file`'s line `line`.
+fn refused_at(needles: &[&str], file: &str, line: usize) -> Expect {
+    let mut e = expect(2, needles);
+    e.needles.push(format!("{file}:{line}:"));
+    e
+}
+
 fn expect(code: i32, needles: &[&str]) -> Expect {
     Expect {
         code,
@@ -198,16 +205,21 @@ fn check(dir: &Path, case: &str, args: &[&str], e: &Expect) {
     check_disk(&out, code, case);
 }
 
-/// A scenario case: `BASE` with `from` replaced by `to`, run with `extra` options; the error
-/// must point at the line of `BASE` (after the edit) that holds `at`.
-fn scenario_case(dir: &Path, case: &str, edit: (&str, &str), extra: &[&str], at: &str, e: Expect) {
+/// A scenario case: `BASE` with `from` replaced by `to`, run with `extra` options; it must be
+/// refused with `needles`, pointing at the line of the edited text that holds `at`.
+fn scenario_case(
+    dir: &Path,
+    case: &str,
+    edit: (&str, &str),
+    extra: &[&str],
+    at: &str,
+    needles: &[&str],
+) {
     assert!(BASE.contains(edit.0), "{case}: the edit does not apply");
     let text = BASE.replacen(edit.0, edit.1, 1);
     let path = dir.join(format!("{case}.toml"));
     std::fs::write(&path, &text).unwrap();
-    let mut e = e;
-    e.needles
-        .push(format!("{case}.toml:{}:", line_of(&text, at)));
+    let e = refused_at(needles, &format!("{case}.toml"), line_of(&text, at));
     let mut args = vec!["run", path.to_str().unwrap()];
     args.extend_from_slice(extra);
     check(dir, case, &args, &e);
@@ -620,20 +632,19 @@ fn bad_scenario_values_are_refused_and_located() {
         .replace("seed = 1", "seed = 1\ntargets = []");
     let path = dir.join("no_targets.toml");
     std::fs::write(&path, &text).unwrap();
-    let located = format!("no_targets.toml:{}:", line_of(&text, "targets = []"));
-    check(
-        &dir,
-        "no_targets",
-        &["run", path.to_str().unwrap()],
-        &expect(2, &["targets", "1 to 64", &located]),
+    let e = refused_at(
+        &["targets", "1 to 64"],
+        "no_targets.toml",
+        line_of(&text, "targets = []"),
     );
+    check(&dir, "no_targets", &["run", path.to_str().unwrap()], &e);
     for (case, edit, at, needles) in cases {
         let extra: &[&str] = if *case == "empty_measurement_with_frames" {
             &["--frames"]
         } else {
             &[]
         };
-        scenario_case(&dir, case, *edit, extra, at, expect(2, needles));
+        scenario_case(&dir, case, *edit, extra, at, needles);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -812,14 +823,8 @@ fn bad_scenes_are_refused_and_located_in_the_scene_file() {
         } else {
             line_of(&scene, at)
         };
-        let mut needles: Vec<String> = needles.iter().map(|s| s.to_string()).collect();
-        needles.push(format!("{case}-scene.toml:{line}:"));
-        check(
-            &dir,
-            case,
-            &["run", path.to_str().unwrap()],
-            &Expect { code: 2, needles },
-        );
+        let e = refused_at(needles, &format!("{case}-scene.toml"), line);
+        check(&dir, case, &["run", path.to_str().unwrap()], &e);
     }
     // A car starting inside the building, and a route that leaves the ground.
     std::fs::write(dir.join("tiny.toml"), SCENE).unwrap();
@@ -849,14 +854,12 @@ fn bad_scenes_are_refused_and_located_in_the_scene_file() {
         std::fs::write(dir.join("tiny.toml"), &scene).unwrap();
         let path = dir.join(format!("{case}.toml"));
         std::fs::write(&path, &text).unwrap();
-        let mut needles: Vec<String> = needles.iter().map(|s| s.to_string()).collect();
-        needles.push(format!("{case}.toml:{}:", line_of(&text, "motion =")));
-        check(
-            &dir,
-            case,
-            &["run", path.to_str().unwrap()],
-            &Expect { code: 2, needles },
+        let e = refused_at(
+            &needles,
+            &format!("{case}.toml"),
+            line_of(&text, "motion ="),
         );
+        check(&dir, case, &["run", path.to_str().unwrap()], &e);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -928,16 +931,14 @@ fn files_that_are_not_small_regular_utf8_files_are_refused() {
         let text = BASE.replace("scene = \"open\"", &format!("scene = \"{scene}\""));
         let path = dir.join(format!("{case}.toml"));
         std::fs::write(&path, &text).unwrap();
-        let mut needles: Vec<String> = needles.iter().map(|s| s.to_string()).collect();
-        if case != "scene_not_utf8" {
-            needles.push(format!("{case}.toml:2:"));
-        }
-        check(
-            &dir,
-            case,
-            &["run", path.to_str().unwrap()],
-            &Expect { code: 2, needles },
-        );
+        // A scene that cannot be read is located at `scene` in the scenario (line 2); a bad byte
+        // inside one, in the scene file itself.
+        let e = if case == "scene_not_utf8" {
+            expect(2, &needles)
+        } else {
+            refused_at(&needles, &format!("{case}.toml"), 2)
+        };
+        check(&dir, case, &["run", path.to_str().unwrap()], &e);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
