@@ -112,6 +112,20 @@ fn sigterm_and_sigint_stop_a_run_cleanly() {
     }
 }
 
+/// Runs `skytrack ARGS` (shell words) in `dir` with files limited to 16 KiB.
+#[cfg(unix)]
+fn with_16_kib_files(dir: &Path, args: &str) -> std::process::Output {
+    let bin = env!("CARGO_BIN_EXE_skytrack");
+    Command::new("sh")
+        .current_dir(dir)
+        .args([
+            "-c",
+            &format!("trap '' XFSZ; ulimit -f 16; exec '{bin}' {args}"),
+        ])
+        .output()
+        .unwrap()
+}
+
 #[cfg(unix)]
 #[test]
 fn a_full_disk_is_one_line_and_leaves_no_temporary_file() {
@@ -119,17 +133,7 @@ fn a_full_disk_is_one_line_and_leaves_no_temporary_file() {
     // ignored, as a full disk sends no signal either). steps.csv is larger than that.
     let dir = temp_dir("disk-full");
     let scenario = format!("{ROOT}/assets/scenarios/open-cv.toml");
-    let out = Command::new("sh")
-        .current_dir(&dir)
-        .args([
-            "-c",
-            &format!(
-                "trap '' XFSZ; ulimit -f 16; exec '{}' run '{scenario}' --out out",
-                env!("CARGO_BIN_EXE_skytrack")
-            ),
-        ])
-        .output()
-        .unwrap();
+    let out = with_16_kib_files(&dir, &format!("run '{scenario}' --out out"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
@@ -146,17 +150,7 @@ fn a_full_disk_is_one_line_and_leaves_no_temporary_file() {
         entries(&dir.join("out"))
     );
     // The same when the frame writer meets the full disk: the frame's error, nothing left.
-    let out = Command::new("sh")
-        .current_dir(&dir)
-        .args([
-            "-c",
-            &format!(
-                "trap '' XFSZ; ulimit -f 16; exec '{}' run --frames --out out",
-                env!("CARGO_BIN_EXE_skytrack")
-            ),
-        ])
-        .output()
-        .unwrap();
+    let out = with_16_kib_files(&dir, "run --frames --out out");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     let last = stderr.lines().last().unwrap();

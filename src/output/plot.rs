@@ -59,15 +59,21 @@ fn register() {
     });
 }
 
-fn save_rgb(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), OutputError> {
-    write_atomic(path, &encode_rgb_png(path, w, h, rgb)?)
-}
-
-fn plot_error(path: &Path) -> impl FnOnce(PlotError) -> OutputError + '_ {
-    move |source| OutputError::Plot {
-        path: path.to_path_buf(),
-        source,
+/// Draws a `size` figure with `draw` into an RGB buffer and writes it to `path` as PNG.
+fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), PlotError>,
+) -> Result<(), OutputError> {
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw(&root).map_err(|source| OutputError::Plot {
+            path: path.to_path_buf(),
+            source,
+        })?;
     }
+    write_atomic(path, &encode_rgb_png(path, size.0, size.1, &buf)?)
 }
 
 /// One UAV copy's series for the plots.
@@ -132,13 +138,9 @@ fn colour(i: usize) -> RGBColor {
 /// Top-down view: buildings (grey), the target's true path, the first copy's measurements, the
 /// steps each copy had no measurement (× in its colour, on the target's path), and each UAV path.
 pub fn trajectories(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
-    let size = (900u32, 800u32);
-    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw_trajectories(&root, title, record).map_err(plot_error(path))?;
-    }
-    save_rgb(path, size, &buf)
+    draw_png(path, (900, 800), |root| {
+        draw_trajectories(root, title, record)
+    })
 }
 
 fn draw_trajectories(
@@ -295,13 +297,7 @@ fn draw_trajectories(
 /// Tracking error d_k against time for each copy, with the first copy's steps without
 /// measurement shaded.
 pub fn errors(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
-    let size = (1000u32, 560u32);
-    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw_errors(&root, title, record).map_err(plot_error(path))?;
-    }
-    save_rgb(path, size, &buf)
+    draw_png(path, (1000, 560), |root| draw_errors(root, title, record))
 }
 
 fn draw_errors(

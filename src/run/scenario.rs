@@ -2,8 +2,8 @@
 //!
 //! Every tracker flies its own copy of every UAV under every measurement model of the scenario.
 //! Copies are grouped, not indexed: a [`Fleet`] holds one [`ModelCopies`] per measurement model,
-//! each holding one [`Team`] per tracker, whose members are that tracker's copies of the UAVs
-//! (the group that would exchange data in cooperative tracking). Copies share the target motion
+//! each holding one [`UavCopies`] per UAV with that UAV's copy for every tracker; a tracker's
+//! copies of all UAVs are its team (the group that would exchange data in cooperative tracking). Copies share the target motion
 //! and the noise draws (one seeded stream per UAV), while each copy's visibility follows its own
 //! flight.
 //!
@@ -38,12 +38,11 @@ use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_box
 use super::{Cost, FrameKinds, FrameRequest, RunError, RunOptions, gaussian};
 use crate::scenario::{DetectorKind, MeasurementModel, Scenario, UavSetup};
 
-/// One UAV copy with its gimbal and what it sensed and measured this step.
+/// One UAV copy with its gimbal and what it sensed this step.
 struct CameraCopy {
     copy: UavCopy,
     gimbal: Gimbal,
     sensed: Option<Sensed>,
-    measured: Option<Measured>,
 }
 
 /// What a copy's camera saw at this step, before measuring.
@@ -56,20 +55,20 @@ struct Sensed {
     frame: Option<usize>,
 }
 
-/// One tracker's copies of all the UAVs, under one measurement model: the group that would
-/// exchange data in cooperative tracking.
-struct Team {
-    /// One per UAV, in the scenario's order.
-    members: Vec<CameraCopy>,
+/// One UAV's copies under one measurement model: one per tracker, in the scenario's order.
+/// The copies of all UAVs at one tracker index form that tracker's team (the group that would
+/// exchange data in cooperative tracking).
+struct UavCopies {
+    by_tracker: Vec<CameraCopy>,
 }
 
-/// All copies flown under one measurement model.
+/// All copies flown under one measurement model, one [`UavCopies`] per UAV.
 struct ModelCopies {
     model: MeasurementModel,
-    teams: Vec<Team>,
+    uavs: Vec<UavCopies>,
 }
 
-/// Every copy of the run.
+/// Every copy of the run, stored in record order: model, then UAV, then tracker.
 struct Fleet {
     models: Vec<ModelCopies>,
 }
@@ -77,84 +76,58 @@ struct Fleet {
 impl Fleet {
     fn new(s: &Scenario) -> Result<Self, RunError> {
         let steps = s.steps();
-        let models = s
-            .models()
-            .iter()
-            .map(|&model| {
-                let teams = s
+        let copy = |model, j: usize, u: &UavSetup, tracker| -> Result<CameraCopy, RunError> {
+            let of = CopyOf {
+                uav: j,
+                target: u.target,
+                gating: Some(model),
+            };
+            Ok(CameraCopy {
+                copy: UavCopy::new(tracker, of, &u.design, &u.trackers, u.start, steps)
+                    .map_err(RunError::Tracker)?,
+                gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
+                sensed: None,
+            })
+        };
+        let mut models = Vec::with_capacity(s.models().len());
+        for &model in s.models() {
+            let mut uavs = Vec::with_capacity(s.uavs.len());
+            for (j, u) in s.uavs.iter().enumerate() {
+                let by_tracker = s
                     .trackers()
                     .iter()
-                    .map(|&tracker| {
-                        let members = s
-                            .uavs
-                            .iter()
-                            .enumerate()
-                            .map(|(j, u)| {
-                                let of = CopyOf {
-                                    uav: j,
-                                    target: u.target,
-                                    gating: Some(model),
-                                };
-                                Ok(CameraCopy {
-                                    copy: UavCopy::new(
-                                        tracker,
-                                        of,
-                                        &u.design,
-                                        &u.trackers,
-                                        u.start,
-                                        steps,
-                                    )
-                                    .map_err(RunError::Tracker)?,
-                                    gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
-                                    sensed: None,
-                                    measured: None,
-                                })
-                            })
-                            .collect::<Result<Vec<_>, RunError>>()?;
-                        Ok(Team { members })
-                    })
-                    .collect::<Result<Vec<_>, RunError>>()?;
-                Ok(ModelCopies { model, teams })
-            })
-            .collect::<Result<Vec<_>, RunError>>()?;
+                    .map(|&tracker| copy(model, j, u, tracker))
+                    .collect::<Result<_, _>>()?;
+                uavs.push(UavCopies { by_tracker });
+            }
+            models.push(ModelCopies { model, uavs });
+        }
         Ok(Self { models })
     }
 
-    /// Every copy with its measurement model, in record order: model, then UAV, then tracker.
+    /// Every copy with its measurement model, in record order.
     fn copies_mut(&mut self) -> impl Iterator<Item = (MeasurementModel, &mut CameraCopy)> {
         self.models.iter_mut().flat_map(|m| {
             let model = m.model;
-            let uavs = m.teams.first().map_or(0, |t| t.members.len());
-            let mut by_uav: Vec<Vec<&mut CameraCopy>> = (0..uavs).map(|_| Vec::new()).collect();
-            for team in &mut m.teams {
-                for (j, c) in team.members.iter_mut().enumerate() {
-                    by_uav[j].push(c);
-                }
-            }
-            by_uav.into_iter().flatten().map(move |c| (model, c))
+            m.uavs
+                .iter_mut()
+                .flat_map(|u| u.by_tracker.iter_mut())
+                .map(move |c| (model, c))
         })
     }
 
     /// The copy whose camera is filmed for UAV `uav`: the first model's first tracker's.
     fn filmed(&self, uav: usize) -> Option<&CameraCopy> {
-        self.models.first()?.teams.first()?.members.get(uav)
+        self.models.first()?.uavs.get(uav)?.by_tracker.first()
     }
 
     fn finish(self) -> Vec<super::record::CopyRecord> {
-        let mut out = Vec::new();
-        for m in self.models {
-            let uavs = m.teams.first().map_or(0, |t| t.members.len());
-            let mut teams: Vec<std::vec::IntoIter<CameraCopy>> =
-                m.teams.into_iter().map(|t| t.members.into_iter()).collect();
-            for _ in 0..uavs {
-                for t in &mut teams {
-                    if let Some(c) = t.next() {
-                        out.push(c.copy.finish());
-                    }
-                }
-            }
-        }
-        out
+        self.models
+            .into_iter()
+            .flat_map(|m| m.uavs)
+            .flat_map(|u| u.by_tracker)
+            .map(|c| c.copy.finish())
+            .collect()
     }
 }
 
@@ -222,16 +195,16 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     for k in 0..steps {
         options.check_cancel(k, steps)?;
         let now = advance_world(&mut world, s, k)?;
-        for (tr, state) in truth.iter_mut().zip(&now) {
-            tr.push(*state);
+        for (tr, n) in truth.iter_mut().zip(&now) {
+            tr.push(n.state);
         }
         let draws = draw_noise(&mut rngs, s);
-        point_gimbals(&mut fleet, s, &world, &now);
-        sense_visibility(&mut fleet, s, &world)?;
+        point_gimbals(&mut fleet, s, &now);
+        sense_visibility(&mut fleet, s, &world, &now)?;
         if let Some(r) = &mut rendering {
             render_views(&mut fleet, s, &world, r)?;
         }
-        measure_all(
+        let measured = measure_all(
             &mut fleet,
             s,
             &now,
@@ -240,7 +213,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
             sheet.as_mut(),
             k,
         );
-        track(&mut fleet, &now)?;
+        track(&mut fleet, &now, measured)?;
         if let (Some(roll), Some(r)) = (&mut film_roll, &mut rendering) {
             roll.film(&fleet, s, &mut world, r, k, options)?;
         }
@@ -257,18 +230,25 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     })
 }
 
+/// A target at t_k: its true planar state and the centre of its box.
+struct TargetNow {
+    state: TargetState,
+    centre: Vector3<f64>,
+}
+
 /// Stage 1: steps the world to t_k and reads every target's true state; a target that fell off
 /// the ground stops the run.
-fn advance_world(world: &mut World, s: &Scenario, k: usize) -> Result<Vec<TargetState>, RunError> {
+fn advance_world(world: &mut World, s: &Scenario, k: usize) -> Result<Vec<TargetNow>, RunError> {
     let t = k as f64 * s.ts_s();
     world.advance_to(t);
     (0..s.targets.len())
         .map(|i| {
-            let on_ground = world
-                .target_centre(i)
-                .is_some_and(|c| c[2] > -VEHICLE_SIZE_M[2]);
-            let state = world.target_state(i).filter(|_| on_ground);
-            state.ok_or(RunError::OffGround {
+            let now = world
+                .target_state(i)
+                .zip(world.target_centre(i))
+                .filter(|(_, c)| c[2] > -VEHICLE_SIZE_M[2])
+                .map(|(state, centre)| TargetNow { state, centre });
+            now.ok_or(RunError::OffGround {
                 target: i,
                 t_s: t,
                 half_x: s.scene.ground_size_m[0] / 2.0,
@@ -295,17 +275,6 @@ fn draw_noise(rngs: &mut [StdRng], s: &Scenario) -> Vec<NoiseDraw> {
         .collect()
 }
 
-/// The centre of target `i`'s box, or where its planar truth puts it at the box's height.
-fn target_centre(world: &World, i: usize, state: &TargetState) -> Vector3<f64> {
-    world.target_centre(i).unwrap_or_else(|| {
-        Vector3::new(
-            state.position[0],
-            state.position[1],
-            VEHICLE_SIZE_M[2] / 2.0,
-        )
-    })
-}
-
 /// The camera position a = [p, h] of a copy.
 fn camera_position(c: &CameraCopy, u: &UavSetup) -> Vector3<f64> {
     let x = c.copy.state();
@@ -314,13 +283,14 @@ fn camera_position(c: &CameraCopy, u: &UavSetup) -> Vector3<f64> {
 
 /// Stage 3: every gimbal turns toward its tracker's estimate (the truth only with perfect
 /// pointing); before there is one, toward the hand-off cue, or straight down.
-fn point_gimbals(fleet: &mut Fleet, s: &Scenario, world: &World, now: &[TargetState]) {
+fn point_gimbals(fleet: &mut Fleet, s: &Scenario, now: &[TargetNow]) {
+    // Estimates are planar: aim at the height of a vehicle's centre.
     let centre_height = VEHICLE_SIZE_M[2] / 2.0;
     for (_, c) in fleet.copies_mut() {
         let u = &s.uavs[c.copy.of().uav];
         let a = camera_position(c, u);
         let aim = if u.perfect_pointing {
-            Some(target_centre(world, u.target, &now[u.target]))
+            Some(now[u.target].centre)
         } else {
             c.copy
                 .target_estimate()
@@ -333,13 +303,16 @@ fn point_gimbals(fleet: &mut Fleet, s: &Scenario, world: &World, now: &[TargetSt
 }
 
 /// Stage 4: the ideal-FOV disc and the ray-traced line of sight, for every copy.
-fn sense_visibility(fleet: &mut Fleet, s: &Scenario, world: &World) -> Result<(), RunError> {
+fn sense_visibility(
+    fleet: &mut Fleet,
+    s: &Scenario,
+    world: &World,
+    now: &[TargetNow],
+) -> Result<(), RunError> {
     for (_, c) in fleet.copies_mut() {
         let u = &s.uavs[c.copy.of().uav];
         let a = camera_position(c, u);
-        let centre = world
-            .target_centre(u.target)
-            .ok_or(RunError::World(missing(u.target)))?;
+        let centre = now[u.target].centre;
         let camera = Camera {
             position: a,
             attitude: c.gimbal.angles,
@@ -522,17 +495,18 @@ fn geolocate(
     }
 }
 
-/// Stage 6: every copy's measurement (or gap); the first rendered copy's frame goes on the
-/// contact sheet.
+/// Stage 6: every copy's measurement (or gap), in record order; the first rendered copy's frame
+/// goes on the contact sheet.
 fn measure_all(
     fleet: &mut Fleet,
     s: &Scenario,
-    now: &[TargetState],
+    now: &[TargetNow],
     draws: &[NoiseDraw],
     rendering: Option<&Rendering>,
     mut sheet: Option<&mut ContactSheet>,
     k: usize,
-) {
+) -> Vec<Measured> {
+    let mut all = Vec::new();
     for (model, c) in fleet.copies_mut() {
         let of = c.copy.of();
         let u = &s.uavs[of.uav];
@@ -541,29 +515,25 @@ fn measure_all(
             .as_ref()
             .and_then(|v| v.frame)
             .and_then(|i| rendering.and_then(|r| r.frames.get(i)));
-        let measured = measure(model, c, u, &now[of.target], &draws[of.uav], frame);
+        let measured = measure(model, c, u, &now[of.target].state, &draws[of.uav], frame);
         if model == MeasurementModel::Rendered
             && let (Some(frame), Some(sheet)) = (frame, sheet.take())
         {
             sheet.offer(k, frame, measured.found.as_ref());
         }
-        c.measured = Some(measured);
+        all.push(measured);
     }
+    all
 }
 
-/// Stage 7: every copy's tracker and UAV advance one step ([`UavCopy::advance`]), and the step
-/// is recorded with what the copy sensed and measured.
-fn track(fleet: &mut Fleet, now: &[TargetState]) -> Result<(), RunError> {
-    for (_, c) in fleet.copies_mut() {
+/// Stage 7: every copy's tracker and UAV advance one step ([`UavCopy::advance`]) on its
+/// measurement (`measured` is in record order), and the step is recorded with what the copy
+/// sensed and measured.
+fn track(fleet: &mut Fleet, now: &[TargetNow], measured: Vec<Measured>) -> Result<(), RunError> {
+    for ((_, c), measured) in fleet.copies_mut().zip(measured) {
         let target = c.copy.of().target;
         let sensed = c.sensed.take();
-        let measured = c.measured.take().unwrap_or(Measured {
-            measurement: Err(GapReason::NotVisible),
-            found: None,
-            detection: None,
-            rendered: None,
-        });
-        let record = c.copy.advance(measured.measurement, &now[target])?;
+        let record = c.copy.advance(measured.measurement, &now[target].state)?;
         record.visibility = sensed.map(|v| Visibility {
             ideal_fov: v.ideal_fov,
             line_of_sight: v.los.visible,
