@@ -8,9 +8,11 @@
 //! - [`output`]: what a record becomes on disk — run folders, `steps.csv`, `summary.json`, plots,
 //!   the contact sheet, image sequences;
 //!
-//! and [`fit`], learning a target operator from a recorded track (`skytrack fit`).
+//! [`study`], many runs as one experiment — sweeps × seeds, journalled, sharded, with confidence
+//! intervals — and [`fit`], learning a target operator from a recorded track (`skytrack fit`).
 
 pub mod fit;
 pub mod output;
 pub mod run;
 pub mod scenario;
+pub mod study;

@@ -1,5 +1,5 @@
-//! The `skytrack` command line: `run` (closed-loop experiments) and `fit` (learn a target's
-//! operator from a recorded track). Only the CLI lives here: parsing options, signals, the run
+//! The `skytrack` command line: `run` (closed-loop experiments), `study` and `merge` (many
+//! runs as one experiment) and `fit` (learn a target's operator from a recorded track). Only the CLI lives here: parsing options, signals, the run
 //! folder's life, progress lines and the exit code; everything else is the library's.
 //!
 //! Exit codes: 0 done; 1 the run failed (renderer, disk, …); 2 the input or an option was
@@ -21,6 +21,7 @@ use skytrack::run::summary::summaries;
 use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
 use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
 use skytrack::scenario::{self, TrackerKind};
+use skytrack::study::{self, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
 use skytrack_render::AdapterChoice;
 
 #[derive(Parser)]
@@ -42,6 +43,46 @@ enum Command {
     Run(Box<RunArgs>),
     /// Learn a target's linear operator from a recorded track (CSV `t,x,y`).
     Fit(FitArgs),
+    /// Run a study: a scenario or the analytic loop swept over axes × seeds, in parallel, into
+    /// a study folder (runs.csv, study.json with 95 % intervals, plots, report.html).
+    Study(StudyArgs),
+    /// Combine the folders of a sharded study into the folder one machine would have written.
+    Merge(MergeArgs),
+}
+
+#[derive(Args)]
+struct StudyArgs {
+    /// The study file (TOML).
+    spec: PathBuf,
+    /// The study folder itself (made if missing; default out/<study file name>). A folder with
+    /// anything in it is refused unless --resume.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only the I-th of N disjoint slices, 1 ≤ I ≤ N (for a Slurm job array:
+    /// `--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`); `skytrack merge` combines them.
+    #[arg(long)]
+    shard: Option<Shard>,
+    /// Continue the study in --out: the runs already in its runs.csv are skipped.
+    #[arg(long)]
+    resume: bool,
+    /// Graphics adapter for rendered runs: auto, vulkan, gl, or part of an adapter's name.
+    #[arg(long, env = "SKYTRACK_ADAPTER", default_value = "auto")]
+    adapter: AdapterChoice,
+    #[command(flatten)]
+    budget: BudgetArgs,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The shard folders of one study.
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    /// The merged study folder (missing or empty).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 /// Limits a run may not exceed (checked before it starts).
@@ -355,6 +396,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Run(args)) => run(&args, &signals),
         Some(Command::Fit(args)) => fit(args),
+        Some(Command::Study(args)) => run_study(&args, &signals),
+        Some(Command::Merge(args)) => merge(&args),
         None => run_scenario(None, &RunArgs::parse_from(["run"]), &signals),
     };
     match result {
@@ -581,4 +624,189 @@ fn fit(args: FitArgs) -> Result<(), Failure> {
         println!("{}", report.text());
     }
     Ok(())
+}
+
+/// The exit code of a study error: 2 for what the user gave, 130/143 for a signal, else 1.
+fn study_failure(e: StudyError, signals: &Signals) -> Failure {
+    let code = match &e {
+        StudyError::Spec(_)
+        | StudyError::NotEmpty(_)
+        | StudyError::DifferentStudy { .. }
+        | StudyError::Overlap { .. }
+        | StudyError::NothingToMerge => 2,
+        StudyError::Interrupted { .. } => signals.exit_code(),
+        _ => 1,
+    };
+    Failure {
+        error: e.into(),
+        code,
+    }
+}
+
+/// Study progress on stderr: a bar with rate and ETA on a terminal, else a line per 5 %.
+fn study_progress() -> Box<dyn Fn(Progress) + Sync> {
+    use std::io::IsTerminal;
+    use std::sync::Mutex;
+    use std::sync::atomic::AtomicUsize;
+    if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(0);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs · {per_sec} · ETA {eta} {msg}",
+        ) {
+            bar.set_style(style);
+        }
+        return Box::new(move |p: Progress| {
+            bar.set_length(p.total as u64);
+            bar.set_position(p.done as u64);
+            if p.failed > 0 {
+                bar.set_message(format!("· {} failed", p.failed));
+            }
+            if p.done == p.total {
+                bar.finish();
+            }
+        });
+    }
+    let last = AtomicUsize::new(usize::MAX);
+    let start: Mutex<Option<(std::time::Instant, usize)>> = Mutex::new(None);
+    Box::new(move |p: Progress| {
+        let Ok(mut start) = start.lock() else { return };
+        let (t0, done0) = *start.get_or_insert((std::time::Instant::now(), p.done));
+        let bucket = p.done * 20 / p.total.max(1);
+        if last.swap(bucket, Ordering::Relaxed) == bucket {
+            return;
+        }
+        let rate = (p.done - done0) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+        let eta = if rate > 0.0 {
+            format!(", ETA {:.0} s", (p.total - p.done) as f64 / rate)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "  runs {}/{} ({}%){}, {rate:.1} runs/s{eta}",
+            p.done,
+            p.total,
+            p.done * 100 / p.total.max(1),
+            if p.failed > 0 {
+                format!(", {} failed", p.failed)
+            } else {
+                String::new()
+            }
+        );
+    })
+}
+
+fn run_study(args: &StudyArgs, signals: &Signals) -> Result<(), Failure> {
+    let budget = args.budget.budget();
+    let plan = study::spec::load_file(&args.spec, &budget)
+        .map_err(|e| study_failure(e.into(), signals))?;
+    let jobs = match args.jobs {
+        Some(0) => {
+            return Err(refused(anyhow::anyhow!(
+                "--jobs: expected at least 1 thread"
+            )));
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(args.spec.file_stem().unwrap_or_default()));
+    let e = &plan.echo;
+    eprintln!(
+        "study {}: {} point(s) × {} seed(s) = {} runs{}, {jobs} thread(s), into {}",
+        scenario::source::clip(&args.spec.display().to_string()),
+        e.points.len(),
+        e.seeds.len(),
+        e.runs(),
+        args.shard
+            .map_or(String::new(), |s| format!(" (shard {s})")),
+        out.display()
+    );
+    let progress = study_progress();
+    let outcome = study::run_study(
+        &plan,
+        &out,
+        &StudyOptions {
+            jobs,
+            shard: args.shard,
+            resume: args.resume,
+            adapter: args.adapter.clone(),
+            budget,
+            cancel: &signals.cancel,
+            progress: &*progress,
+        },
+    )
+    .map_err(|e| study_failure(e, signals))?;
+    print_study(&outcome);
+    Ok(())
+}
+
+fn merge(args: &MergeArgs) -> Result<(), Failure> {
+    let outcome = study::merge(&args.shards, &args.out).map_err(|e| {
+        let code = if matches!(e, StudyError::Io { .. } | StudyError::Output(_)) {
+            1
+        } else {
+            2
+        };
+        Failure {
+            error: e.into(),
+            code,
+        }
+    })?;
+    print_study(&outcome);
+    Ok(())
+}
+
+/// Mean d with its interval per point and copy, then where the files are.
+fn print_study(outcome: &StudyOutcome) {
+    let s = &outcome.stats;
+    println!(
+        "{:<6} {:<4} {:<14} {:<9} {:>4} {:>26} {:>26}",
+        "point",
+        "uav",
+        "measurement",
+        "tracker",
+        "n",
+        "mean d [m] (95% CI)",
+        "Δ vs lqr [m] (95% CI)"
+    );
+    let ci = |iv: Option<&study::stats::Interval>| match iv {
+        Some(study::stats::Interval {
+            mean,
+            ci95: Some([lo, hi]),
+            ..
+        }) => {
+            format!("{mean:.2} [{lo:.2}, {hi:.2}]")
+        }
+        Some(iv) => format!("{:.2}", iv.mean),
+        None => "-".into(),
+    };
+    for p in &s.points {
+        for c in &p.copies {
+            let m = c.metrics.get("mean_error_m");
+            println!(
+                "{:<6} {:<4} {:<14} {:<9} {:>4} {:>26} {:>26}",
+                p.point,
+                c.uav,
+                c.measurement,
+                c.tracker,
+                m.map_or(0, |iv| iv.n),
+                ci(m),
+                ci(c.vs_baseline.as_ref().and_then(|v| v.get("mean_error_m")))
+            );
+        }
+    }
+    println!(
+        "{} of {} runs done, {} failed; outputs in {}:",
+        s.runs_done,
+        s.runs_planned,
+        s.runs_failed,
+        outcome.dir.display()
+    );
+    for f in &outcome.files {
+        if let Ok(rel) = f.strip_prefix(&outcome.dir) {
+            println!("  {}", rel.display());
+        }
+    }
 }

@@ -6,11 +6,15 @@
 //!   saying why (or nothing, if nothing was written);
 //! - [`write_atomic`]: every file through a temporary file and a rename, the temporary removed on
 //!   failure;
-//! - [`steps_csv`], [`summary`], [`plot`], [`table`], [`frames`]: the files and the printed table.
+//! - [`steps_csv`], [`summary`], [`plot`], [`table`], [`frames`]: the files and the printed table;
+//! - [`report`]: `report.html`, the self-contained page of a run or a study;
+//! - [`study`]: a study's figures.
 
 pub mod frames;
 pub mod plot;
+pub mod report;
 pub mod steps_csv;
+pub mod study;
 pub mod summary;
 pub mod table;
 
@@ -209,7 +213,8 @@ fn holds_files(dir: &Path) -> bool {
 }
 
 /// Writes a run's `steps.csv`, `summary.json` (the given summary), `trajectories.png`,
-/// `error.png` and, for rendered runs, `contact_sheet.png` into `dir`; returns the files written.
+/// `error.png`, for rendered runs `contact_sheet.png`, and `report.html` (with the frames saved
+/// under `dir/frames/`) into `dir`; returns the files written.
 /// If one fails, those already written are removed again: a folder holds all of a run's outputs
 /// or none of them.
 pub fn write_run(
@@ -257,6 +262,9 @@ fn write_outputs(
         write_atomic(&path, &encode_rgb_png(&path, w, h, &rgb)?)?;
         files.push(path);
     }
+    let path = dir.join(report::REPORT_HTML);
+    report::run(&path, title, &crate::run::summary::summaries(record), dir)?;
+    files.push(path);
     Ok(())
 }
 

@@ -16,7 +16,7 @@ use super::{OutputError, encode_rgb_png, write_atomic};
 use crate::run::RunRecord;
 
 /// Largest extent a plot axis shows (m, or s): far beyond any world a scenario can describe.
-const MAX_EXTENT: f64 = 1e9;
+pub(crate) const MAX_EXTENT: f64 = 1e9;
 
 /// Why a plot could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -32,13 +32,13 @@ pub enum PlotError {
     },
 }
 
-fn err(
+pub(crate) fn err(
     e: DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>,
 ) -> PlotError {
     PlotError::Draw(e)
 }
 
-const FONT_FAMILY: &str = "sans-serif";
+pub(crate) const FONT_FAMILY: &str = "sans-serif";
 const FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static FONT: Once = Once::new();
 
@@ -52,7 +52,7 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-fn register() {
+pub(crate) fn register() {
     FONT.call_once(|| {
         // The embedded file is a valid TTF; should it ever fail, text is drawn with no glyphs.
         let _ = register_font(FONT_FAMILY, FontStyle::Normal, FONT_TTF);
@@ -60,7 +60,7 @@ fn register() {
 }
 
 /// Draws a `size` figure with `draw` into an RGB buffer and writes it to `path` as PNG.
-fn draw_png(
+pub(crate) fn draw_png(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), PlotError>,
@@ -131,7 +131,7 @@ fn finite(p: &Vector2<f64>) -> bool {
     p[0].is_finite() && p[1].is_finite()
 }
 
-fn colour(i: usize) -> RGBColor {
+pub(crate) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 

@@ -73,5 +73,6 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         images_rendered: 0,
         frame_images: 0,
         contact_sheet: None,
+        transient_steps: setup.params.snapshots,
     })
 }

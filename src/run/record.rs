@@ -143,6 +143,9 @@ pub struct RunRecord {
     pub frame_images: usize,
     /// A few frames of the first rendered copy with what the vision found (rendered runs).
     pub contact_sheet: Option<ContactSheet>,
+    /// Steps of the transient: the m snapshots before the data-guided law may act. The error
+    /// "after the transient" is taken over steps k ≥ m, i.e. t ≥ m·Ts, for every tracker alike.
+    pub transient_steps: usize,
 }
 
 impl RunRecord {

@@ -227,6 +227,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         images_rendered: rendering.as_ref().map_or(0, |r| r.images),
         frame_images: film_roll.map_or(0, |f| f.images),
         contact_sheet: sheet,
+        transient_steps: s.file.tracking.snapshots,
     })
 }
 

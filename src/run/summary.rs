@@ -202,6 +202,9 @@ pub struct TrackerSummary {
     pub gating: Option<&'static str>,
     /// d_k statistics over all steps.
     pub error: ErrorStats,
+    /// d_k statistics over the steps after the transient, k ≥ m (t ≥ m·Ts); `None` when the
+    /// run is no longer than its transient.
+    pub error_after_transient: Option<ErrorStats>,
     /// Realised cost J.
     pub cost: f64,
     /// η = (J_LQR − J)/J_LQR (3.26) against the LQR copy of the same UAV, when one ran.
@@ -254,6 +257,13 @@ impl TrackerSummary {
             target: t.target,
             gating: t.gating.map(|g| g.name()),
             error: ErrorStats::of(&t.steps.iter().map(|s| s.error_m).collect::<Vec<_>>()),
+            error_after_transient: (t.steps.len() > record.transient_steps).then(|| {
+                let late: Vec<f64> = t.steps[record.transient_steps..]
+                    .iter()
+                    .map(|s| s.error_m)
+                    .collect();
+                ErrorStats::of(&late)
+            }),
             cost: t.cost,
             eta_vs_lqr: baseline.and_then(|b| relative_performance(b.cost, t.cost)),
             accel_saturated_steps: t.steps.iter().filter(|s| s.accel_saturated).count(),
@@ -386,6 +396,7 @@ mod tests {
             images_rendered: 0,
             frame_images: 0,
             contact_sheet: None,
+            transient_steps: 0,
         };
         let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
         // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.

@@ -4,7 +4,7 @@
 //! and builds the domain types the loop takes.
 
 use nalgebra::Vector2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use skytrack_control::ControlError;
 use skytrack_control::tracker::LqrDesign;
 use skytrack_control::uav::UavModel;
@@ -15,7 +15,7 @@ use super::format::{TrackerKind, TrackingSpec};
 use super::validate::MAX_DURATION_S;
 
 /// The motion classes the analytic loop offers, with the default parameters of each.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum TargetClass {
     /// Constant velocity (6, 3) m/s from (100, 40) m.
@@ -88,8 +88,10 @@ impl TargetClass {
     }
 }
 
-/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1. A study's
+/// `[analytic]` table deserialises into it (unknown fields refused, missing ones defaulted).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct AnalyticConfig {
     /// Target motion class.
     pub class: TargetClass,

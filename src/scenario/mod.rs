@@ -148,7 +148,7 @@ fn clip_message(message: &str) -> String {
 
 /// Reads a file as text with the scenario limits; a non-UTF-8 file is located at its first bad
 /// byte.
-fn read_input(path: &Path) -> Result<String, ScenarioError> {
+pub(crate) fn read_input(path: &Path) -> Result<String, ScenarioError> {
     let file = path.display().to_string();
     read_text(path, MAX_SCENARIO_BYTES).map_err(|source| match source {
         ReadError::NotUtf8 { line, column } => ScenarioError::At {

@@ -1,0 +1,279 @@
+//! Studies end to end: the same study.json whatever the thread count, sharded + merged =
+//! unsharded byte for byte, resumed = uninterrupted (after a cut journal and after a real
+//! SIGINT), and refusals with exit code 2.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test failure
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{ROOT, skytrack_in, temp_dir};
+
+/// An analytic study of 2 × 2 points × 6 seeds = 24 runs of four trackers.
+const ANALYTIC: &str = r#"
+description = "test study"
+seeds = 6
+[analytic]
+duration_s = 40.0
+[[axes]]
+key = "noise_var_m2"
+values = [0.5, 2]
+[[axes]]
+key = "class"
+values = ["cv", "aggressive"]
+"#;
+
+fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn study(cwd: &Path, args: &[&str]) {
+    let out = skytrack_in(cwd, args);
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        args,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn read(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file))
+        .unwrap_or_else(|e| panic!("{}/{file}: {e}", dir.display()))
+}
+
+#[test]
+fn threads_and_shards_do_not_change_a_byte() {
+    let dir = temp_dir("study-shards");
+    write_spec(&dir, "s.toml", ANALYTIC);
+    study(&dir, &["study", "s.toml", "--out", "one", "--jobs", "1"]);
+    study(&dir, &["study", "s.toml", "--out", "two", "--jobs", "2"]);
+    let one = dir.join("one");
+    let json = read(&one, "study.json");
+    assert_eq!(json, read(&dir.join("two"), "study.json"));
+    assert_eq!(read(&one, "runs.csv"), read(&dir.join("two"), "runs.csv"));
+
+    // The numbers are what they say: 24 runs × 4 copies, and the η of the baseline is 0.
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(
+        (v["runs_planned"].as_u64(), v["runs_done"].as_u64()),
+        (Some(24), Some(24))
+    );
+    assert_eq!(v["complete"], true);
+    assert_eq!(read(&one, "runs.csv").lines().count(), 1 + 24 * 4);
+    let lqr = &v["points"][0]["copies"][0];
+    assert_eq!(lqr["tracker"], "lqr");
+    assert_eq!(lqr["metrics"]["mean_error_m"]["n"], 6);
+    assert_eq!(lqr["metrics"]["eta_vs_lqr"]["mean"], 0.0);
+    assert!(lqr.get("vs_baseline").is_none());
+    // A paired difference is the mean of per-seed differences: here, of the means.
+    let kf = &v["points"][0]["copies"][1];
+    let d = kf["vs_baseline"]["mean_error_m"]["mean"].as_f64().unwrap();
+    let diff = kf["metrics"]["mean_error_m"]["mean"].as_f64().unwrap()
+        - lqr["metrics"]["mean_error_m"]["mean"].as_f64().unwrap();
+    assert!((d - diff).abs() < 1e-9, "{d} vs {diff}");
+    assert!(!json.contains("wall") && !json.contains(dir.to_str().unwrap()));
+
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        study(
+            &dir,
+            &[
+                "study",
+                "s.toml",
+                "--out",
+                &format!("shard{i}"),
+                "--shard",
+                &shard,
+            ],
+        );
+        let part: serde_json::Value =
+            serde_json::from_str(&read(&dir.join(format!("shard{i}")), "study.json")).unwrap();
+        assert_eq!(
+            (part["runs_done"].as_u64(), part["complete"].as_bool()),
+            (Some(8), Some(false))
+        );
+        assert_eq!(part["shard"], shard.as_str());
+    }
+    study(
+        &dir,
+        &["merge", "shard1", "shard2", "shard3", "--out", "merged"],
+    );
+    let merged = dir.join("merged");
+    assert_eq!(read(&merged, "study.json"), json, "merged = unsharded");
+    assert_eq!(read(&merged, "runs.csv"), read(&one, "runs.csv"));
+    assert_eq!(read(&merged, "plan.json"), read(&one, "plan.json"));
+
+    // Overlapping shards and shards of another study are refused.
+    let out = skytrack_in(&dir, &["merge", "shard1", "shard1", "--out", "bad"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("in both"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    write_spec(
+        &dir,
+        "other.toml",
+        &ANALYTIC.replace("seeds = 6", "seeds = 5"),
+    );
+    study(
+        &dir,
+        &["study", "other.toml", "--out", "other", "--shard", "2/3"],
+    );
+    let out = skytrack_in(&dir, &["merge", "shard1", "other", "--out", "bad2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("another study"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn resuming_a_cut_journal_gives_the_uninterrupted_result() {
+    let dir = temp_dir("study-resume");
+    write_spec(&dir, "s.toml", ANALYTIC);
+    study(&dir, &["study", "s.toml", "--out", "full"]);
+    let full = dir.join("full");
+    // A study that died after 9 whole runs and half a line of the 10th.
+    let cut = dir.join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    std::fs::copy(full.join("plan.json"), cut.join("plan.json")).unwrap();
+    let runs = read(&full, "runs.csv");
+    let lines: Vec<&str> = runs.lines().collect();
+    let mut journal = lines[..1 + 9 * 4 + 2].join("\n");
+    journal.push('\n');
+    journal.push_str(&lines[1 + 9 * 4 + 2][..10]);
+    std::fs::write(cut.join("runs.csv"), journal).unwrap();
+
+    // Without --resume the folder is refused.
+    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("runs 9/24"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(read(&cut, "study.json"), read(&full, "study.json"));
+    assert_eq!(read(&cut, "runs.csv"), runs);
+    // A changed study file does not resume into the old folder.
+    write_spec(&dir, "s.toml", &ANALYTIC.replace("0.5, 2", "0.5, 3"));
+    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("plan.json differs"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_interrupted_study_keeps_its_runs_and_resumes_to_the_same_result() {
+    let dir = temp_dir("study-sigint");
+    let spec = format!(
+        "seeds = 6\nscenario = \"{}/assets/scenarios/open-cv.toml\"\n[[axes]]\nkey = \"uavs[0].altitude_m\"\nvalues = [40.0, 60.0]\n",
+        ROOT
+    );
+    write_spec(&dir, "s.toml", &spec);
+    study(&dir, &["study", "s.toml", "--out", "full", "--jobs", "2"]);
+
+    let child = Command::new(env!("CARGO_BIN_EXE_skytrack"))
+        .current_dir(&dir)
+        .args(["study", "s.toml", "--out", "cut", "--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for two finished runs in the journal, then interrupt.
+    let journal = dir.join("cut/runs.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count()) < 1 + 2 * 4 {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no runs finished"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let kept = std::fs::read_to_string(&journal).unwrap();
+    if out.status.success() {
+        // The study finished before the signal arrived: nothing to resume.
+        eprintln!("the study finished before SIGINT; resume tested on the cut journal only");
+    } else {
+        assert_eq!(out.status.code(), Some(130), "{stderr}");
+        assert!(stderr.contains("--resume"), "{stderr}");
+        assert!(kept.ends_with('\n'), "only whole lines are written");
+        assert!(!dir.join("cut/study.json").exists());
+        study(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);
+    }
+    assert_eq!(
+        read(&dir.join("cut"), "study.json"),
+        read(&dir.join("full"), "study.json")
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_study_files_are_refused_with_their_place() {
+    let dir = temp_dir("study-bad");
+    for (text, place, what) in [
+        (
+            "seeds = 3\n[analytic]\n[[axes]]\nkey = \"altitud_m\"\nvalues = [1.0]\n",
+            "s.toml:4:",
+            "not a field",
+        ),
+        (
+            "seeds = 3\n[analytic]\n[[axes]]\nkey = \"altitude_m\"\nvalues = [\"high\"]\n",
+            "s.toml:5:11",
+            "expected a number",
+        ),
+        (
+            "seeds = 3\n[analytic]\n[[axes]]\nkey = \"altitude_m\"\nvalues = [50.0, -1.0]\n",
+            "s.toml:5:17",
+            "point 1",
+        ),
+        ("seeds = \"many\"\n[analytic]\n", "s.toml:1:9", "seed"),
+        (
+            "seeds = 3\nscenario = \"missing.toml\"\n",
+            "missing.toml",
+            "cannot read",
+        ),
+        (
+            "seeds = 3\n[analytic]\nwobble = 1\n",
+            "s.toml:3:1",
+            "wobble",
+        ),
+    ] {
+        write_spec(&dir, "s.toml", text);
+        let out = skytrack_in(&dir, &["study", "s.toml", "--out", "o"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}: {stderr}");
+        assert!(
+            stderr.contains(place) && stderr.contains(what),
+            "{text}: {stderr}"
+        );
+        assert!(!stderr.contains("panicked"));
+        assert!(
+            !dir.join("o").exists(),
+            "nothing is written for a refused study"
+        );
+    }
+    write_spec(&dir, "s.toml", "seeds = 2\n[analytic]\n");
+    for shard in ["0/3", "4/3", "x", "1/0"] {
+        let out = skytrack_in(&dir, &["study", "s.toml", "--shard", shard]);
+        assert_eq!(out.status.code(), Some(2), "{shard}");
+    }
+    let out = skytrack_in(&dir, &["study", "s.toml", "--jobs", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
