@@ -12,7 +12,8 @@ use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sigh
 use skytrack_sim::world::World;
 use skytrack_vision::camera::Intrinsics;
 
-fn bench(c: &mut Criterion) {
+/// The city scene with one car on the inner loop.
+fn city_world() -> World {
     let scene: Scene = toml::from_str(include_str!("../../assets/scenes/city.toml")).unwrap();
     let route = scene.route("inner-loop").unwrap();
     let motion = TargetMotion {
@@ -28,7 +29,11 @@ fn bench(c: &mut Criterion) {
         start: Vector2::new(-27.5, -27.5),
         max_speed_mps: 8.0,
     };
-    let mut world = World::new(&scene, &[motion], 1.0 / 60.0).unwrap();
+    World::new(&scene, &[motion], 1.0 / 60.0).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut world = city_world();
     let fov = FovModel {
         half_angle_rad: 30f64.to_radians(),
         min_altitude_m: 10.0,
@@ -62,5 +67,53 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// Line-of-sight rays per second on the city scene: segments from UAV positions at 30–120 m to
+/// points on the streets and blocks, about half of them blocked by a building.
+fn rays(c: &mut Criterion) {
+    use criterion::Throughput;
+    let mut world = city_world();
+    world.advance_to(0.1);
+    // A fixed pseudo-random set (LCG) of segments, the same every run.
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..4096)
+        .map(|_| {
+            let from = Vector3::new(
+                next() * 200.0 - 100.0,
+                next() * 200.0 - 100.0,
+                30.0 + next() * 90.0,
+            );
+            let to = Vector3::new(next() * 160.0 - 80.0, next() * 160.0 - 80.0, 0.75);
+            (from, to)
+        })
+        .collect();
+    let blocked = segments
+        .iter()
+        .filter(|(a, b)| world.segment_blocked(a, b))
+        .count();
+    eprintln!(
+        "line_of_sight_rays: {blocked} of {} segments blocked",
+        segments.len()
+    );
+    let mut group = c.benchmark_group("line_of_sight_rays");
+    group.throughput(Throughput::Elements(segments.len() as u64));
+    group.bench_function("city_4096", |b| {
+        b.iter(|| {
+            black_box(
+                segments
+                    .iter()
+                    .filter(|(a, b)| world.segment_blocked(a, b))
+                    .count(),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, rays);
 criterion_main!(benches);

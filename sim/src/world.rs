@@ -35,9 +35,97 @@ struct Vehicle {
 /// reference restarts from where the body is.
 const REFERENCE_RESYNC_M: f64 = 0.25;
 
+/// The fixed boxes (the ground slab and the buildings) that block a line of sight, for an exact
+/// brute-force segment test: with a few hundred boxes, rejecting each by its footprint's bounding
+/// box and slab-testing the rest in the box's own frame is faster than a BVH query through the
+/// physics engine. Larger scenes use the engine's BVH.
+struct Occluders {
+    boxes: Vec<OccluderBox>,
+    /// Per box: the footprint's east/north bounding box [min_x, min_y, max_x, max_y] (m).
+    bounds: Vec<[f64; 4]>,
+}
+
+/// A box's centre (m), half extents in its own frame (m), and (cos, sin) of its yaw.
+type OccluderBox = ([f64; 3], [f64; 3], (f64, f64));
+
+/// Most boxes tested one by one; above this the BVH answers.
+const MAX_BRUTE_FORCE_OCCLUDERS: usize = 256;
+
+impl Occluders {
+    fn new(ground: [f64; 2], buildings: &[Building]) -> Self {
+        let mut boxes = vec![(
+            [0.0, 0.0, -0.5],
+            [ground[0] / 2.0, ground[1] / 2.0, 0.5],
+            (1.0, 0.0),
+        )];
+        for b in buildings {
+            let (s, c) = b.yaw_deg.to_radians().sin_cos();
+            boxes.push((
+                [b.centre_m[0], b.centre_m[1], b.height_m / 2.0],
+                [b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.height_m / 2.0],
+                (c, s),
+            ));
+        }
+        let bounds = boxes
+            .iter()
+            .map(|(centre, half, (c, s))| {
+                let ex = c.abs() * half[0] + s.abs() * half[1];
+                let ey = s.abs() * half[0] + c.abs() * half[1];
+                [
+                    centre[0] - ex,
+                    centre[1] - ey,
+                    centre[0] + ex,
+                    centre[1] + ey,
+                ]
+            })
+            .collect();
+        Self { boxes, bounds }
+    }
+
+    /// Whether the segment from `from` along unit direction `dir` for `len` metres enters a box
+    /// (a start inside a box counts, as for a solid ray cast).
+    fn blocks(&self, from: &Vector3<f64>, dir: &Vector3<f64>, len: f64) -> bool {
+        let end = from + dir * len;
+        let (lo_x, hi_x) = (from[0].min(end[0]), from[0].max(end[0]));
+        let (lo_y, hi_y) = (from[1].min(end[1]), from[1].max(end[1]));
+        for ((centre, half, (c, s)), b) in self.boxes.iter().zip(&self.bounds) {
+            if hi_x < b[0] || lo_x > b[2] || hi_y < b[1] || lo_y > b[3] {
+                continue;
+            }
+            // Into the box's frame: rotate by −yaw about its centre.
+            let (px, py) = (from[0] - centre[0], from[1] - centre[1]);
+            let o = [c * px + s * py, -s * px + c * py, from[2] - centre[2]];
+            let d = [c * dir[0] + s * dir[1], -s * dir[0] + c * dir[1], dir[2]];
+            let (mut t0, mut t1) = (0.0f64, len);
+            let mut hit = true;
+            for k in 0..3 {
+                if d[k].abs() < 1e-12 {
+                    if o[k].abs() > half[k] {
+                        hit = false;
+                        break;
+                    }
+                } else {
+                    let (a, b) = ((-half[k] - o[k]) / d[k], (half[k] - o[k]) / d[k]);
+                    t0 = t0.max(a.min(b));
+                    t1 = t1.min(a.max(b));
+                    if t0 > t1 {
+                        hit = false;
+                        break;
+                    }
+                }
+            }
+            if hit {
+                return true;
+            }
+        }
+        false
+    }
+}
+
 /// The simulated world.
 pub struct World {
     physics: PhysicsWorld,
+    occluders: Option<Occluders>,
     buildings: Vec<Building>,
     vehicles: Vec<Vehicle>,
     dt_s: f64,
@@ -118,8 +206,11 @@ impl World {
         }
         // Queries see nothing until collisions were detected once.
         physics.detect_collisions(&(), &());
+        let occluders = (buildings.len() < MAX_BRUTE_FORCE_OCCLUDERS)
+            .then(|| Occluders::new(scene.ground_size_m, &buildings));
         Ok(Self {
             physics,
+            occluders,
             buildings,
             vehicles,
             dt_s,
@@ -247,10 +338,19 @@ impl World {
         if len < 1e-9 {
             return false;
         }
-        let ray = Ray::new(v3(from), v3(&(d / len)));
         // Stop a hair short of the end point so the target's own surface never counts.
+        let dir = d / len;
+        match &self.occluders {
+            Some(o) => o.blocks(from, &dir, len - 1e-3),
+            None => self.segment_blocked_bvh(from, &dir, len - 1e-3),
+        }
+    }
+
+    /// The same test through the physics engine's BVH (f32).
+    fn segment_blocked_bvh(&self, from: &Vector3<f64>, dir: &Vector3<f64>, len: f64) -> bool {
+        let ray = Ray::new(v3(from), v3(dir));
         self.physics
-            .cast_ray(&ray, (len - 1e-3) as f32, true, QueryFilter::only_fixed())
+            .cast_ray(&ray, len as f32, true, QueryFilter::only_fixed())
             .is_some()
     }
 }
@@ -259,6 +359,71 @@ impl World {
 mod tests {
     use super::*;
     use crate::motion::MotionClass;
+
+    #[test]
+    fn brute_force_occlusion_agrees_with_the_physics_bvh() {
+        // Rotated and axis-aligned boxes; segments from the air to the ground and between
+        // rooftops, many grazing. The two tests differ only by f32 rounding at a surface.
+        let mut buildings = vec![
+            Building {
+                centre_m: [0.0, 0.0],
+                size_m: [40.0, 20.0],
+                height_m: 30.0,
+                yaw_deg: 0.0,
+            },
+            Building {
+                centre_m: [50.0, 10.0],
+                size_m: [15.0, 35.0],
+                height_m: 55.0,
+                yaw_deg: 33.0,
+            },
+            Building {
+                centre_m: [-45.0, -30.0],
+                size_m: [10.0, 10.0],
+                height_m: 12.0,
+                yaw_deg: -70.0,
+            },
+        ];
+        buildings.push(Building {
+            centre_m: [10.0, 60.0],
+            size_m: [25.0, 8.0],
+            height_m: 80.0,
+            yaw_deg: 90.0,
+        });
+        let w = World::new(&scene(buildings), &[], 1.0 / 60.0).unwrap();
+        let mut state: u64 = 12345;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut blocked, mut differ) = (0, 0);
+        let n = 20_000;
+        for _ in 0..n {
+            let from = Vector3::new(
+                next() * 200.0 - 100.0,
+                next() * 200.0 - 100.0,
+                next() * 100.0,
+            );
+            let to = Vector3::new(
+                next() * 200.0 - 100.0,
+                next() * 200.0 - 100.0,
+                next() * 40.0,
+            );
+            let d = to - from;
+            let len = d.norm();
+            let dir = d / len;
+            let brute = w.segment_blocked(&from, &to);
+            blocked += usize::from(brute);
+            differ += usize::from(brute != w.segment_blocked_bvh(&from, &dir, len - 1e-3));
+        }
+        assert!(
+            blocked > n / 10 && blocked < n * 9 / 10,
+            "{blocked} blocked"
+        );
+        assert!(differ <= n / 2000, "{differ} of {n} differ");
+    }
     use crate::scene::Building;
     use crate::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
     use skytrack_vision::camera::Intrinsics;

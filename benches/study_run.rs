@@ -1,0 +1,32 @@
+//! `study_run`: what a study does per run of the analytic loop — the 60 s Table 3.1 run (30
+//! steps, cv target, lqr + kf + dg-alg1 + dg-alg2 on the same measurements), then the per-copy
+//! summaries its runs.csv rows are made from. Runs per second per core = 1 / time.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a bench failure
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use skytrack::run::{RunOptions, analytic, summary::summaries};
+use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("analytic_run_table_3_1");
+    for class in [TargetClass::Cv, TargetClass::Aggressive] {
+        let setup = AnalyticConfig {
+            class,
+            ..AnalyticConfig::default()
+        }
+        .setup()
+        .unwrap();
+        group.bench_function(class.name(), |b| {
+            b.iter(|| {
+                let record = analytic(&setup, &RunOptions::default()).unwrap();
+                black_box(summaries(&record))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
