@@ -159,13 +159,13 @@ fn cell(iv: Option<&Interval>, digits: usize) -> String {
     }
 }
 
-/// A paired difference cell, marked better / worse when its interval excludes zero.
-fn diff_cell(iv: Option<&Interval>, lower_is_better: bool, digits: usize) -> String {
+/// A paired difference of errors, marked better (below zero) or worse (above) when its interval
+/// excludes zero.
+fn diff_cell(iv: Option<&Interval>, digits: usize) -> String {
     let Some(d) = iv else { return "–".into() };
-    let class = match (d.sign(), lower_is_better) {
-        (0, _) => "none",
-        (s, true) if s < 0 => "better",
-        (s, false) if s > 0 => "better",
+    let class = match d.sign() {
+        0 => "none",
+        s if s < 0 => "better",
         _ => "worse",
     };
     format!("<span class={class}>{}</span>", cell(Some(d), digits))
@@ -272,11 +272,11 @@ pub fn study(
             let _ = writeln!(
                 body,
                 "<td>{}</td><td>{}</td><td>{}</td></tr>",
-                diff_cell(vb.and_then(|v| v.get("mean_error_m")), true, 2),
-                diff_cell(vb.and_then(|v| v.get("late_mean_error_m")), true, 2),
+                diff_cell(vb.and_then(|v| v.get("mean_error_m")), 2),
+                diff_cell(vb.and_then(|v| v.get("late_mean_error_m")), 2),
                 c.vs_first_model.as_ref().map_or("–".into(), |d| format!(
                     "{} <span class=none>vs {}</span>",
-                    diff_cell(d.metrics.get("mean_error_m"), true, 2),
+                    diff_cell(d.metrics.get("mean_error_m"), 2),
                     escape(&d.against)
                 ))
             );

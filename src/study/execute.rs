@@ -205,7 +205,7 @@ pub fn run_study(
                     let line = super::failed_line(&FailedRun {
                         point,
                         seed,
-                        error: format!("{:#}", anyhow_chain(&e)),
+                        error: super::error_chain(&e),
                     });
                     append(&mut journal.failed, &dir.join(FAILED_CSV), &line)
                 }
@@ -252,18 +252,6 @@ pub fn run_study(
             wall_s: started.elapsed().as_secs_f64(),
         }),
     )
-}
-
-/// A run's error with its causes, one line.
-fn anyhow_chain(e: &RunError) -> String {
-    use std::error::Error as _;
-    let mut s = e.to_string();
-    let mut source = e.source();
-    while let Some(c) = source {
-        s = format!("{s}: {c}");
-        source = c.source();
-    }
-    s
 }
 
 fn append(file: &mut File, path: &Path, text: &str) -> Result<(), StudyError> {

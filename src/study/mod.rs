@@ -118,6 +118,17 @@ pub enum StudyError {
     NothingToMerge,
 }
 
+/// An error and its causes on one line, `a: b: c`.
+pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut source = e.source();
+    while let Some(c) = source {
+        s = format!("{s}: {c}");
+        source = c.source();
+    }
+    s
+}
+
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
     move |source| StudyError::Io {
         path: path.to_path_buf(),

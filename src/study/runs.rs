@@ -35,11 +35,6 @@ pub const METRICS: [&str; 22] = [
     "rendered_fov_agreement_share",
 ];
 
-/// Index of a metric in [`METRICS`].
-pub fn metric_index(name: &str) -> Option<usize> {
-    METRICS.iter().position(|m| *m == name)
-}
-
 /// One row: one tracker copy of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRow {

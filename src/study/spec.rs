@@ -461,7 +461,7 @@ impl Base {
 /// generated for the point, not into anything the user wrote).
 fn unlocated(e: &ScenarioError) -> String {
     use std::error::Error as _;
-    let mut message = match e {
+    let message = match e {
         ScenarioError::At { message, .. } => message.clone(),
         other => {
             let s = other.to_string();
@@ -471,12 +471,10 @@ fn unlocated(e: &ScenarioError) -> String {
             }
         }
     };
-    let mut source = e.source();
-    while let Some(s) = source {
-        message = format!("{message}: {s}");
-        source = s.source();
+    match e.source() {
+        Some(cause) => format!("{message}: {}", super::error_chain(cause)),
+        None => message,
     }
-    message
 }
 
 fn to_toml(v: &impl Serialize) -> Result<toml::Value, String> {
