@@ -17,7 +17,7 @@ use skytrack::fit::{FitOptions, Track, fit_track};
 use skytrack::output::frames::FrameWriter;
 use skytrack::output::summary::{AnalyticSummary, ScenarioSummary};
 use skytrack::output::{RunFolder, table::table, write_run};
-use skytrack::run::summary::summaries;
+use skytrack::run::summary::{TrackerSummary, summaries};
 use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
 use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
 use skytrack::scenario::{self, TrackerKind};
@@ -477,7 +477,7 @@ fn run_analytic(args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
         setup.config.class.name(),
         setup.config.seed
     );
-    let (dir, (record, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
+    let (dir, (trackers, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
         let options = RunOptions {
             budget,
             cancel: Some(&signals.cancel),
@@ -490,10 +490,12 @@ fn run_analytic(args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
             setup.config.noise_var_m2,
             setup.config.seed
         );
-        let files = write_run(dir, &record, &AnalyticSummary::new(&setup, &record), &title)?;
-        Ok((record, files))
+        let trackers = summaries(&record);
+        let summary = AnalyticSummary::new(&setup, &record, &trackers);
+        let files = write_run(dir, &record, &summary, &trackers, &title)?;
+        Ok((trackers, files))
     })?;
-    print_outputs(&record, &dir, &files);
+    print_outputs(&trackers, &dir, &files);
     Ok(())
 }
 
@@ -524,7 +526,7 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
         s.trackers().len()
     );
     let started = std::time::Instant::now();
-    let (dir, (record, files)) = in_run_folder(
+    let (dir, (trackers, files)) = in_run_folder(
         &args.out,
         &format!("{stem}-seed{}", s.seed()),
         signals,
@@ -565,11 +567,13 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
                 gating.join(" / "),
                 s.seed()
             );
-            let files = write_run(dir, &record, &ScenarioSummary::new(&s, &record), &title)?;
-            Ok((record, files))
+            let trackers = summaries(&record);
+            let summary = ScenarioSummary::new(&s, &record, &trackers);
+            let files = write_run(dir, &record, &summary, &trackers, &title)?;
+            Ok((trackers, files))
         },
     )?;
-    print_outputs(&record, &dir, &files);
+    print_outputs(&trackers, &dir, &files);
     Ok(())
 }
 
@@ -589,8 +593,8 @@ fn report_rendering(record: &RunRecord, seconds: f64) {
 }
 
 /// The results table and where the files went.
-fn print_outputs(record: &RunRecord, dir: &Path, files: &[PathBuf]) {
-    println!("{}", table(&summaries(record)));
+fn print_outputs(trackers: &[TrackerSummary], dir: &Path, files: &[PathBuf]) {
+    println!("{}", table(trackers));
     println!("outputs in {}:", dir.display());
     for f in files {
         println!(

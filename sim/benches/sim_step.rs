@@ -68,7 +68,7 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Line-of-sight rays per second on the city scene: segments from UAV positions at 30–120 m to
-/// points on the streets and blocks, about half of them blocked by a building.
+/// points on the streets and blocks; most (88 %) are blocked by a building.
 fn rays(c: &mut Criterion) {
     use criterion::Throughput;
     let mut world = city_world();

@@ -26,6 +26,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use serde::Serialize;
 
 use crate::run::RunRecord;
+use crate::run::summary::TrackerSummary;
 
 /// Why writing a run's outputs failed.
 #[derive(Debug, thiserror::Error)]
@@ -212,7 +213,8 @@ fn holds_files(dir: &Path) -> bool {
     })
 }
 
-/// Writes a run's `steps.csv`, `summary.json` (the given summary), `trajectories.png`,
+/// Writes a run's `steps.csv`, `summary.json` (the given summary; `trackers` are its copies'
+/// metrics, for the report), `trajectories.png`,
 /// `error.png`, for rendered runs `contact_sheet.png`, and `report.html` (with the frames saved
 /// under `dir/frames/`) into `dir`; returns the files written.
 /// If one fails, those already written are removed again: a folder holds all of a run's outputs
@@ -221,10 +223,11 @@ pub fn write_run(
     dir: &Path,
     record: &RunRecord,
     summary: &impl Serialize,
+    trackers: &[TrackerSummary],
     title: &str,
 ) -> Result<Vec<PathBuf>, OutputError> {
     let mut files = Vec::new();
-    let written = write_outputs(dir, record, summary, title, &mut files);
+    let written = write_outputs(dir, record, summary, trackers, title, &mut files);
     if written.is_err() {
         for f in &files {
             let _ = fs::remove_file(f);
@@ -237,6 +240,7 @@ fn write_outputs(
     dir: &Path,
     record: &RunRecord,
     summary: &impl Serialize,
+    trackers: &[TrackerSummary],
     title: &str,
     files: &mut Vec<PathBuf>,
 ) -> Result<(), OutputError> {
@@ -263,7 +267,7 @@ fn write_outputs(
         files.push(path);
     }
     let path = dir.join(report::REPORT_HTML);
-    report::run(&path, title, &crate::run::summary::summaries(record), dir)?;
+    report::run(&path, title, trackers, dir)?;
     files.push(path);
     Ok(())
 }

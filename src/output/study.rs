@@ -99,35 +99,33 @@ pub fn plots(dir: &Path, echo: &PlanEcho, stats: &StudyStats) -> Result<Vec<Path
     for (metric, label) in PLOTTED.iter().filter(|(m, _)| present(m)) {
         // One figure per dimension, against its first axis (a zipped axis varies with it).
         for dim in &swept {
-            {
-                let a = dim[0];
-                let axis = &echo.axes[a];
-                let panels = line_panels(echo, stats, &keys, metric, a);
-                let path = dir.join(format!("{metric}-vs-{}.png", slug(&axis.key)));
-                let shown = panels.len().min(MAX_PANELS);
-                let title = if shown < panels.len() {
-                    format!(
-                        "{label} vs {} (first {shown} of {} panels)",
-                        axis.key,
-                        panels.len()
-                    )
-                } else {
-                    format!("{label} vs {}", axis.key)
-                };
-                let (xs, numeric) = x_positions(&axis.values);
-                let ticks: Vec<String> = axis.values.iter().map(value_text).collect();
-                draw_lines(
-                    &path,
-                    &title,
-                    &axis.key,
-                    label,
-                    &panels[..shown],
-                    &xs,
-                    numeric,
-                    &ticks,
-                )?;
-                files.push(path);
-            }
+            let a = dim[0];
+            let axis = &echo.axes[a];
+            let (xs, numeric) = x_positions(&axis.values);
+            let panels = line_panels(echo, stats, &keys, metric, a, &xs);
+            let path = dir.join(format!("{metric}-vs-{}.png", slug(&axis.key)));
+            let shown = panels.len().min(MAX_PANELS);
+            let title = if shown < panels.len() {
+                format!(
+                    "{label} vs {} (first {shown} of {} panels)",
+                    axis.key,
+                    panels.len()
+                )
+            } else {
+                format!("{label} vs {}", axis.key)
+            };
+            let ticks: Vec<String> = axis.values.iter().map(value_text).collect();
+            draw_lines(
+                &path,
+                &title,
+                &axis.key,
+                label,
+                &panels[..shown],
+                &xs,
+                numeric,
+                &ticks,
+            )?;
+            files.push(path);
         }
         if swept.len() == 2 {
             let path = dir.join(format!("{metric}-heatmap.png"));
@@ -148,7 +146,7 @@ fn slug(key: &str) -> String {
         .to_string()
 }
 
-/// Panels for `metric` against axis `a`: one per measurement model, UAV and combination of the
+/// Panels for `metric` against axis `a` (its values at `xs`): one per measurement model, UAV and combination of the
 /// other dimensions' values.
 fn line_panels(
     echo: &PlanEcho,
@@ -156,10 +154,10 @@ fn line_panels(
     keys: &[CopyKey],
     metric: &str,
     a: usize,
+    xs: &[f64],
 ) -> Vec<Panel> {
     let dims = echo.dimensions();
     let d = dims.iter().position(|dim| dim.contains(&a)).unwrap_or(0);
-    let (xs, _) = x_positions(&echo.axes[a].values);
     // The other dimensions' value index of each point.
     let other = |point: usize| -> Vec<usize> {
         dims.iter()

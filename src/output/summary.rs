@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::run::RunRecord;
-use crate::run::summary::{TrackerSummary, summaries};
+use crate::run::summary::TrackerSummary;
 use crate::scenario::analytic::{AnalyticConfig, AnalyticSetup};
 use crate::scenario::{Scenario, ScenarioFile};
 
@@ -34,7 +34,7 @@ pub struct ScenarioSummary<'a> {
     /// Image files written under `frames/`.
     pub frames_written: usize,
     /// One entry per (measurement model, UAV, tracker) copy, with its visibility shares.
-    pub trackers: Vec<TrackerSummary>,
+    pub trackers: &'a [TrackerSummary],
 }
 
 /// The adapter in `summary.json`.
@@ -51,8 +51,8 @@ pub struct RendererSummary<'a> {
 }
 
 impl<'a> ScenarioSummary<'a> {
-    /// The summary of `record`, a run of `s`.
-    pub fn new(s: &'a Scenario, record: &'a RunRecord) -> Self {
+    /// The summary of `record`, a run of `s` whose copies `trackers` sums up.
+    pub fn new(s: &'a Scenario, record: &'a RunRecord, trackers: &'a [TrackerSummary]) -> Self {
         Self {
             mode: "scenario",
             skytrack_version: env!("CARGO_PKG_VERSION"),
@@ -69,7 +69,7 @@ impl<'a> ScenarioSummary<'a> {
             }),
             images_rendered: record.images_rendered,
             frames_written: record.frame_images,
-            trackers: summaries(record),
+            trackers,
         }
     }
 }
@@ -88,19 +88,23 @@ pub struct AnalyticSummary<'a> {
     /// ε = β c(h) used by Algorithm 1 (m).
     pub residual_threshold_m: f64,
     /// One entry per tracker.
-    pub trackers: Vec<TrackerSummary>,
+    pub trackers: &'a [TrackerSummary],
 }
 
 impl<'a> AnalyticSummary<'a> {
-    /// The summary of `record`, a run of `setup`.
-    pub fn new(setup: &'a AnalyticSetup, record: &'a RunRecord) -> Self {
+    /// The summary of `record`, a run of `setup` whose copies `trackers` sums up.
+    pub fn new(
+        setup: &'a AnalyticSetup,
+        record: &'a RunRecord,
+        trackers: &'a [TrackerSummary],
+    ) -> Self {
         Self {
             mode: "analytic",
             skytrack_version: env!("CARGO_PKG_VERSION"),
             config: &setup.config,
             steps: record.steps(),
             residual_threshold_m: setup.params.residual_threshold_m,
-            trackers: summaries(record),
+            trackers,
         }
     }
 }

@@ -103,7 +103,7 @@ pub enum ScenarioError {
 
 impl ScenarioError {
     /// An error at key path `key` of `text`.
-    fn at_key(file: &str, text: &str, key: &str, message: String) -> Self {
+    pub(crate) fn at_key(file: &str, text: &str, key: &str, message: String) -> Self {
         let (line, column) = line_column(text, locate(text, key).start);
         ScenarioError::At {
             file: file.to_string(),
@@ -124,7 +124,11 @@ impl ScenarioError {
     }
 }
 
-fn parse_toml<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, ScenarioError> {
+/// Parses TOML text into `T`; a syntax or type error is located in `file`.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    file: &str,
+    text: &str,
+) -> Result<T, ScenarioError> {
     toml::from_str(text).map_err(|e| {
         let (line, column) = line_column(text, e.span().map_or(0, |s| s.start));
         ScenarioError::At {

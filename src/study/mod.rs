@@ -228,7 +228,8 @@ fn read_folder(dir: &Path, echo: &PlanEcho) -> Result<(Vec<RunRow>, Vec<FailedRu
         }
     }
     // A run that failed and later succeeded (a resumed transient failure) counts as done.
-    failed.retain(|f| !rows.iter().any(|r| r.run() == (f.point, f.seed)));
+    let done: std::collections::HashSet<(usize, u64)> = rows.iter().map(RunRow::run).collect();
+    failed.retain(|f| !done.contains(&(f.point, f.seed)));
     Ok((rows, failed))
 }
 

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::run::{Budget, Cost};
 use crate::scenario::analytic::{AnalyticConfig, AnalyticSetup};
-use crate::scenario::source::{clip, line_column, locate};
+use crate::scenario::source::clip;
 use crate::scenario::{self, Scenario, ScenarioError};
 
 /// Most runs (points × seeds) one study may plan.
@@ -223,23 +223,9 @@ pub fn load_file(path: &Path, budget: &Budget) -> Result<Plan, SpecError> {
 /// Plans a study from its text; `dir` resolves the scenario path.
 pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan, SpecError> {
     let at = |key: &str, message: String| {
-        let (line, column) = line_column(text, locate(text, key).start);
-        SpecError::Study(ScenarioError::At {
-            file: name.to_string(),
-            line,
-            column,
-            message,
-        })
+        SpecError::Study(ScenarioError::at_key(name, text, key, message))
     };
-    let spec: StudyFile = toml::from_str(text).map_err(|e| {
-        let (line, column) = line_column(text, e.span().map_or(0, |s| s.start));
-        SpecError::Study(ScenarioError::At {
-            file: name.to_string(),
-            line,
-            column,
-            message: clip(e.message().trim()),
-        })
-    })?;
+    let spec: StudyFile = scenario::parse_toml(name, text).map_err(SpecError::Study)?;
     let base = match (&spec.scenario, &spec.analytic) {
         (Some(path), None) => {
             let path = dir.join(path);
@@ -323,12 +309,13 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
                 Some(_) => {}
             }
         }
-        walk(&mut base.value().clone(), &path).map_err(here)?;
+        let mut probe = base.value().clone();
+        walk(&mut probe, &path).map_err(here)?;
         if keys.contains(&a.key) {
             return Err(here(format!("`{}` is already an axis", clip(&a.key))));
         }
         for (j, v) in a.values.iter().enumerate() {
-            let mut probe = base.value().clone();
+            // Each value replaces the last in the same slot; all must have the base's type.
             set_path(&mut probe, &path, v).map_err(|m| {
                 at(
                     &format!("axes[{i}].values[{j}]"),

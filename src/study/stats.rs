@@ -243,12 +243,15 @@ fn metric_intervals(values: impl Fn(usize) -> Vec<f64>) -> BTreeMap<String, Inte
 
 /// Paired differences a − b over the seeds both have, per metric.
 fn paired(a: &[&RunRow], b: &[&RunRow]) -> BTreeMap<String, Interval> {
+    let by_seed: BTreeMap<u64, &RunRow> = b.iter().map(|r| (r.seed, *r)).collect();
+    let pairs: Vec<(&RunRow, &RunRow)> = a
+        .iter()
+        .filter_map(|ra| by_seed.get(&ra.seed).map(|rb| (*ra, *rb)))
+        .collect();
     metric_intervals(|i| {
-        a.iter()
-            .filter_map(|ra| {
-                let rb = b.iter().find(|rb| rb.seed == ra.seed)?;
-                Some(ra.metrics[i]? - rb.metrics[i]?)
-            })
+        pairs
+            .iter()
+            .filter_map(|(ra, rb)| Some(ra.metrics[i]? - rb.metrics[i]?))
             .collect()
     })
 }
@@ -261,42 +264,43 @@ pub fn study_stats(
     shard: Option<String>,
 ) -> StudyStats {
     let baseline = TrackerKind::BASELINE.name();
+    // Rows by point, then by copy (BTreeMaps keep both in order).
+    let mut grouped: BTreeMap<usize, BTreeMap<usize, Vec<&RunRow>>> = BTreeMap::new();
+    for r in rows {
+        grouped
+            .entry(r.point)
+            .or_default()
+            .entry(r.copy)
+            .or_default()
+            .push(r);
+    }
     let mut points = Vec::new();
-    for (p, idx) in echo.points.iter().enumerate() {
-        let here: Vec<&RunRow> = rows.iter().filter(|r| r.point == p).collect();
-        if here.is_empty() {
-            continue;
-        }
-        let mut copies: Vec<usize> = here.iter().map(|r| r.copy).collect();
-        copies.sort_unstable();
-        copies.dedup();
-        let of_copy =
-            |c: usize| -> Vec<&RunRow> { here.iter().copied().filter(|r| r.copy == c).collect() };
-        let first_model = here
-            .iter()
-            .min_by_key(|r| r.copy)
-            .map(|r| r.measurement.clone());
+    for (&p, copies) in &grouped {
+        // Every group is non-empty: it was made by pushing a row.
+        let first_model = copies
+            .values()
+            .next()
+            .map(|rows| rows[0].measurement.clone());
+        let find = |tracker: &str, uav: usize, measurement: &str| {
+            copies.values().find(|rows| {
+                let r = rows[0];
+                r.tracker == tracker && r.uav == uav && r.measurement == measurement
+            })
+        };
         let mut stats = Vec::new();
-        for &c in &copies {
-            let mine = of_copy(c);
+        for (&c, mine) in copies {
             let r0 = mine[0];
-            let find = |tracker: &str, measurement: &str| {
-                copies.iter().copied().find(|&o| {
-                    let r = of_copy(o)[0];
-                    r.tracker == tracker && r.uav == r0.uav && r.measurement == measurement
-                })
-            };
             let vs_baseline = (r0.tracker != baseline)
-                .then(|| find(baseline, &r0.measurement))
+                .then(|| find(baseline, r0.uav, &r0.measurement))
                 .flatten()
-                .map(|b| paired(&mine, &of_copy(b)));
+                .map(|b| paired(mine, b));
             let vs_first_model = first_model
                 .as_ref()
                 .filter(|m| **m != r0.measurement)
-                .and_then(|m| find(&r0.tracker, m).map(|o| (m.clone(), o)))
+                .and_then(|m| find(&r0.tracker, r0.uav, m).map(|o| (m.clone(), o)))
                 .map(|(m, o)| ModelDifference {
                     against: m,
-                    metrics: paired(&mine, &of_copy(o)),
+                    metrics: paired(mine, o),
                 });
             stats.push(CopyStats {
                 copy: c,
@@ -309,7 +313,8 @@ pub fn study_stats(
                 vs_first_model,
             });
         }
-        let mut seeds: Vec<u64> = here.iter().map(|r| r.seed).collect();
+        let idx = &echo.points[p];
+        let mut seeds: Vec<u64> = copies.values().flatten().map(|r| r.seed).collect();
         seeds.sort_unstable();
         seeds.dedup();
         points.push(PointStats {
