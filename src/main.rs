@@ -194,9 +194,23 @@ struct RunArgs {
     /// Kalman filter's acceleration noise spectral density, m²/s³ (default 0.5).
     #[arg(long)]
     kf_process_noise: Option<f64>,
-    /// Trackers to compare (default all: lqr,kf,dg1,dg2).
+    /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8).
     #[arg(long, value_enum, value_delimiter = ',')]
     trackers: Option<Vec<TrackerKind>>,
+    /// UAV start relative to the target's start, `DX,DY,VX,VY` in m and m/s (default
+    /// 0,-15,0,0: the target inside the camera footprint at t = 0).
+    #[arg(long, value_parser = parse_array::<4>, value_name = "DX,DY,VX,VY")]
+    uav_start: Option<[f64; 4]>,
+    /// Diagonal of the state weight Q, `QX,QY,QVX,QVY` (default 1,1,0.1,0.1).
+    #[arg(long, value_parser = parse_array::<4>, value_name = "QX,QY,QVX,QVY")]
+    q_diag: Option<[f64; 4]>,
+    /// Diagonal of the input weight R, `RX,RY` (default 0.5,0.5).
+    #[arg(long, value_parser = parse_array::<2>, value_name = "RX,RY")]
+    r_diag: Option<[f64; 2]>,
+    /// Translate the whole world (target and UAV) by `DX,DY` m: shows which trackers depend on
+    /// where the origin is.
+    #[arg(long, value_parser = parse_array::<2>, value_name = "DX,DY")]
+    world_offset: Option<[f64; 2]>,
 }
 
 impl RunArgs {
@@ -222,6 +236,10 @@ impl RunArgs {
             ("--target-max-speed", self.target_max_speed.is_some()),
             ("--kf-process-noise", self.kf_process_noise.is_some()),
             ("--trackers", self.trackers.is_some()),
+            ("--uav-start", self.uav_start.is_some()),
+            ("--q-diag", self.q_diag.is_some()),
+            ("--r-diag", self.r_diag.is_some()),
+            ("--world-offset", self.world_offset.is_some()),
         ]
         .into_iter()
         .filter_map(|(name, given)| given.then_some(name))
@@ -259,9 +277,29 @@ impl RunArgs {
             target_max_speed_mps: self.target_max_speed.unwrap_or(d.target_max_speed_mps),
             kf_process_noise: self.kf_process_noise.unwrap_or(d.kf_process_noise),
             trackers: self.trackers.clone().unwrap_or(d.trackers.clone()),
+            uav_start: self.uav_start.unwrap_or(d.uav_start),
+            q_diag: self.q_diag.unwrap_or(d.q_diag),
+            r_diag: self.r_diag.unwrap_or(d.r_diag),
+            world_offset_m: self.world_offset.unwrap_or(d.world_offset_m),
             ..d
         }
     }
+}
+
+/// `a,b,…` with exactly N finite numbers.
+fn parse_array<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let values = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("`{}` is not a finite number", scenario::source::clip(x)))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    <[f64; N]>::try_from(values)
+        .map_err(|v| format!("expected {N} comma-separated numbers, got {}", v.len()))
 }
 
 #[derive(Clone)]

@@ -9,7 +9,7 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use skytrack_control::Measurement;
 use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
 use skytrack_control::tracker::{
-    DataGuidedConfig, DataGuidedTracker, FeedforwardUpdate, LqrDesign, Tracker,
+    DataGuidedConfig, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate, LqrDesign, Tracker,
 };
 use skytrack_control::uav::UavModel;
 
@@ -29,6 +29,7 @@ fn warmed_up(dmd: DmdOptions) -> (DataGuidedTracker, Vector4<f64>, usize) {
         snapshots: 10,
         dmd,
         update: FeedforwardUpdate::EveryStep,
+        law: FeedforwardLaw::Stein,
     };
     let mut t = DataGuidedTracker::new("dg-alg2", design, config).unwrap();
     let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);

@@ -533,6 +533,14 @@ impl OnlineDmd {
         Ok(())
     }
 
+    /// ‖y − C 𝒜 z(x)‖ of the current (uncorrected, unconstrained) fit on `pair`; `None` before
+    /// the initialisation.
+    pub fn residual_m(&self, pair: &SnapshotPair) -> Option<f64> {
+        let st = self.state.as_ref()?;
+        let predicted = &st.regression * self.options.observable.lift(&pair.x);
+        Some((Vector2::new(predicted[0], predicted[1]) - pair.y).norm())
+    }
+
     /// The current operator with the options' correction and constraint applied.
     pub fn operator(&self) -> Result<LearnedOperator, ControlError> {
         let st = self.state.as_ref().ok_or_else(|| {

@@ -11,10 +11,12 @@
 //!   fit by constraint generation (3.9)–(3.13), and the affine lifting;
 //! - [`measurement`]: the checked measurement (position and covariance) trackers consume;
 //! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
-//!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2).
+//!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2);
+//! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns).
 
 pub mod dmd;
 mod error;
+pub mod imm;
 pub mod linalg;
 pub mod measurement;
 pub mod riccati;

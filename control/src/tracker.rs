@@ -43,6 +43,9 @@ pub struct LqrDesign {
     pub r: DMatrix<f64>,
     /// P, K and S of the UAV's DARE.
     pub dare: DareSolution,
+    /// M = S Bᵀ (I − A_clᵀ)⁻¹ Q (2×4): the constant-reference servo feed-forward, u = −K x + M r
+    /// (Algorithm 2's line 8 in discrete time).
+    pub servo: DMatrix<f64>,
     a: DMatrix<f64>,
     b: DMatrix<f64>,
 }
@@ -54,11 +57,17 @@ impl LqrDesign {
         let r = DMatrix::from_column_slice(2, 2, r.as_slice());
         let (a, b) = (model.a(), model.b());
         let dare = solve_dare(&a, &b, &q, &r)?;
+        let acl_t = (&a - &b * &dare.k).transpose();
+        let servo = (DMatrix::<f64>::identity(4, 4) - acl_t)
+            .try_inverse()
+            .map(|inv| &dare.s * b.transpose() * inv * &q)
+            .ok_or(ControlError::Singular("I − A_clᵀ"))?;
         Ok(Self {
             model,
             q,
             r,
             dare,
+            servo,
             a,
             b,
         })
@@ -134,6 +143,22 @@ impl KalmanConfig {
     }
 }
 
+/// The process covariance of a constant-velocity model driven by continuous white acceleration
+/// noise of spectral density `q` (m²/s³) per axis, over a period `ts_s`: per axis
+/// [[q T³/3, q T²/2], [q T²/2, q T]], in the state order [p_x, p_y, v_x, v_y].
+pub(crate) fn white_noise_acceleration_cov(q: f64, ts_s: f64) -> Matrix4<f64> {
+    let t = ts_s;
+    let (q11, q12, q22) = (q * t.powi(3) / 3.0, q * t * t / 2.0, q * t);
+    #[rustfmt::skip]
+    let cov = Matrix4::new(
+        q11, 0.0, q12, 0.0,
+        0.0, q11, 0.0, q12,
+        q12, 0.0, q22, 0.0,
+        0.0, q12, 0.0, q22,
+    );
+    cov
+}
+
 /// The constant-velocity Kalman-filter baseline.
 ///
 /// The filter's transition is the UAV's own A of (2.1), so a UAV on the estimate [p̂; v̂] with
@@ -155,15 +180,7 @@ impl KalmanTracker {
         config.validate()?;
         let t = design.model.ts_s;
         let transition = Matrix4::from_column_slice(design.model.a().as_slice());
-        let q = config.process_noise_psd;
-        let (q11, q12, q22) = (q * t.powi(3) / 3.0, q * t * t / 2.0, q * t);
-        #[rustfmt::skip]
-        let process_cov = Matrix4::new(
-            q11, 0.0, q12, 0.0,
-            0.0, q11, 0.0, q12,
-            q12, 0.0, q22, 0.0,
-            0.0, q12, 0.0, q22,
-        );
+        let process_cov = white_noise_acceleration_cov(config.process_noise_psd, t);
         Ok(Self {
             design,
             config,
@@ -278,6 +295,35 @@ impl AugmentedDesign {
         let u = -(&design.dare.k * (x - &self.l * z)) - &self.k_ff * z;
         Vector2::new(u[0], u[1])
     }
+
+    /// Algorithm 2's line 8 in discrete time: u = −K x + M x̃_{k+1}, x̃_{k+1} = L 𝒜 z_k, with the
+    /// servo gain M of [`LqrDesign::servo`] — the optimal law if the reference stood still at
+    /// the model's one-step prediction. (The printed line 8, −R⁻¹Bᵀ(A + BK)⁻¹Q x̃, is the
+    /// continuous-time servo formula with its transpose dropped; added to the error feedback
+    /// of (3.23) it would count the reference twice.)
+    pub fn servo_control(
+        &self,
+        design: &LqrDesign,
+        uav: &Vector4<f64>,
+        z: &DVector<f64>,
+    ) -> Vector2<f64> {
+        let x = DVector::from_column_slice(uav.as_slice());
+        let next_reference = &self.l * self.operator.predict(z);
+        let u = -(&design.dare.k * x) + &design.servo * next_reference;
+        Vector2::new(u[0], u[1])
+    }
+}
+
+/// How the data-guided tracker turns its learned model into a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FeedforwardLaw {
+    /// The exact augmented-LQR optimum (3.23): u = −K (x − L z) − K_ff z, K_ff from the Stein
+    /// equation (DESIGN.md §5).
+    #[default]
+    Stein,
+    /// Algorithm 2's line 8: the constant-reference servo law on the model's one-step
+    /// prediction, u = −K x + M L 𝒜 z ([`AugmentedDesign::servo_control`]).
+    OneStepServo,
 }
 
 /// When the data-guided tracker re-solves its feed-forward.
@@ -285,8 +331,8 @@ impl AugmentedDesign {
 pub enum FeedforwardUpdate {
     /// Algorithm 2: with every new snapshot pair.
     EveryStep,
-    /// Algorithm 1: only when the prediction residual ℰ = ‖ŷ_k − ȳ_k‖ exceeds the threshold
-    /// ε = β c(h) (metres).
+    /// Algorithm 1: only when the residual ℰ = ‖ȳ_k − C 𝒜_k z(ȳ_{k−1})‖ of the latest fit on
+    /// the latest snapshot pair (lines 7–9) exceeds the threshold ε = β c(h) (metres).
     OnResidual {
         /// ε in metres.
         threshold_m: f64,
@@ -303,6 +349,8 @@ pub struct DataGuidedConfig {
     pub dmd: DmdOptions,
     /// Algorithm 1 or 2.
     pub update: FeedforwardUpdate,
+    /// The Stein feed-forward or Algorithm 2's line 8.
+    pub law: FeedforwardLaw,
 }
 
 /// Counters describing what the data-guided tracker did.
@@ -382,7 +430,8 @@ impl DataGuidedTracker {
         self.stats
     }
 
-    /// ℰ at the last step with a measurement and a model (metres).
+    /// ℰ of the latest fit on the latest snapshot pair, at the last step that made a pair after
+    /// the initialisation (metres).
     pub fn last_residual_m(&self) -> Option<f64> {
         self.last_residual_m
     }
@@ -409,38 +458,37 @@ impl Tracker for DataGuidedTracker {
 
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
         let obs = self.config.dmd.observable;
-        // What the model in the loop predicted for now (3.20), from last step's z.
-        let predicted = match (&self.control, &self.z) {
-            (Some(c), Some(z)) => Some(c.operator.predict(z)),
-            _ => None,
-        };
-        let mut new_pair = false;
+        let mut new_pair = None;
         self.last_residual_m = None;
         match measurement.map(|m| m.position_m()) {
             Some(y) => {
                 if let Some(x) = self.previous_measurement {
-                    new_pair = self.learner.push(&SnapshotPair { x, y }).is_ok();
+                    let pair = SnapshotPair { x, y };
+                    new_pair = self.learner.push(&pair).is_ok().then_some(pair);
                 }
-                self.last_residual_m = predicted.as_ref().map(|p| (obs.position(p) - y).norm());
                 self.z = Some(obs.lift(&y));
                 self.previous_measurement = Some(y);
             }
             None => {
                 // Through a gap the learned model carries the target on.
-                if predicted.is_some() {
-                    self.z = predicted;
+                if let (Some(c), Some(z)) = (&self.control, &self.z) {
+                    self.z = Some(c.operator.predict(z));
                 }
                 self.previous_measurement = None;
             }
         }
         if !self.learner.is_initialized()
-            && new_pair
+            && new_pair.is_some()
             && self.learner.pairs() + 1 >= self.config.snapshots
             && self.learner.initialize().is_err()
         {
             self.stats.failures += 1;
         }
-        if self.learner.is_initialized() && new_pair {
+        if let Some(pair) = new_pair
+            && self.learner.is_initialized()
+        {
+            // Lines 7–8 of Algorithm 1: the residual of the updated fit on the latest pair.
+            self.last_residual_m = self.learner.residual_m(&pair);
             let due = match self.config.update {
                 FeedforwardUpdate::EveryStep => true,
                 FeedforwardUpdate::OnResidual { threshold_m } => {
@@ -455,7 +503,10 @@ impl Tracker for DataGuidedTracker {
         match (&self.control, &self.z) {
             (Some(c), Some(z)) => {
                 self.stats.augmented_steps += 1;
-                c.control(&self.design, uav, z)
+                match self.config.law {
+                    FeedforwardLaw::Stein => c.control(&self.design, uav, z),
+                    FeedforwardLaw::OneStepServo => c.servo_control(&self.design, uav, z),
+                }
             }
             _ => u_warm_up,
         }
@@ -623,6 +674,7 @@ mod tests {
             snapshots: m,
             dmd: DmdOptions::default(),
             update,
+            law: FeedforwardLaw::Stein,
         }
     }
 
@@ -766,6 +818,43 @@ mod tests {
         for (c, got) in [(0.01 + 1e-4, tight), (100.0 + 1e-4, loose)] {
             assert!((got - 10.0 * p_pp / (p_pp + c)).abs() < 1e-9, "{got}");
         }
+    }
+
+    #[test]
+    fn one_step_servo_is_the_error_feedback_for_a_parked_target() {
+        // For an equilibrium reference r = [p; 0] (A r = r) the DARE gives P r = Q r + A_clᵀ P r,
+        // so M r = S Bᵀ (I − A_clᵀ)⁻¹ Q r = S Bᵀ P A r = K r: the servo law is u = −K (x − r).
+        let d = design(false);
+        let r = DVector::from_column_slice(&[120.0, -40.0, 0.0, 0.0]);
+        assert!((&d.servo * &r - &d.dare.k * &r).norm() < 1e-9);
+        // And through the augmented design with the parked target's operator 𝒜 = I.
+        let op =
+            LearnedOperator::from_matrix(Observable::Position, DMatrix::identity(2, 2)).unwrap();
+        let aug = AugmentedDesign::new(&d, op).unwrap();
+        let z = DVector::from_column_slice(&[120.0, -40.0]);
+        let x = Vector4::new(100.0, -10.0, 2.0, -1.0);
+        let lqr = d.feedback(&(x - Vector4::new(120.0, -40.0, 0.0, 0.0)));
+        assert!((aug.servo_control(&d, &x, &z) - lqr).norm() < 1e-9);
+        assert!((aug.control(&d, &x, &z) - lqr).norm() < 1e-9);
+    }
+
+    #[test]
+    fn one_step_servo_lags_a_moving_target_where_the_stein_law_does_not() {
+        // On a constant-velocity target with its exact operator the Stein feed-forward tracks
+        // perfectly; the constant-reference law of line 8 treats each prediction as a parked
+        // reference and settles at a lag between zero and the LQR's 17.6 m.
+        let d = design(false);
+        let op = LearnedOperator::from_matrix(Observable::Position, jordan_cv_operator()).unwrap();
+        let aug = AugmentedDesign::new(&d, op).unwrap();
+        let target = constant_velocity(60);
+        let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
+        let mut last = 0.0;
+        for t in &target {
+            last = (Vector2::new(x[0], x[1]) - t).norm();
+            let z = DVector::from_column_slice(t.as_slice());
+            x = d.model.step(&x, &aug.servo_control(&d, &x, &z)).state;
+        }
+        assert!(last > 0.1 && last < 17.0, "servo lag {last}");
     }
 
     #[test]

@@ -2,9 +2,11 @@
 //! commanded to drive, as a function of time and position, limited to the target's top speed v̄_t.
 //!
 //! - constant velocity;
-//! - linear system ṗ = G (p − c) with G = −λ I + ω J — a slowly decaying spiral about c; sampled
-//!   every Ts it is the discrete linear system p_{k+1} − c = e^{G Ts} (p_k − c);
-//! - nonlinear with time-varying input: a figure-eight (Lissajous) path;
+//! - spiral: the uncontrolled linear system ṗ = G (p − c) with G = −λ I + ω J — a slowly decaying
+//!   spiral about c; sampled every Ts it is the discrete linear system p_{k+1} − c = e^{G Ts} (p_k − c);
+//! - controlled linear system: the double integrator p̈ = u driven by a bounded, rotating input;
+//! - nonlinear with time-varying input: a unicycle whose speed and turn rate vary in time, or a
+//!   figure-eight (Lissajous) path;
 //! - aggressive: hard acceleration and braking along a heading, then cruise (Fig. 3.8);
 //! - route following along a street polyline (pure pursuit: head for the point a look-ahead
 //!   distance further along the route than the vehicle's projection on it).
@@ -29,6 +31,33 @@ pub enum MotionClass {
         decay_per_s: f64,
         /// Turn rate ω (rad/s), counter-clockwise positive.
         turn_rate_rad_s: f64,
+    },
+    /// The controlled linear system p̈ = u(t), u(t) = a [cos ωt, sin ωt] with ω = 2π/T: the input
+    /// has constant magnitude a, and v(t) = v₀ + (a/ω) [sin ωt, 1 − cos ωt] circles about
+    /// v₀ + (0, a/ω) (Fig. 3.6's "linear controlled" target).
+    ControlledLinear {
+        /// Velocity at t = 0, v₀ (m/s).
+        initial_velocity: Vector2<f64>,
+        /// Input magnitude a (m/s²).
+        accel_mps2: f64,
+        /// Period T of the input's rotation (s).
+        period_s: f64,
+    },
+    /// A unicycle ṗ = s(t) [cos θ, sin θ], θ̇ = ω(t), with the time-varying inputs
+    /// s(t) = s₀ + s₁ sin(2πt/T) and ω(t) = ω₀ sin(2πt/T), so
+    /// θ(t) = θ₀ + (ω₀ T / 2π)(1 − cos(2πt/T)): a weaving path. Its acceleration
+    /// √(ṡ² + (s ω)²) is (s₀ + s₁) ω₀ at t = T/4 (Fig. 3.7's target reaches 2 m/s²).
+    Unicycle {
+        /// Heading θ₀ at t = 0, counter-clockwise from east (rad).
+        heading_rad: f64,
+        /// Mean speed s₀ (m/s).
+        speed_mps: f64,
+        /// Speed amplitude s₁ (m/s).
+        speed_amplitude_mps: f64,
+        /// Turn-rate amplitude ω₀ (rad/s).
+        turn_rate_amplitude_rad_s: f64,
+        /// Period T of both inputs (s).
+        period_s: f64,
     },
     /// p(t) = c + [a sin(ω t), b sin(2 ω t)] shifted so that p(0) is the start: a figure-eight
     /// driven by a time-varying input.
@@ -170,6 +199,27 @@ impl TargetMotion {
                     turn_rate_rad_s * r[0] - decay_per_s * r[1],
                 )
             }
+            MotionClass::ControlledLinear {
+                initial_velocity,
+                accel_mps2,
+                period_s,
+            } => {
+                let w = std::f64::consts::TAU / period_s;
+                let (s, c) = (w * t_s).sin_cos();
+                initial_velocity + Vector2::new(s, 1.0 - c) * (accel_mps2 / w)
+            }
+            MotionClass::Unicycle {
+                heading_rad,
+                speed_mps,
+                speed_amplitude_mps,
+                turn_rate_amplitude_rad_s,
+                period_s,
+            } => {
+                let w = std::f64::consts::TAU / period_s;
+                let (s, c) = (w * t_s).sin_cos();
+                let heading = heading_rad + turn_rate_amplitude_rad_s / w * (1.0 - c);
+                Vector2::new(heading.cos(), heading.sin()) * (speed_mps + speed_amplitude_mps * s)
+            }
             MotionClass::FigureEight {
                 half_width_m,
                 half_height_m,
@@ -207,6 +257,26 @@ impl TargetMotion {
             v * (self.max_speed_mps / speed)
         } else {
             v
+        }
+    }
+
+    /// The same motion in a world shifted by `offset` (m): every position it refers to (start,
+    /// spiral centre, route waypoints) moves, velocities don't.
+    pub fn translated(&self, offset: Vector2<f64>) -> TargetMotion {
+        let mut class = self.class.clone();
+        match &mut class {
+            MotionClass::Linear { centre, .. } => *centre += offset,
+            MotionClass::Route { waypoints, .. } => waypoints.iter_mut().for_each(|w| *w += offset),
+            MotionClass::ConstantVelocity { .. }
+            | MotionClass::ControlledLinear { .. }
+            | MotionClass::Unicycle { .. }
+            | MotionClass::FigureEight { .. }
+            | MotionClass::Aggressive { .. } => {}
+        }
+        TargetMotion {
+            class,
+            start: self.start + offset,
+            max_speed_mps: self.max_speed_mps,
         }
     }
 
@@ -302,6 +372,90 @@ mod tests {
         // Past 100 m of route it has stopped at the end.
         assert!((s[39].position - Vector2::new(50.0, 50.0)).norm() < 0.5);
         assert!(s[39].velocity.norm() < 0.5);
+    }
+
+    /// Acceleration magnitudes of a motion by central differences of its velocity (m/s²).
+    fn accelerations(m: &TargetMotion, duration_s: f64) -> Vec<f64> {
+        let dt = 1e-3;
+        (1..(duration_s / dt) as usize)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let p = Vector2::zeros(); // neither class depends on the position
+                ((m.velocity(t + dt, &p) - m.velocity(t - dt, &p)) / (2.0 * dt)).norm()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn controlled_linear_input_has_constant_magnitude_and_integrates_in_closed_form() {
+        let (v0, a, period) = (Vector2::new(4.0, -1.0), 0.5, 40.0);
+        let m = TargetMotion {
+            class: MotionClass::ControlledLinear {
+                initial_velocity: v0,
+                accel_mps2: a,
+                period_s: period,
+            },
+            start: Vector2::new(500.0, 300.0),
+            max_speed_mps: 8.0,
+        };
+        for acc in accelerations(&m, 60.0) {
+            assert!((acc - a).abs() < 1e-6, "{acc}");
+        }
+        // p(t) = p0 + v0 t + (a/ω)[(1 − cos ωt)/ω, t − sin(ωt)/ω], integrated by hand.
+        let w = std::f64::consts::TAU / period;
+        for st in m.sample(2.0, 31) {
+            let t = st.t_s;
+            let want = m.start
+                + v0 * t
+                + Vector2::new((1.0 - (w * t).cos()) / w, t - (w * t).sin() / w) * (a / w);
+            assert!((st.position - want).norm() < 1e-7, "t = {t}");
+        }
+    }
+
+    #[test]
+    fn unicycle_acceleration_peaks_at_the_stated_value() {
+        let (s0, s1, w0) = (6.0, 1.5, 4.0 / 15.0);
+        let m = TargetMotion {
+            class: MotionClass::Unicycle {
+                heading_rad: 0.3,
+                speed_mps: s0,
+                speed_amplitude_mps: s1,
+                turn_rate_amplitude_rad_s: w0,
+                period_s: 40.0,
+            },
+            start: Vector2::zeros(),
+            max_speed_mps: 8.0,
+        };
+        let peak = accelerations(&m, 120.0).into_iter().fold(0.0, f64::max);
+        assert!((peak - (s0 + s1) * w0).abs() < 1e-4, "{peak}");
+        assert!((peak - 2.0).abs() < 1e-4);
+        // Speed s(t) and heading θ(t) in closed form at t = 10 s (a quarter period).
+        let v = m.velocity(10.0, &Vector2::zeros());
+        assert!((v.norm() - (s0 + s1)).abs() < 1e-12);
+        let heading = 0.3 + w0 * 40.0 / std::f64::consts::TAU;
+        assert!((v[1].atan2(v[0]) - heading).abs() < 1e-12);
+    }
+
+    #[test]
+    fn translation_moves_every_position_and_no_velocity() {
+        let offset = Vector2::new(1000.0, 1000.0);
+        let spiral = TargetMotion {
+            class: MotionClass::Linear {
+                centre: Vector2::new(350.0, 280.0),
+                decay_per_s: 0.005,
+                turn_rate_rad_s: 0.04,
+            },
+            start: Vector2::new(500.0, 300.0),
+            max_speed_mps: 8.0,
+        };
+        let (a, b) = (
+            spiral.sample(2.0, 30),
+            spiral.translated(offset).sample(2.0, 30),
+        );
+        for (a, b) in a.iter().zip(&b) {
+            assert!((b.position - a.position - offset).norm() < 1e-9);
+            assert!((b.velocity - a.velocity).norm() < 1e-9);
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::run::summary::TrackerSummary;
 /// baseline, measured share.
 pub fn table(summaries: &[TrackerSummary]) -> String {
     let mut out = format!(
-        "{:<4} {:<14} {:<9} {:>10} {:>10} {:>10} {:>12} {:>9} {:>9}\n",
+        "{:<4} {:<14} {:<13} {:>10} {:>10} {:>10} {:>12} {:>9} {:>9}\n",
         "uav",
         "measurement",
         "tracker",
@@ -22,7 +22,7 @@ pub fn table(summaries: &[TrackerSummary]) -> String {
     for t in summaries {
         let _ = writeln!(
             out,
-            "{:<4} {:<14} {:<9} {:>10.2} {:>10.2} {:>10.2} {:>12} {:>9} {:>8.0}%",
+            "{:<4} {:<14} {:<13} {:>10.2} {:>10.2} {:>10.2} {:>12} {:>9} {:>8.0}%",
             t.uav,
             t.gating.unwrap_or("analytic"),
             t.name,

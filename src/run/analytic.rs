@@ -52,7 +52,7 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
                 of,
                 &setup.design,
                 &setup.params,
-                config.uav_start.into(),
+                setup.uav_start,
                 steps,
             )
         })

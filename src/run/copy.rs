@@ -6,9 +6,10 @@
 //! from.
 
 use nalgebra::{Vector2, Vector4};
+use skytrack_control::imm::ImmTracker;
 use skytrack_control::tracker::{
-    DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardUpdate, KalmanTracker,
-    LqrDesign, LqrTracker, Tracker,
+    DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate,
+    KalmanTracker, LqrDesign, LqrTracker, Tracker,
 };
 use skytrack_control::{ControlError, Measurement};
 use skytrack_sim::motion::TargetState;
@@ -23,6 +24,8 @@ pub enum AnyTracker {
     Lqr(Box<LqrTracker>),
     /// Kalman filter baseline.
     Kf(Box<KalmanTracker>),
+    /// IMM filter baseline.
+    Imm(Box<ImmTracker>),
     /// Data-guided tracker.
     Dg(Box<DataGuidedTracker>),
 }
@@ -37,7 +40,8 @@ impl AnyTracker {
         Ok(match kind {
             TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
             TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(design.clone(), p.kf)?)),
-            TrackerKind::Dg1 | TrackerKind::Dg2 => {
+            TrackerKind::Imm => AnyTracker::Imm(Box::new(ImmTracker::new(design.clone(), p.imm)?)),
+            TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8 => {
                 let update = if kind == TrackerKind::Dg1 {
                     FeedforwardUpdate::OnResidual {
                         threshold_m: p.residual_threshold_m,
@@ -49,6 +53,11 @@ impl AnyTracker {
                     snapshots: p.snapshots,
                     dmd: p.dmd,
                     update,
+                    law: if kind == TrackerKind::Dg2Line8 {
+                        FeedforwardLaw::OneStepServo
+                    } else {
+                        FeedforwardLaw::Stein
+                    },
                 };
                 AnyTracker::Dg(Box::new(DataGuidedTracker::new(
                     kind.name(),
@@ -64,6 +73,7 @@ impl AnyTracker {
         match self {
             AnyTracker::Lqr(t) => t.as_mut(),
             AnyTracker::Kf(t) => t.as_mut(),
+            AnyTracker::Imm(t) => t.as_mut(),
             AnyTracker::Dg(t) => t.as_mut(),
         }
     }
@@ -73,6 +83,7 @@ impl AnyTracker {
         match self {
             AnyTracker::Lqr(t) => t.target_estimate(),
             AnyTracker::Kf(t) => t.target_estimate(),
+            AnyTracker::Imm(t) => t.target_estimate(),
             AnyTracker::Dg(t) => t.target_estimate(),
         }
     }

@@ -3,7 +3,7 @@
 //! Table 3.1. [`AnalyticConfig::setup`] validates every option (naming it as the CLI spells it)
 //! and builds the domain types the loop takes.
 
-use nalgebra::Vector2;
+use nalgebra::{Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 use skytrack_control::ControlError;
 use skytrack_control::tracker::LqrDesign;
@@ -14,18 +14,30 @@ use super::convert::{TrackerParams, lqr_design};
 use super::format::{TrackerKind, TrackingSpec};
 use super::validate::MAX_DURATION_S;
 
-/// The motion classes the analytic loop offers, with the default parameters of each.
+/// Where every analytic target starts (m): away from the world origin, so that a tracker whose
+/// result depends on where the origin is (raw-position DMD) is not flattered by it.
+pub const TARGET_START_M: [f64; 2] = [500.0, 300.0];
+
+/// The motion classes the analytic loop offers (Section 3.7), with the default parameters of
+/// each. All start at [`TARGET_START_M`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum TargetClass {
-    /// Constant velocity (6, 3) m/s from (100, 40) m.
+    /// Constant velocity (6, 3) m/s (Fig. 3.5).
     Cv,
-    /// Linear system: a spiral about the origin from (150, 20) m, ×0.99 and 0.08 rad per 2 s.
+    /// A controlled linear system (Fig. 3.6): the double integrator driven by a rotating input
+    /// of 0.5 m/s², period 40 s, from (4, −1.2) m/s.
     Linear,
-    /// Nonlinear with time-varying input: a 200 × 100 m figure-eight, period 120 s.
+    /// A nonlinear system with time-varying input (Fig. 3.7): a unicycle with speed
+    /// 6 + 1.5 sin(2πt/40) m/s and turn rate (4/15) sin(2πt/40) rad/s, peak acceleration 2 m/s².
     Nonlinear,
-    /// Aggressive: hard acceleration to v̄_t and hard braking along a heading, then cruise.
+    /// Aggressive (Fig. 3.8): hard acceleration to v̄_t and hard braking along a heading, then
+    /// cruise.
     Aggressive,
+    /// The uncontrolled linear system: a spiral ×0.99 and 0.08 rad per 2 s about a centre
+    /// (150, 20) m from the start — exactly representable by a 2×2 operator only when the centre
+    /// is the world origin.
+    Spiral,
 }
 
 impl TargetClass {
@@ -36,49 +48,46 @@ impl TargetClass {
             TargetClass::Linear => "linear",
             TargetClass::Nonlinear => "nonlinear",
             TargetClass::Aggressive => "aggressive",
+            TargetClass::Spiral => "spiral",
         }
     }
 
     /// The motion this class stands for, limited to `max_speed_mps`.
     pub fn motion(self, max_speed_mps: f64) -> TargetMotion {
-        let (class, start) = match self {
-            TargetClass::Cv => (
-                MotionClass::ConstantVelocity {
-                    velocity: Vector2::new(6.0, 3.0),
-                },
-                Vector2::new(100.0, 40.0),
-            ),
-            TargetClass::Linear => (
-                MotionClass::Linear {
-                    centre: Vector2::zeros(),
-                    decay_per_s: -(0.99f64.ln()) / 2.0,
-                    turn_rate_rad_s: 0.04,
-                },
-                Vector2::new(150.0, 20.0),
-            ),
-            TargetClass::Nonlinear => (
-                MotionClass::FigureEight {
-                    half_width_m: 100.0,
-                    half_height_m: 50.0,
-                    period_s: 120.0,
-                },
-                Vector2::new(60.0, 20.0),
-            ),
-            TargetClass::Aggressive => (
-                MotionClass::Aggressive {
-                    heading_rad: 30f64.to_radians(),
-                    initial_speed_mps: 2.0,
-                    phases: vec![
-                        (6.0, 0.0),
-                        (3.0, 2.0),
-                        (10.0, 0.0),
-                        (3.0, -2.0),
-                        (8.0, 0.0),
-                        (4.0, 1.0),
-                    ],
-                },
-                Vector2::new(60.0, 20.0),
-            ),
+        let start = Vector2::from(TARGET_START_M);
+        let class = match self {
+            TargetClass::Cv => MotionClass::ConstantVelocity {
+                velocity: Vector2::new(6.0, 3.0),
+            },
+            TargetClass::Linear => MotionClass::ControlledLinear {
+                initial_velocity: Vector2::new(4.0, -1.2),
+                accel_mps2: 0.5,
+                period_s: 40.0,
+            },
+            TargetClass::Nonlinear => MotionClass::Unicycle {
+                heading_rad: 0.0,
+                speed_mps: 6.0,
+                speed_amplitude_mps: 1.5,
+                turn_rate_amplitude_rad_s: 4.0 / 15.0,
+                period_s: 40.0,
+            },
+            TargetClass::Aggressive => MotionClass::Aggressive {
+                heading_rad: 30f64.to_radians(),
+                initial_speed_mps: 2.0,
+                phases: vec![
+                    (6.0, 0.0),
+                    (3.0, 2.0),
+                    (10.0, 0.0),
+                    (3.0, -2.0),
+                    (8.0, 0.0),
+                    (4.0, 1.0),
+                ],
+            },
+            TargetClass::Spiral => MotionClass::Linear {
+                centre: start - Vector2::new(150.0, 20.0),
+                decay_per_s: -(0.99f64.ln()) / 2.0,
+                turn_rate_rad_s: 0.04,
+            },
         };
         TargetMotion {
             class,
@@ -133,8 +142,19 @@ pub struct AnalyticConfig {
     pub r_diag: [f64; 2],
     /// Kalman filter's white-noise acceleration spectral density (m²/s³).
     pub kf_process_noise: f64,
-    /// UAV start state [p_x, p_y, v_x, v_y].
+    /// IMM filter's white-noise acceleration spectral density (m²/s³).
+    pub imm_process_noise: f64,
+    /// |ω| of the IMM's coordinated-turn modes (rad/s).
+    pub imm_turn_rate_rad_s: f64,
+    /// Probability that the IMM's target leaves its mode per period.
+    pub imm_switch_probability: f64,
+    /// UAV start state relative to the target's start: [Δp_x, Δp_y, v_x, v_y] (m, m/s). The
+    /// default, 15 m south at rest, puts the target inside the camera footprint c(h) at t = 0, as
+    /// the dissertation's measurement phase assumes.
     pub uav_start: [f64; 4],
+    /// Translation of the whole world, target and UAV alike (m): an experiment on a tracker's
+    /// dependence on where the origin is.
+    pub world_offset_m: [f64; 2],
     /// Trackers compared, in order.
     pub trackers: Vec<TrackerKind>,
 }
@@ -163,7 +183,11 @@ impl Default for AnalyticConfig {
             q_diag: t.q_diag,
             r_diag: t.r_diag,
             kf_process_noise: t.kf_process_noise,
-            uav_start: [0.0, -30.0, 0.0, 0.0],
+            imm_process_noise: t.imm_process_noise,
+            imm_turn_rate_rad_s: t.imm_turn_rate_rad_s,
+            imm_switch_probability: t.imm_switch_probability,
+            uav_start: [0.0, -15.0, 0.0, 0.0],
+            world_offset_m: [0.0, 0.0],
             trackers: super::format::defaults::trackers(),
         }
     }
@@ -225,8 +249,10 @@ pub struct AnalyticSetup {
     pub config: AnalyticConfig,
     /// Number of control steps.
     pub steps: usize,
-    /// The target's motion.
+    /// The target's motion (world offset applied).
     pub motion: TargetMotion,
+    /// The UAV's absolute start state [p_x, p_y, v_x, v_y].
+    pub uav_start: Vector4<f64>,
     /// The UAV's LQ design.
     pub design: LqrDesign,
     /// The trackers' parameters.
@@ -295,6 +321,33 @@ impl AnalyticConfig {
             1e4,
             "a spectral density (m²/s³)",
         )?;
+        check_range(
+            "imm-process-noise",
+            self.imm_process_noise,
+            1e-6,
+            1e4,
+            "a spectral density (m²/s³)",
+        )?;
+        check_range(
+            "imm-turn-rate",
+            self.imm_turn_rate_rad_s,
+            1e-4,
+            3.0,
+            "a turn rate (rad/s)",
+        )?;
+        check_range(
+            "imm-switch-probability",
+            self.imm_switch_probability,
+            1e-6,
+            0.5,
+            "a probability",
+        )?;
+        for q in self.q_diag {
+            check_range("q", q, 0.0, 1e6, "a weight of Q")?;
+        }
+        for r in self.r_diag {
+            check_range("r", r, 1e-6, 1e6, "a weight of R")?;
+        }
         check_range("beta", self.beta, 0.0, 100.0, "β")?;
         if !(self.rho.is_finite() && self.rho > 0.0 && self.rho <= 1.0) {
             return Err(invalid(
@@ -332,8 +385,24 @@ impl AnalyticConfig {
                 "the start state must be finite and within the speed limit".into(),
             ));
         }
-        if !(1..=4).contains(&self.trackers.len()) {
-            return Err(invalid("trackers", "name one to four trackers".into()));
+        if !self
+            .world_offset_m
+            .iter()
+            .all(|c| c.is_finite() && c.abs() <= 1e6)
+        {
+            return Err(invalid(
+                "world-offset",
+                format!(
+                    "expected a translation within ±1e6 m per axis, got {:?}",
+                    self.world_offset_m
+                ),
+            ));
+        }
+        if !(1..=TrackerKind::ALL.len()).contains(&self.trackers.len()) {
+            return Err(invalid(
+                "trackers",
+                format!("name one to {} trackers", TrackerKind::ALL.len()),
+            ));
         }
         if (1..self.trackers.len()).any(|i| self.trackers[..i].contains(&self.trackers[i])) {
             return Err(invalid("trackers", "each tracker may appear once".into()));
@@ -351,6 +420,9 @@ impl AnalyticConfig {
             q_diag: self.q_diag,
             r_diag: self.r_diag,
             kf_process_noise: self.kf_process_noise,
+            imm_process_noise: self.imm_process_noise,
+            imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
+            imm_switch_probability: self.imm_switch_probability,
         };
         let params = TrackerParams::new(
             &tracking,
@@ -358,8 +430,15 @@ impl AnalyticConfig {
             self.footprint_radius_m(),
             self.target_max_speed_mps,
         );
+        let motion = self
+            .class
+            .motion(self.target_max_speed_mps)
+            .translated(Vector2::from(self.world_offset_m));
+        let uav_start = Vector4::from(self.uav_start)
+            + Vector4::new(motion.start[0], motion.start[1], 0.0, 0.0);
         Ok(AnalyticSetup {
-            motion: self.class.motion(self.target_max_speed_mps),
+            motion,
+            uav_start,
             steps,
             design,
             params,

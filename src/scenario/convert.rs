@@ -6,6 +6,7 @@
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::ControlError;
 use skytrack_control::dmd::{DmdOptions, Observable};
+use skytrack_control::imm::ImmConfig;
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
@@ -31,6 +32,8 @@ pub struct TrackerParams {
     pub residual_threshold_m: f64,
     /// Kalman filter tuning.
     pub kf: KalmanConfig,
+    /// IMM filter tuning.
+    pub imm: ImmConfig,
 }
 
 impl TrackerParams {
@@ -58,6 +61,12 @@ impl TrackerParams {
             residual_threshold_m: t.beta * footprint_radius_m,
             kf: KalmanConfig {
                 process_noise_psd: t.kf_process_noise,
+                initial_speed_std: target_max_speed_mps,
+            },
+            imm: ImmConfig {
+                process_noise_psd: t.imm_process_noise,
+                turn_rate_rad_s: t.imm_turn_rate_rad_s,
+                switch_probability: t.imm_switch_probability,
                 initial_speed_std: target_max_speed_mps,
             },
         }
@@ -209,7 +218,7 @@ fn motion(
             },
             v(start_m),
         ),
-        MotionSpec::Linear {
+        MotionSpec::Spiral {
             start_m,
             centre_m,
             decay_per_s,
@@ -219,6 +228,36 @@ fn motion(
                 centre: v(centre_m),
                 decay_per_s: *decay_per_s,
                 turn_rate_rad_s: *turn_rate_rad_s,
+            },
+            v(start_m),
+        ),
+        MotionSpec::ControlledLinear {
+            start_m,
+            velocity_mps,
+            accel_mps2,
+            period_s,
+        } => (
+            MotionClass::ControlledLinear {
+                initial_velocity: v(velocity_mps),
+                accel_mps2: *accel_mps2,
+                period_s: *period_s,
+            },
+            v(start_m),
+        ),
+        MotionSpec::Unicycle {
+            start_m,
+            heading_deg,
+            speed_mps,
+            speed_amplitude_mps,
+            turn_rate_amplitude_rad_s,
+            period_s,
+        } => (
+            MotionClass::Unicycle {
+                heading_rad: heading_deg.to_radians(),
+                speed_mps: *speed_mps,
+                speed_amplitude_mps: *speed_amplitude_mps,
+                turn_rate_amplitude_rad_s: *turn_rate_amplitude_rad_s,
+                period_s: *period_s,
             },
             v(start_m),
         ),

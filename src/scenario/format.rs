@@ -15,10 +15,17 @@ pub enum TrackerKind {
     Lqr,
     /// Constant-velocity Kalman filter + LQR.
     Kf,
+    /// Interacting multiple model filter (constant velocity + coordinated turns) + LQR.
+    Imm,
     /// Data-guided augmented LQR, Algorithm 1 (re-solve when ℰ > β c(h)).
     Dg1,
     /// Data-guided augmented LQR, Algorithm 2 (re-solve every step).
     Dg2,
+    /// Algorithm 2 with its line-8 feed-forward (the constant-reference servo law on the
+    /// model's one-step prediction) instead of the Stein feed-forward.
+    #[value(name = "dg2-line8")]
+    #[serde(rename = "dg2-line8")]
+    Dg2Line8,
 }
 
 impl TrackerKind {
@@ -27,10 +34,22 @@ impl TrackerKind {
         match self {
             TrackerKind::Lqr => "lqr",
             TrackerKind::Kf => "kf",
+            TrackerKind::Imm => "imm",
             TrackerKind::Dg1 => "dg-alg1",
             TrackerKind::Dg2 => "dg-alg2",
+            TrackerKind::Dg2Line8 => "dg-alg2-line8",
         }
     }
+
+    /// Every tracker, in table order.
+    pub const ALL: [TrackerKind; 6] = [
+        TrackerKind::Lqr,
+        TrackerKind::Kf,
+        TrackerKind::Imm,
+        TrackerKind::Dg1,
+        TrackerKind::Dg2,
+        TrackerKind::Dg2Line8,
+    ];
 
     /// The tracker η (3.26) is measured against.
     pub const BASELINE: TrackerKind = TrackerKind::Lqr;
@@ -145,6 +164,7 @@ pub(crate) mod defaults {
         vec![
             TrackerKind::Lqr,
             TrackerKind::Kf,
+            TrackerKind::Imm,
             TrackerKind::Dg1,
             TrackerKind::Dg2,
         ]
@@ -217,6 +237,12 @@ pub struct TrackingSpec {
     pub r_diag: [f64; 2],
     /// Kalman filter's acceleration noise spectral density (m²/s³).
     pub kf_process_noise: f64,
+    /// IMM filter's acceleration noise spectral density, every mode (m²/s³).
+    pub imm_process_noise: f64,
+    /// |ω| of the IMM's two coordinated-turn modes (rad/s).
+    pub imm_turn_rate_rad_s: f64,
+    /// Probability that the IMM's target leaves its mode from one period to the next.
+    pub imm_switch_probability: f64,
 }
 
 impl Default for TrackingSpec {
@@ -231,6 +257,9 @@ impl Default for TrackingSpec {
             q_diag: defaults::q_diag(),
             r_diag: defaults::r_diag(),
             kf_process_noise: 0.5,
+            imm_process_noise: 0.1,
+            imm_turn_rate_rad_s: 0.15,
+            imm_switch_probability: 0.05,
         }
     }
 }
@@ -259,8 +288,10 @@ pub enum MotionSpec {
         #[serde(deserialize_with = "exact")]
         velocity_mps: [f64; 2],
     },
-    /// Spiral ṗ = (−λ I + ω J)(p − c).
-    Linear {
+    /// Spiral ṗ = (−λ I + ω J)(p − c), the uncontrolled linear system (`class = "linear"` is
+    /// accepted too: the name it had before the controlled linear class existed).
+    #[serde(alias = "linear")]
+    Spiral {
         /// Start (m).
         #[serde(deserialize_with = "exact")]
         start_m: [f64; 2],
@@ -271,6 +302,36 @@ pub enum MotionSpec {
         decay_per_s: f64,
         /// ω (rad/s).
         turn_rate_rad_s: f64,
+    },
+    /// The controlled linear system: the double integrator driven by a rotating input of
+    /// constant magnitude.
+    ControlledLinear {
+        /// Start (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Velocity at t = 0 (m/s).
+        #[serde(deserialize_with = "exact")]
+        velocity_mps: [f64; 2],
+        /// Input magnitude (m/s²).
+        accel_mps2: f64,
+        /// Period of the input's rotation (s).
+        period_s: f64,
+    },
+    /// A unicycle whose speed and turn rate vary sinusoidally in time.
+    Unicycle {
+        /// Start (m).
+        #[serde(deserialize_with = "exact")]
+        start_m: [f64; 2],
+        /// Heading at t = 0, counter-clockwise from east (deg).
+        heading_deg: f64,
+        /// Mean speed (m/s).
+        speed_mps: f64,
+        /// Speed amplitude (m/s).
+        speed_amplitude_mps: f64,
+        /// Turn-rate amplitude (rad/s).
+        turn_rate_amplitude_rad_s: f64,
+        /// Period of both inputs (s).
+        period_s: f64,
     },
     /// Figure-eight.
     FigureEight {

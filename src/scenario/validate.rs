@@ -134,9 +134,9 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
     )?;
     distinct("measurement", &s.measurement, "measurement model")?;
     need(
-        (1..=4).contains(&s.trackers.len()),
+        (1..=super::TrackerKind::ALL.len()).contains(&s.trackers.len()),
         "trackers",
-        "name one to four trackers (lqr, kf, dg1, dg2)",
+        "name one to six trackers (lqr, kf, imm, dg1, dg2, dg2-line8)",
     )?;
     distinct("trackers", &s.trackers, "tracker")?;
 
@@ -160,6 +160,24 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
         t.kf_process_noise,
         [1e-6, 1e4],
         "a spectral density (m²/s³)",
+    )?;
+    range(
+        "tracking.imm_process_noise",
+        t.imm_process_noise,
+        [1e-6, 1e4],
+        "a spectral density (m²/s³)",
+    )?;
+    range(
+        "tracking.imm_turn_rate_rad_s",
+        t.imm_turn_rate_rad_s,
+        [1e-4, 3.0],
+        "a turn rate (rad/s)",
+    )?;
+    range(
+        "tracking.imm_switch_probability",
+        t.imm_switch_probability,
+        [1e-6, 0.5],
+        "a probability",
     )?;
 
     need(
@@ -190,7 +208,7 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
                 )?;
                 Some(start_m)
             }
-            MotionSpec::Linear {
+            MotionSpec::Spiral {
                 start_m,
                 centre_m,
                 decay_per_s,
@@ -204,6 +222,57 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
                     [-10.0, 10.0],
                     "a turn rate (rad/s)",
                 )?;
+                Some(start_m)
+            }
+            MotionSpec::ControlledLinear {
+                start_m,
+                velocity_mps,
+                accel_mps2,
+                period_s,
+            } => {
+                each(
+                    &m("velocity_mps"),
+                    velocity_mps,
+                    [-100.0, 100.0],
+                    "velocities (m/s)",
+                )?;
+                range(
+                    &m("accel_mps2"),
+                    *accel_mps2,
+                    [0.0, 20.0],
+                    "an acceleration (m/s²)",
+                )?;
+                range(&m("period_s"), *period_s, [1.0, 1e7], "a period (s)")?;
+                Some(start_m)
+            }
+            MotionSpec::Unicycle {
+                start_m,
+                heading_deg,
+                speed_mps,
+                speed_amplitude_mps,
+                turn_rate_amplitude_rad_s,
+                period_s,
+            } => {
+                range(
+                    &m("heading_deg"),
+                    *heading_deg,
+                    [-360.0, 360.0],
+                    "an angle (deg)",
+                )?;
+                range(&m("speed_mps"), *speed_mps, [0.0, 100.0], "a speed (m/s)")?;
+                range(
+                    &m("speed_amplitude_mps"),
+                    *speed_amplitude_mps,
+                    [0.0, 100.0],
+                    "a speed (m/s)",
+                )?;
+                range(
+                    &m("turn_rate_amplitude_rad_s"),
+                    *turn_rate_amplitude_rad_s,
+                    [-10.0, 10.0],
+                    "a turn rate (rad/s)",
+                )?;
+                range(&m("period_s"), *period_s, [1.0, 1e7], "a period (s)")?;
                 Some(start_m)
             }
             MotionSpec::FigureEight {
