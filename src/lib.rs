@@ -9,10 +9,12 @@
 //!   the contact sheet, image sequences;
 //!
 //! [`study`], many runs as one experiment — sweeps × seeds, journalled, sharded, with confidence
-//! intervals — and [`fit`], learning a target operator from a recorded track (`skytrack fit`).
+//! intervals — [`results`], the results page generated from study folders (`skytrack
+//! results`), and [`fit`], learning a target operator from a recorded track (`skytrack fit`).
 
 pub mod fit;
 pub mod output;
+pub mod results;
 pub mod run;
 pub mod scenario;
 pub mod study;

@@ -1,5 +1,5 @@
 //! The `skytrack` command line: `run` (closed-loop experiments), `study` and `merge` (many
-//! runs as one experiment) and `fit` (learn a target's operator from a recorded track). Only the CLI lives here: parsing options, signals, the run
+//! runs as one experiment), `results` (a results page from studies) and `fit` (learn a target's operator from a recorded track). Only the CLI lives here: parsing options, signals, the run
 //! folder's life, progress lines and the exit code; everything else is the library's.
 //!
 //! Exit codes: 0 done; 1 the run failed (renderer, disk, …); 2 the input or an option was
@@ -48,6 +48,21 @@ enum Command {
     Study(StudyArgs),
     /// Combine the folders of a sharded study into the folder one machine would have written.
     Merge(MergeArgs),
+    /// Generate a results page (Markdown) from finished study folders: tuning ranking,
+    /// tables and one verdict per claim, every number read from the studies' runs.csv.
+    Results(ResultsArgs),
+}
+
+#[derive(Args)]
+struct ResultsArgs {
+    /// The results file (TOML), e.g. assets/studies/ch3-results.toml.
+    spec: PathBuf,
+    /// The folder holding one study folder per study the results file names.
+    #[arg(long, default_value = "out")]
+    studies: PathBuf,
+    /// The page to write (default: print it).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -161,10 +176,10 @@ struct RunArgs {
     /// Camera half-angle θ for c(h) = h tan θ, degrees (default 30).
     #[arg(long)]
     fov_half_angle_deg: Option<f64>,
-    /// m: snapshots before the data-guided law takes over (default 10).
+    /// m: snapshots before the data-guided law takes over (default 3, tuned on training seeds).
     #[arg(long)]
     snapshots: Option<usize>,
-    /// Forgetting factor ρ in (0, 1] (default 1).
+    /// Forgetting factor ρ in (0, 1] (default 0.3, tuned on training seeds).
     #[arg(long)]
     rho: Option<f64>,
     /// β of Algorithm 1's threshold ε = β c(h) (default 0.2).
@@ -436,6 +451,7 @@ fn main() -> ExitCode {
         Some(Command::Fit(args)) => fit(args),
         Some(Command::Study(args)) => run_study(&args, &signals),
         Some(Command::Merge(args)) => merge(&args),
+        Some(Command::Results(args)) => results(&args),
         None => run_scenario(None, &RunArgs::parse_from(["run"]), &signals),
     };
     match result {
@@ -797,6 +813,21 @@ fn merge(args: &MergeArgs) -> Result<(), Failure> {
         }
     })?;
     print_study(&outcome);
+    Ok(())
+}
+
+fn results(args: &ResultsArgs) -> Result<(), Failure> {
+    let page = skytrack::results::generate(&args.spec, &args.studies).map_err(refused)?;
+    match &args.out {
+        Some(path) => {
+            skytrack::output::write_atomic(path, page.as_bytes()).map_err(|e| Failure {
+                error: e.into(),
+                code: 1,
+            })?;
+            eprintln!("wrote {}", path.display());
+        }
+        None => print!("{page}"),
+    }
     Ok(())
 }
 

@@ -214,8 +214,8 @@ impl ImmTracker {
         let total: f64 = weights.iter().sum();
         // A measurement so far off that every likelihood underflows: keep the prior weights.
         if total.is_finite() && total > 0.0 {
-            for j in 0..MODES {
-                self.mode_probabilities[j] = weights[j] / total;
+            for (mu, w) in self.mode_probabilities.iter_mut().zip(&weights) {
+                *mu = w / total;
             }
         } else {
             self.mode_probabilities = c_bar;
@@ -313,7 +313,7 @@ mod tests {
         assert!((mix[0][0] - 0.4 / 0.45).abs() < 1e-15);
         assert!((mix[1][2] - 0.03 / 0.24).abs() < 1e-15);
         for j in 0..MODES {
-            let column: f64 = (0..MODES).map(|i| mix[i][j]).sum();
+            let column: f64 = mix.iter().map(|row| row[j]).sum();
             assert!((column - 1.0).abs() < 1e-15);
         }
     }

@@ -14,7 +14,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::ControlError;
-use crate::dmd::{DmdOptions, LearnedOperator, OnlineDmd, SnapshotPair};
+use crate::dmd::{DmdOptions, LearnedOperator, Observable, OnlineDmd, SnapshotPair};
 use crate::measurement::Measurement;
 use crate::riccati::{DareSolution, solve_dare};
 use crate::stein::solve_stein;
@@ -373,6 +373,11 @@ pub struct DataGuidedTracker {
     config: DataGuidedConfig,
     learner: OnlineDmd,
     warm_up: LqrTracker,
+    /// Measurements are learned from as y − c: c is the first measurement for the affine
+    /// observable (so the fit's numbers do not grow with the distance to the origin and the
+    /// tracker is origin-free in floating point too), the origin for the position observable
+    /// (whose 2×2 operator is defined about the world origin).
+    centre: Option<Vector2<f64>>,
     previous_measurement: Option<Vector2<f64>>,
     control: Option<AugmentedDesign>,
     z: Option<DVector<f64>>,
@@ -412,6 +417,7 @@ impl DataGuidedTracker {
             warm_up: LqrTracker::new(design.clone()),
             design,
             config,
+            centre: None,
             previous_measurement: None,
             control: None,
             z: None,
@@ -460,7 +466,15 @@ impl Tracker for DataGuidedTracker {
         let obs = self.config.dmd.observable;
         let mut new_pair = None;
         self.last_residual_m = None;
-        match measurement.map(|m| m.position_m()) {
+        let centre = match (self.centre, measurement) {
+            (Some(c), _) => c,
+            (None, Some(m)) => *self.centre.insert(match obs {
+                Observable::Affine => m.position_m(),
+                Observable::Position => Vector2::zeros(),
+            }),
+            (None, None) => Vector2::zeros(),
+        };
+        match measurement.map(|m| m.position_m() - centre) {
             Some(y) => {
                 if let Some(x) = self.previous_measurement {
                     let pair = SnapshotPair { x, y };
@@ -503,9 +517,11 @@ impl Tracker for DataGuidedTracker {
         match (&self.control, &self.z) {
             (Some(c), Some(z)) => {
                 self.stats.augmented_steps += 1;
+                // The UAV in the same centred coordinates (A [c; 0] = [c; 0]).
+                let uav = uav - Vector4::new(centre[0], centre[1], 0.0, 0.0);
                 match self.config.law {
-                    FeedforwardLaw::Stein => c.control(&self.design, uav, z),
-                    FeedforwardLaw::OneStepServo => c.servo_control(&self.design, uav, z),
+                    FeedforwardLaw::Stein => c.control(&self.design, &uav, z),
+                    FeedforwardLaw::OneStepServo => c.servo_control(&self.design, &uav, z),
                 }
             }
             _ => u_warm_up,
@@ -514,7 +530,9 @@ impl Tracker for DataGuidedTracker {
 
     fn target_estimate(&self) -> Option<Vector2<f64>> {
         match &self.z {
-            Some(z) if self.control.is_some() => Some(self.config.dmd.observable.position(z)),
+            Some(z) if self.control.is_some() => Some(
+                self.config.dmd.observable.position(z) + self.centre.unwrap_or_default(),
+            ),
             _ => self.warm_up.target_estimate(),
         }
     }
@@ -523,7 +541,6 @@ impl Tracker for DataGuidedTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dmd::{LearnedOperator, Observable};
 
     const STEPS: usize = 30;
 

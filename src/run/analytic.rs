@@ -76,3 +76,166 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         transient_steps: setup.params.snapshots,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::TrackerKind;
+    use crate::scenario::analytic::{AnalyticConfig, TargetClass};
+
+    /// The largest difference, over every step of every copy, between the UAV positions and
+    /// errors of two runs, the second shifted back by `offset`.
+    fn largest_difference(a: &RunRecord, b: &RunRecord, offset: [f64; 2], copy: usize) -> f64 {
+        a.copies[copy]
+            .steps
+            .iter()
+            .zip(&b.copies[copy].steps)
+            .map(|(sa, sb)| {
+                let dx = (sb.uav[0] - offset[0] - sa.uav[0]).abs();
+                let dy = (sb.uav[1] - offset[1] - sa.uav[1]).abs();
+                dx.max(dy).max((sb.error_m - sa.error_m).abs())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn run_at(config: &AnalyticConfig, offset: [f64; 2]) -> RunRecord {
+        let setup = AnalyticConfig {
+            world_offset_m: offset,
+            ..config.clone()
+        }
+        .setup()
+        .unwrap();
+        analytic(&setup, &RunOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn origin_free_trackers_do_not_notice_a_translated_world() {
+        // Translating target, UAV and measurements by (1000, 1000) m changes nothing for a
+        // tracker that works on differences of positions: the LQR, the KF, the IMM and the
+        // data-guided trackers on the affine observable (with the noise correction, and with
+        // the stability constraint). The noise draws are the seed's, the same in both runs.
+        let offset = [1000.0, 1000.0];
+        for class in [
+            TargetClass::Cv,
+            TargetClass::Linear,
+            TargetClass::Nonlinear,
+            TargetClass::Aggressive,
+            TargetClass::Spiral,
+        ] {
+            for stable in [false, true] {
+                let config = AnalyticConfig {
+                    class,
+                    noise_var_m2: 1.0,
+                    affine: true,
+                    snapshots: 5,
+                    stable,
+                    trackers: TrackerKind::ALL.to_vec(),
+                    ..AnalyticConfig::default()
+                };
+                let (a, b) = (run_at(&config, [0.0, 0.0]), run_at(&config, offset));
+                for (i, kind) in TrackerKind::ALL.iter().enumerate() {
+                    let d = largest_difference(&a, &b, offset, i);
+                    assert!(
+                        d < 1e-9,
+                        "{} {} stable={stable}: moved by {d} m",
+                        class.name(),
+                        kind.name()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_position_observable_depends_on_where_the_origin_is() {
+        // The same check fails for the dissertation's 2×2 operator on raw positions: the
+        // translation test above can fail, and this is the tracker it would catch.
+        let config = AnalyticConfig {
+            class: TargetClass::Spiral,
+            noise_var_m2: 1.0,
+            affine: false,
+            trackers: vec![TrackerKind::Dg2],
+            ..AnalyticConfig::default()
+        };
+        let offset = [1000.0, 1000.0];
+        let d = largest_difference(
+            &run_at(&config, [0.0, 0.0]),
+            &run_at(&config, offset),
+            offset,
+            0,
+        );
+        assert!(d > 1e-2, "moved by only {d} m");
+    }
+
+    #[test]
+    fn noisy_lqr_error_has_the_closed_form_mean_and_covariance() {
+        // Unsaturated LQR on a constant-velocity target measured with noise n_k ~ N(0, σ² I).
+        // With r_k = x_k − [p_k; v_t], u_k = −K (x_k − [p_k + n_k; 0]) gives
+        // r_{k+1} = A_cl r_k − B K [0; v_t] + B K_p n_k, so in steady state
+        // E r = (I − A_cl)⁻¹ (−B K [0; v_t]) and Cov r = Σ with Σ = A_cl Σ A_clᵀ + σ² B K_p K_pᵀ Bᵀ.
+        // The test compares the sample over seeds and far-apart steps with both: the mean
+        // to 4 standard errors, the variance to 4 standard errors of a variance (√(2/n)).
+        let sigma2 = 1.0;
+        let config = AnalyticConfig {
+            class: TargetClass::Cv,
+            noise_var_m2: sigma2,
+            max_accel_mps2: f64::INFINITY,
+            max_speed_mps: f64::INFINITY,
+            duration_s: 120.0,
+            trackers: vec![TrackerKind::Lqr],
+            ..AnalyticConfig::default()
+        };
+        let setup = config.clone().setup().unwrap();
+        let d = &setup.design;
+        let (a, b, k) = (d.model.a(), d.model.b(), d.dare.k.clone());
+        let a_cl = &a - &b * &k;
+        let v_t = nalgebra::DVector::from_column_slice(&[0.0, 0.0, 6.0, 3.0]);
+        let mean = (nalgebra::DMatrix::<f64>::identity(4, 4) - &a_cl)
+            .try_inverse()
+            .unwrap()
+            * (-(&b * &k * v_t));
+        let bkp = &b * k.columns(0, 2);
+        let mut cov = nalgebra::DMatrix::<f64>::zeros(4, 4);
+        for _ in 0..200 {
+            cov = &a_cl * &cov * a_cl.transpose() + &bkp * bkp.transpose() * sigma2;
+        }
+        let mut samples: Vec<[f64; 2]> = Vec::new();
+        for seed in 1..=150 {
+            let setup = AnalyticConfig {
+                seed,
+                ..config.clone()
+            }
+            .setup()
+            .unwrap();
+            let truth = setup.motion.sample(setup.config.ts_s, setup.steps);
+            let rec = analytic(&setup, &RunOptions::default()).unwrap();
+            // Steps 20, 30, …, 50: the transient (ρ(A_cl)^20 < 1e-13) is over, and ten
+            // steps apart the correlation ρ(A_cl)^10 is negligible.
+            for step in [20, 30, 40, 50] {
+                let x = rec.copies[0].steps[step].uav;
+                let p = truth[step].position;
+                samples.push([x[0] - p[0], x[1] - p[1]]);
+            }
+        }
+        let n = samples.len() as f64;
+        for axis in 0..2 {
+            let xs: Vec<f64> = samples.iter().map(|s| s[axis]).collect();
+            let m = xs.iter().sum::<f64>() / n;
+            let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+            let want_var = cov[(axis, axis)];
+            let se_mean = (want_var / n).sqrt();
+            assert!(
+                (m - mean[axis]).abs() < 4.0 * se_mean,
+                "axis {axis}: mean {m} vs closed form {} (SE {se_mean})",
+                mean[axis]
+            );
+            let se_var = want_var * (2.0 / n).sqrt();
+            assert!(
+                (var - want_var).abs() < 4.0 * se_var,
+                "axis {axis}: variance {var} vs closed form {want_var} (SE {se_var})"
+            );
+        }
+        // The closed-form mean is the noise-free lag of DESIGN.md §10 (17.6 m).
+        assert!((mean.rows(0, 2).norm() - 17.626_706_587_705_05).abs() < 1e-9);
+    }
+}

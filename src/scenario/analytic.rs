@@ -1,6 +1,7 @@
 //! The analytic loop's options: a target of one motion class measured as truth + Gaussian noise
 //! with an optional gap mask, one UAV, the trackers to compare. Defaults are the dissertation's
-//! Table 3.1. [`AnalyticConfig::setup`] validates every option (naming it as the CLI spells it)
+//! Table 3.1 setting, with the data-guided tuning chosen on training seeds (see
+//! `TrackingSpec`'s defaults). [`AnalyticConfig::setup`] validates every option (naming it as the CLI spells it)
 //! and builds the domain types the loop takes.
 
 use nalgebra::{Vector2, Vector4};
@@ -97,7 +98,7 @@ impl TargetClass {
     }
 }
 
-/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1. A study's
+/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1 setting. A study's
 /// `[analytic]` table deserialises into it (unknown fields refused, missing ones defaulted).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

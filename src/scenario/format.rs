@@ -213,7 +213,7 @@ pub(crate) mod defaults {
     }
 }
 
-/// Tracker tuning (the defaults are the analytic loop's, the dissertation's Table 3.1).
+/// Tracker tuning, shared by scenarios and the analytic loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingSpec {
@@ -247,9 +247,12 @@ pub struct TrackingSpec {
 
 impl Default for TrackingSpec {
     fn default() -> Self {
+        // The data-guided defaults were chosen on training seeds by the rule of
+        // assets/studies/ch3-tuning-*.toml (docs/results.md, "Tuning"); the dissertation's
+        // Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting).
         Self {
-            snapshots: 10,
-            rho: 1.0,
+            snapshots: 3,
+            rho: 0.3,
             stable: false,
             affine: false,
             noise_correction: true,

@@ -186,6 +186,19 @@ fn failed_line(f: &FailedRun) -> String {
     )
 }
 
+/// The plan and the rows of whole runs of the study folder `dir` (finished or not).
+pub fn load(dir: &Path) -> Result<(PlanEcho, Vec<RunRow>), StudyError> {
+    let path = dir.join(PLAN_JSON);
+    let echo: PlanEcho =
+        serde_json::from_str(&read_small(&path)?).map_err(|e| StudyError::DifferentStudy {
+            dir: dir.to_path_buf(),
+            what: format!("{PLAN_JSON} is not a study plan: {e}"),
+        })?;
+    let (mut rows, _) = read_folder(dir, &echo)?;
+    runs::sort(&echo, &mut rows);
+    Ok((echo, rows))
+}
+
 /// The rows of whole runs in `dir/runs.csv` and the failures in `dir/failed.csv` (absent:
 /// none).
 fn read_folder(dir: &Path, echo: &PlanEcho) -> Result<(Vec<RunRow>, Vec<FailedRun>), StudyError> {

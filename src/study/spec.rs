@@ -39,18 +39,21 @@ struct StudyFile {
     axes: Vec<AxisSpec>,
 }
 
-/// `seeds = 100` (1..=100) or `seeds = [3, 7]`.
+/// `seeds = 100` (1..=100), `seeds = [3, 7]` or `seeds = { first = 1001, count = 100 }`
+/// (1001..=1100: a block of seeds kept apart, e.g. for tuning).
 #[derive(Debug)]
 struct SeedsSpec(Vec<u64>);
 
 impl<'de> Deserialize<'de> for SeedsSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use serde::de::{self, SeqAccess, Visitor};
+        use serde::de::{self, MapAccess, SeqAccess, Visitor};
         struct V;
         impl<'de> Visitor<'de> for V {
             type Value = SeedsSpec;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a seed count ≥ 1 (seeds 1..=n) or a list of seeds ≥ 0")
+                f.write_str(
+                    "a seed count ≥ 1 (seeds 1..=n), a list of seeds ≥ 0, or { first, count }",
+                )
             }
             fn visit_i64<E: de::Error>(self, n: i64) -> Result<SeedsSpec, E> {
                 if n < 1 || n as u128 > MAX_STUDY_RUNS as u128 {
@@ -62,6 +65,27 @@ impl<'de> Deserialize<'de> for SeedsSpec {
             }
             fn visit_u64<E: de::Error>(self, n: u64) -> Result<SeedsSpec, E> {
                 self.visit_i64(i64::try_from(n).unwrap_or(i64::MAX))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<SeedsSpec, A::Error> {
+                let (mut first, mut count) = (None, None);
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "first" => first = Some(map.next_value::<u64>()?),
+                        "count" => count = Some(map.next_value::<u64>()?),
+                        other => {
+                            return Err(de::Error::unknown_field(other, &["first", "count"]));
+                        }
+                    }
+                }
+                let first = first.ok_or_else(|| de::Error::missing_field("first"))?;
+                let count = count.ok_or_else(|| de::Error::missing_field("count"))?;
+                if count < 1 || count > MAX_STUDY_RUNS as u64 || first.checked_add(count).is_none()
+                {
+                    return Err(de::Error::custom(format!(
+                        "expected a seed count in 1..={MAX_STUDY_RUNS} from a first seed that does not overflow, got {count} from {first}"
+                    )));
+                }
+                Ok(SeedsSpec((first..first + count).collect()))
             }
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<SeedsSpec, A::Error> {
                 let mut seeds = Vec::new();

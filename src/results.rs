@@ -1,0 +1,631 @@
+//! A results page (`docs/results.md`) generated from study folders, never written by hand.
+//!
+//! A results file (TOML, e.g. `assets/studies/ch3-results.toml`) names the studies, and says
+//! what to compute from their `runs.csv`:
+//!
+//! - `[tuning]`: rank configurations (combinations of some keys) by the mean, over every cell
+//!   of the other axes, of a tracker's metric divided by a baseline's in the same cell — the
+//!   rule that chose the defaults, applied to training seeds. The page says whether the shipped
+//!   defaults are the winner.
+//! - `[[tables]]`: mean and 95 % interval of a metric per tracker (columns) and axis value
+//!   (rows), one table per value of a split axis.
+//! - `[[claims]]`: one row per claim of the text: what the dissertation says, what was measured
+//!   (a paired difference between two trackers or two settings, or one metric against zero or a
+//!   threshold) with n and its 95 % interval, and the verdict that follows from the interval
+//!   alone: *reproduced*, *refuted*, or *not reproduced in this setting* (the interval straddles
+//!   the claim's boundary).
+//!
+//! Every number on the page comes from the rows read back; the page holds no clock or path, so
+//! the same study folders always give the same bytes.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::scenario::ScenarioError;
+use crate::study::runs::{METRICS, RunRow};
+use crate::study::spec::PlanEcho;
+use crate::study::stats::Interval;
+use crate::study::{self, StudyError};
+
+/// Why a results page could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ResultsError {
+    /// The results file itself.
+    #[error(transparent)]
+    File(#[from] ScenarioError),
+    /// A study folder it names.
+    #[error("study `{name}` in {}", dir.display())]
+    Study {
+        /// The study's name in the results file.
+        name: String,
+        /// Its folder.
+        dir: PathBuf,
+        /// Why.
+        #[source]
+        source: Box<StudyError>,
+    },
+    /// An entry that does not fit the studies (unknown study, axis, tracker or metric; no rows).
+    #[error("{file}: {entry}: {message}")]
+    Entry {
+        /// The results file.
+        file: String,
+        /// Which entry (`claims[3]`, `tables[0]`, `tuning`).
+        entry: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResultsFile {
+    title: String,
+    /// Paragraphs printed under the title (Markdown).
+    #[serde(default)]
+    intro: String,
+    /// Study name → its file under `assets/studies/` (the folder is `<studies dir>/<name>`).
+    studies: BTreeMap<String, String>,
+    #[serde(default)]
+    tuning: Option<TuningSpec>,
+    #[serde(default)]
+    tables: Vec<TableSpec>,
+    #[serde(default)]
+    claims: Vec<ClaimSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TuningSpec {
+    /// Studies ranked together.
+    studies: Vec<String>,
+    tracker: String,
+    baseline: String,
+    metric: String,
+    /// The keys whose combination is a configuration; every other axis makes the cells.
+    configuration: Vec<String>,
+    /// The shipped defaults of the configuration keys, to check against the winner.
+    defaults: toml::Table,
+    /// How many of the best configurations to list.
+    #[serde(default = "default_top")]
+    top: usize,
+}
+
+fn default_top() -> usize {
+    10
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSpec {
+    study: String,
+    title: String,
+    metric: String,
+    rows: String,
+    #[serde(default)]
+    split: Option<String>,
+    trackers: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Expect {
+    /// tracker − versus < 0.
+    Lower,
+    /// tracker − versus > 0.
+    Higher,
+    /// metric ≥ 0.
+    Nonnegative,
+    /// metric < threshold.
+    Below,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClaimSpec {
+    section: String,
+    claim: String,
+    dissertation: String,
+    study: String,
+    #[serde(default, rename = "where")]
+    filter: toml::Table,
+    /// One row per value of this axis.
+    #[serde(default)]
+    each: Option<String>,
+    metric: String,
+    tracker: String,
+    #[serde(default)]
+    versus: Option<String>,
+    /// Settings of the compared point that differ from the claim's own (paired by seed).
+    #[serde(default)]
+    versus_where: toml::Table,
+    expect: Expect,
+    #[serde(default)]
+    threshold: Option<f64>,
+}
+
+/// One loaded study.
+struct Loaded {
+    echo: PlanEcho,
+    rows: Vec<RunRow>,
+}
+
+impl Loaded {
+    /// The value of `key` at `point`: the axis value, or the base's when `key` is not swept.
+    fn value(&self, point: usize, key: &str) -> Option<serde_json::Value> {
+        if let Some(a) = self.echo.axes.iter().position(|a| a.key == key) {
+            return Some(self.echo.axes[a].values[self.echo.points[point][a]].clone());
+        }
+        let mut v = &self.echo.base;
+        for part in key.split('.') {
+            v = v.get(part)?;
+        }
+        Some(v.clone())
+    }
+
+    /// Every key that has a value (axes and the base's top level).
+    fn knows(&self, key: &str) -> bool {
+        !self.echo.points.is_empty() && self.value(0, key).is_some()
+    }
+}
+
+/// Two JSON values equal, numbers compared as f64.
+fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x == y,
+        _ => match (a.as_array(), b.as_array()) {
+            (Some(x), Some(y)) => x.len() == y.len() && x.iter().zip(y).all(|(a, b)| same(a, b)),
+            _ => a == b,
+        },
+    }
+}
+
+fn to_json(v: &toml::Value) -> serde_json::Value {
+    serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
+}
+
+/// Text of a value for a table (strings unquoted).
+fn text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn num(x: f64) -> String {
+    if x.abs() >= 100.0 {
+        format!("{x:.1}")
+    } else if x.abs() >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+fn interval_text(i: &Interval) -> String {
+    match i.ci95 {
+        Some([lo, hi]) => format!("{} [{}, {}]", num(i.mean), num(lo), num(hi)),
+        None => num(i.mean),
+    }
+}
+
+/// Generates the page from the results file `spec_path`, reading study `name` from
+/// `studies_dir/name`. Returns the Markdown.
+pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsError> {
+    let text_in = crate::scenario::read_input(spec_path)?;
+    let file_name = crate::scenario::source::clip(&spec_path.display().to_string());
+    let spec: ResultsFile = crate::scenario::parse_toml(&file_name, &text_in)?;
+    let entry = |entry: String, message: String| ResultsError::Entry {
+        file: file_name.clone(),
+        entry,
+        message,
+    };
+    let mut studies = HashMap::new();
+    for name in spec.studies.keys() {
+        let dir = studies_dir.join(name);
+        let (echo, rows) = study::load(&dir).map_err(|source| ResultsError::Study {
+            name: name.clone(),
+            dir: dir.clone(),
+            source: Box::new(source),
+        })?;
+        studies.insert(name.clone(), Loaded { echo, rows });
+    }
+    let get = |name: &str, what: String| {
+        studies
+            .get(name)
+            .ok_or_else(|| entry(what, format!("no study `{name}` in [studies]")))
+    };
+    let metric_index = |m: &str, what: String| {
+        METRICS.iter().position(|x| *x == m).ok_or_else(|| {
+            entry(
+                what,
+                format!("no metric `{m}` (runs.csv has: {})", METRICS.join(", ")),
+            )
+        })
+    };
+
+    let mut out = format!("# {}\n\n", spec.title);
+    if !spec.intro.is_empty() {
+        out.push_str(spec.intro.trim_end());
+        out.push_str("\n\n");
+    }
+    out.push_str("## Studies\n\n| study | file | runs | seeds | description |\n|---|---|---|---|---|\n");
+    for (name, s) in &spec.studies {
+        let l = &studies[name];
+        let _ = writeln!(
+            out,
+            "| `{name}` | `{s}` | {} | {} | {} |",
+            l.rows
+                .iter()
+                .map(RunRow::run)
+                .collect::<std::collections::HashSet<_>>()
+                .len(),
+            seed_text(&l.echo.seeds),
+            l.echo.description
+        );
+    }
+    out.push('\n');
+
+    if let Some(t) = &spec.tuning {
+        out.push_str(&tuning(t, &get, &metric_index, &entry)?);
+    }
+    for (i, t) in spec.tables.iter().enumerate() {
+        let what = || format!("tables[{i}]");
+        let l = get(&t.study, what())?;
+        let m = metric_index(&t.metric, what())?;
+        out.push_str(&table(t, l, m).map_err(|e| entry(what(), e))?);
+    }
+    if !spec.claims.is_empty() {
+        out.push_str("## Claims of the chapter\n\n");
+        out.push_str(
+            "Verdicts follow from the 95 % interval alone: *reproduced* when it lies wholly on \
+             the claimed side, *refuted* when it lies wholly on the other, *not reproduced in \
+             this setting* when it straddles the boundary. Differences are paired by seed \
+             (same measurement noise).\n\n",
+        );
+        out.push_str("| § | claim | dissertation | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|---|---|\n");
+        for (i, c) in spec.claims.iter().enumerate() {
+            let what = || format!("claims[{i}]");
+            let l = get(&c.study, what())?;
+            let m = metric_index(&c.metric, what())?;
+            for line in claim(c, l, m).map_err(|e| entry(what(), e))? {
+                out.push_str(&line);
+            }
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+fn seed_text(seeds: &[u64]) -> String {
+    match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if seeds.windows(2).all(|w| w[1] == w[0] + 1) => {
+            format!("{a}–{b}")
+        }
+        _ => format!("{} listed", seeds.len()),
+    }
+}
+
+/// Points whose values match every entry of `filter`.
+fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
+    for key in filter.keys() {
+        if !l.knows(key) {
+            return Err(format!("`{key}` is neither an axis nor a field of the study's base"));
+        }
+    }
+    Ok((0..l.echo.points.len())
+        .filter(|&p| {
+            filter
+                .iter()
+                .all(|(k, v)| l.value(p, k).is_some_and(|x| same(&x, &to_json(v))))
+        })
+        .collect())
+}
+
+/// The metric of every row of `tracker` at the points.
+fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize) -> Vec<f64> {
+    l.rows
+        .iter()
+        .filter(|r| points.contains(&r.point) && r.tracker == tracker)
+        .filter_map(|r| r.metrics[m])
+        .collect()
+}
+
+fn tuning<'a>(
+    t: &TuningSpec,
+    get: &dyn Fn(&str, String) -> Result<&'a Loaded, ResultsError>,
+    metric_index: &dyn Fn(&str, String) -> Result<usize, ResultsError>,
+    entry: &dyn Fn(String, String) -> ResultsError,
+) -> Result<String, ResultsError> {
+    let what = || "tuning".to_string();
+    let m = metric_index(&t.metric, what())?;
+    // configuration → cell → (sum, n) per tracker.
+    type Acc = BTreeMap<String, BTreeMap<String, [(f64, usize); 2]>>;
+    let mut acc: Acc = BTreeMap::new();
+    for name in &t.studies {
+        let l = get(name, what())?;
+        for key in &t.configuration {
+            if !l.knows(key) {
+                return Err(entry(what(), format!("study `{name}` has no `{key}`")));
+            }
+        }
+        let cell_axes: Vec<usize> = (0..l.echo.axes.len())
+            .filter(|&a| !t.configuration.contains(&l.echo.axes[a].key))
+            .collect();
+        for r in &l.rows {
+            let slot = if r.tracker == t.tracker {
+                0
+            } else if r.tracker == t.baseline {
+                1
+            } else {
+                continue;
+            };
+            let Some(x) = r.metrics[m] else { continue };
+            let config = t
+                .configuration
+                .iter()
+                .map(|k| format!("{k} = {}", l.value(r.point, k).map(|v| text(&v)).unwrap_or_default()))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let cell = cell_axes
+                .iter()
+                .map(|&a| l.echo.value_text(r.point, a))
+                .collect::<Vec<_>>()
+                .join(" / ");
+            let e = acc.entry(config).or_default().entry(cell).or_default();
+            e[slot].0 += x;
+            e[slot].1 += 1;
+        }
+    }
+    let mut scores: Vec<(f64, String, usize)> = acc
+        .iter()
+        .filter_map(|(config, cells)| {
+            let ratios: Vec<f64> = cells
+                .values()
+                .filter(|c| c[0].1 > 0 && c[1].1 > 0 && c[1].0 > 0.0)
+                .map(|c| (c[0].0 / c[0].1 as f64) / (c[1].0 / c[1].1 as f64))
+                .collect();
+            (!ratios.is_empty()).then(|| {
+                (
+                    ratios.iter().sum::<f64>() / ratios.len() as f64,
+                    config.clone(),
+                    ratios.len(),
+                )
+            })
+        })
+        .collect();
+    if scores.is_empty() {
+        return Err(entry(what(), format!("no rows of {} and {}", t.tracker, t.baseline)));
+    }
+    scores.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+    let defaults = t
+        .configuration
+        .iter()
+        .map(|k| {
+            t.defaults
+                .get(k)
+                .map(|v| format!("{k} = {}", text(&to_json(v))))
+                .ok_or_else(|| entry(what(), format!("`defaults` lacks `{k}`")))
+        })
+        .collect::<Result<Vec<_>, _>>()?
+        .join(", ");
+    let mut out = String::from("## Tuning (training seeds)\n\n");
+    let _ = writeln!(
+        out,
+        "Rule, fixed before the held-out studies ran: the configuration ({}) with the smallest \
+         mean over cells of mean `{}` of `{}` ÷ that of `{}` in the same cell. {} \
+         configurations ranked; the best {}:\n",
+        t.configuration.join(", "),
+        t.metric,
+        t.tracker,
+        t.baseline,
+        scores.len(),
+        t.top.min(scores.len())
+    );
+    out.push_str("| rank | configuration | score | cells |\n|---|---|---|---|\n");
+    for (i, (score, config, cells)) in scores.iter().take(t.top).enumerate() {
+        let _ = writeln!(out, "| {} | {config} | {score:.4} | {cells} |", i + 1);
+    }
+    let rank = scores.iter().position(|s| s.1 == defaults);
+    let _ = writeln!(
+        out,
+        "\nShipped defaults: {defaults} — {}.\n",
+        match rank {
+            Some(0) => "the winner of this ranking".to_string(),
+            Some(r) => format!(
+                "rank {} of {}: **they are not the winner; the defaults are out of date**",
+                r + 1,
+                scores.len()
+            ),
+            None => "**not among the ranked configurations**".to_string(),
+        }
+    );
+    Ok(out)
+}
+
+fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
+    let rows_axis = l
+        .echo
+        .axes
+        .iter()
+        .position(|a| a.key == t.rows)
+        .ok_or_else(|| format!("`{}` is not an axis", t.rows))?;
+    let splits: Vec<Option<serde_json::Value>> = match &t.split {
+        Some(key) => {
+            let a = l
+                .echo
+                .axes
+                .iter()
+                .find(|a| &a.key == key)
+                .ok_or_else(|| format!("`{key}` is not an axis"))?;
+            a.values.iter().cloned().map(Some).collect()
+        }
+        None => vec![None],
+    };
+    let mut out = String::new();
+    for split in splits {
+        let _ = write!(out, "### {}", t.title);
+        if let (Some(key), Some(v)) = (&t.split, &split) {
+            let _ = write!(out, " — {key} = {}", text(v));
+        }
+        let _ = writeln!(
+            out,
+            "\n\n`{}`, mean [95 % CI] over seeds (n per cell in the last column).\n",
+            METRICS[m]
+        );
+        let _ = writeln!(out, "| {} | {} | n |", t.rows, t.trackers.join(" | "));
+        let _ = writeln!(out, "|---|{}---|", "---|".repeat(t.trackers.len()));
+        for v in &l.echo.axes[rows_axis].values {
+            let points: Vec<usize> = (0..l.echo.points.len())
+                .filter(|&p| l.value(p, &t.rows).is_some_and(|x| same(&x, v)))
+                .filter(|&p| match (&t.split, &split) {
+                    (Some(key), Some(s)) => l.value(p, key).is_some_and(|x| same(&x, s)),
+                    _ => true,
+                })
+                .collect();
+            let mut n = 0;
+            let cells: Vec<String> = t
+                .trackers
+                .iter()
+                .map(|tr| {
+                    let xs = values(l, &points, tr, m);
+                    n = n.max(xs.len());
+                    Interval::of(&xs)
+                        .map(|i| interval_text(&i))
+                        .unwrap_or_else(|| "–".into())
+                })
+                .collect();
+            let _ = writeln!(out, "| {} | {} | {n} |", text(v), cells.join(" | "));
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// The paired differences tracker − versus, matched by seed, UAV and measurement model.
+fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f64>, String> {
+    let versus = c.versus.as_deref().unwrap_or(&c.tracker);
+    let axes = &l.echo.axes;
+    for k in c.versus_where.keys() {
+        if !axes.iter().any(|a| &a.key == k) {
+            return Err(format!("versus_where: `{k}` is not an axis"));
+        }
+    }
+    // The compared point of each point: the same values but those versus_where overrides.
+    let partner = |p: usize| -> Option<usize> {
+        (0..l.echo.points.len()).find(|&q| {
+            axes.iter().enumerate().all(|(a, axis)| match c.versus_where.get(&axis.key) {
+                Some(v) => same(&axis.values[l.echo.points[q][a]], &to_json(v)),
+                None => l.echo.points[q][a] == l.echo.points[p][a],
+            })
+        })
+    };
+    let mut index = HashMap::new();
+    for r in &l.rows {
+        index.insert((r.point, r.seed, r.uav, r.measurement.as_str(), r.tracker.as_str()), r);
+    }
+    let mut diffs = Vec::new();
+    for &p in points {
+        let q = partner(p).ok_or_else(|| "versus_where names no point of the study".to_string())?;
+        for r in l.rows.iter().filter(|r| r.point == p && r.tracker == c.tracker) {
+            let other = index.get(&(q, r.seed, r.uav, r.measurement.as_str(), versus));
+            if let (Some(a), Some(b)) = (r.metrics[m], other.and_then(|o| o.metrics[m])) {
+                diffs.push(a - b);
+            }
+        }
+    }
+    Ok(diffs)
+}
+
+fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
+    let base = matching(l, &c.filter)?;
+    if base.is_empty() {
+        return Err("`where` matches no point of the study".into());
+    }
+    let groups: Vec<(String, Vec<usize>)> = match &c.each {
+        Some(key) => {
+            let a = l
+                .echo
+                .axes
+                .iter()
+                .find(|a| &a.key == key)
+                .ok_or_else(|| format!("each: `{key}` is not an axis"))?;
+            a.values
+                .iter()
+                .map(|v| {
+                    let pts = base
+                        .iter()
+                        .copied()
+                        .filter(|&p| l.value(p, key).is_some_and(|x| same(&x, v)))
+                        .collect();
+                    (format!(" ({key} = {})", text(v)), pts)
+                })
+                .collect()
+        }
+        None => vec![(String::new(), base)],
+    };
+    let comparing = c.versus.is_some() || !c.versus_where.is_empty();
+    if comparing != matches!(c.expect, Expect::Lower | Expect::Higher) {
+        return Err("`lower`/`higher` compare with `versus` or `versus_where`; `nonnegative`/`below` take neither".into());
+    }
+    let mut lines = Vec::new();
+    for (suffix, points) in groups {
+        let (sample, label) = if comparing {
+            let other = match (&c.versus, c.versus_where.is_empty()) {
+                (Some(v), true) => v.clone(),
+                (v, _) => format!(
+                    "{} with {}",
+                    v.as_deref().unwrap_or(&c.tracker),
+                    c.versus_where
+                        .iter()
+                        .map(|(k, v)| format!("{k} = {}", text(&to_json(v))))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            };
+            (paired(c, l, &points, m)?, format!("{} − {other}", c.tracker))
+        } else {
+            (values(l, &points, &c.tracker, m), c.tracker.clone())
+        };
+        let interval = Interval::of(&sample).ok_or_else(|| {
+            format!("no rows of `{}` at the points `where` matches", c.tracker)
+        })?;
+        let boundary = match c.expect {
+            Expect::Below => c
+                .threshold
+                .ok_or_else(|| "`below` needs a `threshold`".to_string())?,
+            _ => 0.0,
+        };
+        let [lo, hi] = interval.ci95.unwrap_or([interval.mean, interval.mean]);
+        let (claimed_side, other_side) = match c.expect {
+            Expect::Lower | Expect::Below => (hi < boundary, lo > boundary),
+            Expect::Higher => (lo > boundary, hi < boundary),
+            Expect::Nonnegative => (lo >= boundary, hi < boundary),
+        };
+        let verdict = if claimed_side {
+            "reproduced"
+        } else if other_side {
+            "**refuted**"
+        } else {
+            "not reproduced in this setting"
+        };
+        let target = match c.expect {
+            Expect::Lower => " (claimed < 0)".to_string(),
+            Expect::Higher => " (claimed > 0)".to_string(),
+            Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
+            Expect::Below => format!(" (claimed < {})", num(boundary)),
+        };
+        lines.push(format!(
+            "| {} | {}{suffix} | {} | `{}` {label}: {}{target} | {} | {verdict} |\n",
+            c.section,
+            c.claim,
+            c.dissertation,
+            METRICS[m],
+            interval_text(&interval),
+            interval.n
+        ));
+    }
+    Ok(lines)
+}
