@@ -206,7 +206,8 @@ struct RunArgs {
     /// Target speed limit v̄_t, m/s (default 8).
     #[arg(long)]
     target_max_speed: Option<f64>,
-    /// Kalman filter's acceleration noise spectral density, m²/s³ (default 0.5).
+    /// Kalman filter's acceleration noise spectral density, m²/s³ (default 2, tuned on training
+    /// seeds).
     #[arg(long)]
     kf_process_noise: Option<f64>,
     /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8).

@@ -69,7 +69,7 @@ struct ResultsFile {
     /// Study name → its file under `assets/studies/` (the folder is `<studies dir>/<name>`).
     studies: BTreeMap<String, String>,
     #[serde(default)]
-    tuning: Option<TuningSpec>,
+    tuning: Vec<TuningSpec>,
     #[serde(default)]
     tables: Vec<TableSpec>,
     #[serde(default)]
@@ -107,14 +107,17 @@ struct TableSpec {
     #[serde(default)]
     split: Option<String>,
     trackers: Vec<String>,
+    /// Only the points with these values.
+    #[serde(default, rename = "where")]
+    filter: toml::Table,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 enum Expect {
-    /// tracker − versus < 0.
+    /// tracker − versus < threshold (default 0).
     Lower,
-    /// tracker − versus > 0.
+    /// tracker − versus > threshold (default 0).
     Higher,
     /// metric ≥ 0.
     Nonnegative,
@@ -195,7 +198,9 @@ fn text(v: &serde_json::Value) -> String {
 }
 
 fn num(x: f64) -> String {
-    if x.abs() >= 100.0 {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.1e}")
+    } else if x.abs() >= 100.0 {
         format!("{x:.1}")
     } else if x.abs() >= 1.0 {
         format!("{x:.2}")
@@ -268,8 +273,11 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
     }
     out.push('\n');
 
-    if let Some(t) = &spec.tuning {
-        out.push_str(&tuning(t, &get, &metric_index, &entry)?);
+    if !spec.tuning.is_empty() {
+        out.push_str("## Tuning (training seeds)\n\n");
+    }
+    for (i, t) in spec.tuning.iter().enumerate() {
+        out.push_str(&tuning(i, t, &get, &metric_index, &entry)?);
     }
     for (i, t) in spec.tables.iter().enumerate() {
         let what = || format!("tables[{i}]");
@@ -334,12 +342,13 @@ fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize) -> Vec<f64> {
 }
 
 fn tuning<'a>(
+    index: usize,
     t: &TuningSpec,
     get: &dyn Fn(&str, String) -> Result<&'a Loaded, ResultsError>,
     metric_index: &dyn Fn(&str, String) -> Result<usize, ResultsError>,
     entry: &dyn Fn(String, String) -> ResultsError,
 ) -> Result<String, ResultsError> {
-    let what = || "tuning".to_string();
+    let what = || format!("tuning[{index}]");
     let m = metric_index(&t.metric, what())?;
     // configuration → cell → (sum, n) per tracker.
     type Acc = BTreeMap<String, BTreeMap<String, [(f64, usize); 2]>>;
@@ -411,7 +420,7 @@ fn tuning<'a>(
         })
         .collect::<Result<Vec<_>, _>>()?
         .join(", ");
-    let mut out = String::from("## Tuning (training seeds)\n\n");
+    let mut out = format!("### `{}`\n\n", t.tracker);
     let _ = writeln!(
         out,
         "Rule, fixed before the held-out studies ran: the configuration ({}) with the smallest \
@@ -464,6 +473,7 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
         }
         None => vec![None],
     };
+    let allowed = matching(l, &t.filter)?;
     let mut out = String::new();
     for split in splits {
         let _ = write!(out, "### {}", t.title);
@@ -478,7 +488,9 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
         let _ = writeln!(out, "| {} | {} | n |", t.rows, t.trackers.join(" | "));
         let _ = writeln!(out, "|---|{}---|", "---|".repeat(t.trackers.len()));
         for v in &l.echo.axes[rows_axis].values {
-            let points: Vec<usize> = (0..l.echo.points.len())
+            let points: Vec<usize> = allowed
+                .iter()
+                .copied()
                 .filter(|&p| l.value(p, &t.rows).is_some_and(|x| same(&x, v)))
                 .filter(|&p| match (&t.split, &split) {
                     (Some(key), Some(s)) => l.value(p, key).is_some_and(|x| same(&x, s)),
@@ -592,11 +604,12 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
         let interval = Interval::of(&sample).ok_or_else(|| {
             format!("no rows of `{}` at the points `where` matches", c.tracker)
         })?;
-        let boundary = match c.expect {
-            Expect::Below => c
-                .threshold
-                .ok_or_else(|| "`below` needs a `threshold`".to_string())?,
-            _ => 0.0,
+        let boundary = match (c.expect, c.threshold) {
+            (Expect::Below, None) => return Err("`below` needs a `threshold`".into()),
+            (Expect::Nonnegative, Some(_)) => {
+                return Err("`nonnegative` takes no `threshold`".into());
+            }
+            (_, t) => t.unwrap_or(0.0),
         };
         let [lo, hi] = interval.ci95.unwrap_or([interval.mean, interval.mean]);
         let (claimed_side, other_side) = match c.expect {
@@ -612,10 +625,9 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
             "not reproduced in this setting"
         };
         let target = match c.expect {
-            Expect::Lower => " (claimed < 0)".to_string(),
-            Expect::Higher => " (claimed > 0)".to_string(),
+            Expect::Lower | Expect::Below => format!(" (claimed < {})", num(boundary)),
+            Expect::Higher => format!(" (claimed > {})", num(boundary)),
             Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
-            Expect::Below => format!(" (claimed < {})", num(boundary)),
         };
         lines.push(format!(
             "| {} | {}{suffix} | {} | `{}` {label}: {}{target} | {} | {verdict} |\n",

@@ -331,8 +331,9 @@ pub enum FeedforwardLaw {
 pub enum FeedforwardUpdate {
     /// Algorithm 2: with every new snapshot pair.
     EveryStep,
-    /// Algorithm 1: only when the residual ℰ = ‖ȳ_k − C 𝒜_k z(ȳ_{k−1})‖ of the latest fit on
-    /// the latest snapshot pair (lines 7–9) exceeds the threshold ε = β c(h) (metres).
+    /// Algorithm 1: only when the residual ℰ = ‖ȳ_k − C 𝒜 z(ȳ_{k−1})‖ of the latest fit on the
+    /// latest snapshot pair, before the pair is folded in (lines 7–9), exceeds the threshold
+    /// ε = β c(h) (metres). Before the fit exists, the first fit is always used.
     OnResidual {
         /// ε in metres.
         threshold_m: f64,
@@ -436,8 +437,8 @@ impl DataGuidedTracker {
         self.stats
     }
 
-    /// ℰ of the latest fit on the latest snapshot pair, at the last step that made a pair after
-    /// the initialisation (metres).
+    /// ℰ of the latest fit on the latest snapshot pair (before the pair updated it), at the last
+    /// step that made a pair after the initialisation (metres).
     pub fn last_residual_m(&self) -> Option<f64> {
         self.last_residual_m
     }
@@ -464,7 +465,7 @@ impl Tracker for DataGuidedTracker {
 
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
         let obs = self.config.dmd.observable;
-        let mut new_pair = None;
+        let mut new_pair = false;
         self.last_residual_m = None;
         let centre = match (self.centre, measurement) {
             (Some(c), _) => c,
@@ -478,7 +479,12 @@ impl Tracker for DataGuidedTracker {
             Some(y) => {
                 if let Some(x) = self.previous_measurement {
                     let pair = SnapshotPair { x, y };
-                    new_pair = self.learner.push(&pair).is_ok().then_some(pair);
+                    // Line 8 of Algorithm 1: the residual of the latest fit on the latest pair,
+                    // taken before the rank-1 update of line 7 folds the pair in. (After the
+                    // update it is the same residual times γ = 1/(1 + zᵀP̂z) < 1 of (3.19b),
+                    // which forgetting drives toward 0: Algorithm 1 would then never re-solve.)
+                    self.last_residual_m = self.learner.residual_m(&pair);
+                    new_pair = self.learner.push(&pair).is_ok();
                 }
                 self.z = Some(obs.lift(&y));
                 self.previous_measurement = Some(y);
@@ -492,17 +498,13 @@ impl Tracker for DataGuidedTracker {
             }
         }
         if !self.learner.is_initialized()
-            && new_pair.is_some()
+            && new_pair
             && self.learner.pairs() + 1 >= self.config.snapshots
             && self.learner.initialize().is_err()
         {
             self.stats.failures += 1;
         }
-        if let Some(pair) = new_pair
-            && self.learner.is_initialized()
-        {
-            // Lines 7–8 of Algorithm 1: the residual of the updated fit on the latest pair.
-            self.last_residual_m = self.learner.residual_m(&pair);
+        if new_pair && self.learner.is_initialized() {
             let due = match self.config.update {
                 FeedforwardUpdate::EveryStep => true,
                 FeedforwardUpdate::OnResidual { threshold_m } => {
@@ -781,6 +783,47 @@ mod tests {
         // re-solves; Algorithm 2 re-solves at each of the remaining pairs.
         assert_eq!(alg1.stats().feedforward_updates, 1);
         assert_eq!(alg2.stats().feedforward_updates, STEPS - 8 + 1);
+    }
+
+    #[test]
+    fn algorithm_1_residual_is_the_latest_fit_predicting_the_new_pair() {
+        // Exact constant-velocity data (12, 6) m per step: the fit is the Jordan operator and
+        // predicts p + d exactly, so ℰ ≈ 0 and Algorithm 1 keeps its first law. When the
+        // target turns to (−6, 12) m per step, the latest fit predicts the old step: ℰ is
+        // ‖d' − d‖ = ‖(−18, 6)‖, above ε = 5 m, and the law is re-solved on that very step.
+        let d = design(true);
+        let mut alg1 = DataGuidedTracker::new(
+            "dg-alg1",
+            d.clone(),
+            DataGuidedConfig {
+                dmd: DmdOptions {
+                    rho: 0.3,
+                    ..DmdOptions::default()
+                },
+                ..dg_config(4, FeedforwardUpdate::OnResidual { threshold_m: 5.0 })
+            },
+        )
+        .unwrap();
+        let mut p = Vector2::new(100.0, 40.0);
+        let x = Vector4::new(90.0, 30.0, 0.0, 0.0);
+        for k in 0..12 {
+            alg1.step(&x, Some(exact(p)));
+            if (4..10).contains(&k) {
+                assert!(alg1.last_residual_m().unwrap() < 1e-6, "step {k}");
+                assert_eq!(alg1.stats().feedforward_updates, 1, "step {k}");
+            }
+            if k == 10 {
+                let want: f64 = Vector2::new(-18.0, 6.0).norm();
+                let got = alg1.last_residual_m().unwrap();
+                assert!((got - want).abs() < 1e-6, "ℰ = {got}, want {want}");
+                assert_eq!(alg1.stats().feedforward_updates, 2);
+            }
+            p += if k < 9 {
+                Vector2::new(12.0, 6.0)
+            } else {
+                Vector2::new(-6.0, 12.0)
+            };
+        }
     }
 
     #[test]

@@ -247,9 +247,9 @@ pub struct TrackingSpec {
 
 impl Default for TrackingSpec {
     fn default() -> Self {
-        // The data-guided defaults were chosen on training seeds by the rule of
-        // assets/studies/ch3-tuning-*.toml (docs/results.md, "Tuning"); the dissertation's
-        // Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting).
+        // The data-guided, Kalman and IMM defaults were chosen on training seeds, each by the
+        // same rule (assets/studies/ch3-tuning-*.toml; docs/results.md, "Tuning"). The
+        // dissertation's Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting).
         Self {
             snapshots: 3,
             rho: 0.3,
@@ -259,10 +259,10 @@ impl Default for TrackingSpec {
             beta: 0.2,
             q_diag: defaults::q_diag(),
             r_diag: defaults::r_diag(),
-            kf_process_noise: 0.5,
-            imm_process_noise: 0.1,
-            imm_turn_rate_rad_s: 0.15,
-            imm_switch_probability: 0.05,
+            kf_process_noise: 2.0,
+            imm_process_noise: 0.5,
+            imm_turn_rate_rad_s: 0.25,
+            imm_switch_probability: 0.1,
         }
     }
 }
