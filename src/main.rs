@@ -55,7 +55,7 @@ enum Command {
 
 #[derive(Args)]
 struct ResultsArgs {
-    /// The results file (TOML), e.g. assets/studies/ch3-results.toml.
+    /// The results file (TOML), e.g. assets/results/ch3.toml.
     spec: PathBuf,
     /// The folder holding one study folder per study the results file names.
     #[arg(long, default_value = "out")]
@@ -63,6 +63,13 @@ struct ResultsArgs {
     /// The page to write (default: print it).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// First run every study the file names into --studies, finishing (--resume) those that
+    /// are part done; a folder of another plan is refused.
+    #[arg(long)]
+    run: bool,
+    /// Worker threads for --run (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
 }
 
 #[derive(Args)]
@@ -176,7 +183,8 @@ struct RunArgs {
     /// Camera half-angle θ for c(h) = h tan θ, degrees (default 30).
     #[arg(long)]
     fov_half_angle_deg: Option<f64>,
-    /// m: snapshots before the data-guided law takes over (default 3, tuned on training seeds).
+    /// m: snapshots before the data-guided law takes over (default 3, tuned on training seeds;
+    /// 4 with --affine, the least it allows).
     #[arg(long)]
     snapshots: Option<usize>,
     /// Forgetting factor ρ in (0, 1] (default 0.3, tuned on training seeds).
@@ -282,7 +290,12 @@ impl RunArgs {
             noise_var_m2: self.noise_var.unwrap_or(d.noise_var_m2),
             gaps: self.gaps.clone().map(|g| g.0).unwrap_or_default(),
             seed: self.seed.unwrap_or(d.seed),
-            snapshots: self.snapshots.unwrap_or(d.snapshots),
+            // The affine observable needs m ≥ 4: with --affine alone, the least it allows.
+            snapshots: self.snapshots.unwrap_or(if self.affine {
+                d.snapshots.max(4)
+            } else {
+                d.snapshots
+            }),
             rho: self.rho.unwrap_or(d.rho),
             stable: self.stable,
             noise_correction: !self.no_noise_correction,
@@ -452,7 +465,7 @@ fn main() -> ExitCode {
         Some(Command::Fit(args)) => fit(args),
         Some(Command::Study(args)) => run_study(&args, &signals),
         Some(Command::Merge(args)) => merge(&args),
-        Some(Command::Results(args)) => results(&args),
+        Some(Command::Results(args)) => results(&args, &signals),
         None => run_scenario(None, &RunArgs::parse_from(["run"]), &signals),
     };
     match result {
@@ -817,7 +830,47 @@ fn merge(args: &MergeArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn results(args: &ResultsArgs) -> Result<(), Failure> {
+fn results(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
+    if args.run {
+        let jobs = match args.jobs {
+            Some(0) => {
+                return Err(refused(anyhow::anyhow!(
+                    "--jobs: expected at least 1 thread"
+                )));
+            }
+            Some(n) => n,
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        };
+        let files = skytrack::results::study_files(&args.spec).map_err(refused)?;
+        for (name, file) in files {
+            let budget = Budget::default();
+            let plan = study::spec::load_file(&file, &budget)
+                .map_err(|e| study_failure(e.into(), signals))?;
+            let out = args.studies.join(&name);
+            let resume = out.join(study::PLAN_JSON).exists();
+            eprintln!(
+                "study {name}: {} runs into {}{}",
+                plan.echo.runs(),
+                out.display(),
+                if resume { " (resuming)" } else { "" }
+            );
+            let progress = study_progress();
+            study::run_study(
+                &plan,
+                &out,
+                &StudyOptions {
+                    jobs,
+                    shard: None,
+                    resume,
+                    adapter: AdapterChoice::Auto,
+                    budget,
+                    cancel: &signals.cancel,
+                    progress: &*progress,
+                },
+            )
+            .map_err(|e| study_failure(e, signals))?;
+        }
+    }
     let page = skytrack::results::generate(&args.spec, &args.studies).map_err(refused)?;
     match &args.out {
         Some(path) => {

@@ -1,6 +1,6 @@
 //! A results page (`docs/results.md`) generated from study folders, never written by hand.
 //!
-//! A results file (TOML, e.g. `assets/studies/ch3-results.toml`) names the studies, and says
+//! A results file (TOML, e.g. `assets/results/ch3.toml`) names the studies, and says
 //! what to compute from their `runs.csv`:
 //!
 //! - `[tuning]`: rank configurations (combinations of some keys) by the mean, over every cell
@@ -47,6 +47,41 @@ pub enum ResultsError {
         #[source]
         source: Box<StudyError>,
     },
+    /// A study folder made from another version of its study file (or with other defaults).
+    #[error(
+        "study `{name}`: {}/plan.json is not the plan of {} as it stands now (the study file or \
+         a default changed): run the study again into an empty folder",
+        dir.display(),
+        file.display()
+    )]
+    Stale {
+        /// The study's name.
+        name: String,
+        /// Its folder.
+        dir: PathBuf,
+        /// Its study file.
+        file: PathBuf,
+    },
+    /// A study folder that lacks runs.
+    #[error(
+        "study `{name}`: {} holds {have} of its {want} runs — finish it with `skytrack study {} \
+         --out {} --resume`",
+        dir.display(),
+        file.display(),
+        dir.display()
+    )]
+    Incomplete {
+        /// The study's name.
+        name: String,
+        /// Its folder.
+        dir: PathBuf,
+        /// Its study file.
+        file: PathBuf,
+        /// Runs present.
+        have: usize,
+        /// Runs planned.
+        want: usize,
+    },
     /// An entry that does not fit the studies (unknown study, axis, tracker or metric; no rows).
     #[error("{file}: {entry}: {message}")]
     Entry {
@@ -66,8 +101,9 @@ struct ResultsFile {
     /// Paragraphs printed under the title (Markdown).
     #[serde(default)]
     intro: String,
-    /// Study name → its file under `assets/studies/` (the folder is `<studies dir>/<name>`).
-    studies: BTreeMap<String, String>,
+    /// Study name → its study file, relative to the results file (the folder is
+    /// `<studies dir>/<name>`).
+    studies: BTreeMap<String, PathBuf>,
     #[serde(default)]
     tuning: Vec<TuningSpec>,
     #[serde(default)]
@@ -198,7 +234,9 @@ fn text(v: &serde_json::Value) -> String {
 }
 
 fn num(x: f64) -> String {
-    if x != 0.0 && x.abs() < 1e-3 {
+    if x == 0.0 {
+        "0".into()
+    } else if x.abs() < 1e-3 {
         format!("{x:.1e}")
     } else if x.abs() >= 100.0 {
         format!("{x:.1}")
@@ -216,25 +254,71 @@ fn interval_text(i: &Interval) -> String {
     }
 }
 
-/// Generates the page from the results file `spec_path`, reading study `name` from
-/// `studies_dir/name`. Returns the Markdown.
-pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsError> {
+fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {
     let text_in = crate::scenario::read_input(spec_path)?;
     let file_name = crate::scenario::source::clip(&spec_path.display().to_string());
-    let spec: ResultsFile = crate::scenario::parse_toml(&file_name, &text_in)?;
+    let spec = crate::scenario::parse_toml(&file_name, &text_in)?;
+    Ok((file_name, spec))
+}
+
+/// The studies a results file names: (name, study file), the file resolved against the results
+/// file's folder.
+pub fn study_files(spec_path: &Path) -> Result<Vec<(String, PathBuf)>, ResultsError> {
+    let (_, spec) = read_spec(spec_path)?;
+    let dir = spec_path.parent().unwrap_or(Path::new("."));
+    Ok(spec
+        .studies
+        .into_iter()
+        .map(|(name, file)| (name, dir.join(file)))
+        .collect())
+}
+
+/// Generates the page from the results file `spec_path`, reading study `name` from
+/// `studies_dir/name`. Every study folder must hold the whole plan of its study file as the
+/// file and the program's defaults stand now. Returns the Markdown.
+pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsError> {
+    let (file_name, spec) = read_spec(spec_path)?;
+    let spec_dir = spec_path.parent().unwrap_or(Path::new("."));
     let entry = |entry: String, message: String| ResultsError::Entry {
         file: file_name.clone(),
         entry,
         message,
     };
     let mut studies = HashMap::new();
-    for name in spec.studies.keys() {
+    for (name, file) in &spec.studies {
         let dir = studies_dir.join(name);
-        let (echo, rows) = study::load(&dir).map_err(|source| ResultsError::Study {
+        let file = spec_dir.join(file);
+        let study_err = |source: StudyError| ResultsError::Study {
             name: name.clone(),
             dir: dir.clone(),
             source: Box::new(source),
-        })?;
+        };
+        let plan = study::spec::load_file(&file, &crate::run::Budget::default())
+            .map_err(|e| study_err(e.into()))?;
+        let (echo, rows) = study::load(&dir).map_err(study_err)?;
+        if study::plan_json(&echo).map_err(study_err)?
+            != study::plan_json(&plan.echo).map_err(study_err)?
+        {
+            return Err(ResultsError::Stale {
+                name: name.clone(),
+                dir,
+                file,
+            });
+        }
+        let have = rows
+            .iter()
+            .map(RunRow::run)
+            .collect::<std::collections::HashSet<_>>()
+            .len();
+        if have != echo.runs() {
+            return Err(ResultsError::Incomplete {
+                name: name.clone(),
+                dir,
+                file,
+                have,
+                want: echo.runs(),
+            });
+        }
         studies.insert(name.clone(), Loaded { echo, rows });
     }
     let get = |name: &str, what: String| {
@@ -256,12 +340,15 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
         out.push_str(spec.intro.trim_end());
         out.push_str("\n\n");
     }
-    out.push_str("## Studies\n\n| study | file | runs | seeds | description |\n|---|---|---|---|---|\n");
+    out.push_str(
+        "## Studies\n\n| study | file | runs | seeds | description |\n|---|---|---|---|---|\n",
+    );
     for (name, s) in &spec.studies {
         let l = &studies[name];
         let _ = writeln!(
             out,
-            "| `{name}` | `{s}` | {} | {} | {} |",
+            "| `{name}` | `{}` | {} | {} | {} |",
+            s.display(),
             l.rows
                 .iter()
                 .map(RunRow::run)
@@ -293,15 +380,33 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
              this setting* when it straddles the boundary. Differences are paired by seed \
              (same measurement noise).\n\n",
         );
-        out.push_str("| § | claim | dissertation | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|---|---|\n");
+        let mut rows = String::new();
+        // Section → counts of (reproduced, refuted, not reproduced), in first-seen order.
+        let mut tally: Vec<(String, [usize; 3])> = Vec::new();
         for (i, c) in spec.claims.iter().enumerate() {
             let what = || format!("claims[{i}]");
             let l = get(&c.study, what())?;
             let m = metric_index(&c.metric, what())?;
-            for line in claim(c, l, m).map_err(|e| entry(what(), e))? {
-                out.push_str(&line);
+            for (line, verdict) in claim(c, l, m).map_err(|e| entry(what(), e))? {
+                rows.push_str(&line);
+                let slot = match tally.iter().position(|(s, _)| *s == c.section) {
+                    Some(p) => p,
+                    None => {
+                        tally.push((c.section.clone(), [0; 3]));
+                        tally.len() - 1
+                    }
+                };
+                tally[slot].1[verdict as usize] += 1;
             }
         }
+        out.push_str(
+            "| § | reproduced | refuted | not reproduced in this setting |\n|---|---|---|---|\n",
+        );
+        for (section, [a, b, c]) in &tally {
+            let _ = writeln!(out, "| {section} | {a} | {b} | {c} |");
+        }
+        out.push_str("\n| § | claim | dissertation | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|---|---|\n");
+        out.push_str(&rows);
         out.push('\n');
     }
     Ok(out)
@@ -320,7 +425,9 @@ fn seed_text(seeds: &[u64]) -> String {
 fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
     for key in filter.keys() {
         if !l.knows(key) {
-            return Err(format!("`{key}` is neither an axis nor a field of the study's base"));
+            return Err(format!(
+                "`{key}` is neither an axis nor a field of the study's base"
+            ));
         }
     }
     Ok((0..l.echo.points.len())
@@ -375,7 +482,12 @@ fn tuning<'a>(
             let config = t
                 .configuration
                 .iter()
-                .map(|k| format!("{k} = {}", l.value(r.point, k).map(|v| text(&v)).unwrap_or_default()))
+                .map(|k| {
+                    format!(
+                        "{k} = {}",
+                        l.value(r.point, k).map(|v| text(&v)).unwrap_or_default()
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join(", ");
             let cell = cell_axes
@@ -406,7 +518,10 @@ fn tuning<'a>(
         })
         .collect();
     if scores.is_empty() {
-        return Err(entry(what(), format!("no rows of {} and {}", t.tracker, t.baseline)));
+        return Err(entry(
+            what(),
+            format!("no rows of {} and {}", t.tracker, t.baseline),
+        ));
     }
     scores.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
     let defaults = t
@@ -528,20 +643,35 @@ fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f
     // The compared point of each point: the same values but those versus_where overrides.
     let partner = |p: usize| -> Option<usize> {
         (0..l.echo.points.len()).find(|&q| {
-            axes.iter().enumerate().all(|(a, axis)| match c.versus_where.get(&axis.key) {
-                Some(v) => same(&axis.values[l.echo.points[q][a]], &to_json(v)),
-                None => l.echo.points[q][a] == l.echo.points[p][a],
-            })
+            axes.iter()
+                .enumerate()
+                .all(|(a, axis)| match c.versus_where.get(&axis.key) {
+                    Some(v) => same(&axis.values[l.echo.points[q][a]], &to_json(v)),
+                    None => l.echo.points[q][a] == l.echo.points[p][a],
+                })
         })
     };
     let mut index = HashMap::new();
     for r in &l.rows {
-        index.insert((r.point, r.seed, r.uav, r.measurement.as_str(), r.tracker.as_str()), r);
+        index.insert(
+            (
+                r.point,
+                r.seed,
+                r.uav,
+                r.measurement.as_str(),
+                r.tracker.as_str(),
+            ),
+            r,
+        );
     }
     let mut diffs = Vec::new();
     for &p in points {
         let q = partner(p).ok_or_else(|| "versus_where names no point of the study".to_string())?;
-        for r in l.rows.iter().filter(|r| r.point == p && r.tracker == c.tracker) {
+        for r in l
+            .rows
+            .iter()
+            .filter(|r| r.point == p && r.tracker == c.tracker)
+        {
             let other = index.get(&(q, r.seed, r.uav, r.measurement.as_str(), versus));
             if let (Some(a), Some(b)) = (r.metrics[m], other.and_then(|o| o.metrics[m])) {
                 diffs.push(a - b);
@@ -551,7 +681,25 @@ fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f
     Ok(diffs)
 }
 
-fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
+/// What an interval says about a claim.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    Reproduced = 0,
+    Refuted = 1,
+    NotReproduced = 2,
+}
+
+impl Verdict {
+    fn text(self) -> &'static str {
+        match self {
+            Verdict::Reproduced => "reproduced",
+            Verdict::Refuted => "**refuted**",
+            Verdict::NotReproduced => "not reproduced in this setting",
+        }
+    }
+}
+
+fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, String> {
     let base = matching(l, &c.filter)?;
     if base.is_empty() {
         return Err("`where` matches no point of the study".into());
@@ -597,13 +745,15 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
                         .join(", ")
                 ),
             };
-            (paired(c, l, &points, m)?, format!("{} − {other}", c.tracker))
+            (
+                paired(c, l, &points, m)?,
+                format!("{} − {other}", c.tracker),
+            )
         } else {
             (values(l, &points, &c.tracker, m), c.tracker.clone())
         };
-        let interval = Interval::of(&sample).ok_or_else(|| {
-            format!("no rows of `{}` at the points `where` matches", c.tracker)
-        })?;
+        let interval = Interval::of(&sample)
+            .ok_or_else(|| format!("no rows of `{}` at the points `where` matches", c.tracker))?;
         let boundary = match (c.expect, c.threshold) {
             (Expect::Below, None) => return Err("`below` needs a `threshold`".into()),
             (Expect::Nonnegative, Some(_)) => {
@@ -618,25 +768,29 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<String>, String> {
             Expect::Nonnegative => (lo >= boundary, hi < boundary),
         };
         let verdict = if claimed_side {
-            "reproduced"
+            Verdict::Reproduced
         } else if other_side {
-            "**refuted**"
+            Verdict::Refuted
         } else {
-            "not reproduced in this setting"
+            Verdict::NotReproduced
         };
         let target = match c.expect {
             Expect::Lower | Expect::Below => format!(" (claimed < {})", num(boundary)),
             Expect::Higher => format!(" (claimed > {})", num(boundary)),
             Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
         };
-        lines.push(format!(
-            "| {} | {}{suffix} | {} | `{}` {label}: {}{target} | {} | {verdict} |\n",
-            c.section,
-            c.claim,
-            c.dissertation,
-            METRICS[m],
-            interval_text(&interval),
-            interval.n
+        lines.push((
+            format!(
+                "| {} | {}{suffix} | {} | `{}` {label}: {}{target} | {} | {} |\n",
+                c.section,
+                c.claim,
+                c.dissertation,
+                METRICS[m],
+                interval_text(&interval),
+                interval.n,
+                verdict.text()
+            ),
+            verdict,
         ));
     }
     Ok(lines)

@@ -1,5 +1,6 @@
 //! End-to-end tests of `skytrack run --analytic`: the files it writes, their content, determinism,
-//! and the comparison the issue asks for (data-guided vs the LQR baseline).
+//! and the design reference run (the statistical comparisons of the trackers are unit tests of
+//! `run::analytic` and the studies of docs/results.md).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 mod common;
@@ -7,7 +8,6 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::summary;
-use serde_json::Value;
 
 /// A base folder for a test's runs (created by the first run).
 fn out_base(tag: &str) -> PathBuf {
@@ -23,17 +23,6 @@ fn run(base: &Path, args: &[&str]) -> PathBuf {
     common::run(Path::new(common::ROOT), &all)
 }
 
-fn mean_error(s: &Value, tracker: &str) -> f64 {
-    s["trackers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["name"] == tracker)
-        .unwrap_or_else(|| panic!("no tracker {tracker}"))["error"]["mean_m"]
-        .as_f64()
-        .unwrap()
-}
-
 #[test]
 fn writes_all_outputs_and_never_overwrites() {
     let base = out_base("files");
@@ -46,9 +35,9 @@ fn writes_all_outputs_and_never_overwrites() {
     // Same seed ⇒ byte-identical logs.
     let csv_a = std::fs::read_to_string(a.join("steps.csv")).unwrap();
     assert_eq!(csv_a, std::fs::read_to_string(b.join("steps.csv")).unwrap());
-    // 30 steps (60 s / 2 s) × 4 trackers + header; gap steps have no measurement.
+    // 30 steps (60 s / 2 s) × 5 default trackers + header; gap steps have no measurement.
     let lines: Vec<&str> = csv_a.lines().collect();
-    assert_eq!(lines.len(), 1 + 30 * 4);
+    assert_eq!(lines.len(), 1 + 30 * 5);
     let header: Vec<&str> = lines[0].split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     for row in &lines[1..] {
@@ -76,20 +65,6 @@ fn writes_all_outputs_and_never_overwrites() {
         let rgb = img.to_rgb8();
         let non_white = rgb.pixels().filter(|p| p.0 != [255, 255, 255]).count();
         assert!(non_white > 1000, "{f} is not blank");
-    }
-    std::fs::remove_dir_all(&base).unwrap();
-}
-
-#[test]
-fn data_guided_beats_the_lqr_baseline_on_constant_velocity_and_aggressive_targets() {
-    let base = out_base("compare");
-    for class in ["cv", "aggressive"] {
-        let s = summary(&run(&base, &["--class", class]));
-        let lqr = mean_error(&s, "lqr");
-        for dg in ["dg-alg1", "dg-alg2"] {
-            let e = mean_error(&s, dg);
-            assert!(e < lqr, "{class}: {dg} {e} m vs lqr {lqr} m");
-        }
     }
     std::fs::remove_dir_all(&base).unwrap();
 }

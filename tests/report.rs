@@ -96,8 +96,8 @@ fn run_and_study_reports_render_in_a_browser() {
     let run_page = run_dir.join("report.html");
     let html = std::fs::read_to_string(&run_page).unwrap();
     self_contained(&html);
-    // Four trackers: four rows of the summary table, and the two plots.
-    assert_eq!(html.matches("<tr><td>").count(), 4, "{html}");
+    // Five default trackers: five rows of the summary table, and the two plots.
+    assert_eq!(html.matches("<tr><td>").count(), 5, "{html}");
     assert_eq!(html.matches("data:image/png;base64,").count(), 2);
 
     std::fs::write(
@@ -114,15 +114,15 @@ fn run_and_study_reports_render_in_a_browser() {
     let study_page = dir.join("study/report.html");
     let html = std::fs::read_to_string(&study_page).unwrap();
     self_contained(&html);
-    // Two points × four copies.
-    assert_eq!(html.matches("<tr><td>").count(), 8);
+    // Two points × five copies.
+    assert_eq!(html.matches("<tr><td>").count(), 10);
     assert!(html.matches("data:image/png;base64,").count() >= 4);
 
     let Some(browser) = chromium() else {
         eprintln!("chromium is not installed: the browser check is skipped (.ci/run installs it)");
         return;
     };
-    for (page, rows) in [(&run_page, 4), (&study_page, 8)] {
+    for (page, rows) in [(&run_page, 5), (&study_page, 10)] {
         let (dom, inked) = render(browser, page, &dir);
         assert_eq!(dom.matches("<tr><td>").count(), rows, "{dom}");
         assert!(dom.contains("<img"), "{dom}");

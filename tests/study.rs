@@ -17,6 +17,7 @@ description = "test study"
 seeds = 6
 [analytic]
 duration_s = 40.0
+trackers = ["lqr", "kf", "dg1", "dg2"]
 [[axes]]
 key = "noise_var_m2"
 values = [0.5, 2]

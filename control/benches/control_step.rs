@@ -1,5 +1,6 @@
 //! `control_step`: one data-guided step — the online rank-1 update, the feed-forward re-solve
-//! (Stein equation) and the control law — after the warm-up, on a noisy spiral target.
+//! (Stein equation) and the control law — after the warm-up, on a noisy spiral target; the same
+//! with the line-8 feed-forward; one IMM step (three mode filters, mixing, combination).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
@@ -8,6 +9,7 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use skytrack_control::Measurement;
 use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
+use skytrack_control::imm::{ImmConfig, ImmTracker};
 use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate, LqrDesign, Tracker,
 };
@@ -21,15 +23,22 @@ fn spiral(k: usize) -> Measurement {
     Measurement::with_variance(Vector2::new(r * c + w, r * s - w), 1.0).unwrap()
 }
 
-fn warmed_up(dmd: DmdOptions) -> (DataGuidedTracker, Vector4<f64>, usize) {
+fn design() -> (UavModel, LqrDesign) {
     let model = UavModel::new(2.0, 5.0, 10.0).unwrap();
     let q = Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 0.1, 0.1));
-    let design = LqrDesign::new(model, q, Matrix2::identity() * 0.5).unwrap();
+    (
+        model,
+        LqrDesign::new(model, q, Matrix2::identity() * 0.5).unwrap(),
+    )
+}
+
+fn warmed_up(dmd: DmdOptions, law: FeedforwardLaw) -> (DataGuidedTracker, Vector4<f64>, usize) {
+    let (model, design) = design();
     let config = DataGuidedConfig {
         snapshots: 10,
         dmd,
         update: FeedforwardUpdate::EveryStep,
-        law: FeedforwardLaw::Stein,
+        law,
     };
     let mut t = DataGuidedTracker::new("dg-alg2", design, config).unwrap();
     let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
@@ -43,8 +52,9 @@ fn warmed_up(dmd: DmdOptions) -> (DataGuidedTracker, Vector4<f64>, usize) {
 }
 
 fn bench(c: &mut Criterion) {
+    let stein = FeedforwardLaw::Stein;
     let variants = [
-        ("control_step", DmdOptions::default()),
+        ("control_step", DmdOptions::default(), stein),
         (
             "control_step_noise_corrected_stable",
             DmdOptions {
@@ -52,6 +62,7 @@ fn bench(c: &mut Criterion) {
                 stable: true,
                 ..DmdOptions::default()
             },
+            stein,
         ),
         (
             "control_step_affine",
@@ -59,10 +70,16 @@ fn bench(c: &mut Criterion) {
                 observable: Observable::Affine,
                 ..DmdOptions::default()
             },
+            stein,
+        ),
+        (
+            "control_step_line8",
+            DmdOptions::default(),
+            FeedforwardLaw::OneStepServo,
         ),
     ];
-    for (name, dmd) in variants {
-        let (tracker, x, k) = warmed_up(dmd);
+    for (name, dmd, law) in variants {
+        let (tracker, x, k) = warmed_up(dmd, law);
         let y = spiral(k);
         c.bench_function(name, |b| {
             b.iter_batched(
@@ -72,6 +89,31 @@ fn bench(c: &mut Criterion) {
             )
         });
     }
+}
+
+/// One IMM step after 20 steps on the spiral.
+fn bench_imm(c: &mut Criterion) {
+    let (model, design) = design();
+    let config = ImmConfig {
+        process_noise_psd: 0.5,
+        turn_rate_rad_s: 0.25,
+        switch_probability: 0.1,
+        initial_speed_std: 8.0,
+    };
+    let mut imm = ImmTracker::new(design, config).unwrap();
+    let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
+    for k in 0..20 {
+        let u = imm.step(&x, Some(spiral(k)));
+        x = model.step(&x, &u).state;
+    }
+    let y = spiral(20);
+    c.bench_function("imm_step", |b| {
+        b.iter_batched(
+            || imm.clone(),
+            |mut t| black_box(t.step(black_box(&x), black_box(Some(y)))),
+            BatchSize::SmallInput,
+        )
+    });
 }
 
 /// The stability-constrained fit on an expanding spiral (ρ = 1.04), where constraints are needed.
@@ -97,5 +139,5 @@ fn bench_stable_fit(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_stable_fit);
+criterion_group!(benches, bench, bench_imm, bench_stable_fit);
 criterion_main!(benches);

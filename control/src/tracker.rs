@@ -532,9 +532,9 @@ impl Tracker for DataGuidedTracker {
 
     fn target_estimate(&self) -> Option<Vector2<f64>> {
         match &self.z {
-            Some(z) if self.control.is_some() => Some(
-                self.config.dmd.observable.position(z) + self.centre.unwrap_or_default(),
-            ),
+            Some(z) if self.control.is_some() => {
+                Some(self.config.dmd.observable.position(z) + self.centre.unwrap_or_default())
+            }
             _ => self.warm_up.target_estimate(),
         }
     }

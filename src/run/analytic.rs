@@ -113,7 +113,8 @@ mod tests {
         // Translating target, UAV and measurements by (1000, 1000) m changes nothing for a
         // tracker that works on differences of positions: the LQR, the KF, the IMM and the
         // data-guided trackers on the affine observable (with the noise correction, and with
-        // the stability constraint). The noise draws are the seed's, the same in both runs.
+        // the stability constraint). The noise draws are the seed's, the same in both runs;
+        // what remains is floating point, bounded per tracker below.
         let offset = [1000.0, 1000.0];
         for class in [
             TargetClass::Cv,
@@ -135,8 +136,23 @@ mod tests {
                 let (a, b) = (run_at(&config, [0.0, 0.0]), run_at(&config, offset));
                 for (i, kind) in TrackerKind::ALL.iter().enumerate() {
                     let d = largest_difference(&a, &b, offset, i);
+                    // Coordinates 1000 m larger round differently in the last bit (~1e-13 m).
+                    // The filters keep that below 1e-9 m; the data-guided trackers' affine fit
+                    // of a straight, noisy track is ill-conditioned and amplifies it to a few
+                    // 1e-9 m (cv), so they are held to 1e-8 m.
+                    let data_guided = matches!(
+                        kind,
+                        TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8
+                    );
+                    // With the constraint, each refit is an interior-point QP solved to
+                    // clarabel's tolerance: measured up to ~1.2e-7 m, held to 1e-6 m.
+                    let tolerance = match (data_guided, stable) {
+                        (false, _) => 1e-9,
+                        (true, false) => 1e-8,
+                        (true, true) => 1e-6,
+                    };
                     assert!(
-                        d < 1e-9,
+                        d < tolerance,
                         "{} {} stable={stable}: moved by {d} m",
                         class.name(),
                         kind.name()
@@ -237,5 +253,63 @@ mod tests {
         }
         // The closed-form mean is the noise-free lag of DESIGN.md §10 (17.6 m).
         assert!((mean.rows(0, 2).norm() - 17.626_706_587_705_05).abs() < 1e-9);
+    }
+
+    /// The 95 % t-interval of the paired differences a − b of the whole-run mean errors of two
+    /// trackers over `seeds`.
+    fn paired_interval(
+        config: &AnalyticConfig,
+        seeds: std::ops::RangeInclusive<u64>,
+        a: usize,
+        b: usize,
+    ) -> [f64; 2] {
+        let diffs: Vec<f64> = seeds
+            .map(|seed| {
+                let setup = AnalyticConfig {
+                    seed,
+                    ..config.clone()
+                }
+                .setup()
+                .unwrap();
+                let rec = analytic(&setup, &RunOptions::default()).unwrap();
+                let mean = |c: usize| {
+                    let s = &rec.copies[c].steps;
+                    s.iter().map(|s| s.error_m).sum::<f64>() / s.len() as f64
+                };
+                mean(a) - mean(b)
+            })
+            .collect();
+        crate::study::stats::Interval::of(&diffs)
+            .and_then(|i| i.ci95)
+            .unwrap()
+    }
+
+    #[test]
+    fn with_noise_data_guided_beats_the_lqr_and_loses_to_the_kalman_filter() {
+        // Seeds 2001–2030 (neither the tuning's nor the reported studies'), σ² = 1 m², every
+        // class: the paired 95 % interval of dg-alg2 − lqr lies below zero, and on the cv target
+        // the one of dg-alg2 − kf lies above zero (docs/results.md: the data-guided tracker beats
+        // the LQR everywhere and the Kalman filter nowhere). A 95 % interval excludes the true
+        // mean 5 % of the time; the effects here are 10–100 standard errors wide.
+        for class in [
+            TargetClass::Cv,
+            TargetClass::Linear,
+            TargetClass::Nonlinear,
+            TargetClass::Aggressive,
+            TargetClass::Spiral,
+        ] {
+            let config = AnalyticConfig {
+                class,
+                noise_var_m2: 1.0,
+                trackers: vec![TrackerKind::Lqr, TrackerKind::Kf, TrackerKind::Dg2],
+                ..AnalyticConfig::default()
+            };
+            let [_, hi] = paired_interval(&config, 2001..=2030, 2, 0);
+            assert!(hi < 0.0, "{}: dg-alg2 − lqr up to {hi} m", class.name());
+            if class == TargetClass::Cv {
+                let [lo, _] = paired_interval(&config, 2001..=2030, 2, 1);
+                assert!(lo > 0.0, "cv: dg-alg2 − kf from {lo} m");
+            }
+        }
     }
 }

@@ -159,7 +159,7 @@ pub struct Timing {
 }
 
 /// The text of `plan.json`.
-fn plan_json(echo: &PlanEcho) -> Result<String, StudyError> {
+pub(crate) fn plan_json(echo: &PlanEcho) -> Result<String, StudyError> {
     serde_json::to_string_pretty(echo)
         .map(|s| s + "\n")
         .map_err(|source| {

@@ -726,6 +726,27 @@ mod tests {
     }
 
     #[test]
+    fn seeds_come_as_a_count_a_list_or_a_block() {
+        let seeds = |s: &str| plan(&format!("seeds = {s}\n[analytic]\n")).map(|p| p.echo.seeds);
+        assert_eq!(seeds("3").unwrap(), vec![1, 2, 3]);
+        assert_eq!(seeds("[9, 4]").unwrap(), vec![9, 4]);
+        assert_eq!(
+            seeds("{ first = 1001, count = 3 }").unwrap(),
+            vec![1001, 1002, 1003]
+        );
+        for bad in [
+            "{ first = 5 }",
+            "{ count = 5 }",
+            "{ first = 1, count = 0 }",
+            "{ first = 1, count = 2, step = 3 }",
+            "{ first = 18446744073709551615, count = 2 }",
+        ] {
+            let (l, _, m) = at(seeds(bad).unwrap_err());
+            assert_eq!(l, 1, "{bad}: {m}");
+        }
+    }
+
+    #[test]
     fn bad_keys_types_and_points_are_located() {
         let base = "seeds = 2\n[analytic]\n[[axes]]\n";
         let (l, c, m) =

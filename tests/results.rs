@@ -1,0 +1,223 @@
+//! `skytrack results` end to end: a small study, a results file with claims of each kind, the
+//! verdicts and numbers on the page checked against a computation from the study's runs.csv
+//! written out here, and a located refusal of a claim that names no metric.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test failure
+
+mod common;
+
+use std::collections::HashMap;
+
+use common::{skytrack_in, temp_dir};
+
+const STUDY: &str = r#"
+description = "results test"
+seeds = 8
+[analytic]
+noise_var_m2 = 1.0
+trackers = ["lqr", "kf", "dg2"]
+[[axes]]
+key = "class"
+values = ["cv", "aggressive"]
+[[axes]]
+key = "rho"
+values = [0.3, 1.0]
+"#;
+
+const RESULTS: &str = r#"
+title = "Test results"
+[studies]
+s = "s.toml"
+
+[[tuning]]
+studies = ["s"]
+tracker = "dg-alg2"
+baseline = "lqr"
+metric = "mean_error_m"
+configuration = ["rho"]
+defaults = { rho = 0.3 }
+
+[[tables]]
+study = "s"
+title = "Errors"
+metric = "mean_error_m"
+rows = "class"
+trackers = ["lqr", "dg-alg2"]
+where = { rho = 0.3 }
+
+[[claims]]
+section = "c1"
+claim = "dg beats lqr"
+dissertation = "yes"
+study = "s"
+where = { class = "cv", rho = 0.3 }
+metric = "mean_error_m"
+tracker = "dg-alg2"
+versus = "lqr"
+expect = "lower"
+
+[[claims]]
+section = "c2"
+claim = "lqr beats dg"
+dissertation = "no"
+study = "s"
+where = { class = "cv", rho = 0.3 }
+metric = "mean_error_m"
+tracker = "lqr"
+versus = "dg-alg2"
+expect = "lower"
+
+[[claims]]
+section = "c3"
+claim = "forgetting helps"
+dissertation = "?"
+study = "s"
+where = { rho = 0.3 }
+each = "class"
+metric = "mean_error_m"
+tracker = "dg-alg2"
+versus_where = { rho = 1.0 }
+expect = "lower"
+
+[[claims]]
+section = "c4"
+claim = "the baseline's eta is zero"
+dissertation = "by definition"
+study = "s"
+metric = "eta_vs_lqr"
+tracker = "lqr"
+expect = "nonnegative"
+"#;
+
+/// mean_error_m per (class, rho, seed, tracker) from runs.csv.
+fn errors(csv: &str) -> HashMap<(String, String, String, String), f64> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                (
+                    f[col("class")].to_string(),
+                    f[col("rho")].to_string(),
+                    f[col("seed")].to_string(),
+                    f[col("tracker")].to_string(),
+                ),
+                f[col("mean_error_m")].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn verdicts_follow_from_the_paired_intervals() {
+    let dir = temp_dir("results");
+    std::fs::write(dir.join("s.toml"), STUDY).unwrap();
+    std::fs::write(dir.join("r.toml"), RESULTS).unwrap();
+    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "studies/s"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = skytrack_in(
+        &dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "studies",
+            "--out",
+            "page.md",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    let row = |section: &str| {
+        page.lines()
+            .filter(|l| l.starts_with(&format!("| {section} |")))
+            .collect::<Vec<_>>()
+    };
+    // dg-alg2 beats the LQR by far on a cv target: reproduced, and its mirror image refuted.
+    assert!(
+        row("c1")[0].ends_with("| 8 | reproduced |"),
+        "{}",
+        row("c1")[0]
+    );
+    assert!(
+        row("c2")[0].ends_with("| 8 | **refuted** |"),
+        "{}",
+        row("c2")[0]
+    );
+    // The LQR's η against itself is exactly 0 on every run: the interval is [0, 0] ≥ 0.
+    assert!(
+        row("c4")[0].contains("lqr: 0 (claimed ≥ 0)") || row("c4")[0].contains("lqr: 0 [0, 0]"),
+        "{}",
+        row("c4")[0]
+    );
+    assert!(
+        row("c4")[0].ends_with("| 32 | reproduced |"),
+        "{}",
+        row("c4")[0]
+    );
+    // One row per class for `each`, and the paired mean is the one computed here from runs.csv.
+    let e = errors(&std::fs::read_to_string(dir.join("studies/s/runs.csv")).unwrap());
+    let rows = row("c3");
+    assert_eq!(rows.len(), 2);
+    for (class, line) in ["cv", "aggressive"].iter().zip(&rows) {
+        let diffs: Vec<f64> = (1..=8)
+            .map(|seed| {
+                let k = |rho: &str| {
+                    (
+                        class.to_string(),
+                        rho.to_string(),
+                        seed.to_string(),
+                        "dg-alg2".to_string(),
+                    )
+                };
+                e[&k("0.3")] - e[&k("1.0")]
+            })
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / 8.0;
+        let shown = format!("{mean:.2}");
+        assert!(line.contains(&format!("(class = {class})")), "{line}");
+        assert!(
+            line.contains(&format!("with rho = 1.0: {shown}")),
+            "{line} vs {shown}"
+        );
+    }
+    // The tuning section ranks both ρ and names the shipped value's rank.
+    assert!(page.contains("2 configurations ranked"), "{page}");
+    assert!(page.contains("Shipped defaults: rho = 0.3"), "{page}");
+    // The table has the two classes.
+    assert!(
+        page.contains("| cv | ") && page.contains("| aggressive | "),
+        "{page}"
+    );
+
+    // A claim naming no metric: exit code 2, the file, the entry and the metrics there are.
+    std::fs::write(
+        dir.join("bad.toml"),
+        RESULTS.replace("metric = \"eta_vs_lqr\"", "metric = \"eta\""),
+    )
+    .unwrap();
+    let out = skytrack_in(&dir, &["results", "bad.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("claims[3]")
+            && err.contains("no metric `eta`")
+            && err.contains("mean_error_m"),
+        "{err}"
+    );
+    // A study folder that is not there: named.
+    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "nowhere"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("study `s`"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
