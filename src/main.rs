@@ -171,6 +171,9 @@ struct RunArgs {
     /// Steps without measurement, e.g. `10-14,20` (inclusive step indices).
     #[arg(long, value_parser = parse_gaps)]
     gaps: Option<Gaps>,
+    /// Measure only while the target is inside the camera footprint c(h) (default: every step).
+    #[arg(long)]
+    fov_gating: bool,
     /// Control period Ts, s (default 2).
     #[arg(long)]
     ts: Option<f64>,
@@ -244,6 +247,7 @@ impl RunArgs {
             ("--class", self.class.is_some()),
             ("--noise-var", self.noise_var.is_some()),
             ("--gaps", self.gaps.is_some()),
+            ("--fov-gating", self.fov_gating),
             ("--ts", self.ts.is_some()),
             ("--duration", self.duration.is_some()),
             ("--altitude", self.altitude.is_some()),
@@ -289,6 +293,7 @@ impl RunArgs {
             fov_half_angle_deg: self.fov_half_angle_deg.unwrap_or(d.fov_half_angle_deg),
             noise_var_m2: self.noise_var.unwrap_or(d.noise_var_m2),
             gaps: self.gaps.clone().map(|g| g.0).unwrap_or_default(),
+            fov_gating: self.fov_gating,
             seed: self.seed.unwrap_or(d.seed),
             // The affine observable needs m ≥ 4: with --affine alone, the least it allows.
             snapshots: self.snapshots.unwrap_or(if self.affine {

@@ -215,6 +215,34 @@ fn verdicts_follow_from_the_paired_intervals() {
             && err.contains("mean_error_m"),
         "{err}"
     );
+    // A study file changed after its folder was made: the folder is stale and refused.
+    std::fs::write(dir.join("s.toml"), STUDY.replace("seeds = 8", "seeds = 9")).unwrap();
+    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("study `s`") && err.contains("not the plan"),
+        "{err}"
+    );
+    // --run into a folder of its own runs the changed study, and the page follows it (9 seeds).
+    let out = skytrack_in(
+        &dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "fresh",
+            "--run",
+            "--jobs",
+            "1",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("| 9 | reproduced |"));
     // A study folder that is not there: named.
     let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "nowhere"]);
     assert_eq!(out.status.code(), Some(2));

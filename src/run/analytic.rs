@@ -2,7 +2,7 @@
 //!
 //! A target from a motion class is integrated directly; each step it is measured as truth plus
 //! Gaussian noise of variance σ² per axis (covariance σ² I), except on the steps of the gap
-//! mask. Every tracker flies its own [`UavCopy`] from the same start and sees the *same*
+//! mask and, with FOV gating, while the target is outside the UAV's footprint d_k ≥ c(h). Every tracker flies its own [`UavCopy`] from the same start and sees the *same*
 //! measurement stream, so differences between trackers are the trackers' alone.
 
 use nalgebra::Vector2;
@@ -58,10 +58,17 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         })
         .collect::<Result<Vec<_>, _>>()
         .map_err(RunError::Tracker)?;
+    let footprint_m = config.footprint_radius_m();
     for (k, (s, m)) in truth.iter().zip(&measurements).enumerate() {
         options.check_cancel(k, steps)?;
         for c in &mut copies {
-            c.advance(*m, s)?;
+            let x = c.state();
+            let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < footprint_m;
+            let m = match m {
+                Ok(_) if config.fov_gating && !in_view => Err(GapReason::NotVisible),
+                other => *other,
+            };
+            c.advance(m, s)?;
         }
         options.report(k + 1, steps);
     }
@@ -106,6 +113,43 @@ mod tests {
         .setup()
         .unwrap();
         analytic(&setup, &RunOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn fov_gating_measures_exactly_the_steps_inside_the_footprint() {
+        // The UAV waits at rest 44.7 m ahead on the target's path (c(h) = 50 tan 30° = 28.9 m):
+        // nothing is measured until the target comes within the footprint, then the trackers
+        // follow it. Every step with d_k ≥ c(h) has no measurement, every step inside has one.
+        let config = AnalyticConfig {
+            class: TargetClass::Cv,
+            noise_var_m2: 0.0,
+            fov_gating: true,
+            uav_start: [40.0, 20.0, 0.0, 0.0],
+            trackers: vec![TrackerKind::Lqr, TrackerKind::Kf],
+            ..AnalyticConfig::default()
+        };
+        let footprint = config.footprint_radius_m();
+        let rec = analytic(&config.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        for copy in &rec.copies {
+            let mut inside = 0;
+            for s in &copy.steps {
+                let seen = s.error_m < footprint;
+                inside += usize::from(seen);
+                assert_eq!(s.measurement.is_some(), seen, "d = {} m", s.error_m);
+                if !seen {
+                    assert_eq!(s.gap, Some(GapReason::NotVisible));
+                }
+            }
+            assert!(copy.steps[0].measurement.is_none());
+            assert!(inside > 10, "{inside} steps in view");
+        }
+        // Without gating the same start is measured at every step.
+        let config = AnalyticConfig {
+            fov_gating: false,
+            ..config
+        };
+        let rec = analytic(&config.setup().unwrap(), &RunOptions::default()).unwrap();
+        assert!(rec.copies[0].steps.iter().all(|s| s.measurement.is_some()));
     }
 
     #[test]

@@ -117,6 +117,9 @@ pub struct AnalyticConfig {
     pub noise_var_m2: f64,
     /// Steps without measurement, as inclusive ranges of step indices.
     pub gaps: Vec<(usize, usize)>,
+    /// Measure only while the target is inside the camera footprint, d_k < c(h) (2.5), as the
+    /// dissertation's measurement phase assumes; off: truth + noise at every step.
+    pub fov_gating: bool,
     /// Seed of the measurement-noise stream.
     pub seed: u64,
     /// m, the number of snapshots before the data-guided law is used.
@@ -171,6 +174,7 @@ impl Default for AnalyticConfig {
             fov_half_angle_deg: 30.0,
             noise_var_m2: 1.0,
             gaps: Vec::new(),
+            fov_gating: false,
             seed: 1,
             snapshots: t.snapshots,
             rho: t.rho,
