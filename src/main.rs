@@ -772,19 +772,22 @@ fn study_progress() -> Box<dyn Fn(Progress) + Sync> {
     })
 }
 
+/// `--jobs`: at least one thread; default all cores.
+fn worker_threads(jobs: Option<usize>) -> Result<usize, Failure> {
+    match jobs {
+        Some(0) => Err(refused(anyhow::anyhow!(
+            "--jobs: expected at least 1 thread"
+        ))),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
 fn run_study(args: &StudyArgs, signals: &Signals) -> Result<(), Failure> {
     let budget = args.budget.budget();
     let plan = study::spec::load_file(&args.spec, &budget)
         .map_err(|e| study_failure(e.into(), signals))?;
-    let jobs = match args.jobs {
-        Some(0) => {
-            return Err(refused(anyhow::anyhow!(
-                "--jobs: expected at least 1 thread"
-            )));
-        }
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let jobs = worker_threads(args.jobs)?;
     let out = args
         .out
         .clone()
@@ -837,15 +840,7 @@ fn merge(args: &MergeArgs) -> Result<(), Failure> {
 
 fn results(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
     if args.run {
-        let jobs = match args.jobs {
-            Some(0) => {
-                return Err(refused(anyhow::anyhow!(
-                    "--jobs: expected at least 1 thread"
-                )));
-            }
-            Some(n) => n,
-            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        };
+        let jobs = worker_threads(args.jobs)?;
         let files = skytrack::results::study_files(&args.spec).map_err(refused)?;
         for (name, file) in files {
             let budget = Budget::default();

@@ -421,6 +421,16 @@ fn seed_text(seeds: &[u64]) -> String {
     }
 }
 
+/// The values of the axis `key`.
+fn axis_values<'a>(l: &'a Loaded, key: &str) -> Result<&'a [serde_json::Value], String> {
+    l.echo
+        .axes
+        .iter()
+        .find(|a| a.key == key)
+        .map(|a| a.values.as_slice())
+        .ok_or_else(|| format!("`{key}` is not an axis of the study"))
+}
+
 /// Points whose values match every entry of `filter`.
 fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
     for key in filter.keys() {
@@ -570,22 +580,9 @@ fn tuning<'a>(
 }
 
 fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
-    let rows_axis = l
-        .echo
-        .axes
-        .iter()
-        .position(|a| a.key == t.rows)
-        .ok_or_else(|| format!("`{}` is not an axis", t.rows))?;
+    let row_values = axis_values(l, &t.rows)?;
     let splits: Vec<Option<serde_json::Value>> = match &t.split {
-        Some(key) => {
-            let a = l
-                .echo
-                .axes
-                .iter()
-                .find(|a| &a.key == key)
-                .ok_or_else(|| format!("`{key}` is not an axis"))?;
-            a.values.iter().cloned().map(Some).collect()
-        }
+        Some(key) => axis_values(l, key)?.iter().cloned().map(Some).collect(),
         None => vec![None],
     };
     let allowed = matching(l, &t.filter)?;
@@ -602,7 +599,7 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
         );
         let _ = writeln!(out, "| {} | {} | n |", t.rows, t.trackers.join(" | "));
         let _ = writeln!(out, "|---|{}---|", "---|".repeat(t.trackers.len()));
-        for v in &l.echo.axes[rows_axis].values {
+        for v in row_values {
             let points: Vec<usize> = allowed
                 .iter()
                 .copied()
@@ -705,25 +702,17 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
         return Err("`where` matches no point of the study".into());
     }
     let groups: Vec<(String, Vec<usize>)> = match &c.each {
-        Some(key) => {
-            let a = l
-                .echo
-                .axes
-                .iter()
-                .find(|a| &a.key == key)
-                .ok_or_else(|| format!("each: `{key}` is not an axis"))?;
-            a.values
-                .iter()
-                .map(|v| {
-                    let pts = base
-                        .iter()
-                        .copied()
-                        .filter(|&p| l.value(p, key).is_some_and(|x| same(&x, v)))
-                        .collect();
-                    (format!(" ({key} = {})", text(v)), pts)
-                })
-                .collect()
-        }
+        Some(key) => axis_values(l, key)?
+            .iter()
+            .map(|v| {
+                let pts = base
+                    .iter()
+                    .copied()
+                    .filter(|&p| l.value(p, key).is_some_and(|x| same(&x, v)))
+                    .collect();
+                (format!(" ({key} = {})", text(v)), pts)
+            })
+            .collect(),
         None => vec![(String::new(), base)],
     };
     let comparing = c.versus.is_some() || !c.versus_where.is_empty();

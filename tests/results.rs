@@ -139,9 +139,17 @@ fn verdicts_follow_from_the_paired_intervals() {
     let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
     let row = |section: &str| {
         page.lines()
-            .filter(|l| l.starts_with(&format!("| {section} |")))
+            .filter(|l| l.starts_with(&format!("| {section} |")) && l.contains("(claimed"))
             .collect::<Vec<_>>()
     };
+    // The tally: one line per section with its verdict counts.
+    for tally in [
+        "| c1 | 1 | 0 | 0 |",
+        "| c2 | 0 | 1 | 0 |",
+        "| c4 | 1 | 0 | 0 |",
+    ] {
+        assert!(page.contains(tally), "{tally} missing: {page}");
+    }
     // dg-alg2 beats the LQR by far on a cv target: reproduced, and its mirror image refuted.
     assert!(
         row("c1")[0].ends_with("| 8 | reproduced |"),

@@ -374,35 +374,22 @@ mod tests {
 
     #[test]
     fn bad_tuning_is_refused() {
-        assert!(
-            ImmTracker::new(
-                design(),
-                ImmConfig {
-                    switch_probability: 1.0,
-                    ..config(0.1)
-                }
-            )
-            .is_err()
-        );
-        assert!(
-            ImmTracker::new(
-                design(),
-                ImmConfig {
-                    turn_rate_rad_s: 0.0,
-                    ..config(0.1)
-                }
-            )
-            .is_err()
-        );
-        assert!(
-            ImmTracker::new(
-                design(),
-                ImmConfig {
-                    process_noise_psd: f64::NAN,
-                    ..config(0.1)
-                }
-            )
-            .is_err()
-        );
+        let bad = [
+            ImmConfig {
+                switch_probability: 1.0,
+                ..config(0.1)
+            },
+            ImmConfig {
+                turn_rate_rad_s: 0.0,
+                ..config(0.1)
+            },
+            ImmConfig {
+                process_noise_psd: f64::NAN,
+                ..config(0.1)
+            },
+        ];
+        for c in bad {
+            assert!(ImmTracker::new(design(), c).is_err(), "{c:?}");
+        }
     }
 }
