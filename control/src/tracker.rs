@@ -7,7 +7,8 @@
 //!   u = −K (x − [p̂; v̂]) — what practitioners use;
 //! - [`DataGuidedTracker`]: the augmented LQR of Section 3.6 driven by an operator learned online
 //!   from the measurements (DESIGN.md §5), with Algorithm 1 or 2 deciding when the feed-forward is
-//!   re-solved. It behaves exactly as the LQR baseline until it has m snapshots.
+//!   re-solved, and the Stein feed-forward or Algorithm 2's line-8 servo law turning the model
+//!   into a command. It behaves exactly as the LQR baseline until it has m snapshots.
 //!
 //! All of them share one [`LqrDesign`]: the model (2.1), the weights and the DARE solution.
 
@@ -899,22 +900,35 @@ mod tests {
     }
 
     #[test]
-    fn one_step_servo_lags_a_moving_target_where_the_stein_law_does_not() {
-        // On a constant-velocity target with its exact operator the Stein feed-forward tracks
-        // perfectly; the constant-reference law of line 8 treats each prediction as a parked
-        // reference and settles at a lag between zero and the LQR's 17.6 m.
+    fn one_step_servo_lags_a_moving_target_by_the_closed_form_amount() {
+        // On a constant-velocity target (velocity v per period Ts) with its exact operator the
+        // Stein law tracks perfectly. The constant-reference law of line 8 does not: with
+        // r = x − [p_k; v] and M [p; 0] = K [p; 0], r_{k+1} = A_cl r_k + B (M [vTs; v] − K [0; v]),
+        // so it settles at r̄ = (I − A_cl)⁻¹ B (M [vTs; v] − K [0; v]).
         let d = design(false);
         let op = LearnedOperator::from_matrix(Observable::Position, jordan_cv_operator()).unwrap();
         let aug = AugmentedDesign::new(&d, op).unwrap();
         let target = constant_velocity(60);
         let mut x = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut last = 0.0;
+        let mut last = Vector2::zeros();
         for t in &target {
-            last = (Vector2::new(x[0], x[1]) - t).norm();
+            last = Vector2::new(x[0], x[1]) - t;
             let z = DVector::from_column_slice(t.as_slice());
             x = d.model.step(&x, &aug.servo_control(&d, &x, &z)).state;
         }
-        assert!(last > 0.1 && last < 17.0, "servo lag {last}");
+        let (a, b) = (d.model.a(), d.model.b());
+        let a_cl = &a - &b * &d.dare.k;
+        let v = DVector::from_column_slice(&[6.0, 3.0]);
+        let vt = DVector::from_column_slice(&[12.0, 6.0, 6.0, 3.0]);
+        let zero_v = DVector::from_column_slice(&[0.0, 0.0, v[0], v[1]]);
+        let r_bar = (DMatrix::<f64>::identity(4, 4) - a_cl)
+            .try_inverse()
+            .unwrap()
+            * (&b * (&d.servo * vt - &d.dare.k * zero_v));
+        let want = Vector2::new(r_bar[0], r_bar[1]);
+        assert!((last - want).norm() < 1e-9, "{last} vs {want}");
+        // Between perfect tracking and the LQR's 17.6 m lag.
+        assert!(want.norm() > 1.0 && want.norm() < 17.0, "{}", want.norm());
     }
 
     #[test]
