@@ -12,13 +12,15 @@
 //! - [`measurement`]: the checked measurement (position and covariance) trackers consume;
 //! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
 //!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2);
-//! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns).
+//! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns);
+//! - [`qlearning`]: model-free policy iteration on Q-functions (Algorithm 3).
 
 pub mod dmd;
 mod error;
 pub mod imm;
 pub mod linalg;
 pub mod measurement;
+pub mod qlearning;
 pub mod riccati;
 pub mod stein;
 pub mod tracker;

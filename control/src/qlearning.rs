@@ -1,0 +1,668 @@
+//! Model-free policy iteration on Q-functions (Chapter 4, Algorithm 3; Bradtke's adaptive
+//! policy iteration): learn the gain of u = K x̂ from observed transitions alone.
+//!
+//! For a linear plant and a quadratic one-step cost r = x̂ᵀQx̂ + uᵀRu, the discounted Q-function
+//! of a policy K is quadratic, 𝒬_K(x̂, u) = vᵀ H_K v with v = [x̂; u] (4.10). Writing
+//! vᵀHv = v̄ᵀΘ(H) with v̄ the quadratic basis (4.11), the Bellman equation becomes the linear
+//! regression r_k = φ_kᵀ Θ(H_K), φ_k = v̄_k − γ v̄(x̂_{k+1}, K x̂_{k+1}), which recursive least
+//! squares (4.12) solves over an estimation interval of N samples. Policy improvement is then
+//! K_{j+1} = −H_uu⁻¹ H_ux (Algorithm 3, line 13).
+//!
+//! Conventions (DESIGN.md §12): the basis is the upper triangle of v vᵀ, row-major; Θ(H) holds
+//! H_ii and H_ij + H_ji in the same order, so its off-diagonal entries are halved when unpacked.
+//! Gains follow the chapter's sign, u = K x̂. The learner never sees A or B: its inputs are the
+//! observed state, the input that was actually applied and the one-step cost. The exploration
+//! draws come from the caller (a seeded stream of the run), so the crate stays free of I/O and
+//! of random number generators. Where the text is loose:
+//!
+//! - the parameter count for a d-dimensional state and m inputs is p = (d+m)(d+m+1)/2; an
+//!   estimation interval N < p is underdetermined and refused;
+//! - samples in which the UAV's limits clipped the input violate the linear model and are
+//!   dropped (and counted); N counts the samples that entered the regression;
+//! - exploration stops, and the gain is kept, once ‖K_{j+1} − K_j‖_F < ε (Algorithm 3 as printed
+//!   explores forever);
+//! - an indefinite H_uu, a non-finite estimate or an exploding state is a typed
+//!   [`QLearningStatus::Diverged`]; the policy then falls back to the initial, stabilising gain.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::ControlError;
+
+/// p = (d+m)(d+m+1)/2: the parameters of a quadratic Q-function of a d-dimensional state and m
+/// inputs.
+pub fn parameter_count(state_dim: usize, input_dim: usize) -> usize {
+    let n = state_dim + input_dim;
+    n * (n + 1) / 2
+}
+
+/// The quadratic basis v̄: v_i v_j for i ≤ j, row-major over the upper triangle (4.11).
+pub fn quadratic_basis(v: &DVector<f64>) -> DVector<f64> {
+    let n = v.len();
+    let mut out = Vec::with_capacity(n * (n + 1) / 2);
+    for i in 0..n {
+        for j in i..n {
+            out.push(v[i] * v[j]);
+        }
+    }
+    DVector::from_vec(out)
+}
+
+/// Θ(H): H_ii on the diagonal and H_ij + H_ji off it, in the order of [`quadratic_basis`], so
+/// that vᵀHv = v̄ᵀΘ(H).
+pub fn theta_of(h: &DMatrix<f64>) -> DVector<f64> {
+    let n = h.nrows();
+    let mut out = Vec::with_capacity(n * (n + 1) / 2);
+    for i in 0..n {
+        for j in i..n {
+            out.push(if i == j {
+                h[(i, i)]
+            } else {
+                h[(i, j)] + h[(j, i)]
+            });
+        }
+    }
+    DVector::from_vec(out)
+}
+
+/// The symmetric H with Θ(H) = `theta` (off-diagonal entries halved).
+pub fn unpack_theta(theta: &DVector<f64>, n: usize) -> DMatrix<f64> {
+    let mut h = DMatrix::zeros(n, n);
+    let mut k = 0;
+    for i in 0..n {
+        for j in i..n {
+            if i == j {
+                h[(i, i)] = theta[k];
+            } else {
+                h[(i, j)] = theta[k] / 2.0;
+                h[(j, i)] = theta[k] / 2.0;
+            }
+            k += 1;
+        }
+    }
+    h
+}
+
+/// Settings of the policy iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QLearningConfig {
+    /// Discount factor γ in (0, 1].
+    pub discount: f64,
+    /// S_0 = β I of the recursive least squares (4.12), reset at each estimation interval.
+    pub rls_scale: f64,
+    /// N: samples per estimation interval (those that entered the regression).
+    pub samples_per_interval: usize,
+    /// σ_e: standard deviation of the exploration added to each input, divided by √j in
+    /// interval j (m/s²).
+    pub exploration_std: f64,
+    /// ε: exploration stops once ‖K_{j+1} − K_j‖_F < ε.
+    pub stop_tolerance: f64,
+    /// Policy improvements at most; then exploration stops with the last gain.
+    pub max_iterations: usize,
+    /// A state of norm above this is taken as divergence.
+    pub max_state_norm: f64,
+}
+
+impl Default for QLearningConfig {
+    /// The values under which Algorithm 3 converges in DESIGN.md §12's check: γ = 0.99,
+    /// β = 1e6, σ_e = 1 m/s², ε = 1e-6.
+    fn default() -> Self {
+        Self {
+            discount: 0.99,
+            rls_scale: 1e6,
+            samples_per_interval: 80,
+            exploration_std: 1.0,
+            stop_tolerance: 1e-6,
+            max_iterations: 50,
+            max_state_norm: 1e6,
+        }
+    }
+}
+
+/// Why the learner gave up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DivergenceReason {
+    /// The estimated H_uu is not positive definite: no policy minimises the estimated Q.
+    IndefiniteInputBlock,
+    /// The estimate holds NaN or infinity.
+    NonFinite,
+    /// The observed state exceeded the bound: the policy in the loop does not stabilise.
+    StateUnbounded,
+}
+
+impl DivergenceReason {
+    /// A short name for summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            DivergenceReason::IndefiniteInputBlock => "indefinite_h_uu",
+            DivergenceReason::NonFinite => "non_finite",
+            DivergenceReason::StateUnbounded => "state_unbounded",
+        }
+    }
+}
+
+/// Where the learner is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QLearningStatus {
+    /// Estimating the Q-function of policy `iteration` (1-based), exploring.
+    Learning {
+        /// j of Algorithm 3.
+        iteration: usize,
+    },
+    /// ‖K_{j+1} − K_j‖ < ε after `iteration` improvements: exploration has stopped.
+    Converged {
+        /// Improvements made.
+        iteration: usize,
+    },
+    /// The iteration limit was reached: exploration has stopped with the last gain.
+    IterationLimit {
+        /// Improvements made.
+        iteration: usize,
+    },
+    /// The learner gave up in interval `iteration`; the initial gain is back in the loop.
+    Diverged {
+        /// j of the interval that failed.
+        iteration: usize,
+        /// Why.
+        reason: DivergenceReason,
+    },
+}
+
+/// Adaptive policy iteration (Algorithm 3) for a d-dimensional state and m inputs.
+#[derive(Debug, Clone)]
+pub struct PolicyIteration {
+    config: QLearningConfig,
+    state_dim: usize,
+    input_dim: usize,
+    initial_gain: DMatrix<f64>,
+    gain: DMatrix<f64>,
+    theta: DVector<f64>,
+    s: DMatrix<f64>,
+    in_interval: usize,
+    status: QLearningStatus,
+    /// K_1, K_2, …: the gain of every interval so far.
+    gains: Vec<DMatrix<f64>>,
+    dropped_saturated: usize,
+    samples_used: usize,
+}
+
+impl PolicyIteration {
+    /// A learner starting from the stabilising gain `initial_gain` (m×d, u = K x̂).
+    pub fn new(config: QLearningConfig, initial_gain: DMatrix<f64>) -> Result<Self, ControlError> {
+        let (m, d) = initial_gain.shape();
+        let p = parameter_count(d, m);
+        let invalid = |name, reason: String| Err(ControlError::InvalidParameter { name, reason });
+        if d == 0 || m == 0 {
+            return invalid("initial_gain", "expected an m×d gain with m, d ≥ 1".into());
+        }
+        crate::linalg::ensure_finite(&initial_gain, "initial gain")?;
+        if !(config.discount > 0.0 && config.discount <= 1.0) {
+            return invalid(
+                "discount",
+                format!("γ must lie in (0, 1], got {}", config.discount),
+            );
+        }
+        for (name, v) in [
+            ("rls_scale", config.rls_scale),
+            ("exploration_std", config.exploration_std),
+            ("stop_tolerance", config.stop_tolerance),
+            ("max_state_norm", config.max_state_norm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return invalid(name, format!("must be a positive finite number, got {v}"));
+            }
+        }
+        if config.samples_per_interval < p {
+            return invalid(
+                "samples_per_interval",
+                format!(
+                    "N = {} is fewer than the {p} parameters of a quadratic Q-function of a \
+                     {d}-dimensional state and {m} inputs: the regression is underdetermined",
+                    config.samples_per_interval
+                ),
+            );
+        }
+        if config.max_iterations == 0 {
+            return invalid("max_iterations", "expected at least one improvement".into());
+        }
+        Ok(Self {
+            theta: DVector::zeros(p),
+            s: DMatrix::identity(p, p) * config.rls_scale,
+            gain: initial_gain.clone(),
+            gains: vec![initial_gain.clone()],
+            initial_gain,
+            config,
+            state_dim: d,
+            input_dim: m,
+            in_interval: 0,
+            status: QLearningStatus::Learning { iteration: 1 },
+            dropped_saturated: 0,
+            samples_used: 0,
+        })
+    }
+
+    /// p, the parameters estimated per interval.
+    pub fn parameters(&self) -> usize {
+        parameter_count(self.state_dim, self.input_dim)
+    }
+
+    /// Whether N is below 2p, where estimates are still poor with any noise.
+    pub fn few_samples(&self) -> bool {
+        self.config.samples_per_interval < 2 * self.parameters()
+    }
+
+    /// The gain in the loop now.
+    pub fn gain(&self) -> &DMatrix<f64> {
+        &self.gain
+    }
+
+    /// The gains K_1, K_2, … of the intervals so far (the last is the one in the loop, unless
+    /// the learner diverged and fell back to K_1).
+    pub fn gains(&self) -> &[DMatrix<f64>] {
+        &self.gains
+    }
+
+    /// Where the learner is.
+    pub fn status(&self) -> QLearningStatus {
+        self.status
+    }
+
+    /// Samples that entered the regression.
+    pub fn samples_used(&self) -> usize {
+        self.samples_used
+    }
+
+    /// Samples dropped because the input was clipped by the UAV's limits.
+    pub fn dropped_saturated(&self) -> usize {
+        self.dropped_saturated
+    }
+
+    /// The current parameter estimate θ̂ (Θ of the estimated H).
+    pub fn theta(&self) -> &DVector<f64> {
+        &self.theta
+    }
+
+    /// The input for state `x`: u = K x̂ + e (Algorithm 3, lines 6–7), with e = σ_e ξ / √j for
+    /// the caller's standard-normal draws ξ (one per input) while learning, e = 0 after.
+    pub fn action(&self, x: &DVector<f64>, unit_noise: &DVector<f64>) -> DVector<f64> {
+        let u = &self.gain * x;
+        match self.status {
+            QLearningStatus::Learning { iteration } => {
+                u + unit_noise * (self.config.exploration_std / (iteration as f64).sqrt())
+            }
+            _ => u,
+        }
+    }
+
+    /// One observed transition: state x̂_k, the input u_k actually applied, the one-step cost
+    /// r_k, the next state x̂_{k+1}; `saturated` when the UAV's limits clipped the command (the
+    /// sample is then dropped). Updates θ̂ by (4.12) and, after N samples, improves the policy.
+    pub fn observe(
+        &mut self,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        cost: f64,
+        x_next: &DVector<f64>,
+        saturated: bool,
+    ) {
+        let QLearningStatus::Learning { iteration } = self.status else {
+            return;
+        };
+        if x_next.norm() > self.config.max_state_norm || !x_next.norm().is_finite() {
+            self.diverge(iteration, DivergenceReason::StateUnbounded);
+            return;
+        }
+        if saturated {
+            self.dropped_saturated += 1;
+            return;
+        }
+        let v = DVector::from_iterator(
+            self.state_dim + self.input_dim,
+            x.iter().chain(u.iter()).copied(),
+        );
+        let u_next = &self.gain * x_next;
+        let v_next = DVector::from_iterator(
+            self.state_dim + self.input_dim,
+            x_next.iter().chain(u_next.iter()).copied(),
+        );
+        let phi = quadratic_basis(&v) - quadratic_basis(&v_next) * self.config.discount;
+        // (4.12): θ ← θ + S φ (r − φᵀθ) / (1 + φᵀSφ), S ← S − S φ φᵀ S / (1 + φᵀSφ).
+        let s_phi = &self.s * &phi;
+        let denom = 1.0 + phi.dot(&s_phi);
+        self.theta += &s_phi * ((cost - phi.dot(&self.theta)) / denom);
+        self.s -= &s_phi * s_phi.transpose() / denom;
+        self.samples_used += 1;
+        self.in_interval += 1;
+        if self.in_interval >= self.config.samples_per_interval {
+            self.improve(iteration);
+        }
+    }
+
+    /// Policy improvement K_{j+1} = −H_uu⁻¹ H_ux from the interval's estimate (line 13).
+    fn improve(&mut self, iteration: usize) {
+        let (d, m) = (self.state_dim, self.input_dim);
+        if !self.theta.iter().all(|v| v.is_finite()) {
+            self.diverge(iteration, DivergenceReason::NonFinite);
+            return;
+        }
+        let h = unpack_theta(&self.theta, d + m);
+        let h_uu = h.view((d, d), (m, m)).into_owned();
+        let h_ux = h.view((d, 0), (m, d)).into_owned();
+        let Some(chol) = h_uu.cholesky() else {
+            self.diverge(iteration, DivergenceReason::IndefiniteInputBlock);
+            return;
+        };
+        let next = -chol.solve(&h_ux);
+        if !next.iter().all(|v| v.is_finite()) {
+            self.diverge(iteration, DivergenceReason::NonFinite);
+            return;
+        }
+        let step = (&next - &self.gain).norm();
+        self.gain = next.clone();
+        self.gains.push(next);
+        // Lines 4 and 14: S reset, θ̂ carried over.
+        let p = self.parameters();
+        self.s = DMatrix::identity(p, p) * self.config.rls_scale;
+        self.in_interval = 0;
+        self.status = if step < self.config.stop_tolerance {
+            QLearningStatus::Converged { iteration }
+        } else if iteration >= self.config.max_iterations {
+            QLearningStatus::IterationLimit { iteration }
+        } else {
+            QLearningStatus::Learning {
+                iteration: iteration + 1,
+            }
+        };
+    }
+
+    fn diverge(&mut self, iteration: usize, reason: DivergenceReason) {
+        self.gain = self.initial_gain.clone();
+        self.status = QLearningStatus::Diverged { iteration, reason };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::riccati::solve_dare;
+    use crate::uav::UavModel;
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, StandardNormal};
+
+    const GAMMA: f64 = 0.99;
+
+    /// The UAV's double integrator at Ts = 1 s (Table 4.1), Q = diag(1, 1, 0.1, 0.1), R = 0.5 I.
+    fn plant() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let m = UavModel::new(1.0, f64::INFINITY, f64::INFINITY).unwrap();
+        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&[1.0, 1.0, 0.1, 0.1]));
+        (m.a(), m.b(), q, DMatrix::identity(2, 2) * 0.5)
+    }
+
+    /// K_1 = −[0.05 I, 0.3 I].
+    fn initial_gain() -> DMatrix<f64> {
+        DMatrix::from_row_slice(2, 4, &[-0.05, 0.0, -0.3, 0.0, 0.0, -0.05, 0.0, -0.3])
+    }
+
+    /// H_K of (4.10) from the model, with P_K of (4.6) by fixed-point iteration.
+    fn model_h(k: &DMatrix<f64>) -> DMatrix<f64> {
+        let (a, b, q, r) = plant();
+        let a_k = &a + &b * k;
+        let mut p = DMatrix::zeros(4, 4);
+        for _ in 0..20_000 {
+            p = (a_k.transpose() * &p * &a_k) * GAMMA + &q + k.transpose() * &r * k;
+        }
+        let mut h = DMatrix::zeros(6, 6);
+        h.view_mut((0, 0), (4, 4))
+            .copy_from(&(&q + a.transpose() * &p * &a * GAMMA));
+        h.view_mut((0, 4), (4, 2))
+            .copy_from(&(a.transpose() * &p * &b * GAMMA));
+        h.view_mut((4, 0), (2, 4))
+            .copy_from(&(b.transpose() * &p * &a * GAMMA));
+        h.view_mut((4, 4), (2, 2))
+            .copy_from(&(&r + b.transpose() * &p * &b * GAMMA));
+        h
+    }
+
+    /// Flies the regulator x_{k+1} = A x + B u under the learner for `steps` steps from
+    /// `x0`, with exploration from `seed`.
+    fn fly(learner: &mut PolicyIteration, steps: usize, seed: u64) -> DVector<f64> {
+        let (a, b, q, r) = plant();
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut x = DVector::from_column_slice(&[20.0, -10.0, 1.0, 2.0]);
+        for _ in 0..steps {
+            let xi = DVector::from_fn(2, |_, _| StandardNormal.sample(&mut rng));
+            let u = learner.action(&x, &xi);
+            let cost = (x.transpose() * &q * &x)[0] + (u.transpose() * &r * &u)[0];
+            let next = &a * &x + &b * &u;
+            learner.observe(&x, &u, cost, &next, false);
+            x = next;
+        }
+        x
+    }
+
+    /// The regulator's learner: N = 42 (twice its 21 parameters), β = 1e10, from K_1.
+    fn regulator_learner() -> PolicyIteration {
+        let config = QLearningConfig {
+            discount: GAMMA,
+            rls_scale: 1e10,
+            samples_per_interval: 42,
+            ..QLearningConfig::default()
+        };
+        PolicyIteration::new(config, initial_gain()).unwrap()
+    }
+
+    #[test]
+    fn the_basis_and_theta_reproduce_the_quadratic_form() {
+        let n = 6;
+        let h = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 1.5 + 0.1 * i as f64
+        });
+        let v = DVector::from_fn(n, |i, _| 0.3 * i as f64 - 0.7);
+        let direct = (v.transpose() * &h * &v)[0];
+        let via_basis = quadratic_basis(&v).dot(&theta_of(&h));
+        assert!(
+            (direct - via_basis).abs() < 1e-12,
+            "{direct} vs {via_basis}"
+        );
+        // Unpacking gives the symmetric part back.
+        let sym = (&h + h.transpose()) / 2.0;
+        assert!((unpack_theta(&theta_of(&h), n) - sym).norm() < 1e-12);
+        assert_eq!(parameter_count(4, 2), 21);
+        assert_eq!(parameter_count(6, 2), 36);
+        assert_eq!(quadratic_basis(&v).len(), 21);
+    }
+
+    #[test]
+    fn the_first_interval_recovers_the_q_function_of_the_initial_policy() {
+        let mut learner = regulator_learner();
+        fly(&mut learner, 42, 7);
+        let want = theta_of(&model_h(&initial_gain()));
+        let got = learner.theta();
+        let rel = (got - &want).norm() / want.norm();
+        assert!(rel < 1e-7, "relative error {rel}");
+        assert_eq!(learner.gains().len(), 2, "one improvement after N samples");
+    }
+
+    #[test]
+    fn learning_follows_model_based_policy_iteration_to_the_discounted_dare_gain() {
+        let mut learner = regulator_learner();
+        fly(&mut learner, 42 * 8, 11);
+        // Model-based policy iteration (Hewer) from the same K_1: K_{j+1} = −H_uu⁻¹ H_ux of H_{K_j}.
+        let mut k = initial_gain();
+        for (j, learned) in learner.gains().iter().enumerate().skip(1) {
+            let h = model_h(&k);
+            k = -h.view((4, 4), (2, 2)).into_owned().try_inverse().unwrap()
+                * h.view((4, 0), (2, 4));
+            assert!(
+                (learned - &k).norm() < 1e-6 * k.norm(),
+                "iteration {j}: {learned} vs {k}"
+            );
+        }
+        // The discounted DARE gain: the undiscounted one of (√γ A, √γ B), with u = −K x.
+        let (a, b, q, r) = plant();
+        let dare = solve_dare(&(&a * GAMMA.sqrt()), &(&b * GAMMA.sqrt()), &q, &r).unwrap();
+        let k_star = -&dare.k;
+        let QLearningStatus::Converged { iteration } = learner.status() else {
+            panic!("{:?}", learner.status());
+        };
+        assert!(iteration <= 6, "{iteration} improvements");
+        let err = (learner.gain() - &k_star).norm() / k_star.norm();
+        assert!(err < 1e-6, "‖K − K*‖/‖K*‖ = {err}");
+        // Five improvements reach K* (the sixth sees a step below ε and stops exploring).
+        let after_five = (&learner.gains()[5] - &k_star).norm() / k_star.norm();
+        assert!(after_five < 1e-6, "after five improvements {after_five}");
+    }
+
+    #[test]
+    fn an_underdetermined_interval_is_refused_and_bad_settings_too() {
+        let with = |f: &dyn Fn(&mut QLearningConfig)| {
+            let mut c = QLearningConfig::default();
+            f(&mut c);
+            PolicyIteration::new(c, initial_gain())
+        };
+        let err = with(&|c| c.samples_per_interval = 15).unwrap_err();
+        assert!(err.to_string().contains("21 parameters"), "{err}");
+        assert!(with(&|c| c.samples_per_interval = 21).is_ok());
+        assert!(
+            with(&|c| c.samples_per_interval = 30)
+                .unwrap()
+                .few_samples()
+        );
+        assert!(with(&|c| c.discount = 0.0).is_err());
+        assert!(with(&|c| c.rls_scale = f64::NAN).is_err());
+        assert!(with(&|c| c.max_iterations = 0).is_err());
+    }
+
+    #[test]
+    fn a_bad_estimate_is_a_typed_divergence_with_the_initial_gain_back() {
+        // Costs of the wrong sign make the estimated H negative definite: no minimising input.
+        let config = QLearningConfig {
+            samples_per_interval: 21,
+            ..QLearningConfig::default()
+        };
+        let mut learner = PolicyIteration::new(config, initial_gain()).unwrap();
+        let mut x = DVector::from_column_slice(&[1.0, 2.0, -1.0, 0.5]);
+        let (a, b, _, _) = plant();
+        for i in 0..21 {
+            let xi = DVector::from_column_slice(&[(i as f64).sin(), (i as f64 * 1.7).cos()]);
+            let u = learner.action(&x, &xi);
+            let next = &a * &x + &b * &u;
+            let cost = -(x.norm_squared() + u.norm_squared());
+            learner.observe(&x, &u, cost, &next, false);
+            x = next;
+        }
+        assert_eq!(
+            learner.status(),
+            QLearningStatus::Diverged {
+                iteration: 1,
+                reason: DivergenceReason::IndefiniteInputBlock
+            }
+        );
+        assert_eq!(learner.gain(), &initial_gain());
+        // An exploding state is caught before it becomes NaN.
+        let mut learner = PolicyIteration::new(config, initial_gain()).unwrap();
+        let big = DVector::from_element(4, 1e7);
+        learner.observe(&x, &DVector::zeros(2), 1.0, &big, false);
+        assert!(matches!(
+            learner.status(),
+            QLearningStatus::Diverged {
+                reason: DivergenceReason::StateUnbounded,
+                ..
+            }
+        ));
+        // Once stopped, the learner adds no exploration.
+        let xi = DVector::from_element(2, 5.0);
+        assert_eq!(learner.action(&x, &xi), learner.gain() * &x);
+    }
+
+    #[test]
+    fn saturated_samples_are_dropped_and_counted() {
+        let mut learner = PolicyIteration::new(QLearningConfig::default(), initial_gain()).unwrap();
+        let x = DVector::from_column_slice(&[1.0, 0.0, 0.0, 0.0]);
+        learner.observe(&x, &DVector::zeros(2), 1.0, &x, true);
+        assert_eq!(
+            (learner.dropped_saturated(), learner.samples_used()),
+            (1, 0)
+        );
+    }
+
+    #[test]
+    fn reruns_are_identical() {
+        let run = || {
+            let mut l = PolicyIteration::new(QLearningConfig::default(), initial_gain()).unwrap();
+            fly(&mut l, 400, 3);
+            (l.gains().to_vec(), l.status())
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn cv_tracking_on_the_error_and_target_state_converges_and_tracks() {
+        // DESIGN.md §12: learn on s = [e; z], e = x − L z, L = [I; (𝒜 − I)/Ts], for a
+        // constant-velocity target with its exact (Jordan) operator 𝒜, so F = A L − L 𝒜 = 0 and
+        // the optimal gain is the discounted DARE gain on e and zero on z. Noise-free, N = 80.
+        let (a, b, q, r) = plant();
+        let ts = 1.0;
+        let (p0, v) = (
+            DVector::from_column_slice(&[100.0, 40.0]),
+            DVector::from_column_slice(&[6.0, 3.0]),
+        );
+        // 𝒜 d = d, 𝒜 p0 = p0 + d for d = v Ts.
+        let basis = DMatrix::from_columns(&[v.clone() * ts, p0.clone()]);
+        let image = DMatrix::from_columns(&[v.clone() * ts, &p0 + &v * ts]);
+        let op = image * basis.try_inverse().unwrap();
+        let mut l = DMatrix::zeros(4, 2);
+        l.view_mut((0, 0), (2, 2))
+            .copy_from(&DMatrix::identity(2, 2));
+        l.view_mut((2, 0), (2, 2))
+            .copy_from(&((&op - DMatrix::identity(2, 2)) / ts));
+        assert!(
+            (&a * &l - &l * &op).norm() < 1e-9,
+            "F = 0 for the exact operator"
+        );
+        let mut k1 = DMatrix::zeros(2, 6);
+        k1.view_mut((0, 0), (2, 4)).copy_from(&initial_gain());
+        let config = QLearningConfig {
+            samples_per_interval: 80,
+            ..QLearningConfig::default()
+        };
+        let mut learner = PolicyIteration::new(config, k1).unwrap();
+        assert_eq!(learner.parameters(), 36);
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut x = DVector::from_column_slice(&[90.0, 30.0, 0.0, 0.0]);
+        let mut z = p0.clone();
+        let state = |x: &DVector<f64>, z: &DVector<f64>| {
+            let e = x - &l * z;
+            DVector::from_iterator(6, e.iter().chain(z.iter()).copied())
+        };
+        let mut after_stop = None;
+        for k in 0..2000 {
+            let s_k = state(&x, &z);
+            let xi = DVector::from_fn(2, |_, _| StandardNormal.sample(&mut rng));
+            let u = learner.action(&s_k, &xi);
+            let e = s_k.rows(0, 4).into_owned();
+            let cost = (e.transpose() * &q * &e)[0] + (u.transpose() * &r * &u)[0];
+            x = &a * &x + &b * &u;
+            z = &op * &z;
+            learner.observe(&s_k, &u, cost, &state(&x, &z), false);
+            if after_stop.is_none() && !matches!(learner.status(), QLearningStatus::Learning { .. })
+            {
+                after_stop = Some(k);
+            }
+            if after_stop.is_some_and(|s| k == s + 100) {
+                break;
+            }
+        }
+        let QLearningStatus::Converged { iteration } = learner.status() else {
+            panic!("{:?}", learner.status());
+        };
+        assert!(iteration <= 6, "{iteration} improvements");
+        let dare = solve_dare(&(&a * GAMMA.sqrt()), &(&b * GAMMA.sqrt()), &q, &r).unwrap();
+        let mut k_star = DMatrix::zeros(2, 6);
+        k_star.view_mut((0, 0), (2, 4)).copy_from(&(-&dare.k));
+        let err = (learner.gain() - &k_star).norm() / k_star.norm();
+        assert!(err < 1e-3, "‖K − K*‖/‖K*‖ = {err}");
+        // 100 steps after exploration stopped the UAV sits on the target.
+        let tracking = (x.rows(0, 2) - &z).norm();
+        assert!(tracking < 1e-6, "tracking error {tracking} m");
+    }
+}
