@@ -221,7 +221,7 @@ struct RunArgs {
     /// seeds).
     #[arg(long)]
     kf_process_noise: Option<f64>,
-    /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8).
+    /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8, qlearning).
     #[arg(long, value_enum, value_delimiter = ',')]
     trackers: Option<Vec<TrackerKind>>,
     /// UAV start relative to the target's start, `DX,DY,VX,VY` in m and m/s (default

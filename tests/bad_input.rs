@@ -456,7 +456,7 @@ fn bad_scenario_values_are_refused_and_located() {
             "empty_trackers",
             ("trackers = [\"lqr\"]", "trackers = []"),
             "trackers",
-            &["trackers", "one to six"],
+            &["trackers", "one to seven"],
         ),
         (
             "duplicate_trackers",

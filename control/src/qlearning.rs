@@ -23,10 +23,17 @@
 //!   explores forever);
 //! - an indefinite H_uu, a non-finite estimate or an exploding state is a typed
 //!   [`QLearningStatus::Diverged`]; the policy then falls back to the initial, stabilising gain.
-
-use nalgebra::{DMatrix, DVector};
+//!
+//! [`QLearningTracker`] flies it: the learner state is the relative state x̂ = x − [p̂; v̂] to a
+//! constant-velocity Kalman filter's estimate of the target (the model-free variant of
+//! DESIGN.md §12, p = 21), the cost is x̂ᵀQx̂ + uᵀRu with the design's weights, the exploration
+//! is a seeded stream of its own.
 
 use crate::ControlError;
+use crate::measurement::Measurement;
+use crate::riccati::solve_dare;
+use crate::tracker::{KalmanConfig, KalmanTracker, LqrDesign, Tracker};
+use nalgebra::{DMatrix, DVector, Vector2, Vector4};
 
 /// p = (d+m)(d+m+1)/2: the parameters of a quadratic Q-function of a d-dimensional state and m
 /// inputs.
@@ -266,6 +273,11 @@ impl PolicyIteration {
         self.status
     }
 
+    /// N, the samples per estimation interval.
+    pub fn samples_per_interval(&self) -> usize {
+        self.config.samples_per_interval
+    }
+
     /// Samples that entered the regression.
     pub fn samples_used(&self) -> usize {
         self.samples_used
@@ -377,6 +389,148 @@ impl PolicyIteration {
     fn diverge(&mut self, iteration: usize, reason: DivergenceReason) {
         self.gain = self.initial_gain.clone();
         self.status = QLearningStatus::Diverged { iteration, reason };
+    }
+}
+
+/// The exploration stream: SplitMix64 (Steele, Lea & Flood 2014) and the Box–Muller transform,
+/// so that a tracker is a plain value (cloned with its stream) and the crate needs no random
+/// number library.
+#[derive(Debug, Clone)]
+struct Exploration {
+    state: u64,
+}
+
+impl Exploration {
+    fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1]: the top 53 bits, shifted off zero.
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+
+    /// One standard-normal draw (the cosine half of Box–Muller).
+    fn standard_normal(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// The Q-learning tracker's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QLearningTrackerConfig {
+    /// The policy iteration.
+    pub learning: QLearningConfig,
+    /// K₁ = −[k_p I, k_v I]: the stabilising gain it starts from (and falls back to).
+    pub initial_gain: [f64; 2],
+    /// The reference filter.
+    pub reference: KalmanConfig,
+    /// Seed of the exploration stream.
+    pub exploration_seed: u64,
+    /// Steps with a reference before the learner takes samples, while the filter settles (its
+    /// transient is not the UAV's dynamics).
+    pub settle_steps: usize,
+}
+
+/// Algorithm 3 in the loop, on the relative state to a Kalman-filtered reference.
+#[derive(Debug, Clone)]
+pub struct QLearningTracker {
+    design: LqrDesign,
+    reference: KalmanTracker,
+    learner: PolicyIteration,
+    exploration: Exploration,
+    /// x̂ at the last step, waiting for the input the UAV flew.
+    pending: Option<DVector<f64>>,
+    /// Steps flown with a reference so far.
+    referenced_steps: usize,
+    settle_steps: usize,
+    /// (x̂_k, u_k applied, saturated) of the last step, waiting for x̂_{k+1}.
+    previous: Option<(DVector<f64>, DVector<f64>, bool)>,
+    optimal_gain: DMatrix<f64>,
+}
+
+impl QLearningTracker {
+    /// A tracker with the shared design (its weights make the cost; its model is used only
+    /// for the reference gain K* that the report compares with, never by the learner).
+    pub fn new(design: LqrDesign, config: QLearningTrackerConfig) -> Result<Self, ControlError> {
+        let [kp, kv] = config.initial_gain;
+        let initial = DMatrix::from_row_slice(2, 4, &[-kp, 0.0, -kv, 0.0, 0.0, -kp, 0.0, -kv]);
+        let learner = PolicyIteration::new(config.learning, initial)?;
+        let g = config.learning.discount.sqrt();
+        let (a, b) = (design.model.a(), design.model.b());
+        // The discounted DARE gain is the undiscounted one of (√γ A, √γ B); u = K x̂.
+        let optimal_gain = -solve_dare(&(a * g), &(b * g), &design.q, &design.r)?.k;
+        Ok(Self {
+            reference: KalmanTracker::new(design.clone(), config.reference)?,
+            design,
+            learner,
+            exploration: Exploration::new(config.exploration_seed),
+            pending: None,
+            referenced_steps: 0,
+            settle_steps: config.settle_steps,
+            previous: None,
+            optimal_gain,
+        })
+    }
+
+    /// The learner.
+    pub fn learner(&self) -> &PolicyIteration {
+        &self.learner
+    }
+
+    /// K*: the discounted LQR gain on the relative state, from the UAV model (for reports).
+    pub fn optimal_gain(&self) -> &DMatrix<f64> {
+        &self.optimal_gain
+    }
+}
+
+impl Tracker for QLearningTracker {
+    fn name(&self) -> &str {
+        "qlearning"
+    }
+
+    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
+        // The filter's own command is not used: only its estimate [p̂; v̂].
+        self.reference.step(uav, measurement);
+        let Some(reference) = self.reference.state_estimate() else {
+            self.previous = None;
+            return Vector2::zeros();
+        };
+        let x = DVector::from_column_slice((uav - reference).as_slice());
+        self.referenced_steps += 1;
+        if let Some((x_prev, u_prev, saturated)) = self.previous.take()
+            && self.referenced_steps > self.settle_steps
+        {
+            let q = &self.design.q;
+            let r = &self.design.r;
+            let cost =
+                (x_prev.transpose() * q * &x_prev)[0] + (u_prev.transpose() * r * &u_prev)[0];
+            self.learner.observe(&x_prev, &u_prev, cost, &x, saturated);
+        }
+        let xi = DVector::from_fn(2, |_, _| self.exploration.standard_normal());
+        let u = self.learner.action(&x, &xi);
+        self.pending = Some(x);
+        Vector2::new(u[0], u[1])
+    }
+
+    fn target_estimate(&self) -> Option<Vector2<f64>> {
+        self.reference.target_estimate()
+    }
+
+    fn applied(&mut self, input: &Vector2<f64>, saturated: bool) {
+        if let Some(x) = self.pending.take() {
+            let u = DVector::from_column_slice(input.as_slice());
+            self.previous = Some((x, u, saturated));
+        }
     }
 }
 
@@ -664,5 +818,67 @@ mod tests {
         // 100 steps after exploration stopped the UAV sits on the target.
         let tracking = (x.rows(0, 2) - &z).norm();
         assert!(tracking < 1e-6, "tracking error {tracking} m");
+    }
+
+    #[test]
+    fn the_exploration_stream_is_standard_normal() {
+        // 40 000 draws: mean within 4 standard errors of 0 (4/√n = 0.02), variance within 4
+        // standard errors of a variance (4·√(2/n) = 0.028) of 1; the same seed repeats.
+        let mut e = Exploration::new(42);
+        let xs: Vec<f64> = (0..40_000).map(|_| e.standard_normal()).collect();
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        assert!(mean.abs() < 0.02, "{mean}");
+        assert!((var - 1.0).abs() < 0.028, "{var}");
+        let mut again = Exploration::new(42);
+        assert_eq!(again.standard_normal(), xs[0]);
+    }
+
+    #[test]
+    fn the_tracker_learns_the_discounted_lqr_gain_on_a_constant_velocity_target() {
+        // Noise-free measurements of a CV target, an unsaturated UAV, Ts = 1 s: the Kalman
+        // reference converges, the relative state then obeys the UAV's own dynamics, and the
+        // learner reaches K* (computed here from the model, never by the learner).
+        use crate::tracker::KalmanConfig;
+        let (_, _, q, r) = plant();
+        let model = UavModel::new(1.0, f64::INFINITY, f64::INFINITY).unwrap();
+        let q4 = nalgebra::Matrix4::from_diagonal(&Vector4::new(
+            q[(0, 0)],
+            q[(1, 1)],
+            q[(2, 2)],
+            q[(3, 3)],
+        ));
+        let design = LqrDesign::new(model, q4, nalgebra::Matrix2::identity() * r[(0, 0)]).unwrap();
+        let config = QLearningTrackerConfig {
+            learning: QLearningConfig::default(),
+            initial_gain: [0.05, 0.3],
+            reference: KalmanConfig {
+                process_noise_psd: 2.0,
+                initial_speed_std: 8.0,
+            },
+            exploration_seed: 9,
+            settle_steps: 20,
+        };
+        let mut t = QLearningTracker::new(design.clone(), config).unwrap();
+        let mut x = Vector4::new(490.0, 290.0, 0.0, 0.0);
+        let mut error = f64::INFINITY;
+        for k in 0..1500 {
+            let p = Vector2::new(500.0, 300.0) + Vector2::new(6.0, 3.0) * k as f64;
+            error = (Vector2::new(x[0], x[1]) - p).norm();
+            let m = Measurement::with_variance(p, 0.0).unwrap();
+            let u = t.step(&x, Some(m));
+            let st = model.step(&x, &u);
+            t.applied(&st.applied_accel, st.accel_saturated || st.speed_saturated);
+            x = st.state;
+        }
+        let QLearningStatus::Converged { iteration } = t.learner().status() else {
+            panic!("{:?}", t.learner().status());
+        };
+        assert!(iteration <= 10, "{iteration} improvements");
+        let k_star = t.optimal_gain();
+        let err = (t.learner().gain() - k_star).norm() / k_star.norm();
+        assert!(err < 1e-3, "‖K − K*‖/‖K*‖ = {err}");
+        assert!(error < 1e-3, "tracking error {error} m");
     }
 }

@@ -31,6 +31,9 @@ pub trait Tracker {
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64>;
     /// Where the tracker believes the target is at the last step's time, if it has any idea.
     fn target_estimate(&self) -> Option<Vector2<f64>>;
+    /// The input the UAV actually flew after the last [`Tracker::step`] (after saturation), and
+    /// whether a limit cut the command. Trackers that learn from their own inputs use it.
+    fn applied(&mut self, _input: &Vector2<f64>, _saturated: bool) {}
 }
 
 /// The UAV model, LQ weights and the DARE solution all trackers share.

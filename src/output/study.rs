@@ -115,7 +115,7 @@ pub fn plots(dir: &Path, echo: &PlanEcho, stats: &StudyStats) -> Result<Vec<Path
                 format!("{label} vs {}", axis.key)
             };
             let ticks: Vec<String> = axis.values.iter().map(value_text).collect();
-            draw_lines(
+            let drawn = draw_lines(
                 &path,
                 &title,
                 &axis.key,
@@ -124,17 +124,40 @@ pub fn plots(dir: &Path, echo: &PlanEcho, stats: &StudyStats) -> Result<Vec<Path
                 &xs,
                 numeric,
                 &ticks,
-            )?;
-            files.push(path);
+            );
+            let drawn = match drawn {
+                Ok(()) => true,
+                Err(e) => beyond_a_plot(e)?,
+            };
+            if drawn {
+                files.push(path);
+            }
         }
         if swept.len() == 2 {
             let path = dir.join(format!("{metric}-heatmap.png"));
-            if heatmap(&path, echo, stats, &keys, metric, label, &swept)? {
+            let drawn = match heatmap(&path, echo, stats, &keys, metric, label, &swept) {
+                Ok(drawn) => drawn,
+                Err(e) => beyond_a_plot(e)?,
+            };
+            if drawn {
                 files.push(path);
             }
         }
     }
     Ok(files)
+}
+
+/// A figure that failed: a metric whose values span more than an axis can show (a run that
+/// diverged, η of 10⁹) gets no figure (`Ok(false)`) rather than failing the study — its
+/// numbers are in study.json; any other failure stands.
+fn beyond_a_plot(e: OutputError) -> Result<bool, OutputError> {
+    match e {
+        OutputError::Plot {
+            source: crate::output::plot::PlotError::Extent { .. },
+            ..
+        } => Ok(false),
+        e => Err(e),
+    }
 }
 
 /// File-name form of a key path.

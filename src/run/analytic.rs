@@ -54,6 +54,7 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
                 &setup.params,
                 setup.uav_start,
                 steps,
+                config.seed,
             )
         })
         .collect::<Result<Vec<_>, _>>()
@@ -355,5 +356,51 @@ mod tests {
                 assert!(lo > 0.0, "cv: dg-alg2 − kf from {lo} m");
             }
         }
+    }
+
+    #[test]
+    fn qlearning_learns_the_discounted_gain_given_enough_data_and_reports_it() {
+        // Ts = 1 s, 1500 s, noise-free, unsaturated: the learner converges and its last gain is
+        // K* to 1e-6. The chapter-3 run (Ts = 2 s, 30 steps) is shorter than one estimation
+        // interval (N = 80): it never improves its policy — what model-free learning costs.
+        let report = |config: AnalyticConfig| {
+            let rec = analytic(&config.setup().unwrap(), &RunOptions::default()).unwrap();
+            rec.copies[0].qlearning.clone().unwrap()
+        };
+        let long = report(AnalyticConfig {
+            class: TargetClass::Cv,
+            ts_s: 1.0,
+            duration_s: 1500.0,
+            noise_var_m2: 0.0,
+            max_accel_mps2: f64::INFINITY,
+            max_speed_mps: f64::INFINITY,
+            trackers: vec![TrackerKind::Qlearning],
+            ..AnalyticConfig::default()
+        });
+        assert_eq!(long.status, "converged", "{long:?}");
+        assert!(long.iteration <= 10, "{long:?}");
+        assert!(*long.gain_errors.last().unwrap() < 1e-6, "{long:?}");
+        assert_eq!((long.parameters, long.samples_per_interval), (21, 80));
+        assert_eq!(long.samples_used, 80 * long.iteration);
+        let short = report(AnalyticConfig {
+            trackers: vec![TrackerKind::Qlearning],
+            ..AnalyticConfig::default()
+        });
+        assert_eq!(
+            (short.status, short.iteration),
+            ("learning", 1),
+            "{short:?}"
+        );
+        assert_eq!(short.gain_errors.len(), 1);
+        // With the UAV's limits, the clipped steps of the approach are dropped, not learned.
+        let limited = report(AnalyticConfig {
+            class: TargetClass::Cv,
+            ts_s: 1.0,
+            duration_s: 300.0,
+            uav_start: [0.0, -200.0, 0.0, 0.0],
+            trackers: vec![TrackerKind::Qlearning],
+            ..AnalyticConfig::default()
+        });
+        assert!(limited.dropped_saturated > 0, "{limited:?}");
     }
 }

@@ -7,6 +7,7 @@
 
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::imm::ImmTracker;
+use skytrack_control::qlearning::{QLearningStatus, QLearningTracker, QLearningTrackerConfig};
 use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate,
     KalmanTracker, LqrDesign, LqrTracker, Tracker,
@@ -14,7 +15,7 @@ use skytrack_control::tracker::{
 use skytrack_control::{ControlError, Measurement};
 use skytrack_sim::motion::TargetState;
 
-use super::record::{CopyRecord, DataGuidedReport, GapReason, StepRecord};
+use super::record::{CopyRecord, DataGuidedReport, GapReason, QLearningReport, StepRecord};
 use crate::scenario::{MeasurementModel, TrackerKind, TrackerParams};
 
 /// A tracker of any kind, with access to its diagnostics.
@@ -26,18 +27,28 @@ pub enum AnyTracker {
     Kf(Box<KalmanTracker>),
     /// IMM filter baseline.
     Imm(Box<ImmTracker>),
+    /// Model-free Q-learning.
+    Qlearning(Box<QLearningTracker>),
     /// Data-guided tracker.
     Dg(Box<DataGuidedTracker>),
 }
 
 impl AnyTracker {
-    /// Builds a tracker of `kind`.
+    /// Builds a tracker of `kind`; `exploration_seed` seeds a learner's exploration stream.
     pub fn new(
         kind: TrackerKind,
         design: &LqrDesign,
         p: &TrackerParams,
+        exploration_seed: u64,
     ) -> Result<Self, ControlError> {
         Ok(match kind {
+            TrackerKind::Qlearning => AnyTracker::Qlearning(Box::new(QLearningTracker::new(
+                design.clone(),
+                QLearningTrackerConfig {
+                    exploration_seed,
+                    ..p.qlearning
+                },
+            )?)),
             TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
             TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(design.clone(), p.kf)?)),
             TrackerKind::Imm => AnyTracker::Imm(Box::new(ImmTracker::new(design.clone(), p.imm)?)),
@@ -74,6 +85,7 @@ impl AnyTracker {
             AnyTracker::Lqr(t) => t.as_mut(),
             AnyTracker::Kf(t) => t.as_mut(),
             AnyTracker::Imm(t) => t.as_mut(),
+            AnyTracker::Qlearning(t) => t.as_mut(),
             AnyTracker::Dg(t) => t.as_mut(),
         }
     }
@@ -84,8 +96,41 @@ impl AnyTracker {
             AnyTracker::Lqr(t) => t.target_estimate(),
             AnyTracker::Kf(t) => t.target_estimate(),
             AnyTracker::Imm(t) => t.target_estimate(),
+            AnyTracker::Qlearning(t) => t.target_estimate(),
             AnyTracker::Dg(t) => t.target_estimate(),
         }
+    }
+
+    /// Diagnostics of the Q-learning tracker; `None` for the others.
+    pub fn qlearning_report(&self) -> Option<QLearningReport> {
+        let AnyTracker::Qlearning(t) = self else {
+            return None;
+        };
+        let l = t.learner();
+        let k_star = t.optimal_gain();
+        let (status, iteration, reason) = match l.status() {
+            QLearningStatus::Learning { iteration } => ("learning", iteration, None),
+            QLearningStatus::Converged { iteration } => ("converged", iteration, None),
+            QLearningStatus::IterationLimit { iteration } => ("iteration_limit", iteration, None),
+            QLearningStatus::Diverged { iteration, reason } => {
+                ("diverged", iteration, Some(reason.name()))
+            }
+        };
+        Some(QLearningReport {
+            parameters: l.parameters(),
+            samples_per_interval: l.samples_per_interval(),
+            few_samples: l.few_samples(),
+            status,
+            iteration,
+            divergence: reason,
+            gain_errors: l
+                .gains()
+                .iter()
+                .map(|k| (k - k_star).norm() / k_star.norm())
+                .collect(),
+            samples_used: l.samples_used(),
+            dropped_saturated: l.dropped_saturated(),
+        })
     }
 
     /// Diagnostics of a data-guided tracker; `None` for the baselines.
@@ -166,7 +211,8 @@ pub struct UavCopy {
 
 impl UavCopy {
     /// A copy of the UAV `of` names at `start`, flown by a new `kind` tracker, with room for
-    /// `steps` records.
+    /// `steps` records; `seed` is the run's (a learner's exploration stream derives from it and
+    /// the UAV's index).
     pub fn new(
         kind: TrackerKind,
         of: CopyOf,
@@ -174,11 +220,15 @@ impl UavCopy {
         params: &TrackerParams,
         start: Vector4<f64>,
         steps: usize,
+        seed: u64,
     ) -> Result<Self, ControlError> {
+        // The exploration stream: its own purpose constant, then the UAV.
+        let exploration_seed =
+            seed ^ 0xE4F1_0000_0000_0000 ^ (of.uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
         Ok(Self {
             kind,
             of,
-            tracker: AnyTracker::new(kind, design, params)?,
+            tracker: AnyTracker::new(kind, design, params, exploration_seed)?,
             design: design.clone(),
             state: start,
             steps: Vec::with_capacity(steps),
@@ -226,6 +276,9 @@ impl UavCopy {
             });
         }
         let st = self.design.model.step(&x, &commanded);
+        self.tracker
+            .as_tracker()
+            .applied(&st.applied_accel, st.accel_saturated || st.speed_saturated);
         self.cost += stage_cost(&self.design, &x, truth, &st.applied_accel);
         self.steps.push(StepRecord {
             uav: x,
@@ -253,6 +306,7 @@ impl UavCopy {
             target: self.of.target,
             gating: self.of.gating,
             data_guided: self.tracker.report(),
+            qlearning: self.tracker.qlearning_report(),
             steps: self.steps,
             cost: self.cost,
         }
@@ -294,7 +348,7 @@ mod tests {
         let (kp, kv) = (0.293_924_785_209_386_64, 0.772_326_840_369_290_7);
         let d = design(f64::INFINITY, f64::INFINITY);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2).unwrap();
+        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2, 1).unwrap();
         let truth = target(10.0, 0.0, 1.0);
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &truth).unwrap();
@@ -341,7 +395,7 @@ mod tests {
         // ū = 0.5 m/s²: the first command (≈ 9.3 m/s² on y) is clipped per axis.
         let d = design(0.5, 10.0);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1).unwrap();
+        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1, 1).unwrap();
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &target(10.0, 0.0, 0.0)).unwrap();
         assert!(r.accel_saturated);

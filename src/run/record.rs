@@ -107,6 +107,29 @@ pub struct DataGuidedReport {
     pub spectral_radius: Option<f64>,
 }
 
+/// Diagnostics of the Q-learning tracker at the end of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QLearningReport {
+    /// p, parameters of the Q-function.
+    pub parameters: usize,
+    /// N, samples per estimation interval.
+    pub samples_per_interval: usize,
+    /// N < 2p: estimates are poor with any noise.
+    pub few_samples: bool,
+    /// `learning`, `converged`, `iteration_limit` or `diverged`.
+    pub status: &'static str,
+    /// The interval it is in, or the improvements made.
+    pub iteration: usize,
+    /// Why it diverged.
+    pub divergence: Option<&'static str>,
+    /// ‖K_j − K*‖ / ‖K*‖ for K_1, K_2, … with K* the discounted LQR gain of the UAV model.
+    pub gain_errors: Vec<f64>,
+    /// Samples that entered the regression.
+    pub samples_used: usize,
+    /// Samples dropped because a limit clipped the input.
+    pub dropped_saturated: usize,
+}
+
 /// What one UAV copy did over the run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CopyRecord {
@@ -124,6 +147,8 @@ pub struct CopyRecord {
     pub cost: f64,
     /// Data-guided diagnostics (for dg trackers).
     pub data_guided: Option<DataGuidedReport>,
+    /// Q-learning diagnostics (the qlearning tracker).
+    pub qlearning: Option<QLearningReport>,
 }
 
 /// A finished run.

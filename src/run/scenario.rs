@@ -83,8 +83,16 @@ impl Fleet {
                 gating: Some(model),
             };
             Ok(CameraCopy {
-                copy: UavCopy::new(tracker, of, &u.design, &u.trackers, u.start, steps)
-                    .map_err(RunError::Tracker)?,
+                copy: UavCopy::new(
+                    tracker,
+                    of,
+                    &u.design,
+                    &u.trackers,
+                    u.start,
+                    steps,
+                    s.seed(),
+                )
+                .map_err(RunError::Tracker)?,
                 gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
                 sensed: None,
             })

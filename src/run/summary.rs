@@ -223,6 +223,9 @@ pub struct TrackerSummary {
     /// Data-guided diagnostics.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub data_guided: Option<super::record::DataGuidedReport>,
+    /// Q-learning diagnostics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qlearning: Option<super::record::QLearningReport>,
     /// Steps without a measurement by reason, in order of first occurrence.
     pub gap_reasons: Vec<GapReasonCount>,
 }
@@ -272,6 +275,7 @@ impl TrackerSummary {
             measurement_error: ErrorStats::of(&measurement_errors),
             visibility: VisibilitySummary::of(&vis),
             data_guided: t.data_guided.clone(),
+            qlearning: t.qlearning.clone(),
             gap_reasons,
         }
     }
@@ -376,6 +380,7 @@ mod tests {
             steps: Vec::new(),
             cost,
             data_guided: None,
+            qlearning: None,
         }
     }
 

@@ -152,6 +152,16 @@ pub struct AnalyticConfig {
     pub imm_turn_rate_rad_s: f64,
     /// Probability that the IMM's target leaves its mode per period.
     pub imm_switch_probability: f64,
+    /// Q-learning: samples per estimation interval N.
+    pub qlearning_samples: usize,
+    /// Q-learning: β of S₀ = β I.
+    pub qlearning_rls_scale: f64,
+    /// Q-learning: exploration σ_e (m/s²).
+    pub qlearning_exploration_std: f64,
+    /// Q-learning: discount factor γ.
+    pub qlearning_discount: f64,
+    /// Q-learning: steps before the learner takes samples.
+    pub qlearning_settle_steps: usize,
     /// UAV start state relative to the target's start: [Δp_x, Δp_y, v_x, v_y] (m, m/s). The
     /// default, 15 m south at rest, puts the target inside the camera footprint c(h) at t = 0, as
     /// the dissertation's measurement phase assumes.
@@ -191,6 +201,11 @@ impl Default for AnalyticConfig {
             imm_process_noise: t.imm_process_noise,
             imm_turn_rate_rad_s: t.imm_turn_rate_rad_s,
             imm_switch_probability: t.imm_switch_probability,
+            qlearning_samples: t.qlearning_samples,
+            qlearning_rls_scale: t.qlearning_rls_scale,
+            qlearning_exploration_std: t.qlearning_exploration_std,
+            qlearning_discount: t.qlearning_discount,
+            qlearning_settle_steps: t.qlearning_settle_steps,
             uav_start: [0.0, -15.0, 0.0, 0.0],
             world_offset_m: [0.0, 0.0],
             trackers: super::format::defaults::trackers(),
@@ -347,6 +362,42 @@ impl AnalyticConfig {
             0.5,
             "a probability",
         )?;
+        if !(21..=100_000).contains(&self.qlearning_samples) {
+            return Err(invalid(
+                "qlearning-samples",
+                format!(
+                    "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D \
+                     state and 2 inputs), got {}",
+                    self.qlearning_samples
+                ),
+            ));
+        }
+        check_range(
+            "qlearning-rls-scale",
+            self.qlearning_rls_scale,
+            1.0,
+            1e14,
+            "β",
+        )?;
+        check_range(
+            "qlearning-exploration-std",
+            self.qlearning_exploration_std,
+            1e-6,
+            100.0,
+            "an acceleration (m/s²)",
+        )?;
+        if !(self.qlearning_discount > 0.0 && self.qlearning_discount <= 1.0) {
+            return Err(invalid(
+                "qlearning-discount",
+                format!("expected 0 < γ ≤ 1, got {}", self.qlearning_discount),
+            ));
+        }
+        if self.qlearning_settle_steps > 100_000 {
+            return Err(invalid(
+                "qlearning-settle-steps",
+                "expected at most 100000 steps".into(),
+            ));
+        }
         for q in self.q_diag {
             check_range("q", q, 0.0, 1e6, "a weight of Q")?;
         }
@@ -428,6 +479,11 @@ impl AnalyticConfig {
             imm_process_noise: self.imm_process_noise,
             imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
             imm_switch_probability: self.imm_switch_probability,
+            qlearning_samples: self.qlearning_samples,
+            qlearning_rls_scale: self.qlearning_rls_scale,
+            qlearning_exploration_std: self.qlearning_exploration_std,
+            qlearning_discount: self.qlearning_discount,
+            qlearning_settle_steps: self.qlearning_settle_steps,
         };
         let params = TrackerParams::new(
             &tracking,

@@ -7,6 +7,7 @@ use nalgebra::{Vector2, Vector4};
 use skytrack_control::ControlError;
 use skytrack_control::dmd::{DmdOptions, Observable};
 use skytrack_control::imm::ImmConfig;
+use skytrack_control::qlearning::{QLearningConfig, QLearningTrackerConfig};
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
@@ -34,6 +35,8 @@ pub struct TrackerParams {
     pub kf: KalmanConfig,
     /// IMM filter tuning.
     pub imm: ImmConfig,
+    /// Q-learning settings (the exploration seed is the run's, set when a copy is made).
+    pub qlearning: QLearningTrackerConfig,
 }
 
 impl TrackerParams {
@@ -68,6 +71,26 @@ impl TrackerParams {
                 turn_rate_rad_s: t.imm_turn_rate_rad_s,
                 switch_probability: t.imm_switch_probability,
                 initial_speed_std: target_max_speed_mps,
+            },
+            qlearning: QLearningTrackerConfig {
+                learning: QLearningConfig {
+                    discount: t.qlearning_discount,
+                    rls_scale: t.qlearning_rls_scale,
+                    samples_per_interval: t.qlearning_samples,
+                    exploration_std: t.qlearning_exploration_std,
+                    // A relative state of 1 km (position and velocity error together) means
+                    // the learned policy has lost the target: diverged, back to K₁.
+                    max_state_norm: 1000.0,
+                    ..QLearningConfig::default()
+                },
+                // K₁ = −[0.05 I, 0.3 I], stabilising for the UAV model at Ts up to 2 s.
+                initial_gain: [0.05, 0.3],
+                reference: KalmanConfig {
+                    process_noise_psd: t.kf_process_noise,
+                    initial_speed_std: target_max_speed_mps,
+                },
+                exploration_seed: 0,
+                settle_steps: t.qlearning_settle_steps,
             },
         }
     }

@@ -26,6 +26,9 @@ pub enum TrackerKind {
     #[value(name = "dg2-line8")]
     #[serde(rename = "dg2-line8")]
     Dg2Line8,
+    /// Model-free Q-learning policy iteration (Algorithm 3) on the relative state to a Kalman
+    /// reference.
+    Qlearning,
 }
 
 impl TrackerKind {
@@ -38,17 +41,19 @@ impl TrackerKind {
             TrackerKind::Dg1 => "dg-alg1",
             TrackerKind::Dg2 => "dg-alg2",
             TrackerKind::Dg2Line8 => "dg-alg2-line8",
+            TrackerKind::Qlearning => "qlearning",
         }
     }
 
     /// Every tracker, in table order.
-    pub const ALL: [TrackerKind; 6] = [
+    pub const ALL: [TrackerKind; 7] = [
         TrackerKind::Lqr,
         TrackerKind::Kf,
         TrackerKind::Imm,
         TrackerKind::Dg1,
         TrackerKind::Dg2,
         TrackerKind::Dg2Line8,
+        TrackerKind::Qlearning,
     ];
 
     /// The tracker η (3.26) is measured against.
@@ -243,6 +248,16 @@ pub struct TrackingSpec {
     pub imm_turn_rate_rad_s: f64,
     /// Probability that the IMM's target leaves its mode from one period to the next.
     pub imm_switch_probability: f64,
+    /// Q-learning: N, samples per estimation interval (at least the 21 parameters).
+    pub qlearning_samples: usize,
+    /// Q-learning: β of S₀ = β I (4.12).
+    pub qlearning_rls_scale: f64,
+    /// Q-learning: σ_e, exploration per input, divided by √j (m/s²).
+    pub qlearning_exploration_std: f64,
+    /// Q-learning: discount factor γ.
+    pub qlearning_discount: f64,
+    /// Q-learning: steps with a reference before the learner takes samples.
+    pub qlearning_settle_steps: usize,
 }
 
 impl Default for TrackingSpec {
@@ -263,6 +278,11 @@ impl Default for TrackingSpec {
             imm_process_noise: 0.5,
             imm_turn_rate_rad_s: 0.25,
             imm_switch_probability: 0.1,
+            qlearning_samples: 80,
+            qlearning_rls_scale: 1e6,
+            qlearning_exploration_std: 1.0,
+            qlearning_discount: 0.99,
+            qlearning_settle_steps: 10,
         }
     }
 }

@@ -136,7 +136,7 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
     need(
         (1..=super::TrackerKind::ALL.len()).contains(&s.trackers.len()),
         "trackers",
-        "name one to six trackers (lqr, kf, imm, dg1, dg2, dg2-line8)",
+        "name one to seven trackers (lqr, kf, imm, dg1, dg2, dg2-line8, qlearning)",
     )?;
     distinct("trackers", &s.trackers, "tracker")?;
 
@@ -178,6 +178,39 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
         t.imm_switch_probability,
         [1e-6, 0.5],
         "a probability",
+    )?;
+    need(
+        (21..=100_000).contains(&t.qlearning_samples),
+        "tracking.qlearning_samples",
+        format!(
+            "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D state and \
+             2 inputs), got {}",
+            t.qlearning_samples
+        ),
+    )?;
+    range(
+        "tracking.qlearning_rls_scale",
+        t.qlearning_rls_scale,
+        [1.0, 1e14],
+        "β",
+    )?;
+    range(
+        "tracking.qlearning_exploration_std",
+        t.qlearning_exploration_std,
+        [1e-6, 100.0],
+        "an acceleration (m/s²)",
+    )?;
+    above(
+        "tracking.qlearning_discount",
+        t.qlearning_discount,
+        0.0,
+        1.0,
+        "a discount factor γ",
+    )?;
+    need(
+        t.qlearning_settle_steps <= 100_000,
+        "tracking.qlearning_settle_steps",
+        "expected at most 100000 steps",
     )?;
 
     need(

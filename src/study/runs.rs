@@ -10,7 +10,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 22] = [
+pub const METRICS: [&str; 25] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -33,6 +33,9 @@ pub const METRICS: [&str; 22] = [
     "fov_los_agreement_share",
     "rendered_los_agreement_share",
     "rendered_fov_agreement_share",
+    "qlearning_improvements",
+    "qlearning_final_gain_error",
+    "qlearning_converged",
 ];
 
 /// One row: one tracker copy of one run.
@@ -67,6 +70,7 @@ impl RunRow {
                 .map(|g| g.both + g.neither)
         };
         let late = t.error_after_transient;
+        let ql = t.qlearning.as_ref();
         let metrics = vec![
             Some(t.error.mean_m),
             Some(t.error.rms_m),
@@ -90,6 +94,9 @@ impl RunRow {
             agreement("ideal_fov", "line_of_sight"),
             agreement("line_of_sight", "rendered"),
             agreement("ideal_fov", "rendered"),
+            ql.map(|q| (q.gain_errors.len() - 1) as f64),
+            ql.and_then(|q| q.gain_errors.last().copied()),
+            ql.map(|q| f64::from(u8::from(q.status == "converged"))),
         ];
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
