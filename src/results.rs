@@ -451,6 +451,7 @@ fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
 
 /// The metric of every row of `tracker` at the points.
 fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize) -> Vec<f64> {
+    let points: std::collections::HashSet<usize> = points.iter().copied().collect();
     l.rows
         .iter()
         .filter(|r| points.contains(&r.point) && r.tracker == tracker)
@@ -480,6 +481,28 @@ fn tuning<'a>(
         let cell_axes: Vec<usize> = (0..l.echo.axes.len())
             .filter(|&a| !t.configuration.contains(&l.echo.axes[a].key))
             .collect();
+        // Each point's configuration and cell, named once (not once per row).
+        let names: Vec<(String, String)> = (0..l.echo.points.len())
+            .map(|p| {
+                let config = t
+                    .configuration
+                    .iter()
+                    .map(|k| {
+                        format!(
+                            "{k} = {}",
+                            l.value(p, k).map(|v| text(&v)).unwrap_or_default()
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                let cell = cell_axes
+                    .iter()
+                    .map(|&a| l.echo.value_text(p, a))
+                    .collect::<Vec<_>>()
+                    .join(" / ");
+                (config, cell)
+            })
+            .collect();
         for r in &l.rows {
             let slot = if r.tracker == t.tracker {
                 0
@@ -489,23 +512,12 @@ fn tuning<'a>(
                 continue;
             };
             let Some(x) = r.metrics[m] else { continue };
-            let config = t
-                .configuration
-                .iter()
-                .map(|k| {
-                    format!(
-                        "{k} = {}",
-                        l.value(r.point, k).map(|v| text(&v)).unwrap_or_default()
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join(", ");
-            let cell = cell_axes
-                .iter()
-                .map(|&a| l.echo.value_text(r.point, a))
-                .collect::<Vec<_>>()
-                .join(" / ");
-            let e = acc.entry(config).or_default().entry(cell).or_default();
+            let (config, cell) = &names[r.point];
+            let e = acc
+                .entry(config.clone())
+                .or_default()
+                .entry(cell.clone())
+                .or_default();
             e[slot].0 += x;
             e[slot].1 += 1;
         }

@@ -163,7 +163,7 @@ fn verdicts_follow_from_the_paired_intervals() {
     );
     // The LQR's η against itself is exactly 0 on every run: the interval is [0, 0] ≥ 0.
     assert!(
-        row("c4")[0].contains("lqr: 0 (claimed ≥ 0)") || row("c4")[0].contains("lqr: 0 [0, 0]"),
+        row("c4")[0].contains("lqr: 0 [0, 0] (claimed ≥ 0)"),
         "{}",
         row("c4")[0]
     );

@@ -576,6 +576,12 @@ mod tests {
         h
     }
 
+    /// One step of model-based policy iteration (Hewer): −H_uu⁻¹ H_ux of the model's H_K.
+    fn model_improvement(k: &DMatrix<f64>) -> DMatrix<f64> {
+        let h = model_h(k);
+        -h.view((4, 4), (2, 2)).into_owned().try_inverse().unwrap() * h.view((4, 0), (2, 4))
+    }
+
     /// Flies the regulator x_{k+1} = A x + B u under the learner for `steps` steps from
     /// `x0`, with exploration from `seed`.
     fn fly(learner: &mut PolicyIteration, steps: usize, seed: u64) -> DVector<f64> {
@@ -643,9 +649,7 @@ mod tests {
         // Model-based policy iteration (Hewer) from the same K_1: K_{j+1} = −H_uu⁻¹ H_ux of H_{K_j}.
         let mut k = initial_gain();
         for (j, learned) in learner.gains().iter().enumerate().skip(1) {
-            let h = model_h(&k);
-            k = -h.view((4, 4), (2, 2)).into_owned().try_inverse().unwrap()
-                * h.view((4, 0), (2, 4));
+            k = model_improvement(&k);
             assert!(
                 (learned - &k).norm() < 1e-6 * k.norm(),
                 "iteration {j}: {learned} vs {k}"
@@ -876,8 +880,14 @@ mod tests {
             panic!("{:?}", t.learner().status());
         };
         assert!(iteration <= 10, "{iteration} improvements");
-        let k_star = t.optimal_gain();
-        let err = (t.learner().gain() - k_star).norm() / k_star.norm();
+        // K* independently of the tracker: model-based policy iteration (Hewer) to its fixed
+        // point, which the tracker's DARE-based report must agree with too.
+        let mut k_star = initial_gain();
+        for _ in 0..30 {
+            k_star = model_improvement(&k_star);
+        }
+        assert!((t.optimal_gain() - &k_star).norm() < 1e-9 * k_star.norm());
+        let err = (t.learner().gain() - &k_star).norm() / k_star.norm();
         assert!(err < 1e-3, "‖K − K*‖/‖K*‖ = {err}");
         assert!(error < 1e-3, "tracking error {error} m");
     }

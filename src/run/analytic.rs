@@ -161,13 +161,7 @@ mod tests {
         // the stability constraint). The noise draws are the seed's, the same in both runs;
         // what remains is floating point, bounded per tracker below.
         let offset = [1000.0, 1000.0];
-        for class in [
-            TargetClass::Cv,
-            TargetClass::Linear,
-            TargetClass::Nonlinear,
-            TargetClass::Aggressive,
-            TargetClass::Spiral,
-        ] {
+        for class in TargetClass::ALL {
             for stable in [false, true] {
                 let config = AnalyticConfig {
                     class,
@@ -336,13 +330,7 @@ mod tests {
         // the one of dg-alg2 − kf lies above zero (docs/results.md: the data-guided tracker beats
         // the LQR everywhere and the Kalman filter nowhere). A 95 % interval excludes the true
         // mean 5 % of the time; the effects here are 10–100 standard errors wide.
-        for class in [
-            TargetClass::Cv,
-            TargetClass::Linear,
-            TargetClass::Nonlinear,
-            TargetClass::Aggressive,
-            TargetClass::Spiral,
-        ] {
+        for class in TargetClass::ALL {
             let config = AnalyticConfig {
                 class,
                 noise_var_m2: 1.0,

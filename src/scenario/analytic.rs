@@ -42,6 +42,15 @@ pub enum TargetClass {
 }
 
 impl TargetClass {
+    /// Every class, in the order of Section 3.7.
+    pub const ALL: [TargetClass; 5] = [
+        TargetClass::Cv,
+        TargetClass::Linear,
+        TargetClass::Nonlinear,
+        TargetClass::Aggressive,
+        TargetClass::Spiral,
+    ];
+
     /// The name used on the command line and in file names.
     pub fn name(self) -> &'static str {
         match self {
@@ -220,7 +229,7 @@ pub enum AnalyticError {
     #[error("--{option}: {expected}")]
     Invalid {
         /// The option, without the dashes.
-        option: &'static str,
+        option: String,
         /// What was expected.
         expected: String,
     },
@@ -230,7 +239,10 @@ pub enum AnalyticError {
 }
 
 fn invalid(option: &'static str, expected: String) -> AnalyticError {
-    AnalyticError::Invalid { option, expected }
+    AnalyticError::Invalid {
+        option: option.into(),
+        expected,
+    }
 }
 
 fn check_range(
@@ -290,6 +302,29 @@ impl AnalyticConfig {
         self.altitude_m * self.fov_half_angle_deg.to_radians().tan()
     }
 
+    /// The tracker tuning these options stand for.
+    pub fn tracking(&self) -> TrackingSpec {
+        TrackingSpec {
+            snapshots: self.snapshots,
+            rho: self.rho,
+            stable: self.stable,
+            affine: self.affine,
+            noise_correction: self.noise_correction,
+            beta: self.beta,
+            q_diag: self.q_diag,
+            r_diag: self.r_diag,
+            kf_process_noise: self.kf_process_noise,
+            imm_process_noise: self.imm_process_noise,
+            imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
+            imm_switch_probability: self.imm_switch_probability,
+            qlearning_samples: self.qlearning_samples,
+            qlearning_rls_scale: self.qlearning_rls_scale,
+            qlearning_exploration_std: self.qlearning_exploration_std,
+            qlearning_discount: self.qlearning_discount,
+            qlearning_settle_steps: self.qlearning_settle_steps,
+        }
+    }
+
     /// Checks every option against its range and builds the run's domain types.
     pub fn setup(self) -> Result<AnalyticSetup, AnalyticError> {
         check_range("ts", self.ts_s, 0.01, 600.0, "a control period (s)")?;
@@ -334,94 +369,14 @@ impl AnalyticConfig {
             100.0,
             "a speed (m/s)",
         )?;
-        check_range(
-            "kf-process-noise",
-            self.kf_process_noise,
-            1e-6,
-            1e4,
-            "a spectral density (m²/s³)",
-        )?;
-        check_range(
-            "imm-process-noise",
-            self.imm_process_noise,
-            1e-6,
-            1e4,
-            "a spectral density (m²/s³)",
-        )?;
-        check_range(
-            "imm-turn-rate",
-            self.imm_turn_rate_rad_s,
-            1e-4,
-            3.0,
-            "a turn rate (rad/s)",
-        )?;
-        check_range(
-            "imm-switch-probability",
-            self.imm_switch_probability,
-            1e-6,
-            0.5,
-            "a probability",
-        )?;
-        if !(21..=100_000).contains(&self.qlearning_samples) {
-            return Err(invalid(
-                "qlearning-samples",
-                format!(
-                    "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D \
-                     state and 2 inputs), got {}",
-                    self.qlearning_samples
-                ),
-            ));
-        }
-        check_range(
-            "qlearning-rls-scale",
-            self.qlearning_rls_scale,
-            1.0,
-            1e14,
-            "β",
-        )?;
-        check_range(
-            "qlearning-exploration-std",
-            self.qlearning_exploration_std,
-            1e-6,
-            100.0,
-            "an acceleration (m/s²)",
-        )?;
-        if !(self.qlearning_discount > 0.0 && self.qlearning_discount <= 1.0) {
-            return Err(invalid(
-                "qlearning-discount",
-                format!("expected 0 < γ ≤ 1, got {}", self.qlearning_discount),
-            ));
-        }
-        if self.qlearning_settle_steps > 100_000 {
-            return Err(invalid(
-                "qlearning-settle-steps",
-                "expected at most 100000 steps".into(),
-            ));
-        }
-        for q in self.q_diag {
-            check_range("q", q, 0.0, 1e6, "a weight of Q")?;
-        }
-        for r in self.r_diag {
-            check_range("r", r, 1e-6, 1e6, "a weight of R")?;
-        }
-        check_range("beta", self.beta, 0.0, 100.0, "β")?;
-        if !(self.rho.is_finite() && self.rho > 0.0 && self.rho <= 1.0) {
-            return Err(invalid(
-                "rho",
-                format!("expected 0 < ρ ≤ 1, got {}", self.rho),
-            ));
-        }
-        let min_m = 3 + usize::from(self.affine);
-        if !(min_m..=1000).contains(&self.snapshots) {
-            return Err(invalid(
-                "snapshots",
-                format!(
-                    "expected m in [{min_m}, 1000] ({min_m} is the least for the {} observable), got {}",
-                    if self.affine { "affine" } else { "position" },
-                    self.snapshots
-                ),
-            ));
-        }
+        // The tracker tuning: the scenario file's ranges, named as the options are.
+        let tracking = self.tracking();
+        super::validate::tracking(&tracking, |k| k.replace('_', "-")).map_err(|e| {
+            AnalyticError::Invalid {
+                option: e.key,
+                expected: e.expected,
+            }
+        })?;
         let steps = self.steps();
         if self.gaps.len() > 10_000 {
             return Err(invalid("gaps", "expected at most 10000 ranges".into()));
@@ -466,25 +421,7 @@ impl AnalyticConfig {
         let design = UavModel::new(self.ts_s, self.max_accel_mps2, self.max_speed_mps)
             .and_then(|model| lqr_design(model, self.q_diag, self.r_diag))
             .map_err(AnalyticError::Design)?;
-        let tracking = TrackingSpec {
-            snapshots: self.snapshots,
-            rho: self.rho,
-            stable: self.stable,
-            affine: self.affine,
-            noise_correction: self.noise_correction,
-            beta: self.beta,
-            q_diag: self.q_diag,
-            r_diag: self.r_diag,
-            kf_process_noise: self.kf_process_noise,
-            imm_process_noise: self.imm_process_noise,
-            imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
-            imm_switch_probability: self.imm_switch_probability,
-            qlearning_samples: self.qlearning_samples,
-            qlearning_rls_scale: self.qlearning_rls_scale,
-            qlearning_exploration_std: self.qlearning_exploration_std,
-            qlearning_discount: self.qlearning_discount,
-            qlearning_settle_steps: self.qlearning_settle_steps,
-        };
+
         let params = TrackerParams::new(
             &tracking,
             self.noise_var_m2,

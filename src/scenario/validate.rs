@@ -9,7 +9,7 @@ use std::collections::HashSet;
 
 use skytrack_sim::scene::{MAX_COORDINATE_M, Scene};
 
-use super::format::{MotionSpec, ScenarioFile};
+use super::format::{MotionSpec, ScenarioFile, TrackingSpec};
 
 /// A value outside its range: the key path and what was expected.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,78 +140,7 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
     )?;
     distinct("trackers", &s.trackers, "tracker")?;
 
-    let t = &s.tracking;
-    let min_m = 3 + usize::from(t.affine);
-    need(
-        (min_m..=1000).contains(&t.snapshots),
-        "tracking.snapshots",
-        format!(
-            "expected m in [{min_m}, 1000] ({min_m} is the least for the {} observable), got {}",
-            if t.affine { "affine" } else { "position" },
-            t.snapshots
-        ),
-    )?;
-    above("tracking.rho", t.rho, 0.0, 1.0, "a forgetting factor ρ")?;
-    range("tracking.beta", t.beta, [0.0, 100.0], "β")?;
-    each("tracking.q_diag", &t.q_diag, [0.0, 1e6], "weights")?;
-    each("tracking.r_diag", &t.r_diag, [1e-6, 1e6], "weights")?;
-    range(
-        "tracking.kf_process_noise",
-        t.kf_process_noise,
-        [1e-6, 1e4],
-        "a spectral density (m²/s³)",
-    )?;
-    range(
-        "tracking.imm_process_noise",
-        t.imm_process_noise,
-        [1e-6, 1e4],
-        "a spectral density (m²/s³)",
-    )?;
-    range(
-        "tracking.imm_turn_rate_rad_s",
-        t.imm_turn_rate_rad_s,
-        [1e-4, 3.0],
-        "a turn rate (rad/s)",
-    )?;
-    range(
-        "tracking.imm_switch_probability",
-        t.imm_switch_probability,
-        [1e-6, 0.5],
-        "a probability",
-    )?;
-    need(
-        (21..=100_000).contains(&t.qlearning_samples),
-        "tracking.qlearning_samples",
-        format!(
-            "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D state and \
-             2 inputs), got {}",
-            t.qlearning_samples
-        ),
-    )?;
-    range(
-        "tracking.qlearning_rls_scale",
-        t.qlearning_rls_scale,
-        [1.0, 1e14],
-        "β",
-    )?;
-    range(
-        "tracking.qlearning_exploration_std",
-        t.qlearning_exploration_std,
-        [1e-6, 100.0],
-        "an acceleration (m/s²)",
-    )?;
-    above(
-        "tracking.qlearning_discount",
-        t.qlearning_discount,
-        0.0,
-        1.0,
-        "a discount factor γ",
-    )?;
-    need(
-        t.qlearning_settle_steps <= 100_000,
-        "tracking.qlearning_settle_steps",
-        "expected at most 100000 steps",
-    )?;
+    tracking(&s.tracking, |k| format!("tracking.{k}"))?;
 
     need(
         (1..=MAX_BODIES).contains(&s.targets.len()),
@@ -528,5 +457,82 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
             ),
         )?;
     }
+    Ok(())
+}
+
+/// The tracker tuning's ranges, shared by scenario files (`key` gives `tracking.rho`) and the
+/// analytic options (`key` gives the option's name).
+pub(crate) fn tracking(t: &TrackingSpec, key: impl Fn(&str) -> String) -> Check {
+    let min_m = 3 + usize::from(t.affine);
+    need(
+        (min_m..=1000).contains(&t.snapshots),
+        key("snapshots"),
+        format!(
+            "expected m in [{min_m}, 1000] ({min_m} is the least for the {} observable), got {}",
+            if t.affine { "affine" } else { "position" },
+            t.snapshots
+        ),
+    )?;
+    above(&key("rho"), t.rho, 0.0, 1.0, "a forgetting factor ρ")?;
+    range(&key("beta"), t.beta, [0.0, 100.0], "β")?;
+    each(&key("q_diag"), &t.q_diag, [0.0, 1e6], "weights")?;
+    each(&key("r_diag"), &t.r_diag, [1e-6, 1e6], "weights")?;
+    range(
+        &key("kf_process_noise"),
+        t.kf_process_noise,
+        [1e-6, 1e4],
+        "a spectral density (m²/s³)",
+    )?;
+    range(
+        &key("imm_process_noise"),
+        t.imm_process_noise,
+        [1e-6, 1e4],
+        "a spectral density (m²/s³)",
+    )?;
+    range(
+        &key("imm_turn_rate_rad_s"),
+        t.imm_turn_rate_rad_s,
+        [1e-4, 3.0],
+        "a turn rate (rad/s)",
+    )?;
+    range(
+        &key("imm_switch_probability"),
+        t.imm_switch_probability,
+        [1e-6, 0.5],
+        "a probability",
+    )?;
+    need(
+        (21..=100_000).contains(&t.qlearning_samples),
+        key("qlearning_samples"),
+        format!(
+            "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D state and \
+             2 inputs), got {}",
+            t.qlearning_samples
+        ),
+    )?;
+    range(
+        &key("qlearning_rls_scale"),
+        t.qlearning_rls_scale,
+        [1.0, 1e14],
+        "β",
+    )?;
+    range(
+        &key("qlearning_exploration_std"),
+        t.qlearning_exploration_std,
+        [1e-6, 100.0],
+        "an acceleration (m/s²)",
+    )?;
+    above(
+        &key("qlearning_discount"),
+        t.qlearning_discount,
+        0.0,
+        1.0,
+        "a discount factor γ",
+    )?;
+    need(
+        t.qlearning_settle_steps <= 100_000,
+        key("qlearning_settle_steps"),
+        "expected at most 100000 steps",
+    )?;
     Ok(())
 }
