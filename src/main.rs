@@ -20,7 +20,7 @@ use skytrack::output::{RunFolder, table::table, write_run};
 use skytrack::run::summary::{TrackerSummary, summaries};
 use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
 use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
-use skytrack::scenario::{self, TrackerKind};
+use skytrack::scenario::{self, QEstimatorSpec, TrackerKind};
 use skytrack::study::{self, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
 use skytrack_render::AdapterChoice;
 
@@ -221,7 +221,35 @@ struct RunArgs {
     /// seeds).
     #[arg(long)]
     kf_process_noise: Option<f64>,
-    /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8, qlearning).
+    /// Q-learning: N, samples per estimation interval (default 80; at least the Q-function's
+    /// parameters, 21 for qlearning and 36 for qlearning-ez).
+    #[arg(long)]
+    qlearning_samples: Option<usize>,
+    /// Q-learning: run with N below the parameter count anyway, to see it fail.
+    #[arg(long)]
+    qlearning_allow_underdetermined: bool,
+    /// Q-learning: interval estimator, rls (4.12, as printed) or lstd (LSTD-Q, unbiased under
+    /// noise) (default lstd).
+    #[arg(long, value_enum)]
+    qlearning_estimator: Option<QEstimatorSpec>,
+    /// Q-learning: β of S₀ = β I (default 1e6).
+    #[arg(long)]
+    qlearning_rls_scale: Option<f64>,
+    /// Q-learning: exploration σ_e per input, divided by √j, m/s² (default 1).
+    #[arg(long)]
+    qlearning_exploration_std: Option<f64>,
+    /// Q-learning: discount factor γ in (0, 1] (default 0.99).
+    #[arg(long)]
+    qlearning_discount: Option<f64>,
+    /// Q-learning: steps with a reference before the learner takes samples (default 10).
+    #[arg(long)]
+    qlearning_settle_steps: Option<usize>,
+    /// Q-learning: the reference Kalman filter's acceleration noise spectral density, m²/s³
+    /// (default 1e-8: a constant-velocity target).
+    #[arg(long)]
+    qlearning_reference_noise: Option<f64>,
+    /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8, qlearning,
+    /// qlearning-ez).
     #[arg(long, value_enum, value_delimiter = ',')]
     trackers: Option<Vec<TrackerKind>>,
     /// UAV start relative to the target's start, `DX,DY,VX,VY` in m and m/s (default
@@ -263,6 +291,26 @@ impl RunArgs {
             ("--unsaturated", self.unsaturated),
             ("--target-max-speed", self.target_max_speed.is_some()),
             ("--kf-process-noise", self.kf_process_noise.is_some()),
+            ("--qlearning-samples", self.qlearning_samples.is_some()),
+            (
+                "--qlearning-allow-underdetermined",
+                self.qlearning_allow_underdetermined,
+            ),
+            ("--qlearning-estimator", self.qlearning_estimator.is_some()),
+            ("--qlearning-rls-scale", self.qlearning_rls_scale.is_some()),
+            (
+                "--qlearning-exploration-std",
+                self.qlearning_exploration_std.is_some(),
+            ),
+            ("--qlearning-discount", self.qlearning_discount.is_some()),
+            (
+                "--qlearning-settle-steps",
+                self.qlearning_settle_steps.is_some(),
+            ),
+            (
+                "--qlearning-reference-noise",
+                self.qlearning_reference_noise.is_some(),
+            ),
             ("--trackers", self.trackers.is_some()),
             ("--uav-start", self.uav_start.is_some()),
             ("--q-diag", self.q_diag.is_some()),
@@ -310,6 +358,20 @@ impl RunArgs {
             max_speed_mps: max_speed,
             target_max_speed_mps: self.target_max_speed.unwrap_or(d.target_max_speed_mps),
             kf_process_noise: self.kf_process_noise.unwrap_or(d.kf_process_noise),
+            qlearning_samples: self.qlearning_samples.unwrap_or(d.qlearning_samples),
+            qlearning_allow_underdetermined: self.qlearning_allow_underdetermined,
+            qlearning_estimator: self.qlearning_estimator.unwrap_or(d.qlearning_estimator),
+            qlearning_rls_scale: self.qlearning_rls_scale.unwrap_or(d.qlearning_rls_scale),
+            qlearning_exploration_std: self
+                .qlearning_exploration_std
+                .unwrap_or(d.qlearning_exploration_std),
+            qlearning_discount: self.qlearning_discount.unwrap_or(d.qlearning_discount),
+            qlearning_settle_steps: self
+                .qlearning_settle_steps
+                .unwrap_or(d.qlearning_settle_steps),
+            qlearning_reference_noise: self
+                .qlearning_reference_noise
+                .unwrap_or(d.qlearning_reference_noise),
             trackers: self.trackers.clone().unwrap_or(d.trackers.clone()),
             uav_start: self.uav_start.unwrap_or(d.uav_start),
             q_diag: self.q_diag.unwrap_or(d.q_diag),

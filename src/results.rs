@@ -4,11 +4,13 @@
 //! what to compute from their `runs.csv`:
 //!
 //! - `[tuning]`: rank configurations (combinations of some keys) by the mean, over every cell
-//!   of the other axes, of a tracker's metric divided by a baseline's in the same cell — the
-//!   rule that chose the defaults, applied to training seeds. The page says whether the shipped
-//!   defaults are the winner.
-//! - `[[tables]]`: mean and 95 % interval of a metric per tracker (columns) and axis value
-//!   (rows), one table per value of a split axis.
+//!   of the other axes, of a tracker's metric divided by a baseline's in the same cell (or the
+//!   metric itself, without a baseline), optionally among the configurations that meet a
+//!   requirement in every cell — the rule that chose the defaults, applied to training seeds.
+//!   The page says whether the shipped defaults are the winner.
+//! - `[[tables]]`: a statistic of a metric per tracker (columns) and axis value (rows), one
+//!   table per value of a split axis: the mean and 95 % interval, the count of a 0/1 metric
+//!   ("k / n"), or the median.
 //! - `[[claims]]`: one row per claim of the text: what the dissertation says, what was measured
 //!   (a paired difference between two trackers or two settings, or one metric against zero or a
 //!   threshold) with n and its 95 % interval, and the verdict that follows from the interval
@@ -118,8 +120,13 @@ struct TuningSpec {
     /// Studies ranked together.
     studies: Vec<String>,
     tracker: String,
-    baseline: String,
+    /// Divide by this tracker's metric in the same cell; without one, the metric itself.
+    #[serde(default)]
+    baseline: Option<String>,
     metric: String,
+    /// Rank only configurations whose mean of this metric is at least this in every cell.
+    #[serde(default)]
+    feasible: Option<Feasible>,
     /// The keys whose combination is a configuration; every other axis makes the cells.
     configuration: Vec<String>,
     /// The shipped defaults of the configuration keys, to check against the winner.
@@ -135,6 +142,26 @@ fn default_top() -> usize {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct Feasible {
+    metric: String,
+    at_least: f64,
+}
+
+/// What a table shows per cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Statistic {
+    /// Mean [95 % CI].
+    #[default]
+    Mean,
+    /// k / n: how many rows have the (0/1) metric at 1.
+    Count,
+    /// The median.
+    Median,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct TableSpec {
     study: String,
     title: String,
@@ -146,6 +173,8 @@ struct TableSpec {
     /// Only the points with these values.
     #[serde(default, rename = "where")]
     filter: toml::Table,
+    #[serde(default)]
+    statistic: Statistic,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -159,6 +188,8 @@ enum Expect {
     Nonnegative,
     /// metric < threshold.
     Below,
+    /// metric > threshold.
+    Above,
 }
 
 #[derive(Debug, Deserialize)]
@@ -468,8 +499,14 @@ fn tuning<'a>(
 ) -> Result<String, ResultsError> {
     let what = || format!("tuning[{index}]");
     let m = metric_index(&t.metric, what())?;
-    // configuration → cell → (sum, n) per tracker.
-    type Acc = BTreeMap<String, BTreeMap<String, [(f64, usize); 2]>>;
+    let f = t
+        .feasible
+        .as_ref()
+        .map(|f| metric_index(&f.metric, what()))
+        .transpose()?;
+    // configuration → cell → (sum, n) of the tracker's metric, the baseline's and the
+    // tracker's feasibility metric.
+    type Acc = BTreeMap<String, BTreeMap<String, [(f64, usize); 3]>>;
     let mut acc: Acc = BTreeMap::new();
     for name in &t.studies {
         let l = get(name, what())?;
@@ -504,31 +541,47 @@ fn tuning<'a>(
             })
             .collect();
         for r in &l.rows {
-            let slot = if r.tracker == t.tracker {
-                0
-            } else if r.tracker == t.baseline {
-                1
-            } else {
+            let is_tracker = r.tracker == t.tracker;
+            if !is_tracker && t.baseline.as_ref() != Some(&r.tracker) {
                 continue;
-            };
-            let Some(x) = r.metrics[m] else { continue };
+            }
             let (config, cell) = &names[r.point];
             let e = acc
                 .entry(config.clone())
                 .or_default()
                 .entry(cell.clone())
                 .or_default();
-            e[slot].0 += x;
-            e[slot].1 += 1;
+            let mut add = |slot: usize, x: Option<f64>| {
+                if let Some(x) = x {
+                    e[slot].0 += x;
+                    e[slot].1 += 1;
+                }
+            };
+            add(usize::from(!is_tracker), r.metrics[m]);
+            if is_tracker && let Some(f) = f {
+                add(2, r.metrics[f]);
+            }
         }
     }
+    let mean = |(sum, n): (f64, usize)| (n > 0).then(|| sum / n as f64);
+    let ranked = acc.len();
     let mut scores: Vec<(f64, String, usize)> = acc
         .iter()
+        .filter(|(_, cells)| match &t.feasible {
+            Some(req) => cells
+                .values()
+                .all(|c| mean(c[2]).is_some_and(|v| v >= req.at_least)),
+            None => true,
+        })
         .filter_map(|(config, cells)| {
             let ratios: Vec<f64> = cells
                 .values()
-                .filter(|c| c[0].1 > 0 && c[1].1 > 0 && c[1].0 > 0.0)
-                .map(|c| (c[0].0 / c[0].1 as f64) / (c[1].0 / c[1].1 as f64))
+                .filter_map(|c| match &t.baseline {
+                    Some(_) => mean(c[0])
+                        .zip(mean(c[1]).filter(|&b| b > 0.0))
+                        .map(|(x, b)| x / b),
+                    None => mean(c[0]),
+                })
                 .collect();
             (!ratios.is_empty()).then(|| {
                 (
@@ -542,7 +595,19 @@ fn tuning<'a>(
     if scores.is_empty() {
         return Err(entry(
             what(),
-            format!("no rows of {} and {}", t.tracker, t.baseline),
+            format!(
+                "no configuration of {} has rows{}{}",
+                t.tracker,
+                t.baseline
+                    .as_ref()
+                    .map(|b| format!(" with {b}"))
+                    .unwrap_or_default(),
+                if t.feasible.is_some() {
+                    " and meets `feasible`"
+                } else {
+                    ""
+                }
+            ),
         ));
     }
     scores.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
@@ -558,15 +623,27 @@ fn tuning<'a>(
         .collect::<Result<Vec<_>, _>>()?
         .join(", ");
     let mut out = format!("### `{}`\n\n", t.tracker);
+    let score = match &t.baseline {
+        Some(b) => format!(
+            "mean `{}` of `{}` ÷ that of `{b}` in the same cell",
+            t.metric, t.tracker
+        ),
+        None => format!("mean `{}` of `{}`", t.metric, t.tracker),
+    };
+    let among = match &t.feasible {
+        Some(req) => format!(
+            ", among those whose mean `{}` is at least {} in every cell ({} of {ranked})",
+            req.metric,
+            num(req.at_least),
+            scores.len()
+        ),
+        None => String::new(),
+    };
     let _ = writeln!(
         out,
         "Rule, fixed before the held-out studies ran: the configuration ({}) with the smallest \
-         mean over cells of mean `{}` of `{}` ÷ that of `{}` in the same cell. {} \
-         configurations ranked; the best {}:\n",
+         mean over cells of {score}{among}. {} configurations ranked; the best {}:\n",
         t.configuration.join(", "),
-        t.metric,
-        t.tracker,
-        t.baseline,
         scores.len(),
         t.top.min(scores.len())
     );
@@ -604,9 +681,14 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
         if let (Some(key), Some(v)) = (&t.split, &split) {
             let _ = write!(out, " — {key} = {}", text(v));
         }
+        let shown = match t.statistic {
+            Statistic::Mean => "mean [95 % CI] over seeds",
+            Statistic::Count => "seeds where it is 1, of those with a value",
+            Statistic::Median => "median over seeds",
+        };
         let _ = writeln!(
             out,
-            "\n\n`{}`, mean [95 % CI] over seeds (n per cell in the last column).\n",
+            "\n\n`{}`, {shown} (n per cell in the last column).\n",
             METRICS[m]
         );
         let _ = writeln!(out, "| {} | {} | n |", t.rows, t.trackers.join(" | "));
@@ -626,11 +708,30 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
                 .trackers
                 .iter()
                 .map(|tr| {
-                    let xs = values(l, &points, tr, m);
+                    let mut xs = values(l, &points, tr, m);
                     n = n.max(xs.len());
-                    Interval::of(&xs)
-                        .map(|i| interval_text(&i))
-                        .unwrap_or_else(|| "–".into())
+                    if xs.is_empty() {
+                        return "–".into();
+                    }
+                    match t.statistic {
+                        Statistic::Mean => Interval::of(&xs)
+                            .map(|i| interval_text(&i))
+                            .unwrap_or_else(|| "–".into()),
+                        Statistic::Count => format!(
+                            "{} / {}",
+                            xs.iter().filter(|&&x| x == 1.0).count(),
+                            xs.len()
+                        ),
+                        Statistic::Median => {
+                            xs.sort_by(f64::total_cmp);
+                            let k = xs.len();
+                            num(if k % 2 == 1 {
+                                xs[k / 2]
+                            } else {
+                                (xs[k / 2 - 1] + xs[k / 2]) / 2.0
+                            })
+                        }
+                    }
                 })
                 .collect();
             let _ = writeln!(out, "| {} | {} | {n} |", text(v), cells.join(" | "));
@@ -729,7 +830,7 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
     };
     let comparing = c.versus.is_some() || !c.versus_where.is_empty();
     if comparing != matches!(c.expect, Expect::Lower | Expect::Higher) {
-        return Err("`lower`/`higher` compare with `versus` or `versus_where`; `nonnegative`/`below` take neither".into());
+        return Err("`lower`/`higher` compare with `versus` or `versus_where`; `nonnegative`/`below`/`above` take neither".into());
     }
     let mut lines = Vec::new();
     for (suffix, points) in groups {
@@ -756,7 +857,9 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
         let interval = Interval::of(&sample)
             .ok_or_else(|| format!("no rows of `{}` at the points `where` matches", c.tracker))?;
         let boundary = match (c.expect, c.threshold) {
-            (Expect::Below, None) => return Err("`below` needs a `threshold`".into()),
+            (Expect::Below | Expect::Above, None) => {
+                return Err("`below` and `above` need a `threshold`".into());
+            }
             (Expect::Nonnegative, Some(_)) => {
                 return Err("`nonnegative` takes no `threshold`".into());
             }
@@ -765,7 +868,7 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
         let [lo, hi] = interval.ci95.unwrap_or([interval.mean, interval.mean]);
         let (claimed_side, other_side) = match c.expect {
             Expect::Lower | Expect::Below => (hi < boundary, lo > boundary),
-            Expect::Higher => (lo > boundary, hi < boundary),
+            Expect::Higher | Expect::Above => (lo > boundary, hi < boundary),
             Expect::Nonnegative => (lo >= boundary, hi < boundary),
         };
         let verdict = if claimed_side {
@@ -777,7 +880,7 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
         };
         let target = match c.expect {
             Expect::Lower | Expect::Below => format!(" (claimed < {})", num(boundary)),
-            Expect::Higher => format!(" (claimed > {})", num(boundary)),
+            Expect::Higher | Expect::Above => format!(" (claimed > {})", num(boundary)),
             Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
         };
         lines.push((

@@ -422,6 +422,19 @@ fn bad_scenario_values_are_refused_and_located() {
             &["tracking.rho"],
         ),
         (
+            "qlearning_underdetermined",
+            (
+                "trackers = [\"lqr\"]\n\n[tracking]",
+                "trackers = [\"lqr\", \"qlearning\"]\n\n[tracking]\nqlearning_samples = 15",
+            ),
+            "qlearning_samples",
+            &[
+                "tracking.qlearning_samples",
+                "21 parameters",
+                "allow_underdetermined",
+            ],
+        ),
+        (
             "snapshots_two",
             ("rho = 1.0", "rho = 1.0\nsnapshots = 2"),
             "snapshots",
@@ -456,7 +469,7 @@ fn bad_scenario_values_are_refused_and_located() {
             "empty_trackers",
             ("trackers = [\"lqr\"]", "trackers = []"),
             "trackers",
-            &["trackers", "one to seven"],
+            &["trackers", "one to eight"],
         ),
         (
             "duplicate_trackers",

@@ -257,3 +257,146 @@ fn verdicts_follow_from_the_paired_intervals() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("study `s`"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+const QLEARNING_STUDY: &str = r#"
+description = "results test: counts, medians, feasibility"
+seeds = 4
+[analytic]
+class = "cv"
+ts_s = 1.0
+duration_s = 300.0
+noise_var_m2 = 0.0
+max_accel_mps2 = inf
+max_speed_mps = inf
+qlearning_allow_underdetermined = true
+trackers = ["lqr", "qlearning"]
+[[axes]]
+key = "qlearning_samples"
+values = [15, 40]
+"#;
+
+const QLEARNING_RESULTS: &str = r#"
+title = "Q-learning test results"
+[studies]
+q = "q.toml"
+
+[[tuning]]
+studies = ["q"]
+tracker = "qlearning"
+metric = "mean_error_m"
+feasible = { metric = "qlearning_converged", at_least = 1.0 }
+configuration = ["qlearning_samples"]
+defaults = { qlearning_samples = 40 }
+
+[[tables]]
+study = "q"
+title = "Converged"
+metric = "qlearning_converged"
+statistic = "count"
+rows = "qlearning_samples"
+trackers = ["qlearning"]
+
+[[tables]]
+study = "q"
+title = "Improvements"
+metric = "qlearning_improvements"
+statistic = "median"
+rows = "qlearning_samples"
+trackers = ["qlearning"]
+
+[[claims]]
+section = "d1"
+claim = "too short an interval diverges"
+dissertation = "yes"
+study = "q"
+each = "qlearning_samples"
+metric = "qlearning_diverged"
+tracker = "qlearning"
+expect = "above"
+threshold = 0.5
+"#;
+
+#[test]
+fn counts_medians_feasibility_and_thresholds_above() {
+    let dir = temp_dir("results-q");
+    std::fs::write(dir.join("q.toml"), QLEARNING_STUDY).unwrap();
+    std::fs::write(dir.join("r.toml"), QLEARNING_RESULTS).unwrap();
+    let out = skytrack_in(
+        &dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "studies",
+            "--run",
+            "--out",
+            "page.md",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    // Per N from runs.csv: how many seeds converged, and the median of the improvements.
+    let csv = std::fs::read_to_string(dir.join("studies/q/runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<&str>> = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[col("tracker")] == "qlearning")
+        .collect();
+    for n in ["15", "40"] {
+        let at: Vec<&Vec<&str>> = rows
+            .iter()
+            .filter(|f| f[col("qlearning_samples")] == n)
+            .collect();
+        assert_eq!(at.len(), 4);
+        let converged = at
+            .iter()
+            .filter(|f| f[col("qlearning_converged")] == "1")
+            .count();
+        assert!(
+            page.contains(&format!("| {n} | {converged} / 4 | 4 |")),
+            "N = {n}: {page}"
+        );
+        let mut improvements: Vec<f64> = at
+            .iter()
+            .map(|f| f[col("qlearning_improvements")].parse().unwrap())
+            .collect();
+        improvements.sort_by(f64::total_cmp);
+        let median = (improvements[1] + improvements[2]) / 2.0;
+        let shown: f64 = page
+            .split("### Improvements")
+            .nth(1)
+            .and_then(|t| t.lines().find(|l| l.starts_with(&format!("| {n} | "))))
+            .and_then(|l| l.split('|').nth(2))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap();
+        assert_eq!(shown, median, "N = {n}");
+    }
+    // N = 15 < 21 diverges on every seed, N = 40 on none: `above 0.5` reproduced, then refuted.
+    assert!(page.contains("| d1 | 1 | 1 | 0 |"), "{page}");
+    // Only N = 40 converges on every seed: the one feasible configuration, and the default.
+    assert!(
+        page.contains("(1 of 2). 1 configurations ranked")
+            && page.contains("Shipped defaults: qlearning_samples = 40 — the winner"),
+        "{page}"
+    );
+    // `above` without a threshold is refused, naming the entry.
+    std::fs::write(
+        dir.join("bad.toml"),
+        QLEARNING_RESULTS.replace("threshold = 0.5\n", ""),
+    )
+    .unwrap();
+    let out = skytrack_in(&dir, &["results", "bad.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("claims[0]") && err.contains("threshold"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

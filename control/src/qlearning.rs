@@ -24,15 +24,21 @@
 //! - an indefinite H_uu, a non-finite estimate or an exploding state is a typed
 //!   [`QLearningStatus::Diverged`]; the policy then falls back to the initial, stabilising gain.
 //!
-//! [`QLearningTracker`] flies it: the learner state is the relative state x̂ = x − [p̂; v̂] to a
-//! constant-velocity Kalman filter's estimate of the target (the model-free variant of
-//! DESIGN.md §12, p = 21), the cost is x̂ᵀQx̂ + uᵀRu with the design's weights, the exploration
-//! is a seeded stream of its own.
+//! [`QLearningTracker`] flies it on one of two learner states ([`LearnerState`]): the relative
+//! state x̂ = x − [p̂; v̂] to a constant-velocity Kalman filter's estimate of the target (the
+//! model-free variant of DESIGN.md §12, p = 21), or [e; z] with the target operator learned by
+//! an online DMD (p = 36), where the optimal gain is unique. The cost weighs the UAV's error
+//! with the design's Q and R; the exploration is a seeded stream of its own. Under sensor noise
+//! the LSTD-Q estimator ([`QEstimator::Lstd`]) replaces the printed RLS, whose regression is
+//! biased by noise in the next state.
 
 use crate::ControlError;
 use crate::measurement::Measurement;
 use crate::riccati::solve_dare;
-use crate::tracker::{KalmanConfig, KalmanTracker, LqrDesign, Tracker};
+use crate::stein::solve_stein;
+use crate::tracker::{
+    DataGuidedConfig, DataGuidedTracker, KalmanConfig, KalmanTracker, LqrDesign, Tracker,
+};
 use nalgebra::{DMatrix, DVector, Vector2, Vector4};
 
 /// p = (d+m)(d+m+1)/2: the parameters of a quadratic Q-function of a d-dimensional state and m
@@ -107,6 +113,37 @@ pub struct QLearningConfig {
     pub max_iterations: usize,
     /// A state of norm above this is taken as divergence.
     pub max_state_norm: f64,
+    /// How each interval's Q-function is estimated.
+    pub estimator: QEstimator,
+    /// Run with N < p anyway (to show what happens; the estimate is then underdetermined and
+    /// the policy diverges). Refused otherwise.
+    pub allow_underdetermined: bool,
+}
+
+/// How an estimation interval's Q-function parameters are estimated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QEstimator {
+    /// Recursive least squares (4.12) on r_k = φ_kᵀθ, as Algorithm 3 prints it. With noise in
+    /// x̂_{k+1} the regressor φ_k is correlated with the equation error and the estimate is
+    /// biased.
+    #[default]
+    RecursiveLeastSquares,
+    /// LSTD-Q: the same Bellman equation solved with the instrument v̄_k (uncorrelated with
+    /// noise that enters after step k) and a constant feature that absorbs the noise's share
+    /// of the Q-function, γ/(1 − γ)·E[wᵀP w]: Σ ψ_k (φ̃_kᵀ θ̃ − r_k) = 0 with ψ_k = [v̄_k; 1],
+    /// φ̃_k = [φ_k; 1 − γ], regularised towards the previous estimate with weight 1/β as the
+    /// reset RLS is.
+    Lstd,
+}
+
+impl QEstimator {
+    /// The name in scenario files and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            QEstimator::RecursiveLeastSquares => "rls",
+            QEstimator::Lstd => "lstd",
+        }
+    }
 }
 
 impl Default for QLearningConfig {
@@ -121,6 +158,8 @@ impl Default for QLearningConfig {
             stop_tolerance: 1e-6,
             max_iterations: 50,
             max_state_norm: 1e6,
+            estimator: QEstimator::RecursiveLeastSquares,
+            allow_underdetermined: false,
         }
     }
 }
@@ -184,12 +223,16 @@ pub struct PolicyIteration {
     gain: DMatrix<f64>,
     theta: DVector<f64>,
     s: DMatrix<f64>,
+    /// LSTD-Q's sums over the interval, Σ ψ φ̃ᵀ and Σ ψ r, and its constant's estimate.
+    lstd: Option<(DMatrix<f64>, DVector<f64>, f64)>,
     in_interval: usize,
     status: QLearningStatus,
     /// K_1, K_2, …: the gain of every interval so far.
     gains: Vec<DMatrix<f64>>,
     dropped_saturated: usize,
     samples_used: usize,
+    /// The leading entries of the state whose norm is held to `max_state_norm`.
+    monitored: usize,
 }
 
 impl PolicyIteration {
@@ -218,12 +261,16 @@ impl PolicyIteration {
                 return invalid(name, format!("must be a positive finite number, got {v}"));
             }
         }
-        if config.samples_per_interval < p {
+        if config.samples_per_interval == 0 {
+            return invalid("samples_per_interval", "expected N ≥ 1".into());
+        }
+        if config.samples_per_interval < p && !config.allow_underdetermined {
             return invalid(
                 "samples_per_interval",
                 format!(
                     "N = {} is fewer than the {p} parameters of a quadratic Q-function of a \
-                     {d}-dimensional state and {m} inputs: the regression is underdetermined",
+                     {d}-dimensional state and {m} inputs: the regression is underdetermined \
+                     (allow_underdetermined runs it anyway, to show the failure)",
                     config.samples_per_interval
                 ),
             );
@@ -234,6 +281,8 @@ impl PolicyIteration {
         Ok(Self {
             theta: DVector::zeros(p),
             s: DMatrix::identity(p, p) * config.rls_scale,
+            lstd: (config.estimator == QEstimator::Lstd)
+                .then(|| (DMatrix::zeros(p + 1, p + 1), DVector::zeros(p + 1), 0.0)),
             gain: initial_gain.clone(),
             gains: vec![initial_gain.clone()],
             initial_gain,
@@ -244,7 +293,15 @@ impl PolicyIteration {
             status: QLearningStatus::Learning { iteration: 1 },
             dropped_saturated: 0,
             samples_used: 0,
+            monitored: d,
         })
+    }
+
+    /// Holds only the leading `n` entries of the state to `max_state_norm` (the UAV's error in
+    /// [e; z], whose target part grows with the distance travelled).
+    pub fn monitoring_leading(mut self, n: usize) -> Self {
+        self.monitored = n.clamp(1, self.state_dim);
+        self
     }
 
     /// p, the parameters estimated per interval.
@@ -271,6 +328,11 @@ impl PolicyIteration {
     /// Where the learner is.
     pub fn status(&self) -> QLearningStatus {
         self.status
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &QLearningConfig {
+        &self.config
     }
 
     /// N, the samples per estimation interval.
@@ -319,7 +381,8 @@ impl PolicyIteration {
         let QLearningStatus::Learning { iteration } = self.status else {
             return;
         };
-        if x_next.norm() > self.config.max_state_norm || !x_next.norm().is_finite() {
+        let size = x_next.rows(0, self.monitored).norm();
+        if size > self.config.max_state_norm || !x_next.iter().all(|v| v.is_finite()) {
             self.diverge(iteration, DivergenceReason::StateUnbounded);
             return;
         }
@@ -336,12 +399,22 @@ impl PolicyIteration {
             self.state_dim + self.input_dim,
             x_next.iter().chain(u_next.iter()).copied(),
         );
-        let phi = quadratic_basis(&v) - quadratic_basis(&v_next) * self.config.discount;
-        // (4.12): θ ← θ + S φ (r − φᵀθ) / (1 + φᵀSφ), S ← S − S φ φᵀ S / (1 + φᵀSφ).
-        let s_phi = &self.s * &phi;
-        let denom = 1.0 + phi.dot(&s_phi);
-        self.theta += &s_phi * ((cost - phi.dot(&self.theta)) / denom);
-        self.s -= &s_phi * s_phi.transpose() / denom;
+        let basis = quadratic_basis(&v);
+        let phi = &basis - quadratic_basis(&v_next) * self.config.discount;
+        if let Some((g, b, _)) = &mut self.lstd {
+            let p = phi.len();
+            let psi = basis.push(1.0);
+            let phi = phi.push(1.0 - self.config.discount);
+            *g += &psi * phi.transpose();
+            *b += psi * cost;
+            debug_assert_eq!(g.nrows(), p + 1);
+        } else {
+            // (4.12): θ ← θ + S φ (r − φᵀθ) / (1 + φᵀSφ), S ← S − S φ φᵀ S / (1 + φᵀSφ).
+            let s_phi = &self.s * &phi;
+            let denom = 1.0 + phi.dot(&s_phi);
+            self.theta += &s_phi * ((cost - phi.dot(&self.theta)) / denom);
+            self.s -= &s_phi * s_phi.transpose() / denom;
+        }
         self.samples_used += 1;
         self.in_interval += 1;
         if self.in_interval >= self.config.samples_per_interval {
@@ -352,6 +425,24 @@ impl PolicyIteration {
     /// Policy improvement K_{j+1} = −H_uu⁻¹ H_ux from the interval's estimate (line 13).
     fn improve(&mut self, iteration: usize) {
         let (d, m) = (self.state_dim, self.input_dim);
+        let p = self.parameters();
+        if let Some((g, b, constant)) = &mut self.lstd {
+            // (Σ ψ φ̃ᵀ + I/β) θ̃ = Σ ψ r + θ̃_prev/β: the interval's equations, pulled towards the
+            // previous estimate as the reset RLS prior S_0 = βI pulls.
+            let ridge = 1.0 / self.config.rls_scale;
+            let previous = self.theta.clone().push(*constant);
+            let lhs = &*g + DMatrix::identity(p + 1, p + 1) * ridge;
+            let rhs = &*b + previous * ridge;
+            match lhs.lu().solve(&rhs) {
+                Some(t) => {
+                    self.theta = t.rows(0, p).into_owned();
+                    *constant = t[p];
+                }
+                None => self.theta.fill(f64::NAN),
+            }
+            g.fill(0.0);
+            b.fill(0.0);
+        }
         if !self.theta.iter().all(|v| v.is_finite()) {
             self.diverge(iteration, DivergenceReason::NonFinite);
             return;
@@ -372,7 +463,6 @@ impl PolicyIteration {
         self.gain = next.clone();
         self.gains.push(next);
         // Lines 4 and 14: S reset, θ̂ carried over.
-        let p = self.parameters();
         self.s = DMatrix::identity(p, p) * self.config.rls_scale;
         self.in_interval = 0;
         self.status = if step < self.config.stop_tolerance {
@@ -425,37 +515,83 @@ impl Exploration {
     }
 }
 
+/// What the Q-learner sees as its state (DESIGN.md §12).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LearnerState {
+    /// The 4-D relative state x̂ = x − [p̂; v̂] to a constant-velocity Kalman filter's estimate
+    /// of the target: the model-free variant (p = 21).
+    Relative,
+    /// s = [e; z] with e = x − L z, L = [I; (𝒜 − I)/Ts]: the target's observable z and the
+    /// operator 𝒜 come from an online DMD as in the data-guided tracker (p = 36 for the position
+    /// observable), fed with the reference filter's position estimates rather than the raw
+    /// measurements (with noise-free measurements the two are the same). Raw noisy z in the
+    /// learner state is an errors-in-variables regression that neither RLS nor LSTD-Q can
+    /// undo. Here the optimal gain is unique and equals the discounted augmented LQR's.
+    ErrorAndTarget {
+        /// How 𝒜 is learned (the data-guided tracker's settings; its command is not used, and
+        /// its noise correction is off: the filtered positions carry no white noise to undo).
+        model: DataGuidedConfig,
+    },
+}
+
 /// The Q-learning tracker's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QLearningTrackerConfig {
     /// The policy iteration.
     pub learning: QLearningConfig,
-    /// K₁ = −[k_p I, k_v I]: the stabilising gain it starts from (and falls back to).
+    /// K₁ = −[k_p I, k_v I] on the UAV's part of the state (zero on z): the stabilising gain it
+    /// starts from and falls back to.
     pub initial_gain: [f64; 2],
-    /// The reference filter.
+    /// The learner's state.
+    pub state: LearnerState,
+    /// The reference filter: the relative state's reference, or the filter whose position
+    /// estimates the target model of [`LearnerState::ErrorAndTarget`] learns from.
     pub reference: KalmanConfig,
     /// Seed of the exploration stream.
     pub exploration_seed: u64,
-    /// Steps with a reference before the learner takes samples, while the filter settles (its
-    /// transient is not the UAV's dynamics).
+    /// Steps with a reference before the learner takes samples, while the filter (or the
+    /// target model) settles: its transient is not the UAV's dynamics.
     pub settle_steps: usize,
 }
 
-/// Algorithm 3 in the loop, on the relative state to a Kalman-filtered reference.
+/// Where the learner's reference comes from.
+#[derive(Debug, Clone)]
+enum Reference {
+    Kalman(Box<KalmanTracker>),
+    /// The target model learned from the filter's position estimates.
+    Model {
+        filter: Box<KalmanTracker>,
+        model: Box<DataGuidedTracker>,
+    },
+}
+
+/// The UAV state and the target's observable at one step, in the model's coordinates (the
+/// learner state is formed from them with the newest L, so that both ends of a transition use
+/// the same coordinates).
+#[derive(Debug, Clone)]
+struct Snapshot {
+    uav: DVector<f64>,
+    z: Option<DVector<f64>>,
+}
+
+/// Algorithm 3 in the loop: on the relative state to a Kalman-filtered reference, or on
+/// [e; z] with a learned target operator.
 #[derive(Debug, Clone)]
 pub struct QLearningTracker {
+    name: &'static str,
     design: LqrDesign,
-    reference: KalmanTracker,
+    reference: Reference,
     learner: PolicyIteration,
     exploration: Exploration,
-    /// x̂ at the last step, waiting for the input the UAV flew.
-    pending: Option<DVector<f64>>,
+    /// The step's snapshot, waiting for the input the UAV flew.
+    pending: Option<Snapshot>,
     /// Steps flown with a reference so far.
     referenced_steps: usize,
     settle_steps: usize,
-    /// (x̂_k, u_k applied, saturated) of the last step, waiting for x̂_{k+1}.
-    previous: Option<(DVector<f64>, DVector<f64>, bool)>,
-    optimal_gain: DMatrix<f64>,
+    /// (snapshot k, u_k applied, saturated) of the last step, waiting for step k + 1.
+    previous: Option<(Snapshot, DVector<f64>, bool)>,
+    /// The last measured position, for the warm-up before a target model exists.
+    last_measurement: Option<Vector2<f64>>,
 }
 
 impl QLearningTracker {
@@ -463,22 +599,47 @@ impl QLearningTracker {
     /// for the reference gain K* that the report compares with, never by the learner).
     pub fn new(design: LqrDesign, config: QLearningTrackerConfig) -> Result<Self, ControlError> {
         let [kp, kv] = config.initial_gain;
-        let initial = DMatrix::from_row_slice(2, 4, &[-kp, 0.0, -kv, 0.0, 0.0, -kp, 0.0, -kv]);
-        let learner = PolicyIteration::new(config.learning, initial)?;
-        let g = config.learning.discount.sqrt();
-        let (a, b) = (design.model.a(), design.model.b());
-        // The discounted DARE gain is the undiscounted one of (√γ A, √γ B); u = K x̂.
-        let optimal_gain = -solve_dare(&(a * g), &(b * g), &design.q, &design.r)?.k;
+        let (name, reference, z_dim) = match config.state {
+            LearnerState::Relative => (
+                "qlearning",
+                Reference::Kalman(Box::new(KalmanTracker::new(
+                    design.clone(),
+                    config.reference,
+                )?)),
+                0,
+            ),
+            LearnerState::ErrorAndTarget { model } => {
+                let mut model = model;
+                model.dmd.noise_var = None;
+                (
+                    "qlearning-ez",
+                    Reference::Model {
+                        filter: Box::new(KalmanTracker::new(design.clone(), config.reference)?),
+                        model: Box::new(DataGuidedTracker::new(
+                            "qlearning-ez model",
+                            design.clone(),
+                            model,
+                        )?),
+                    },
+                    model.dmd.observable.dim(),
+                )
+            }
+        };
+        let mut initial = DMatrix::zeros(2, 4 + z_dim);
+        initial
+            .view_mut((0, 0), (2, 4))
+            .copy_from_slice(&[-kp, 0.0, 0.0, -kp, -kv, 0.0, 0.0, -kv]);
         Ok(Self {
-            reference: KalmanTracker::new(design.clone(), config.reference)?,
+            name,
+            learner: PolicyIteration::new(config.learning, initial)?.monitoring_leading(4),
+            reference,
             design,
-            learner,
             exploration: Exploration::new(config.exploration_seed),
             pending: None,
             referenced_steps: 0,
             settle_steps: config.settle_steps,
             previous: None,
-            optimal_gain,
+            last_measurement: None,
         })
     }
 
@@ -487,49 +648,173 @@ impl QLearningTracker {
         &self.learner
     }
 
-    /// K*: the discounted LQR gain on the relative state, from the UAV model (for reports).
-    pub fn optimal_gain(&self) -> &DMatrix<f64> {
-        &self.optimal_gain
+    /// K* in the learner's coordinates, from the UAV model (for reports; never used by the
+    /// learner): the discounted DARE gain on the relative state, or on [e; z] the discounted
+    /// augmented-LQR gain −[K, K_ff] of the target operator in the loop now (`None` before
+    /// there is one).
+    pub fn optimal_gain(&self) -> Result<Option<DMatrix<f64>>, ControlError> {
+        let (a, b) = (self.design.model.a(), self.design.model.b());
+        let gamma = self.learner.config.discount;
+        match &self.reference {
+            Reference::Kalman(_) => Ok(Some(
+                -discounted_lqr(&a, &b, &self.design.q, &self.design.r, gamma)?.k,
+            )),
+            Reference::Model { model: m, .. } => match m.model_state() {
+                Some((aug, _, _)) => discounted_augmented_gain(
+                    &a,
+                    &b,
+                    &self.design.q,
+                    &self.design.r,
+                    gamma,
+                    &aug.f,
+                    &aug.operator.matrix,
+                )
+                .map(Some),
+                None => Ok(None),
+            },
+        }
     }
+
+    /// The learner state for `snap` with the current model: x̂ = x − [p̂; v̂] (already formed),
+    /// or [x − L z; z]; and the error part that the cost weighs.
+    fn learner_state(&self, snap: &Snapshot) -> Option<(DVector<f64>, DVector<f64>)> {
+        match (&self.reference, &snap.z) {
+            (Reference::Kalman(_), _) => Some((snap.uav.clone(), snap.uav.clone())),
+            (Reference::Model { model: m, .. }, Some(z)) => {
+                let (aug, _, _) = m.model_state()?;
+                let e = &snap.uav - &aug.l * z;
+                let s =
+                    DVector::from_iterator(e.len() + z.len(), e.iter().chain(z.iter()).copied());
+                Some((s, e))
+            }
+            (Reference::Model { .. }, None) => None,
+        }
+    }
+
+    /// This step's snapshot, once the reference exists.
+    fn snapshot(
+        &mut self,
+        uav: &Vector4<f64>,
+        measurement: Option<Measurement>,
+    ) -> Option<Snapshot> {
+        match &mut self.reference {
+            Reference::Kalman(kf) => {
+                // The filter's own command is not used: only its estimate [p̂; v̂].
+                kf.step(uav, measurement);
+                let reference = kf.state_estimate()?;
+                Some(Snapshot {
+                    uav: DVector::from_column_slice((uav - reference).as_slice()),
+                    z: None,
+                })
+            }
+            Reference::Model { filter, model: m } => {
+                filter.step(uav, measurement);
+                // The model learns from the filtered position on measured steps and predicts
+                // through gaps, as it would on raw measurements.
+                let filtered = measurement
+                    .and(filter.state_estimate())
+                    .and_then(|r| Measurement::with_variance(Vector2::new(r[0], r[1]), 0.0).ok());
+                m.step(uav, filtered);
+                let (_, z, centre) = m.model_state()?;
+                let x = uav - Vector4::new(centre[0], centre[1], 0.0, 0.0);
+                Some(Snapshot {
+                    uav: DVector::from_column_slice(x.as_slice()),
+                    z: Some(z.clone()),
+                })
+            }
+        }
+    }
+}
+
+/// The discounted DARE solution: that of (√γ A, √γ B), with u = −K x.
+pub fn discounted_lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    gamma: f64,
+) -> Result<crate::riccati::DareSolution, ControlError> {
+    let g = gamma.sqrt();
+    solve_dare(&(a * g), &(b * g), q, r)
+}
+
+/// K* = −[K, K_ff] on s = [e; z] (u = K* s) for the augmented system of DESIGN.md §5
+/// discounted by γ: K and P from the discounted DARE, P12 = γ A_clᵀ (P F + P12 𝒜) with
+/// A_cl = A − B K, K_ff = γ S Bᵀ (P F + P12 𝒜), S = (R + γ BᵀPB)⁻¹ — the §5 formulas for
+/// (√γ A, √γ B, √γ F, √γ 𝒜).
+pub fn discounted_augmented_gain(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    gamma: f64,
+    f: &DMatrix<f64>,
+    operator: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, ControlError> {
+    let dare = discounted_lqr(a, b, q, r, gamma)?;
+    let acl_t = (a - b * &dare.k).transpose();
+    let p12 = solve_stein(
+        &(&acl_t * gamma.sqrt()),
+        &(operator * gamma.sqrt()),
+        &(&acl_t * &dare.p * f * gamma),
+    )?;
+    let k_ff = &dare.s * b.transpose() * (&dare.p * f + &p12 * operator) * gamma;
+    let (n, d) = (a.nrows(), operator.nrows());
+    let mut k = DMatrix::zeros(b.ncols(), n + d);
+    k.view_mut((0, 0), (b.ncols(), n)).copy_from(&(-&dare.k));
+    k.view_mut((0, n), (b.ncols(), d)).copy_from(&(-k_ff));
+    Ok(k)
 }
 
 impl Tracker for QLearningTracker {
     fn name(&self) -> &str {
-        "qlearning"
+        self.name
     }
 
     fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
-        // The filter's own command is not used: only its estimate [p̂; v̂].
-        self.reference.step(uav, measurement);
-        let Some(reference) = self.reference.state_estimate() else {
+        if let Some(m) = measurement {
+            self.last_measurement = Some(m.position_m());
+        }
+        let Some(snap) = self.snapshot(uav, measurement) else {
+            // Before a reference exists: K₁ on the position error to the last measurement.
             self.previous = None;
+            let Some(y) = self.last_measurement else {
+                return Vector2::zeros();
+            };
+            let e = uav - Vector4::new(y[0], y[1], 0.0, 0.0);
+            let u = self.learner.initial_gain.view((0, 0), (2, 4)) * e;
+            return Vector2::new(u[0], u[1]);
+        };
+        self.referenced_steps += 1;
+        if let Some((snap_prev, u_prev, saturated)) = self.previous.take()
+            && self.referenced_steps > self.settle_steps
+            && let (Some((s_prev, e_prev)), Some((s, _))) =
+                (self.learner_state(&snap_prev), self.learner_state(&snap))
+        {
+            let cost = (e_prev.transpose() * &self.design.q * &e_prev)[0]
+                + (u_prev.transpose() * &self.design.r * &u_prev)[0];
+            self.learner.observe(&s_prev, &u_prev, cost, &s, saturated);
+        }
+        let Some((s, _)) = self.learner_state(&snap) else {
             return Vector2::zeros();
         };
-        let x = DVector::from_column_slice((uav - reference).as_slice());
-        self.referenced_steps += 1;
-        if let Some((x_prev, u_prev, saturated)) = self.previous.take()
-            && self.referenced_steps > self.settle_steps
-        {
-            let q = &self.design.q;
-            let r = &self.design.r;
-            let cost =
-                (x_prev.transpose() * q * &x_prev)[0] + (u_prev.transpose() * r * &u_prev)[0];
-            self.learner.observe(&x_prev, &u_prev, cost, &x, saturated);
-        }
         let xi = DVector::from_fn(2, |_, _| self.exploration.standard_normal());
-        let u = self.learner.action(&x, &xi);
-        self.pending = Some(x);
+        let u = self.learner.action(&s, &xi);
+        self.pending = Some(snap);
         Vector2::new(u[0], u[1])
     }
 
     fn target_estimate(&self) -> Option<Vector2<f64>> {
-        self.reference.target_estimate()
+        match &self.reference {
+            Reference::Kalman(kf) => kf.target_estimate(),
+            Reference::Model { model: m, .. } => m.target_estimate(),
+        }
     }
 
     fn applied(&mut self, input: &Vector2<f64>, saturated: bool) {
-        if let Some(x) = self.pending.take() {
+        if let Some(snap) = self.pending.take() {
             let u = DVector::from_column_slice(input.as_slice());
-            self.previous = Some((x, u, saturated));
+            self.previous = Some((snap, u, saturated));
         }
     }
 }
@@ -753,18 +1038,14 @@ mod tests {
         assert_eq!(run(), run());
     }
 
-    #[test]
-    fn cv_tracking_on_the_error_and_target_state_converges_and_tracks() {
-        // DESIGN.md §12: learn on s = [e; z], e = x − L z, L = [I; (𝒜 − I)/Ts], for a
-        // constant-velocity target with its exact (Jordan) operator 𝒜, so F = A L − L 𝒜 = 0 and
-        // the optimal gain is the discounted DARE gain on e and zero on z. Noise-free, N = 80.
-        let (a, b, q, r) = plant();
+    /// The constant-velocity target of DESIGN.md §12 in [e; z] coordinates: its exact (Jordan)
+    /// position operator 𝒜 (𝒜 d = d, 𝒜 p0 = p0 + d for d = v Ts) and L = [I; (𝒜 − I)/Ts].
+    fn cv_target() -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
         let ts = 1.0;
         let (p0, v) = (
             DVector::from_column_slice(&[100.0, 40.0]),
             DVector::from_column_slice(&[6.0, 3.0]),
         );
-        // 𝒜 d = d, 𝒜 p0 = p0 + d for d = v Ts.
         let basis = DMatrix::from_columns(&[v.clone() * ts, p0.clone()]);
         let image = DMatrix::from_columns(&[v.clone() * ts, &p0 + &v * ts]);
         let op = image * basis.try_inverse().unwrap();
@@ -773,21 +1054,29 @@ mod tests {
             .copy_from(&DMatrix::identity(2, 2));
         l.view_mut((2, 0), (2, 2))
             .copy_from(&((&op - DMatrix::identity(2, 2)) / ts));
-        assert!(
-            (&a * &l - &l * &op).norm() < 1e-9,
-            "F = 0 for the exact operator"
-        );
+        (p0, op, l)
+    }
+
+    /// Learns on s = [e; z] with N samples per interval while tracking the CV target, from the
+    /// UAV at rest near it; stops 100 steps after exploration stops (or after 2000 steps).
+    /// Returns the learner, the UAV state and the target position at the end.
+    fn fly_cv_on_error_and_target(
+        samples: usize,
+        seed: u64,
+    ) -> (PolicyIteration, DVector<f64>, DVector<f64>) {
+        let (a, b, q, r) = plant();
+        let (p0, op, l) = cv_target();
         let mut k1 = DMatrix::zeros(2, 6);
         k1.view_mut((0, 0), (2, 4)).copy_from(&initial_gain());
         let config = QLearningConfig {
-            samples_per_interval: 80,
+            samples_per_interval: samples,
+            allow_underdetermined: true,
             ..QLearningConfig::default()
         };
         let mut learner = PolicyIteration::new(config, k1).unwrap();
-        assert_eq!(learner.parameters(), 36);
-        let mut rng = StdRng::seed_from_u64(5);
+        let mut rng = StdRng::seed_from_u64(seed);
         let mut x = DVector::from_column_slice(&[90.0, 30.0, 0.0, 0.0]);
-        let mut z = p0.clone();
+        let mut z = p0;
         let state = |x: &DVector<f64>, z: &DVector<f64>| {
             let e = x - &l * z;
             DVector::from_iterator(6, e.iter().chain(z.iter()).copied())
@@ -810,18 +1099,159 @@ mod tests {
                 break;
             }
         }
-        let QLearningStatus::Converged { iteration } = learner.status() else {
-            panic!("{:?}", learner.status());
-        };
-        assert!(iteration <= 6, "{iteration} improvements");
+        (learner, x, z)
+    }
+
+    #[test]
+    fn cv_tracking_on_the_error_and_target_state_converges_and_tracks() {
+        // For the exact operator F = A L − L 𝒜 = 0, so the optimal gain is the discounted DARE
+        // gain on e and zero on z. Noise-free, N = 80, five seeds.
+        let (a, b, q, r) = plant();
+        let (_, op, l) = cv_target();
+        assert!(
+            (&a * &l - &l * &op).norm() < 1e-9,
+            "F = 0 for the exact operator"
+        );
         let dare = solve_dare(&(&a * GAMMA.sqrt()), &(&b * GAMMA.sqrt()), &q, &r).unwrap();
         let mut k_star = DMatrix::zeros(2, 6);
         k_star.view_mut((0, 0), (2, 4)).copy_from(&(-&dare.k));
-        let err = (learner.gain() - &k_star).norm() / k_star.norm();
-        assert!(err < 1e-3, "‖K − K*‖/‖K*‖ = {err}");
-        // 100 steps after exploration stopped the UAV sits on the target.
-        let tracking = (x.rows(0, 2) - &z).norm();
-        assert!(tracking < 1e-6, "tracking error {tracking} m");
+        // The library's K* agrees: its feed-forward block vanishes for F = 0.
+        let f = &a * &l - &l * &op;
+        let lib = discounted_augmented_gain(&a, &b, &q, &r, GAMMA, &f, &op).unwrap();
+        assert!((&lib - &k_star).norm() < 1e-9 * k_star.norm());
+        for seed in 1..=5 {
+            let (learner, x, z) = fly_cv_on_error_and_target(80, seed);
+            assert_eq!(learner.parameters(), 36);
+            let QLearningStatus::Converged { iteration } = learner.status() else {
+                panic!("seed {seed}: {:?}", learner.status());
+            };
+            assert!(iteration <= 6, "seed {seed}: {iteration} improvements");
+            let err = (learner.gain() - &k_star).norm() / k_star.norm();
+            assert!(err < 1e-3, "seed {seed}: ‖K − K*‖/‖K*‖ = {err}");
+            // 100 steps after exploration stopped the UAV sits on the target.
+            let tracking = (x.rows(0, 2) - &z).norm();
+            assert!(tracking < 1e-6, "seed {seed}: tracking error {tracking} m");
+        }
+    }
+
+    #[test]
+    fn underdetermined_intervals_never_converge_and_are_reported_as_diverged() {
+        // Run anyway (allow_underdetermined): the regulator with N = 15 < 21 and [e; z] with
+        // N = 25 < 36. Every seed ends diverged with the initial gain back and no NaN in sight.
+        for seed in 1..=5 {
+            let config = QLearningConfig {
+                samples_per_interval: 15,
+                allow_underdetermined: true,
+                ..QLearningConfig::default()
+            };
+            let mut regulator = PolicyIteration::new(config, initial_gain()).unwrap();
+            fly(&mut regulator, 2000, seed);
+            let (on_ez, _, _) = fly_cv_on_error_and_target(25, seed);
+            for (what, l) in [("regulator", &regulator), ("[e; z]", &on_ez)] {
+                assert!(
+                    matches!(l.status(), QLearningStatus::Diverged { .. }),
+                    "{what}, seed {seed}: {:?}",
+                    l.status()
+                );
+                assert_eq!(&l.gain().view((0, 0), (2, 4)), &initial_gain());
+                assert!(l.gains().iter().all(|k| k.iter().all(|v| v.is_finite())));
+            }
+        }
+    }
+
+    #[test]
+    fn lstd_recovers_the_q_function_and_its_noise_constant() {
+        // Noise-free, β = 1e10: the first interval gives Θ(H_K1) as RLS does, constant 0.
+        let config = QLearningConfig {
+            discount: GAMMA,
+            rls_scale: 1e10,
+            samples_per_interval: 42,
+            estimator: QEstimator::Lstd,
+            ..QLearningConfig::default()
+        };
+        let mut learner = PolicyIteration::new(config, initial_gain()).unwrap();
+        fly(&mut learner, 42, 7);
+        let want = theta_of(&model_h(&initial_gain()));
+        let rel = (learner.theta() - &want).norm() / want.norm();
+        assert!(rel < 1e-7, "relative error {rel}");
+        // With process noise w ~ N(0, σ² I) entering after each step, LSTD-Q stays unbiased:
+        // over a long interval (N = 80 000, so its sampling error is ~1 %) H_K1 comes back
+        // within 5 % on every seed, where the printed RLS is off by ~40 %: biased by the noise
+        // in x̂_{k+1}, whatever N.
+        let (a, b, q, r) = plant();
+        let n = 80_000;
+        let run = |estimator, seed| {
+            let config = QLearningConfig {
+                discount: GAMMA,
+                samples_per_interval: n,
+                estimator,
+                ..QLearningConfig::default()
+            };
+            let mut l = PolicyIteration::new(config, initial_gain()).unwrap();
+            let mut rng = StdRng::seed_from_u64(seed);
+            let mut x = DVector::from_column_slice(&[5.0, -5.0, 0.0, 0.0]);
+            for _ in 0..n {
+                let xi = DVector::from_fn(2, |_, _| StandardNormal.sample(&mut rng));
+                let u = l.action(&x, &xi);
+                let cost = (x.transpose() * &q * &x)[0] + (u.transpose() * &r * &u)[0];
+                let w = DVector::from_fn(4, |_, _| {
+                    let w: f64 = StandardNormal.sample(&mut rng);
+                    w * 0.5
+                });
+                let next = &a * &x + &b * &u + w;
+                l.observe(&x, &u, cost, &next, false);
+                x = next;
+            }
+            (l.theta() - &want).norm() / want.norm()
+        };
+        for seed in 1..=4 {
+            let lstd = run(QEstimator::Lstd, seed);
+            let rls = run(QEstimator::RecursiveLeastSquares, seed);
+            assert!(lstd < 0.05, "seed {seed}: LSTD-Q relative error {lstd}");
+            assert!(rls > 5.0 * lstd, "seed {seed}: RLS {rls} vs LSTD-Q {lstd}");
+        }
+    }
+
+    #[test]
+    fn the_discounted_augmented_gain_is_the_fixed_point_of_model_based_policy_iteration() {
+        // A rotating target (𝒜 a scaled rotation, F ≠ 0): Hewer's policy iteration on the
+        // augmented system [[A, F], [0, 𝒜]], B̂ = [B; 0], Q̂ = blkdiag(Q, 0), discounted,
+        // converges to the same K* as the DARE + Stein formula.
+        let (a, b, q, r) = plant();
+        let (s, c) = 0.08f64.sin_cos();
+        let op = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]) * 0.99;
+        let mut l = DMatrix::zeros(4, 2);
+        l.view_mut((0, 0), (2, 2))
+            .copy_from(&DMatrix::identity(2, 2));
+        l.view_mut((2, 0), (2, 2))
+            .copy_from(&(&op - DMatrix::identity(2, 2)));
+        let f = &a * &l - &l * &op;
+        let formula = discounted_augmented_gain(&a, &b, &q, &r, GAMMA, &f, &op).unwrap();
+        let mut ah = DMatrix::zeros(6, 6);
+        ah.view_mut((0, 0), (4, 4)).copy_from(&a);
+        ah.view_mut((0, 4), (4, 2)).copy_from(&f);
+        ah.view_mut((4, 4), (2, 2)).copy_from(&op);
+        let mut bh = DMatrix::zeros(6, 2);
+        bh.view_mut((0, 0), (4, 2)).copy_from(&b);
+        let mut qh = DMatrix::zeros(6, 6);
+        qh.view_mut((0, 0), (4, 4)).copy_from(&q);
+        let mut k = DMatrix::zeros(2, 6);
+        k.view_mut((0, 0), (2, 4)).copy_from(&initial_gain());
+        for _ in 0..40 {
+            let acl = &ah + &bh * &k;
+            let mut p = DMatrix::zeros(6, 6);
+            for _ in 0..5000 {
+                p = (acl.transpose() * &p * &acl) * GAMMA + &qh + k.transpose() * &r * &k;
+            }
+            let h_uu = &r + bh.transpose() * &p * &bh * GAMMA;
+            let h_ux = bh.transpose() * &p * &ah * GAMMA;
+            k = -h_uu.try_inverse().unwrap() * h_ux;
+        }
+        assert!((&formula - &k).norm() < 1e-8 * k.norm(), "{formula} vs {k}");
+        assert!(
+            formula.view((0, 4), (2, 2)).norm() > 1e-3,
+            "F ≠ 0 needs a feed-forward"
+        );
     }
 
     #[test]
@@ -861,6 +1291,7 @@ mod tests {
                 process_noise_psd: 2.0,
                 initial_speed_std: 8.0,
             },
+            state: LearnerState::Relative,
             exploration_seed: 9,
             settle_steps: 20,
         };
@@ -886,7 +1317,8 @@ mod tests {
         for _ in 0..30 {
             k_star = model_improvement(&k_star);
         }
-        assert!((t.optimal_gain() - &k_star).norm() < 1e-9 * k_star.norm());
+        let reported = t.optimal_gain().unwrap().unwrap();
+        assert!((reported - &k_star).norm() < 1e-9 * k_star.norm());
         let err = (t.learner().gain() - &k_star).norm() / k_star.norm();
         assert!(err < 1e-3, "‖K − K*‖/‖K*‖ = {err}");
         assert!(error < 1e-3, "tracking error {error} m");

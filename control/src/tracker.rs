@@ -436,6 +436,16 @@ impl DataGuidedTracker {
         self.control.as_ref()
     }
 
+    /// The design in the loop, the target's observable z (predicted through gaps) and the
+    /// centre the learner's coordinates are taken about (the UAV's position is `x − [c; 0]` in
+    /// them), once past the warm-up.
+    pub fn model_state(&self) -> Option<(&AugmentedDesign, &DVector<f64>, Vector2<f64>)> {
+        match (&self.control, &self.z) {
+            (Some(c), Some(z)) => Some((c, z, self.centre.unwrap_or_default())),
+            _ => None,
+        }
+    }
+
     /// Counters.
     pub fn stats(&self) -> DataGuidedStats {
         self.stats

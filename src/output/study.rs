@@ -1,7 +1,8 @@
 //! A study's figures (`plots/*.png`): each headline metric against each axis, the mean over the
 //! seeds with its 95 % t-interval as a band, one line per tracker and one panel per measurement
-//! model, UAV and combination of the other axes' values (nothing is pooled); and for a study of
-//! two dimensions, a heatmap of the mean per tracker.
+//! model, UAV and combination of the other axes' values (nothing is pooled); for a study of
+//! two dimensions, a heatmap of the mean per tracker; and for a study with Q-learning copies,
+//! log₁₀ ‖K_j − K*‖/‖K*‖ of the gain in the loop after each estimation interval j.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +11,7 @@ use plotters::prelude::*;
 
 use super::OutputError;
 use super::plot::{FONT_FAMILY, MAX_EXTENT, PlotError, colour, draw_png, err, register};
+use crate::study::runs::GAIN_ERROR_INTERVALS;
 use crate::study::spec::{PlanEcho, value_text};
 use crate::study::stats::StudyStats;
 
@@ -144,7 +146,108 @@ pub fn plots(dir: &Path, echo: &PlanEcho, stats: &StudyStats) -> Result<Vec<Path
             }
         }
     }
+    if present("qlearning_log10_gain_error_after_1") {
+        let path = dir.join("qlearning_gain_error-by-interval.png");
+        let panels = gain_error_panels(echo, stats, &keys, &swept);
+        let shown = panels.len().min(MAX_PANELS);
+        let mut title = "Q-learning: log10 ‖K_j − K*‖/‖K*‖ after j intervals".to_string();
+        if shown < panels.len() {
+            title = format!("{title} (first {shown} of {} panels)", panels.len());
+        }
+        let xs: Vec<f64> = (1..=GAIN_ERROR_INTERVALS).map(|j| j as f64).collect();
+        let label = "log10 ‖K − K*‖/‖K*‖, mean over seeds";
+        let drawn = match draw_lines(
+            &path,
+            &title,
+            "estimation intervals j",
+            label,
+            &panels[..shown],
+            &xs,
+            true,
+            &[],
+        ) {
+            Ok(()) => true,
+            Err(e) => beyond_a_plot(e)?,
+        };
+        if drawn && shown > 0 {
+            files.push(path);
+        }
+    }
     Ok(files)
+}
+
+/// Panels of the Q-learning gain error against the interval j: one per Q-learning copy and
+/// combination of the other dimensions' values, one line per value of the first swept
+/// dimension.
+fn gain_error_panels(
+    echo: &PlanEcho,
+    stats: &StudyStats,
+    keys: &[CopyKey],
+    swept: &[Vec<usize>],
+) -> Vec<Panel> {
+    let lined = swept.first().map(|d| d[0]);
+    let others: Vec<usize> = swept.iter().skip(1).map(|d| d[0]).collect();
+    let mut combos: Vec<Vec<usize>> = Vec::new();
+    for values in &echo.points {
+        let c: Vec<usize> = others.iter().map(|&a| values[a]).collect();
+        if !combos.contains(&c) {
+            combos.push(c);
+        }
+    }
+    let mut panels = Vec::new();
+    for k in keys.iter().filter(|k| k.tracker.starts_with("qlearning")) {
+        for combo in &combos {
+            let mut title = format!("{} · {}", k.tracker, k.measurement);
+            let rest: Vec<String> = others
+                .iter()
+                .zip(combo)
+                .map(|(&a, &j)| {
+                    let axis = &echo.axes[a];
+                    format!("{} = {}", axis.key, value_text(&axis.values[j]))
+                })
+                .collect();
+            if !rest.is_empty() {
+                title = format!("{title} · {}", rest.join(", "));
+            }
+            let mut lines = Vec::new();
+            for ps in &stats.points {
+                let values = &echo.points[ps.point];
+                if others.iter().map(|&a| values[a]).collect::<Vec<_>>() != *combo {
+                    continue;
+                }
+                let Some(c) = ps.copies.iter().find(|c| {
+                    c.tracker == k.tracker && c.uav == k.uav && c.measurement == k.measurement
+                }) else {
+                    continue;
+                };
+                let points: Vec<(f64, f64, f64, f64)> = (1..=GAIN_ERROR_INTERVALS)
+                    .filter_map(|j| {
+                        let iv = c
+                            .metrics
+                            .get(&format!("qlearning_log10_gain_error_after_{j}"))?;
+                        let [lo, hi] = iv.ci95.unwrap_or([iv.mean, iv.mean]);
+                        Some((j as f64, iv.mean, lo, hi))
+                    })
+                    .collect();
+                if points.is_empty() {
+                    continue;
+                }
+                let label = match lined {
+                    Some(a) => format!(
+                        "{} = {}",
+                        echo.axes[a].key,
+                        value_text(&echo.axes[a].values[values[a]])
+                    ),
+                    None => k.tracker.clone(),
+                };
+                lines.push(Line { label, points });
+            }
+            if !lines.is_empty() {
+                panels.push(Panel { title, lines });
+            }
+        }
+    }
+    panels
 }
 
 /// A figure that failed: a metric whose values span more than an axis can show (a run that

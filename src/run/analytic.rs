@@ -156,9 +156,9 @@ mod tests {
     #[test]
     fn origin_free_trackers_do_not_notice_a_translated_world() {
         // Translating target, UAV and measurements by (1000, 1000) m changes nothing for a
-        // tracker that works on differences of positions: the LQR, the KF, the IMM and the
+        // tracker that works on differences of positions: the LQR, the KF, the IMM, the
         // data-guided trackers on the affine observable (with the noise correction, and with
-        // the stability constraint). The noise draws are the seed's, the same in both runs;
+        // the stability constraint) and both Q-learners. The noise draws are the seed's, the same in both runs;
         // what remains is floating point, bounded per tracker below.
         let offset = [1000.0, 1000.0];
         for class in TargetClass::ALL {
@@ -178,17 +178,24 @@ mod tests {
                     // Coordinates 1000 m larger round differently in the last bit (~1e-13 m).
                     // The filters keep that below 1e-9 m; the data-guided trackers' affine fit
                     // of a straight, noisy track is ill-conditioned and amplifies it to a few
-                    // 1e-9 m (cv), so they are held to 1e-8 m.
+                    // 1e-9 m (cv), so they — and qlearning-ez, which flies on that fit's
+                    // reference — are held to 1e-8 m.
                     let data_guided = matches!(
                         kind,
-                        TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8
+                        TrackerKind::Dg1
+                            | TrackerKind::Dg2
+                            | TrackerKind::Dg2Line8
+                            | TrackerKind::QlearningEz
                     );
                     // With the constraint, each refit is an interior-point QP solved to
-                    // clarabel's tolerance: measured up to ~1.2e-7 m, held to 1e-6 m.
-                    let tolerance = match (data_guided, stable) {
-                        (false, _) => 1e-9,
-                        (true, false) => 1e-8,
-                        (true, true) => 1e-6,
+                    // clarabel's tolerance: measured up to ~1.2e-7 m, held to 1e-6 m. The
+                    // Q-learner's error e = x − L z carries the QP's operator in L's velocity
+                    // rows, scaled by 1/Ts: measured up to 5.7e-6 m (aggressive), held to 1e-5 m.
+                    let tolerance = match (data_guided, stable, kind) {
+                        (false, _, _) => 1e-9,
+                        (true, false, _) => 1e-8,
+                        (true, true, TrackerKind::QlearningEz) => 1e-5,
+                        (true, true, _) => 1e-6,
                     };
                     assert!(
                         d < tolerance,
@@ -346,6 +353,20 @@ mod tests {
         }
     }
 
+    /// Chapter 4's setting: a CV target, Ts = 1 s, 1500 s, noise-free, no UAV limits.
+    fn chapter_4(tracker: TrackerKind) -> AnalyticConfig {
+        AnalyticConfig {
+            class: TargetClass::Cv,
+            ts_s: 1.0,
+            duration_s: 1500.0,
+            noise_var_m2: 0.0,
+            max_accel_mps2: f64::INFINITY,
+            max_speed_mps: f64::INFINITY,
+            trackers: vec![tracker],
+            ..AnalyticConfig::default()
+        }
+    }
+
     #[test]
     fn qlearning_learns_the_discounted_gain_given_enough_data_and_reports_it() {
         // Ts = 1 s, 1500 s, noise-free, unsaturated: the learner converges and its last gain is
@@ -355,16 +376,7 @@ mod tests {
             let rec = analytic(&config.setup().unwrap(), &RunOptions::default()).unwrap();
             rec.copies[0].qlearning.clone().unwrap()
         };
-        let long = report(AnalyticConfig {
-            class: TargetClass::Cv,
-            ts_s: 1.0,
-            duration_s: 1500.0,
-            noise_var_m2: 0.0,
-            max_accel_mps2: f64::INFINITY,
-            max_speed_mps: f64::INFINITY,
-            trackers: vec![TrackerKind::Qlearning],
-            ..AnalyticConfig::default()
-        });
+        let long = report(chapter_4(TrackerKind::Qlearning));
         assert_eq!(long.status, "converged", "{long:?}");
         assert!(long.iteration <= 10, "{long:?}");
         assert!(*long.gain_errors.last().unwrap() < 1e-6, "{long:?}");
@@ -390,5 +402,44 @@ mod tests {
             ..AnalyticConfig::default()
         });
         assert!(limited.dropped_saturated > 0, "{limited:?}");
+    }
+
+    #[test]
+    fn qlearning_on_error_and_target_state_converges_and_an_underdetermined_interval_is_refused() {
+        // [e; z] (p = 36), Ts = 1 s, noise-free, N = 80: converged to the discounted
+        // augmented-LQR gain, and the UAV on the target at the end. N = 25 < 36 is refused unless
+        // asked for, and then it diverges at the first improvement with K₁ back in the loop.
+        let base = chapter_4(TrackerKind::QlearningEz);
+        let rec = analytic(&base.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        let copy = &rec.copies[0];
+        let q = copy.qlearning.clone().unwrap();
+        assert_eq!((q.parameters, q.status), (36, "converged"), "{q:?}");
+        assert!(q.iteration <= 6, "{q:?}");
+        assert!(q.gain_error_after(4).unwrap() < 1e-3, "{q:?}");
+        let d = copy.steps.last().unwrap().error_m;
+        assert!(d < 1e-6, "final error {d} m");
+
+        let short = AnalyticConfig {
+            qlearning_samples: 25,
+            ..base.clone()
+        };
+        let err = short.clone().setup().unwrap_err().to_string();
+        assert!(
+            err.contains("--qlearning-samples") && err.contains("36 parameters"),
+            "{err}"
+        );
+        let allowed = AnalyticConfig {
+            qlearning_allow_underdetermined: true,
+            ..short
+        };
+        let rec = analytic(&allowed.setup().unwrap(), &RunOptions::default()).unwrap();
+        let q = rec.copies[0].qlearning.clone().unwrap();
+        assert_eq!((q.status, q.iteration), ("diverged", 1), "{q:?}");
+        assert!(q.underdetermined, "{q:?}");
+        assert_eq!(
+            q.gain_error_after(usize::MAX),
+            q.gain_errors.first().copied()
+        );
+        assert!(q.gain_errors.iter().all(|e| e.is_finite()), "{q:?}");
     }
 }

@@ -7,7 +7,9 @@
 
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::imm::ImmTracker;
-use skytrack_control::qlearning::{QLearningStatus, QLearningTracker, QLearningTrackerConfig};
+use skytrack_control::qlearning::{
+    LearnerState, QLearningStatus, QLearningTracker, QLearningTrackerConfig,
+};
 use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate,
     KalmanTracker, LqrDesign, LqrTracker, Tracker,
@@ -41,39 +43,48 @@ impl AnyTracker {
         p: &TrackerParams,
         exploration_seed: u64,
     ) -> Result<Self, ControlError> {
+        let data_guided = |kind| DataGuidedConfig {
+            snapshots: p.snapshots,
+            dmd: p.dmd,
+            update: if kind == TrackerKind::Dg1 {
+                FeedforwardUpdate::OnResidual {
+                    threshold_m: p.residual_threshold_m,
+                }
+            } else {
+                FeedforwardUpdate::EveryStep
+            },
+            law: if kind == TrackerKind::Dg2Line8 {
+                FeedforwardLaw::OneStepServo
+            } else {
+                FeedforwardLaw::Stein
+            },
+        };
         Ok(match kind {
-            TrackerKind::Qlearning => AnyTracker::Qlearning(Box::new(QLearningTracker::new(
-                design.clone(),
-                QLearningTrackerConfig {
-                    exploration_seed,
-                    ..p.qlearning
-                },
-            )?)),
+            TrackerKind::Qlearning | TrackerKind::QlearningEz => {
+                let state = if kind == TrackerKind::Qlearning {
+                    LearnerState::Relative
+                } else {
+                    LearnerState::ErrorAndTarget {
+                        model: data_guided(TrackerKind::Dg2),
+                    }
+                };
+                AnyTracker::Qlearning(Box::new(QLearningTracker::new(
+                    design.clone(),
+                    QLearningTrackerConfig {
+                        exploration_seed,
+                        state,
+                        ..p.qlearning
+                    },
+                )?))
+            }
             TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
             TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(design.clone(), p.kf)?)),
             TrackerKind::Imm => AnyTracker::Imm(Box::new(ImmTracker::new(design.clone(), p.imm)?)),
             TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8 => {
-                let update = if kind == TrackerKind::Dg1 {
-                    FeedforwardUpdate::OnResidual {
-                        threshold_m: p.residual_threshold_m,
-                    }
-                } else {
-                    FeedforwardUpdate::EveryStep
-                };
-                let config = DataGuidedConfig {
-                    snapshots: p.snapshots,
-                    dmd: p.dmd,
-                    update,
-                    law: if kind == TrackerKind::Dg2Line8 {
-                        FeedforwardLaw::OneStepServo
-                    } else {
-                        FeedforwardLaw::Stein
-                    },
-                };
                 AnyTracker::Dg(Box::new(DataGuidedTracker::new(
                     kind.name(),
                     design.clone(),
-                    config,
+                    data_guided(kind),
                 )?))
             }
         })
@@ -107,7 +118,9 @@ impl AnyTracker {
             return None;
         };
         let l = t.learner();
-        let k_star = t.optimal_gain();
+        // K* where the model gives one (always for the relative state; on [e; z] once a
+        // target operator is in the loop and its Stein equation is solvable).
+        let k_star = t.optimal_gain().ok().flatten();
         let (status, iteration, reason) = match l.status() {
             QLearningStatus::Learning { iteration } => ("learning", iteration, None),
             QLearningStatus::Converged { iteration } => ("converged", iteration, None),
@@ -120,16 +133,22 @@ impl AnyTracker {
             parameters: l.parameters(),
             samples_per_interval: l.samples_per_interval(),
             few_samples: l.few_samples(),
+            underdetermined: l.samples_per_interval() < l.parameters(),
+            estimator: l.config().estimator.name(),
             status,
             iteration,
             divergence: reason,
-            gain_errors: l
-                .gains()
-                .iter()
-                .map(|k| (k - k_star).norm() / k_star.norm())
-                .collect(),
+            gain_errors: k_star
+                .map(|k_star| {
+                    l.gains()
+                        .iter()
+                        .map(|k| (k - &k_star).norm() / k_star.norm())
+                        .collect()
+                })
+                .unwrap_or_default(),
             samples_used: l.samples_used(),
             dropped_saturated: l.dropped_saturated(),
+            improvements: l.gains().len() - 1,
         })
     }
 

@@ -116,18 +116,42 @@ pub struct QLearningReport {
     pub samples_per_interval: usize,
     /// N < 2p: estimates are poor with any noise.
     pub few_samples: bool,
+    /// N < p: each interval's regression is underdetermined (run only when allowed).
+    pub underdetermined: bool,
+    /// The interval estimator, `rls` or `lstd`.
+    pub estimator: &'static str,
     /// `learning`, `converged`, `iteration_limit` or `diverged`.
     pub status: &'static str,
     /// The interval it is in, or the improvements made.
     pub iteration: usize,
     /// Why it diverged.
     pub divergence: Option<&'static str>,
-    /// ‖K_j − K*‖ / ‖K*‖ for K_1, K_2, … with K* the discounted LQR gain of the UAV model.
+    /// ‖K_j − K*‖ / ‖K*‖ for K_1, K_2, … in the learner's coordinates. K* is the discounted
+    /// LQR gain of the UAV model on the relative state (`qlearning`), or on [e; z] the
+    /// discounted augmented-LQR gain of the target operator in the loop at the end
+    /// (`qlearning-ez`); empty when there is none.
     pub gain_errors: Vec<f64>,
     /// Samples that entered the regression.
     pub samples_used: usize,
     /// Samples dropped because a limit clipped the input.
     pub dropped_saturated: usize,
+    /// Policy improvements made.
+    pub improvements: usize,
+}
+
+impl QLearningReport {
+    /// ‖K − K*‖/‖K*‖ of the gain in the loop after j estimation intervals: K_{j+1} while
+    /// learning went on, the last gain once it stopped, K_1 again once it diverged.
+    pub fn gain_error_after(&self, j: usize) -> Option<f64> {
+        let errors = &self.gain_errors;
+        if errors.is_empty() {
+            return None;
+        }
+        if self.status == "diverged" && j >= self.iteration {
+            return errors.first().copied();
+        }
+        errors.get(j.min(errors.len() - 1)).copied()
+    }
 }
 
 /// What one UAV copy did over the run.

@@ -12,7 +12,7 @@ use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 
 use super::convert::{TrackerParams, lqr_design};
-use super::format::{TrackerKind, TrackingSpec};
+use super::format::{QEstimatorSpec, TrackerKind, TrackingSpec};
 use super::validate::MAX_DURATION_S;
 
 /// Where every analytic target starts (m): away from the world origin, so that a tracker whose
@@ -163,6 +163,10 @@ pub struct AnalyticConfig {
     pub imm_switch_probability: f64,
     /// Q-learning: samples per estimation interval N.
     pub qlearning_samples: usize,
+    /// Q-learning: run with N below the parameter count anyway.
+    pub qlearning_allow_underdetermined: bool,
+    /// Q-learning: the interval estimator.
+    pub qlearning_estimator: QEstimatorSpec,
     /// Q-learning: β of S₀ = β I.
     pub qlearning_rls_scale: f64,
     /// Q-learning: exploration σ_e (m/s²).
@@ -171,6 +175,8 @@ pub struct AnalyticConfig {
     pub qlearning_discount: f64,
     /// Q-learning: steps before the learner takes samples.
     pub qlearning_settle_steps: usize,
+    /// Q-learning: the reference filter's acceleration noise spectral density (m²/s³).
+    pub qlearning_reference_noise: f64,
     /// UAV start state relative to the target's start: [Δp_x, Δp_y, v_x, v_y] (m, m/s). The
     /// default, 15 m south at rest, puts the target inside the camera footprint c(h) at t = 0, as
     /// the dissertation's measurement phase assumes.
@@ -211,10 +217,13 @@ impl Default for AnalyticConfig {
             imm_turn_rate_rad_s: t.imm_turn_rate_rad_s,
             imm_switch_probability: t.imm_switch_probability,
             qlearning_samples: t.qlearning_samples,
+            qlearning_allow_underdetermined: t.qlearning_allow_underdetermined,
+            qlearning_estimator: t.qlearning_estimator,
             qlearning_rls_scale: t.qlearning_rls_scale,
             qlearning_exploration_std: t.qlearning_exploration_std,
             qlearning_discount: t.qlearning_discount,
             qlearning_settle_steps: t.qlearning_settle_steps,
+            qlearning_reference_noise: t.qlearning_reference_noise,
             uav_start: [0.0, -15.0, 0.0, 0.0],
             world_offset_m: [0.0, 0.0],
             trackers: super::format::defaults::trackers(),
@@ -318,10 +327,13 @@ impl AnalyticConfig {
             imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
             imm_switch_probability: self.imm_switch_probability,
             qlearning_samples: self.qlearning_samples,
+            qlearning_allow_underdetermined: self.qlearning_allow_underdetermined,
+            qlearning_estimator: self.qlearning_estimator,
             qlearning_rls_scale: self.qlearning_rls_scale,
             qlearning_exploration_std: self.qlearning_exploration_std,
             qlearning_discount: self.qlearning_discount,
             qlearning_settle_steps: self.qlearning_settle_steps,
+            qlearning_reference_noise: self.qlearning_reference_noise,
         }
     }
 
@@ -371,12 +383,12 @@ impl AnalyticConfig {
         )?;
         // The tracker tuning: the scenario file's ranges, named as the options are.
         let tracking = self.tracking();
-        super::validate::tracking(&tracking, |k| k.replace('_', "-")).map_err(|e| {
-            AnalyticError::Invalid {
+        super::validate::tracking(&tracking, &self.trackers, |k| k.replace('_', "-")).map_err(
+            |e| AnalyticError::Invalid {
                 option: e.key,
                 expected: e.expected,
-            }
-        })?;
+            },
+        )?;
         let steps = self.steps();
         if self.gaps.len() > 10_000 {
             return Err(invalid("gaps", "expected at most 10000 ranges".into()));

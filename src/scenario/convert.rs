@@ -7,7 +7,9 @@ use nalgebra::{Vector2, Vector4};
 use skytrack_control::ControlError;
 use skytrack_control::dmd::{DmdOptions, Observable};
 use skytrack_control::imm::ImmConfig;
-use skytrack_control::qlearning::{QLearningConfig, QLearningTrackerConfig};
+use skytrack_control::qlearning::{
+    LearnerState, QEstimator, QLearningConfig, QLearningTrackerConfig, parameter_count,
+};
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
@@ -18,7 +20,8 @@ use skytrack_vision::camera::Intrinsics;
 use skytrack_vision::geolocate::SensorNoise;
 
 use super::format::{
-    DetectorKind, MeasurementModel, MotionSpec, ScenarioFile, TrackerKind, TrackingSpec,
+    DetectorKind, MeasurementModel, MotionSpec, QEstimatorSpec, ScenarioFile, TrackerKind,
+    TrackingSpec,
 };
 use super::validate::{Invalid, need};
 
@@ -78,6 +81,11 @@ impl TrackerParams {
                     rls_scale: t.qlearning_rls_scale,
                     samples_per_interval: t.qlearning_samples,
                     exploration_std: t.qlearning_exploration_std,
+                    estimator: match t.qlearning_estimator {
+                        QEstimatorSpec::Rls => QEstimator::RecursiveLeastSquares,
+                        QEstimatorSpec::Lstd => QEstimator::Lstd,
+                    },
+                    allow_underdetermined: t.qlearning_allow_underdetermined,
                     // A relative state of 1 km (position and velocity error together) means
                     // the learned policy has lost the target: diverged, back to K₁.
                     max_state_norm: 1000.0,
@@ -85,14 +93,28 @@ impl TrackerParams {
                 },
                 // K₁ = −[0.05 I, 0.3 I], stabilising for the UAV model at Ts up to 2 s.
                 initial_gain: [0.05, 0.3],
+                // The tracker kind picks the learner state (`AnyTracker::new`).
+                state: LearnerState::Relative,
                 reference: KalmanConfig {
-                    process_noise_psd: t.kf_process_noise,
+                    process_noise_psd: t.qlearning_reference_noise,
                     initial_speed_std: target_max_speed_mps,
                 },
                 exploration_seed: 0,
                 settle_steps: t.qlearning_settle_steps,
             },
         }
+    }
+}
+
+/// p, the parameters a Q-learning tracker of `kind` estimates per interval (`None` for the
+/// other trackers): (d + 2)(d + 3)/2 for its d-dimensional learner state — the 4-D relative
+/// state, or [e; z] with z the position (2-D) or the affine observable (3-D).
+pub fn qlearning_parameters(kind: TrackerKind, affine: bool) -> Option<usize> {
+    let z = if affine { 3 } else { 2 };
+    match kind {
+        TrackerKind::Qlearning => Some(parameter_count(4, 2)),
+        TrackerKind::QlearningEz => Some(parameter_count(4 + z, 2)),
+        _ => None,
     }
 }
 

@@ -29,6 +29,11 @@ pub enum TrackerKind {
     /// Model-free Q-learning policy iteration (Algorithm 3) on the relative state to a Kalman
     /// reference.
     Qlearning,
+    /// Q-learning on [e; z]: the UAV's error to the reference L z and the target's observable
+    /// z, with the target operator learned online as the data-guided tracker learns it.
+    #[value(name = "qlearning-ez")]
+    #[serde(rename = "qlearning-ez")]
+    QlearningEz,
 }
 
 impl TrackerKind {
@@ -42,11 +47,12 @@ impl TrackerKind {
             TrackerKind::Dg2 => "dg-alg2",
             TrackerKind::Dg2Line8 => "dg-alg2-line8",
             TrackerKind::Qlearning => "qlearning",
+            TrackerKind::QlearningEz => "qlearning-ez",
         }
     }
 
     /// Every tracker, in table order.
-    pub const ALL: [TrackerKind; 7] = [
+    pub const ALL: [TrackerKind; 8] = [
         TrackerKind::Lqr,
         TrackerKind::Kf,
         TrackerKind::Imm,
@@ -54,6 +60,7 @@ impl TrackerKind {
         TrackerKind::Dg2,
         TrackerKind::Dg2Line8,
         TrackerKind::Qlearning,
+        TrackerKind::QlearningEz,
     ];
 
     /// The tracker η (3.26) is measured against.
@@ -248,8 +255,14 @@ pub struct TrackingSpec {
     pub imm_turn_rate_rad_s: f64,
     /// Probability that the IMM's target leaves its mode from one period to the next.
     pub imm_switch_probability: f64,
-    /// Q-learning: N, samples per estimation interval (at least the 21 parameters).
+    /// Q-learning: N, samples per estimation interval (at least the Q-function's parameters:
+    /// 21 for `qlearning`, 36 for `qlearning-ez`, 45 with the affine observable).
     pub qlearning_samples: usize,
+    /// Q-learning: run with N below the parameter count anyway, to show the failure.
+    pub qlearning_allow_underdetermined: bool,
+    /// Q-learning: how each interval is estimated, `rls` (4.12) or `lstd` (LSTD-Q with a
+    /// constant feature, unbiased under noise).
+    pub qlearning_estimator: QEstimatorSpec,
     /// Q-learning: β of S₀ = β I (4.12).
     pub qlearning_rls_scale: f64,
     /// Q-learning: σ_e, exploration per input, divided by √j (m/s²).
@@ -258,13 +271,21 @@ pub struct TrackingSpec {
     pub qlearning_discount: f64,
     /// Q-learning: steps with a reference before the learner takes samples.
     pub qlearning_settle_steps: usize,
+    /// Q-learning: the acceleration noise spectral density of the `qlearning` tracker's
+    /// reference Kalman filter (m²/s³). Its innovations are process noise to the learner, so it
+    /// is far smoother than the tracking filter's: the default suits a constant-velocity target
+    /// (chapter 4's) and lags a manoeuvring one.
+    pub qlearning_reference_noise: f64,
 }
 
 impl Default for TrackingSpec {
     fn default() -> Self {
         // The data-guided, Kalman and IMM defaults were chosen on training seeds, each by the
         // same rule (assets/studies/ch3-tuning-*.toml; docs/results.md, "Tuning"). The
-        // dissertation's Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting).
+        // dissertation's Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting). The
+        // Q-learning estimator and reference filter were chosen the same way on the chapter-4
+        // setting (assets/studies/ch4-tuning-noise.toml; docs/results-ch4.md); N, σ_e, β and γ
+        // are the text's.
         Self {
             snapshots: 3,
             rho: 0.3,
@@ -279,12 +300,26 @@ impl Default for TrackingSpec {
             imm_turn_rate_rad_s: 0.25,
             imm_switch_probability: 0.1,
             qlearning_samples: 80,
+            qlearning_allow_underdetermined: false,
+            qlearning_estimator: QEstimatorSpec::Lstd,
             qlearning_rls_scale: 1e6,
             qlearning_exploration_std: 1.0,
             qlearning_discount: 0.99,
             qlearning_settle_steps: 10,
+            qlearning_reference_noise: 1e-8,
         }
     }
+}
+
+/// The Q-learner's estimator, as files name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum QEstimatorSpec {
+    /// Recursive least squares (4.12), as Algorithm 3 prints it.
+    Rls,
+    /// LSTD-Q with a constant feature.
+    #[default]
+    Lstd,
 }
 
 /// A target vehicle.

@@ -22,8 +22,8 @@ use skytrack_sim::scene::Scene;
 
 pub use convert::{Scenario, TrackerParams, UavSetup, lqr_design};
 pub use format::{
-    DetectorKind, MeasurementModel, MotionSpec, ScenarioFile, TargetSpec, TrackerKind,
-    TrackingSpec, UavSpec,
+    DetectorKind, MeasurementModel, MotionSpec, QEstimatorSpec, ScenarioFile, TargetSpec,
+    TrackerKind, TrackingSpec, UavSpec,
 };
 pub use source::ReadError;
 pub use validate::{MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX};

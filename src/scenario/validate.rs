@@ -136,11 +136,11 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
     need(
         (1..=super::TrackerKind::ALL.len()).contains(&s.trackers.len()),
         "trackers",
-        "name one to seven trackers (lqr, kf, imm, dg1, dg2, dg2-line8, qlearning)",
+        "name one to eight trackers (lqr, kf, imm, dg1, dg2, dg2-line8, qlearning, qlearning-ez)",
     )?;
     distinct("trackers", &s.trackers, "tracker")?;
 
-    tracking(&s.tracking, |k| format!("tracking.{k}"))?;
+    tracking(&s.tracking, &s.trackers, |k| format!("tracking.{k}"))?;
 
     need(
         (1..=MAX_BODIES).contains(&s.targets.len()),
@@ -462,7 +462,11 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
 
 /// The tracker tuning's ranges, shared by scenario files (`key` gives `tracking.rho`) and the
 /// analytic options (`key` gives the option's name).
-pub(crate) fn tracking(t: &TrackingSpec, key: impl Fn(&str) -> String) -> Check {
+pub(crate) fn tracking(
+    t: &TrackingSpec,
+    trackers: &[super::TrackerKind],
+    key: impl Fn(&str) -> String,
+) -> Check {
     let min_m = 3 + usize::from(t.affine);
     need(
         (min_m..=1000).contains(&t.snapshots),
@@ -480,7 +484,7 @@ pub(crate) fn tracking(t: &TrackingSpec, key: impl Fn(&str) -> String) -> Check 
     range(
         &key("kf_process_noise"),
         t.kf_process_noise,
-        [1e-6, 1e4],
+        [1e-8, 1e4],
         "a spectral density (m²/s³)",
     )?;
     range(
@@ -502,14 +506,27 @@ pub(crate) fn tracking(t: &TrackingSpec, key: impl Fn(&str) -> String) -> Check 
         "a probability",
     )?;
     need(
-        (21..=100_000).contains(&t.qlearning_samples),
+        (1..=100_000).contains(&t.qlearning_samples),
         key("qlearning_samples"),
-        format!(
-            "expected N in [21, 100000] (21 = the parameters of the Q-function of a 4-D state and \
-             2 inputs), got {}",
-            t.qlearning_samples
-        ),
+        format!("expected N in [1, 100000], got {}", t.qlearning_samples),
     )?;
+    // N below the parameter count p leaves the regression underdetermined: refused unless
+    // asked for (to show the failure).
+    for &kind in trackers {
+        let Some(p) = super::convert::qlearning_parameters(kind, t.affine) else {
+            continue;
+        };
+        need(
+            t.qlearning_samples >= p || t.qlearning_allow_underdetermined,
+            key("qlearning_samples"),
+            format!(
+                "{} learns {p} parameters, so N must be at least {p}, got {} (set \
+                 qlearning_allow_underdetermined to run it anyway and see it fail)",
+                kind.name(),
+                t.qlearning_samples
+            ),
+        )?;
+    }
     range(
         &key("qlearning_rls_scale"),
         t.qlearning_rls_scale,
@@ -528,6 +545,12 @@ pub(crate) fn tracking(t: &TrackingSpec, key: impl Fn(&str) -> String) -> Check 
         0.0,
         1.0,
         "a discount factor γ",
+    )?;
+    range(
+        &key("qlearning_reference_noise"),
+        t.qlearning_reference_noise,
+        [1e-8, 1e4],
+        "a spectral density (m²/s³)",
     )?;
     need(
         t.qlearning_settle_steps <= 100_000,

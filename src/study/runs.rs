@@ -10,7 +10,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 25] = [
+pub const METRICS: [&str; 34] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -36,7 +36,19 @@ pub const METRICS: [&str; 25] = [
     "qlearning_improvements",
     "qlearning_final_gain_error",
     "qlearning_converged",
+    "qlearning_diverged",
+    "qlearning_within_10pct",
+    "qlearning_iterations_to_1e-3",
+    "qlearning_log10_gain_error_after_1",
+    "qlearning_log10_gain_error_after_2",
+    "qlearning_log10_gain_error_after_3",
+    "qlearning_log10_gain_error_after_4",
+    "qlearning_log10_gain_error_after_5",
+    "qlearning_log10_gain_error_after_6",
 ];
+
+/// Intervals whose gain error runs.csv holds (the `qlearning_log10_gain_error_after_j`).
+pub const GAIN_ERROR_INTERVALS: usize = 6;
 
 /// One row: one tracker copy of one run.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,10 +106,23 @@ impl RunRow {
             agreement("ideal_fov", "line_of_sight"),
             agreement("line_of_sight", "rendered"),
             agreement("ideal_fov", "rendered"),
-            ql.map(|q| (q.gain_errors.len() - 1) as f64),
-            ql.and_then(|q| q.gain_errors.last().copied()),
+            ql.map(|q| q.improvements as f64),
+            ql.and_then(|q| q.gain_error_after(usize::MAX)),
             ql.map(|q| f64::from(u8::from(q.status == "converged"))),
+            ql.map(|q| f64::from(u8::from(q.status == "diverged"))),
+            ql.and_then(|q| q.gain_error_after(usize::MAX))
+                .map(|e| f64::from(u8::from(e < 0.1))),
+            ql.and_then(|q| {
+                (1..=q.improvements)
+                    .find(|&j| q.gain_error_after(j).is_some_and(|e| e < 1e-3))
+                    .map(|j| j as f64)
+            }),
         ];
+        let mut metrics = metrics;
+        metrics.extend(
+            (1..=GAIN_ERROR_INTERVALS)
+                .map(|j| ql.and_then(|q| q.gain_error_after(j)).map(f64::log10)),
+        );
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
             point,

@@ -400,10 +400,11 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
                 .collect();
             at(
                 &format!("axes[{i}].values[{}]", idx.get(i).copied().unwrap_or(0)),
-                clip(&format!(
+                // The reason is never cut; only the list of values is.
+                format!(
                     "point {p} ({}) is refused: {message}",
-                    values.join(", ")
-                )),
+                    clip(&values.join(", "))
+                ),
             )
         };
         let input = base.point(value).map_err(refuse)?;
