@@ -730,6 +730,38 @@ fn report_rendering(record: &RunRecord, seconds: f64) {
 /// The results table and where the files went.
 fn print_outputs(trackers: &[TrackerSummary], dir: &Path, files: &[PathBuf]) {
     println!("{}", table(trackers));
+    for t in trackers {
+        let Some(q) = &t.qlearning else { continue };
+        let outcome = match q.divergence {
+            Some(reason) => format!(
+                "diverged in interval {} ({reason}), back to K₁",
+                q.iteration
+            ),
+            None if q.status == "learning" => format!("still learning in interval {}", q.iteration),
+            None => format!("{} after {} improvements", q.status, q.improvements),
+        };
+        let error = q
+            .gain_error_after(usize::MAX)
+            .map(|e| format!(", ‖K − K*‖/‖K*‖ = {e:.2e}"))
+            .unwrap_or_default();
+        let constant = if q.unknowns > q.parameters {
+            " and LSTD-Q's constant"
+        } else {
+            ""
+        };
+        println!(
+            "{}: p = {} parameters{constant}, N = {} samples per interval ({} used, {} dropped \
+             for saturation); {outcome}{error}",
+            t.name, q.parameters, q.samples_per_interval, q.samples_used, q.dropped_saturated
+        );
+        if q.few_samples {
+            eprintln!(
+                "warning: {}: N = {} is below twice the {} unknowns: under noise its estimates \
+                 will be poor",
+                t.name, q.samples_per_interval, q.unknowns
+            );
+        }
+    }
     println!("outputs in {}:", dir.display());
     for f in files {
         println!(

@@ -103,3 +103,52 @@ fn unsaturated_exact_run_reproduces_the_design_reference() {
     assert!(final_of("dg-alg2") < 1e-3, "{}", final_of("dg-alg2"));
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+#[test]
+fn qlearning_prints_its_parameter_count_and_warns_below_twice_it() {
+    let base = out_base("qlearning");
+    let out = common::skytrack_in(
+        Path::new(common::ROOT),
+        &[
+            "run",
+            "--analytic",
+            "--out",
+            base.to_str().unwrap(),
+            "--ts",
+            "1",
+            "--duration",
+            "400",
+            "--unsaturated",
+            "--noise-var",
+            "0",
+            "--trackers",
+            "lqr,qlearning",
+            "--qlearning-samples",
+            "30",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        stdout.contains("qlearning: p = 21 parameters and LSTD-Q's constant, N = 30 samples"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("warning: qlearning: N = 30 is below twice the 22 unknowns"),
+        "{stderr}"
+    );
+    let s = summary(&common::run_dir(Path::new(common::ROOT), &out));
+    let q = &s["trackers"][1]["qlearning"];
+    assert_eq!(q["parameters"], 21);
+    assert_eq!(q["unknowns"], 22);
+    assert_eq!(q["few_samples"], true);
+    assert_eq!(q["estimator"], "lstd");
+    std::fs::remove_dir_all(&base).unwrap();
+}

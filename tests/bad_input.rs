@@ -430,7 +430,8 @@ fn bad_scenario_values_are_refused_and_located() {
             "qlearning_samples",
             &[
                 "tracking.qlearning_samples",
-                "21 parameters",
+                "22 unknowns",
+                "21 Q-function parameters",
                 "allow_underdetermined",
             ],
         ),

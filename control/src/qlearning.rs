@@ -240,6 +240,7 @@ impl PolicyIteration {
     pub fn new(config: QLearningConfig, initial_gain: DMatrix<f64>) -> Result<Self, ControlError> {
         let (m, d) = initial_gain.shape();
         let p = parameter_count(d, m);
+        let unknowns = p + usize::from(config.estimator == QEstimator::Lstd);
         let invalid = |name, reason: String| Err(ControlError::InvalidParameter { name, reason });
         if d == 0 || m == 0 {
             return invalid("initial_gain", "expected an m×d gain with m, d ≥ 1".into());
@@ -264,14 +265,20 @@ impl PolicyIteration {
         if config.samples_per_interval == 0 {
             return invalid("samples_per_interval", "expected N ≥ 1".into());
         }
-        if config.samples_per_interval < p && !config.allow_underdetermined {
+        if config.samples_per_interval < unknowns && !config.allow_underdetermined {
             return invalid(
                 "samples_per_interval",
                 format!(
-                    "N = {} is fewer than the {p} parameters of a quadratic Q-function of a \
-                     {d}-dimensional state and {m} inputs: the regression is underdetermined \
-                     (allow_underdetermined runs it anyway, to show the failure)",
-                    config.samples_per_interval
+                    "N = {} is fewer than the {unknowns} unknowns of the regression (the {p} \
+                     parameters of a quadratic Q-function of a {d}-dimensional state and {m} \
+                     inputs{}): it is underdetermined (allow_underdetermined runs it anyway, \
+                     to show the failure)",
+                    config.samples_per_interval,
+                    if unknowns > p {
+                        ", and LSTD-Q's constant"
+                    } else {
+                        ""
+                    }
                 ),
             );
         }
@@ -309,9 +316,19 @@ impl PolicyIteration {
         parameter_count(self.state_dim, self.input_dim)
     }
 
-    /// Whether N is below 2p, where estimates are still poor with any noise.
+    /// The unknowns of each interval's regression: p, and LSTD-Q's constant.
+    pub fn unknowns(&self) -> usize {
+        self.parameters() + usize::from(self.lstd.is_some())
+    }
+
+    /// Whether N is below the unknowns: each interval's regression is underdetermined.
+    pub fn underdetermined(&self) -> bool {
+        self.config.samples_per_interval < self.unknowns()
+    }
+
+    /// Whether N is below twice the unknowns, where estimates are still poor with any noise.
     pub fn few_samples(&self) -> bool {
-        self.config.samples_per_interval < 2 * self.parameters()
+        self.config.samples_per_interval < 2 * self.unknowns()
     }
 
     /// The gain in the loop now.
@@ -963,8 +980,15 @@ mod tests {
             PolicyIteration::new(c, initial_gain())
         };
         let err = with(&|c| c.samples_per_interval = 15).unwrap_err();
-        assert!(err.to_string().contains("21 parameters"), "{err}");
+        assert!(err.to_string().contains("21 unknowns"), "{err}");
         assert!(with(&|c| c.samples_per_interval = 21).is_ok());
+        // LSTD-Q also estimates the constant: 22 unknowns.
+        let err = with(&|c| {
+            c.samples_per_interval = 21;
+            c.estimator = QEstimator::Lstd;
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("22 unknowns"), "{err}");
         assert!(
             with(&|c| c.samples_per_interval = 30)
                 .unwrap()
@@ -1122,12 +1146,15 @@ mod tests {
         for seed in 1..=5 {
             let (learner, x, z) = fly_cv_on_error_and_target(80, seed);
             assert_eq!(learner.parameters(), 36);
+            // Five improvements reach K*; the sixth sees a step below ε and stops exploring.
             let QLearningStatus::Converged { iteration } = learner.status() else {
                 panic!("seed {seed}: {:?}", learner.status());
             };
             assert!(iteration <= 6, "seed {seed}: {iteration} improvements");
+            let after_five = (&learner.gains()[5] - &k_star).norm() / k_star.norm();
+            assert!(after_five < 1e-6, "seed {seed}: after five {after_five}");
             let err = (learner.gain() - &k_star).norm() / k_star.norm();
-            assert!(err < 1e-3, "seed {seed}: ‖K − K*‖/‖K*‖ = {err}");
+            assert!(err < 1e-6, "seed {seed}: ‖K − K*‖/‖K*‖ = {err}");
             // 100 steps after exploration stopped the UAV sits on the target.
             let tracking = (x.rows(0, 2) - &z).norm();
             assert!(tracking < 1e-6, "seed {seed}: tracking error {tracking} m");

@@ -411,6 +411,8 @@ mod tests {
         // asked for, and then it diverges at the first improvement with K₁ back in the loop.
         let base = chapter_4(TrackerKind::QlearningEz);
         let rec = analytic(&base.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        let again = analytic(&base.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        assert_eq!(rec.copies, again.copies, "reruns are identical");
         let copy = &rec.copies[0];
         let q = copy.qlearning.clone().unwrap();
         assert_eq!((q.parameters, q.status), (36, "converged"), "{q:?}");
@@ -425,7 +427,7 @@ mod tests {
         };
         let err = short.clone().setup().unwrap_err().to_string();
         assert!(
-            err.contains("--qlearning-samples") && err.contains("36 parameters"),
+            err.contains("--qlearning-samples") && err.contains("36 Q-function parameters"),
             "{err}"
         );
         let allowed = AnalyticConfig {

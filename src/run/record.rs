@@ -112,11 +112,15 @@ pub struct DataGuidedReport {
 pub struct QLearningReport {
     /// p, parameters of the Q-function.
     pub parameters: usize,
+    /// Unknowns of each interval's regression: p, and LSTD-Q's constant.
+    pub unknowns: usize,
     /// N, samples per estimation interval.
     pub samples_per_interval: usize,
-    /// N < 2p: estimates are poor with any noise.
+    /// N below twice the regression's unknowns (p, and LSTD-Q's constant): estimates are poor
+    /// with any noise.
     pub few_samples: bool,
-    /// N < p: each interval's regression is underdetermined (run only when allowed).
+    /// N below the unknowns: each interval's regression is underdetermined (run only when
+    /// allowed).
     pub underdetermined: bool,
     /// The interval estimator, `rls` or `lstd`.
     pub estimator: &'static str,

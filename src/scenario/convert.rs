@@ -106,16 +106,18 @@ impl TrackerParams {
     }
 }
 
-/// p, the parameters a Q-learning tracker of `kind` estimates per interval (`None` for the
-/// other trackers): (d + 2)(d + 3)/2 for its d-dimensional learner state — the 4-D relative
-/// state, or [e; z] with z the position (2-D) or the affine observable (3-D).
-pub fn qlearning_parameters(kind: TrackerKind, affine: bool) -> Option<usize> {
-    let z = if affine { 3 } else { 2 };
-    match kind {
-        TrackerKind::Qlearning => Some(parameter_count(4, 2)),
-        TrackerKind::QlearningEz => Some(parameter_count(4 + z, 2)),
-        _ => None,
-    }
+/// The unknowns a Q-learning tracker of `kind` estimates per interval (`None` for the other
+/// trackers): p = (d + 2)(d + 3)/2 for its d-dimensional learner state — the 4-D relative
+/// state, or [e; z] with z the position (2-D) or the affine observable (3-D) — and one more for
+/// LSTD-Q's constant.
+pub fn qlearning_unknowns(kind: TrackerKind, t: &TrackingSpec) -> Option<usize> {
+    let z = if t.affine { 3 } else { 2 };
+    let p = match kind {
+        TrackerKind::Qlearning => parameter_count(4, 2),
+        TrackerKind::QlearningEz => parameter_count(4 + z, 2),
+        _ => return None,
+    };
+    Some(p + usize::from(t.qlearning_estimator == QEstimatorSpec::Lstd))
 }
 
 /// The LQ design from diagonal weights.

@@ -510,19 +510,23 @@ pub(crate) fn tracking(
         key("qlearning_samples"),
         format!("expected N in [1, 100000], got {}", t.qlearning_samples),
     )?;
-    // N below the parameter count p leaves the regression underdetermined: refused unless
-    // asked for (to show the failure).
+    // N below the regression's unknowns leaves it underdetermined: refused unless asked for
+    // (to show the failure).
+    let lstd = t.qlearning_estimator == super::format::QEstimatorSpec::Lstd;
     for &kind in trackers {
-        let Some(p) = super::convert::qlearning_parameters(kind, t.affine) else {
+        let Some(n) = super::convert::qlearning_unknowns(kind, t) else {
             continue;
         };
         need(
-            t.qlearning_samples >= p || t.qlearning_allow_underdetermined,
+            t.qlearning_samples >= n || t.qlearning_allow_underdetermined,
             key("qlearning_samples"),
             format!(
-                "{} learns {p} parameters, so N must be at least {p}, got {} (set \
-                 qlearning_allow_underdetermined to run it anyway and see it fail)",
+                "{} estimates {n} unknowns per interval ({} Q-function parameters{}), so N \
+                 must be at least {n}, got {} (set qlearning_allow_underdetermined to run it \
+                 anyway and see it fail)",
                 kind.name(),
+                n - usize::from(lstd),
+                if lstd { " and LSTD-Q's constant" } else { "" },
                 t.qlearning_samples
             ),
         )?;
