@@ -1,6 +1,8 @@
 //! `control_step`: one data-guided step — the online rank-1 update, the feed-forward re-solve
 //! (Stein equation) and the control law — after the warm-up, on a noisy spiral target; the same
-//! with the line-8 feed-forward; one IMM step (three mode filters, mixing, combination).
+//! with the line-8 feed-forward; one IMM step (three mode filters, mixing, combination); one
+//! Q-learning step while learning (reference update, exploration, the interval estimator's
+//! update) on each learner state with each estimator.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
@@ -10,8 +12,12 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use skytrack_control::Measurement;
 use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
 use skytrack_control::imm::{ImmConfig, ImmTracker};
+use skytrack_control::qlearning::{
+    LearnerState, QEstimator, QLearningConfig, QLearningTracker, QLearningTrackerConfig,
+};
 use skytrack_control::tracker::{
-    DataGuidedConfig, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate, LqrDesign, Tracker,
+    DataGuidedConfig, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate, KalmanConfig,
+    LqrDesign, Tracker,
 };
 use skytrack_control::uav::UavModel;
 
@@ -139,5 +145,80 @@ fn bench_stable_fit(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_imm, bench_stable_fit);
+/// One Q-learning step in the middle of an estimation interval (chapter 4's setting: a CV
+/// target, Ts = 1 s, no limits), after 150 steps.
+fn bench_qlearning(c: &mut Criterion) {
+    let model = UavModel::new(1.0, f64::INFINITY, f64::INFINITY).unwrap();
+    let q = Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 0.1, 0.1));
+    let design = LqrDesign::new(model, q, Matrix2::identity() * 0.5).unwrap();
+    let target = |k: usize| {
+        let p = Vector2::new(500.0, 300.0) + Vector2::new(6.0, 3.0) * k as f64;
+        Measurement::with_variance(p, 1.0).unwrap()
+    };
+    let ez = LearnerState::ErrorAndTarget {
+        model: DataGuidedConfig {
+            snapshots: 3,
+            dmd: DmdOptions {
+                rho: 0.3,
+                ..DmdOptions::default()
+            },
+            update: FeedforwardUpdate::EveryStep,
+            law: FeedforwardLaw::Stein,
+        },
+    };
+    for (name, state, estimator) in [
+        (
+            "qlearning_step_rls",
+            LearnerState::Relative,
+            QEstimator::RecursiveLeastSquares,
+        ),
+        (
+            "qlearning_step_lstd",
+            LearnerState::Relative,
+            QEstimator::Lstd,
+        ),
+        (
+            "qlearning_ez_step_rls",
+            ez,
+            QEstimator::RecursiveLeastSquares,
+        ),
+        ("qlearning_ez_step_lstd", ez, QEstimator::Lstd),
+    ] {
+        let config = QLearningTrackerConfig {
+            learning: QLearningConfig {
+                samples_per_interval: 80,
+                estimator,
+                max_state_norm: 1000.0,
+                ..QLearningConfig::default()
+            },
+            initial_gain: [0.05, 0.3],
+            state,
+            reference: KalmanConfig {
+                process_noise_psd: 1e-8,
+                initial_speed_std: 8.0,
+            },
+            exploration_seed: 1,
+            settle_steps: 10,
+        };
+        let mut t = QLearningTracker::new(design.clone(), config).unwrap();
+        let mut x = Vector4::new(500.0, 285.0, 0.0, 0.0);
+        let steps = 150;
+        for k in 0..steps {
+            let u = t.step(&x, Some(target(k)));
+            let st = model.step(&x, &u);
+            t.applied(&st.applied_accel, false);
+            x = st.state;
+        }
+        let y = target(steps);
+        c.bench_function(name, |b| {
+            b.iter_batched(
+                || t.clone(),
+                |mut t| black_box(t.step(black_box(&x), black_box(Some(y)))),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_imm, bench_stable_fit, bench_qlearning);
 criterion_main!(benches);
