@@ -13,8 +13,11 @@
 //! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
 //!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2);
 //! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns);
-//! - [`qlearning`]: model-free policy iteration on Q-functions (Algorithm 3).
+//! - [`qlearning`]: model-free policy iteration on Q-functions (Algorithm 3);
+//! - [`consensus`]: a team's agreement on what it learned — graphs, (5.4), static and dynamic
+//!   average consensus (5.5)–(5.9), and the per-edge variant that survives drops and departures.
 
+pub mod consensus;
 pub mod dmd;
 mod error;
 pub mod imm;
