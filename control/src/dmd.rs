@@ -463,6 +463,17 @@ fn dense_to_csc(m: &DMatrix<f64>) -> clarabel::algebra::CscMatrix<f64> {
     clarabel::algebra::CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
+/// What one learner shares with its team ([`OnlineDmd::shared`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedModel {
+    /// The raw regression 𝒜 (2×d).
+    pub regression: DMatrix<f64>,
+    /// C = Σ ρ^age x xᵀ (d×d).
+    pub gram: DMatrix<f64>,
+    /// G = Σ ρ^age y xᵀ (2×d).
+    pub cross: DMatrix<f64>,
+}
+
 /// Online DMD: a batch initialisation, then one rank-1 update per new pair, (3.18)–(3.19).
 ///
 /// Stores the 2×d regression 𝒜 and P̂ = (Σ w x xᵀ)⁻¹ / ρ, never the snapshots. The Gram sums
@@ -539,6 +550,56 @@ impl OnlineDmd {
         let st = self.state.as_ref()?;
         let predicted = &st.regression * self.options.observable.lift(&pair.x);
         Some((Vector2::new(predicted[0], predicted[1]) - pair.y).norm())
+    }
+
+    /// What a team member shares: the raw regression 𝒜 (2×d, before correction and
+    /// constraint) and the forgetting-weighted sums C = Σρ x xᵀ (d×d), G = Σρ y xᵀ (2×d);
+    /// `None` before the initialisation.
+    pub fn shared(&self) -> Option<SharedModel> {
+        let st = self.state.as_ref()?;
+        Some(SharedModel {
+            regression: st.regression.clone(),
+            gram: self.sums.sxx.clone(),
+            cross: self.sums.syx.clone(),
+        })
+    }
+
+    /// Continues from an agreed regression 𝒜 (consensus on operators): later pairs update it
+    /// by (3.18) with this learner's own P̂.
+    pub fn adopt_regression(&mut self, regression: &DMatrix<f64>) -> Result<(), ControlError> {
+        let st = self.state.as_mut().ok_or_else(|| {
+            ControlError::DegenerateData("the online fit has not been initialised".into())
+        })?;
+        if regression.shape() != st.regression.shape() {
+            return Err(ControlError::Dimension("agreed regression".into()));
+        }
+        ensure_finite(regression, "agreed regression")?;
+        st.regression = regression.clone();
+        Ok(())
+    }
+
+    /// Continues from agreed sums C, G (consensus on the data): 𝒜 = G C⁻¹, P̂ = C⁻¹/ρ, and
+    /// later pairs are added to these sums.
+    pub fn adopt_sums(
+        &mut self,
+        gram: &DMatrix<f64>,
+        cross: &DMatrix<f64>,
+    ) -> Result<(), ControlError> {
+        if gram.shape() != self.sums.sxx.shape() || cross.shape() != self.sums.syx.shape() {
+            return Err(ControlError::Dimension("agreed sums".into()));
+        }
+        ensure_finite(gram, "agreed Gram sum")?;
+        ensure_finite(cross, "agreed cross sum")?;
+        let mut sums = self.sums.clone();
+        sums.sxx = crate::linalg::symmetrize(gram);
+        sums.syx = cross.clone();
+        let p = sums.inverse_gram()?;
+        self.state = Some(OnlineState {
+            regression: &sums.syx * &p,
+            p_hat: p / self.options.rho,
+        });
+        self.sums = sums;
+        Ok(())
     }
 
     /// The current operator with the options' correction and constraint applied.

@@ -15,7 +15,8 @@
 //! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns);
 //! - [`qlearning`]: model-free policy iteration on Q-functions (Algorithm 3);
 //! - [`consensus`]: a team's agreement on what it learned — graphs, (5.4), static and dynamic
-//!   average consensus (5.5)–(5.9), and the per-edge variant that survives drops and departures.
+//!   average consensus (5.5)–(5.9), and the per-edge variant that survives drops and departures;
+//! - [`team`]: data-guided trackers that agree on the target model every N_h steps (Algorithm 5).
 
 pub mod consensus;
 pub mod dmd;
@@ -26,6 +27,7 @@ pub mod measurement;
 pub mod qlearning;
 pub mod riccati;
 pub mod stein;
+pub mod team;
 pub mod tracker;
 pub mod uav;
 

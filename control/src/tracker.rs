@@ -15,7 +15,7 @@
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::ControlError;
-use crate::dmd::{DmdOptions, LearnedOperator, Observable, OnlineDmd, SnapshotPair};
+use crate::dmd::{DmdOptions, LearnedOperator, Observable, OnlineDmd, SharedModel, SnapshotPair};
 use crate::measurement::Measurement;
 use crate::riccati::{DareSolution, solve_dare};
 use crate::stein::solve_stein;
@@ -388,6 +388,22 @@ pub struct DataGuidedTracker {
     z: Option<DVector<f64>>,
     last_residual_m: Option<f64>,
     stats: DataGuidedStats,
+    /// Keeping a team's agreed law until the next agreement (no re-solves in between).
+    holding: bool,
+}
+
+/// What a team agreed on ([`DataGuidedTracker::adopt`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Agreed {
+    /// A regression 𝒜 (2×d): consensus on operators.
+    Regression(DMatrix<f64>),
+    /// The data sums: consensus on the data, 𝒜 = G C⁻¹.
+    Sums {
+        /// C (d×d).
+        gram: DMatrix<f64>,
+        /// G (2×d).
+        cross: DMatrix<f64>,
+    },
 }
 
 impl DataGuidedTracker {
@@ -428,6 +444,7 @@ impl DataGuidedTracker {
             z: None,
             last_residual_m: None,
             stats: DataGuidedStats::default(),
+            holding: false,
         })
     }
 
@@ -444,6 +461,25 @@ impl DataGuidedTracker {
             (Some(c), Some(z)) => Some((c, z, self.centre.unwrap_or_default())),
             _ => None,
         }
+    }
+
+    /// What this tracker shares with its team: its learner's regression and data sums (in its
+    /// learning coordinates; the position observable's are the world's). `None` before the
+    /// learner is initialised.
+    pub fn shared(&self) -> Option<SharedModel> {
+        self.learner.shared()
+    }
+
+    /// Takes on what the team agreed, re-solves the law, and — with `hold` — keeps that law
+    /// until the next agreement instead of re-solving from its own later refits.
+    pub fn adopt(&mut self, agreed: &Agreed, hold: bool) -> Result<(), ControlError> {
+        match agreed {
+            Agreed::Regression(r) => self.learner.adopt_regression(r)?,
+            Agreed::Sums { gram, cross } => self.learner.adopt_sums(gram, cross)?,
+        }
+        self.refresh();
+        self.holding = hold;
+        Ok(())
     }
 
     /// Counters.
@@ -525,7 +561,7 @@ impl Tracker for DataGuidedTracker {
                     self.control.is_none() || self.last_residual_m.is_some_and(|e| e > threshold_m)
                 }
             };
-            if due {
+            if due && !self.holding {
                 self.refresh();
             }
         }

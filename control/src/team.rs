@@ -1,0 +1,476 @@
+//! A team of data-guided trackers that agree on the target's model (Algorithm 5).
+//!
+//! Every N_h steps the members share what their online DMD learned and adopt the team's
+//! agreement: on the operators (the regression 𝒜_j, the chapter's choice) or on the data sums
+//! (C_j = Σρ x xᵀ, G_j = Σρ y xᵀ, then 𝒜 = G C⁻¹, which weighs each member by how much it saw).
+//! Members are weighted by λ_j (1/σ_j² by default); every method works on λ_j X_j and on λ_j and
+//! takes the ratio, so each tends to Σλ_j X_j / Σλ_j. The agreement is reached by
+//! - `Average`: the exact weighted average (5.4), as if every member heard every other;
+//! - `Static`: rounds of (I − εL) over the graph (5.5)–(5.6);
+//! - `Dynamic`: one step of dynamic average consensus (5.9) per exchange;
+//! - `Edge`: the per-edge running-sum variant, robust to drops and delays.
+//!
+//! After adopting, a member either keeps refining its model from its own measurements
+//! (`hold = false`, the default: its law follows its learner) or holds the agreed law until the
+//! next exchange. Message faults apply to the dynamic and per-edge methods, which exchange over
+//! the graph step by step; `Average` and `Static` stand for an exchange that completes.
+
+use nalgebra::DMatrix;
+
+use crate::ControlError;
+use crate::consensus::{
+    Delivery, DynamicConsensus, EdgeConsensus, Graph, static_consensus, weighted_average,
+};
+use crate::dmd::SharedModel;
+use crate::tracker::{Agreed, DataGuidedTracker};
+
+/// What the team agrees on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fusion {
+    /// The regressions 𝒜_j.
+    #[default]
+    Operators,
+    /// The data sums C_j and G_j; 𝒜 = G C⁻¹.
+    Data,
+}
+
+/// How the team reaches agreement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The exact weighted average (5.4).
+    Average,
+    /// `rounds` rounds of static consensus (5.5)–(5.6) per exchange.
+    Static {
+        /// Rounds per exchange.
+        rounds: usize,
+    },
+    /// One step of dynamic average consensus (5.9) per exchange.
+    Dynamic,
+    /// One step of the per-edge running-sum consensus per exchange.
+    Edge,
+}
+
+/// A team's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeamConfig {
+    /// What is agreed on.
+    pub fusion: Fusion,
+    /// How.
+    pub method: Method,
+    /// ε or k_I; `None`: 2/(λ₂ + λ_N), halved for the per-edge method.
+    pub step: Option<f64>,
+    /// N_h: an exchange every this many steps.
+    pub horizon_steps: usize,
+    /// Hold the agreed law until the next exchange instead of refining.
+    pub hold: bool,
+    /// Exchanges a message is late by (dynamic and per-edge methods).
+    pub delay_exchanges: usize,
+}
+
+/// What the team did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TeamStats {
+    /// Exchanges held.
+    pub exchanges: usize,
+    /// Exchanges skipped because a member had no model yet.
+    pub skipped: usize,
+    /// Directed messages sent (dynamic and per-edge methods).
+    pub messages_sent: usize,
+    /// Of those, dropped.
+    pub messages_dropped: usize,
+    /// Adoptions a member refused (the agreed sums singular, a law not solvable); it then
+    /// kept its own.
+    pub adoption_failures: usize,
+}
+
+enum Runner {
+    None,
+    Dynamic(Box<[DynamicConsensus; 2]>),
+    Edge(Box<[EdgeConsensus; 2]>),
+}
+
+/// The team's agreement protocol.
+pub struct TeamConsensus {
+    config: TeamConfig,
+    graph: Graph,
+    weights: Vec<f64>,
+    step: f64,
+    runner: Runner,
+    stats: TeamStats,
+}
+
+impl std::fmt::Debug for TeamConsensus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TeamConsensus")
+            .field("config", &self.config)
+            .field("graph", &self.graph)
+            .field("weights", &self.weights)
+            .field("step", &self.step)
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl TeamConsensus {
+    /// A protocol for the members of `graph` (one per agent) with weights λ_j > 0.
+    pub fn new(graph: Graph, weights: Vec<f64>, config: TeamConfig) -> Result<Self, ControlError> {
+        if weights.len() != graph.agents() || !weights.iter().all(|w| w.is_finite() && *w > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "team weights",
+                reason: format!(
+                    "expected {} positive finite weights, got {weights:?}",
+                    graph.agents()
+                ),
+            });
+        }
+        if config.horizon_steps == 0 {
+            return Err(ControlError::InvalidParameter {
+                name: "horizon",
+                reason: "N_h must be at least one step".into(),
+            });
+        }
+        if let Method::Static { rounds: 0 } = config.method {
+            return Err(ControlError::InvalidParameter {
+                name: "rounds",
+                reason: "static consensus needs at least one round".into(),
+            });
+        }
+        let optimal = graph.optimal_step();
+        let step = config.step.unwrap_or(match config.method {
+            Method::Edge => optimal / 2.0,
+            _ => optimal,
+        });
+        if !matches!(config.method, Method::Average) {
+            graph.check_step(step)?;
+        }
+        if config.method == Method::Dynamic && config.delay_exchanges > 0 {
+            // Refused now, not at the first exchange: the delayed iteration diverges.
+            DynamicConsensus::new(graph.clone(), step, (1, 1), config.delay_exchanges)?;
+        }
+        Ok(Self {
+            config,
+            graph,
+            weights,
+            step,
+            runner: Runner::None,
+            stats: TeamStats::default(),
+        })
+    }
+
+    /// The step in use.
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
+    /// The graph.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// What happened so far.
+    pub fn stats(&self) -> TeamStats {
+        self.stats
+    }
+
+    fn payload(&self, shared: &SharedModel) -> DMatrix<f64> {
+        match self.config.fusion {
+            Fusion::Operators => shared.regression.clone(),
+            Fusion::Data => {
+                let d = shared.gram.ncols();
+                let mut m = DMatrix::zeros(2 + d, d);
+                m.rows_mut(0, 2).copy_from(&shared.cross);
+                m.rows_mut(2, d).copy_from(&shared.gram);
+                m
+            }
+        }
+    }
+
+    fn agreed(&self, x: &DMatrix<f64>) -> Agreed {
+        match self.config.fusion {
+            Fusion::Operators => Agreed::Regression(x.clone()),
+            Fusion::Data => {
+                let d = x.ncols();
+                Agreed::Sums {
+                    cross: x.rows(0, 2).into_owned(),
+                    gram: x.rows(2, d).into_owned(),
+                }
+            }
+        }
+    }
+
+    /// After step `k` (0-based) of every member: on every N_h-th step, the members share,
+    /// agree and adopt. `delivered(from, to)` says which messages arrive (dynamic and per-edge
+    /// methods).
+    pub fn after_step(
+        &mut self,
+        k: usize,
+        members: &mut [&mut DataGuidedTracker],
+        delivered: Delivery,
+    ) -> Result<(), ControlError> {
+        if members.len() != self.graph.agents() {
+            return Err(ControlError::Dimension(format!(
+                "{} members for a team of {}",
+                members.len(),
+                self.graph.agents()
+            )));
+        }
+        if !(k + 1).is_multiple_of(self.config.horizon_steps) {
+            return Ok(());
+        }
+        let Some(shared) = members
+            .iter()
+            .map(|m| m.shared())
+            .collect::<Option<Vec<SharedModel>>>()
+        else {
+            self.stats.skipped += 1;
+            return Ok(());
+        };
+        let scaled: Vec<DMatrix<f64>> = shared
+            .iter()
+            .zip(&self.weights)
+            .map(|(s, w)| self.payload(s) * *w)
+            .collect();
+        let weights: Vec<DMatrix<f64>> = self
+            .weights
+            .iter()
+            .map(|w| DMatrix::from_element(1, 1, *w))
+            .collect();
+        let n = members.len();
+        let fused: Vec<Option<(DMatrix<f64>, f64)>> = match self.config.method {
+            Method::Average => {
+                let avg = weighted_average(&scaled, &vec![1.0; n])?;
+                let w = self.weights.iter().sum::<f64>() / n as f64;
+                vec![Some((avg, w)); n]
+            }
+            Method::Static { rounds } => {
+                let x = static_consensus(&self.graph, self.step, &scaled, rounds)?;
+                let w = static_consensus(&self.graph, self.step, &weights, rounds)?;
+                x.into_iter()
+                    .zip(w)
+                    .map(|(x, w)| Some((x, w[(0, 0)])))
+                    .collect()
+            }
+            Method::Dynamic | Method::Edge => {
+                let shape = scaled[0].shape();
+                if matches!(self.runner, Runner::None) {
+                    self.runner = match self.config.method {
+                        Method::Dynamic => Runner::Dynamic(Box::new([
+                            DynamicConsensus::new(
+                                self.graph.clone(),
+                                self.step,
+                                shape,
+                                self.config.delay_exchanges,
+                            )?,
+                            DynamicConsensus::new(
+                                self.graph.clone(),
+                                self.step,
+                                (1, 1),
+                                self.config.delay_exchanges,
+                            )?,
+                        ])),
+                        _ => Runner::Edge(Box::new([
+                            EdgeConsensus::new(
+                                &self.graph,
+                                self.step,
+                                shape,
+                                self.config.delay_exchanges,
+                            )?,
+                            EdgeConsensus::new(
+                                &self.graph,
+                                self.step,
+                                (1, 1),
+                                self.config.delay_exchanges,
+                            )?,
+                        ])),
+                    };
+                }
+                // One draw per directed message, shared by the payload and its weight.
+                let edges: Vec<(usize, usize)> = self
+                    .graph
+                    .edges()
+                    .iter()
+                    .flat_map(|&(a, b)| [(a, b), (b, a)])
+                    .collect();
+                let arrived: Vec<bool> = edges.iter().map(|&(a, b)| delivered(a, b)).collect();
+                self.stats.messages_sent += edges.len();
+                self.stats.messages_dropped += arrived.iter().filter(|a| !**a).count();
+                let lookup = |from: usize, to: usize| {
+                    edges
+                        .iter()
+                        .position(|&e| e == (from, to))
+                        .is_some_and(|i| arrived[i])
+                };
+                match &mut self.runner {
+                    Runner::Dynamic(r) => {
+                        let x = r[0].step(&scaled, &lookup)?;
+                        let w = r[1].step(&weights, &lookup)?;
+                        x.into_iter()
+                            .zip(w)
+                            .map(|(x, w)| Some((x, w[(0, 0)])))
+                            .collect()
+                    }
+                    Runner::Edge(r) => {
+                        let x = r[0].step(&scaled, &lookup)?;
+                        let w = r[1].step(&weights, &lookup)?;
+                        x.into_iter()
+                            .zip(w)
+                            .map(|(x, w)| x.zip(w).map(|(x, w)| (x, w[(0, 0)])))
+                            .collect()
+                    }
+                    Runner::None => vec![None; n],
+                }
+            }
+        };
+        self.stats.exchanges += 1;
+        for (member, f) in members.iter_mut().zip(fused) {
+            let Some((x, w)) = f else { continue };
+            if !(w.is_finite() && w > 0.0) {
+                self.stats.adoption_failures += 1;
+                continue;
+            }
+            if member
+                .adopt(&self.agreed(&(x / w)), self.config.hold)
+                .is_err()
+            {
+                self.stats.adoption_failures += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dmd::DmdOptions;
+    use crate::measurement::Measurement;
+    use crate::tracker::{DataGuidedConfig, FeedforwardLaw, FeedforwardUpdate, LqrDesign, Tracker};
+    use crate::uav::UavModel;
+    use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+
+    fn member() -> DataGuidedTracker {
+        let model = UavModel::new(2.0, f64::INFINITY, f64::INFINITY).unwrap();
+        let q = Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 0.1, 0.1));
+        let design = LqrDesign::new(model, q, Matrix2::identity() * 0.5).unwrap();
+        let config = DataGuidedConfig {
+            snapshots: 3,
+            dmd: DmdOptions {
+                rho: 0.3,
+                ..DmdOptions::default()
+            },
+            update: FeedforwardUpdate::EveryStep,
+            law: FeedforwardLaw::Stein,
+        };
+        DataGuidedTracker::new("dg-alg2", design, config).unwrap()
+    }
+
+    /// Three members fed the same CV track, each with its own offset "noise".
+    fn fed(steps: usize) -> Vec<DataGuidedTracker> {
+        let mut team: Vec<_> = (0..3).map(|_| member()).collect();
+        let x = Vector4::new(480.0, 290.0, 0.0, 0.0);
+        for k in 0..steps {
+            for (j, t) in team.iter_mut().enumerate() {
+                let p = Vector2::new(500.0, 300.0) + Vector2::new(12.0, 6.0) * k as f64;
+                let w = Vector2::new(((k * 3 + j * 7) % 5) as f64 - 2.0, (j as f64) - 1.0) * 0.3;
+                t.step(&x, Some(Measurement::with_variance(p + w, 1.0).unwrap()));
+            }
+        }
+        team
+    }
+
+    fn always(_: usize, _: usize) -> bool {
+        true
+    }
+
+    #[test]
+    fn every_member_adopts_the_weighted_average_of_the_operators_or_of_the_data() {
+        let weights = vec![1.0, 0.25, 1.0 / 9.0];
+        for fusion in [Fusion::Operators, Fusion::Data] {
+            let shared: Vec<SharedModel> = fed(8).iter().map(|t| t.shared().unwrap()).collect();
+            // By hand: Σλ𝒜/Σλ, or (ΣλG)(ΣλC)⁻¹.
+            let total: f64 = weights.iter().sum();
+            let want = match fusion {
+                Fusion::Operators => shared
+                    .iter()
+                    .zip(&weights)
+                    .fold(DMatrix::zeros(2, 2), |s, (m, w)| {
+                        s + &m.regression * (*w / total)
+                    }),
+                Fusion::Data => {
+                    let g = shared
+                        .iter()
+                        .zip(&weights)
+                        .fold(DMatrix::zeros(2, 2), |s, (m, w)| s + &m.cross * *w);
+                    let c = shared
+                        .iter()
+                        .zip(&weights)
+                        .fold(DMatrix::zeros(2, 2), |s, (m, w)| s + &m.gram * *w);
+                    g * c.try_inverse().unwrap()
+                }
+            };
+            for method in [Method::Average, Method::Static { rounds: 60 }] {
+                let mut t = fed(8);
+                let config = TeamConfig {
+                    fusion,
+                    method,
+                    step: None,
+                    horizon_steps: 1,
+                    hold: false,
+                    delay_exchanges: 0,
+                };
+                let mut protocol =
+                    TeamConsensus::new(Graph::path(3).unwrap(), weights.clone(), config).unwrap();
+                let mut refs: Vec<&mut DataGuidedTracker> = t.iter_mut().collect();
+                protocol.after_step(7, &mut refs, &always).unwrap();
+                for m in &t {
+                    let got = m.shared().unwrap().regression;
+                    assert!(
+                        (&got - &want).norm() < 1e-9 * want.norm(),
+                        "{fusion:?} {method:?}: {got} vs {want}"
+                    );
+                }
+                assert_eq!(protocol.stats().exchanges, 1);
+            }
+        }
+    }
+
+    #[test]
+    fn exchanges_come_every_horizon_and_wait_for_every_model() {
+        let config = TeamConfig {
+            fusion: Fusion::Operators,
+            method: Method::Average,
+            step: None,
+            horizon_steps: 3,
+            hold: true,
+            delay_exchanges: 0,
+        };
+        let mut protocol =
+            TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], config).unwrap();
+        let mut young = fed(2);
+        let mut refs: Vec<&mut DataGuidedTracker> = young.iter_mut().collect();
+        protocol.after_step(1, &mut refs, &always).unwrap();
+        assert_eq!(
+            protocol.stats(),
+            TeamStats::default(),
+            "not an exchange step"
+        );
+        protocol.after_step(2, &mut refs, &always).unwrap();
+        assert_eq!(protocol.stats().skipped, 1, "no models yet");
+        // A one-step delay at the optimal gain is refused; the per-edge method at half of it
+        // is not.
+        let delayed = TeamConfig {
+            method: Method::Dynamic,
+            horizon_steps: 1,
+            delay_exchanges: 1,
+            ..config
+        };
+        let err = TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], delayed).unwrap_err();
+        assert!(err.to_string().contains("diverges"), "{err}");
+        let edge = TeamConfig {
+            method: Method::Edge,
+            ..delayed
+        };
+        assert!(TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], edge).is_ok());
+        assert!(TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0, 0.0, 1.0], config).is_err());
+    }
+}
