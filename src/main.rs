@@ -20,7 +20,7 @@ use skytrack::output::{RunFolder, table::table, write_run};
 use skytrack::run::summary::{TrackerSummary, summaries};
 use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
 use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
-use skytrack::scenario::{self, QEstimatorSpec, TrackerKind};
+use skytrack::scenario::{self, FusionSpec, GraphSpec, MethodSpec, QEstimatorSpec, TrackerKind};
 use skytrack::study::{self, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
 use skytrack_render::AdapterChoice;
 
@@ -248,8 +248,30 @@ struct RunArgs {
     /// (default 1e-8: a constant-velocity target).
     #[arg(long)]
     qlearning_reference_noise: Option<f64>,
+    /// A team: one UAV per σ² (m²), e.g. `1,4,9`; every UAV flies every tracker and the
+    /// `dg2-team` copies agree on the target model.
+    #[arg(long, value_delimiter = ',', value_name = "S2,…")]
+    team_noise_var: Option<Vec<f64>>,
+    /// Share of steps each team UAV misses, independently per UAV and step (default 0).
+    #[arg(long)]
+    team_gap_share: Option<f64>,
+    /// How the team agrees: average (5.4), static, dynamic (5.9), edge (default average).
+    #[arg(long, value_enum)]
+    consensus_method: Option<MethodSpec>,
+    /// What the team agrees on: operators or data (the DMD sums) (default operators).
+    #[arg(long, value_enum)]
+    consensus_fusion: Option<FusionSpec>,
+    /// The team's graph: path, ring, complete, star (default path).
+    #[arg(long, value_enum)]
+    consensus_graph: Option<GraphSpec>,
+    /// N_h: an exchange every this many steps (default 1).
+    #[arg(long)]
+    consensus_horizon: Option<usize>,
+    /// Hold the agreed law between exchanges instead of refining it.
+    #[arg(long)]
+    consensus_hold: bool,
     /// Trackers to compare (default lqr,kf,imm,dg1,dg2; also dg2-line8, qlearning,
-    /// qlearning-ez).
+    /// qlearning-ez, dg2-team).
     #[arg(long, value_enum, value_delimiter = ',')]
     trackers: Option<Vec<TrackerKind>>,
     /// UAV start relative to the target's start, `DX,DY,VX,VY` in m and m/s (default
@@ -312,6 +334,13 @@ impl RunArgs {
                 self.qlearning_reference_noise.is_some(),
             ),
             ("--trackers", self.trackers.is_some()),
+            ("--team-noise-var", self.team_noise_var.is_some()),
+            ("--team-gap-share", self.team_gap_share.is_some()),
+            ("--consensus-method", self.consensus_method.is_some()),
+            ("--consensus-fusion", self.consensus_fusion.is_some()),
+            ("--consensus-graph", self.consensus_graph.is_some()),
+            ("--consensus-horizon", self.consensus_horizon.is_some()),
+            ("--consensus-hold", self.consensus_hold),
             ("--uav-start", self.uav_start.is_some()),
             ("--q-diag", self.q_diag.is_some()),
             ("--r-diag", self.r_diag.is_some()),
@@ -373,6 +402,16 @@ impl RunArgs {
                 .qlearning_reference_noise
                 .unwrap_or(d.qlearning_reference_noise),
             trackers: self.trackers.clone().unwrap_or(d.trackers.clone()),
+            team_noise_var_m2: self.team_noise_var.clone().unwrap_or_default(),
+            team_gap_share: self.team_gap_share.unwrap_or(d.team_gap_share),
+            consensus: scenario::ConsensusSpec {
+                method: self.consensus_method.unwrap_or(d.consensus.method),
+                fusion: self.consensus_fusion.unwrap_or(d.consensus.fusion),
+                graph: self.consensus_graph.unwrap_or(d.consensus.graph),
+                horizon_steps: self.consensus_horizon.unwrap_or(d.consensus.horizon_steps),
+                hold: self.consensus_hold,
+                ..d.consensus.clone()
+            },
             uav_start: self.uav_start.unwrap_or(d.uav_start),
             q_diag: self.q_diag.unwrap_or(d.q_diag),
             r_diag: self.r_diag.unwrap_or(d.r_diag),

@@ -153,6 +153,11 @@ impl Graph {
         })
     }
 
+    /// The eigenvalues of L, ascending.
+    pub fn spectrum(&self) -> &[f64] {
+        &self.spectrum
+    }
+
     /// L = D − A.
     pub fn laplacian(&self) -> &DMatrix<f64> {
         &self.laplacian

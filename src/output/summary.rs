@@ -89,6 +89,9 @@ pub struct AnalyticSummary<'a> {
     pub residual_threshold_m: f64,
     /// One entry per tracker.
     pub trackers: &'a [TrackerSummary],
+    /// The `dg2-team` copies' graph and exchanges, when they flew.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub team: Option<&'a crate::run::record::TeamReport>,
 }
 
 impl<'a> AnalyticSummary<'a> {
@@ -105,6 +108,7 @@ impl<'a> AnalyticSummary<'a> {
             steps: record.steps(),
             residual_threshold_m: setup.params.residual_threshold_m,
             trackers,
+            team: record.team.as_ref(),
         }
     }
 }

@@ -6,13 +6,48 @@
 //! measurement stream, so differences between trackers are the trackers' alone.
 
 use nalgebra::Vector2;
-use rand::{SeedableRng, rngs::StdRng};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
 use skytrack_control::Measurement;
+use skytrack_control::team::TeamConsensus;
 
 use super::copy::{CopyOf, UavCopy};
-use super::record::{GapReason, RunRecord};
+use super::record::{GapReason, RunRecord, TeamReport};
 use super::{Cost, RunError, RunOptions, gaussian};
 use crate::scenario::analytic::AnalyticSetup;
+use crate::scenario::convert::team_protocol;
+use crate::scenario::{TrackerKind, TrackerParams};
+
+/// One UAV's measurement stream: truth + noise of its σ², or a gap.
+fn measurement_stream(
+    setup: &AnalyticSetup,
+    truth: &[skytrack_sim::motion::TargetState],
+    uav: usize,
+    noise_var_m2: f64,
+) -> Vec<Result<Measurement, GapReason>> {
+    let config = &setup.config;
+    // UAV 0 keeps the run's own stream, so a team of one is the single-UAV run; the others
+    // and the gap draws get streams of their own, and every step draws, so a gap never shifts
+    // another step's noise.
+    let mut rng = StdRng::seed_from_u64(config.seed ^ (uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut gaps = StdRng::seed_from_u64(config.seed ^ 0x6761_7073 ^ (uav as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+    let sigma = noise_var_m2.sqrt();
+    truth
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let w = Vector2::new(gaussian(&mut rng, sigma), gaussian(&mut rng, sigma));
+            let occluded = gaps.random::<f64>() < config.team_gap_share;
+            if config.gaps.iter().any(|&(a, b)| (a..=b).contains(&k)) {
+                Err(GapReason::GapMask)
+            } else if occluded {
+                Err(GapReason::NotVisible)
+            } else {
+                Measurement::with_variance(s.position + w, noise_var_m2)
+                    .map_err(GapReason::Refused)
+            }
+        })
+        .collect()
+}
 
 /// Runs the analytic closed loop.
 pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord, RunError> {
@@ -20,56 +55,74 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
     let config = &setup.config;
     let steps = setup.steps;
     let truth = setup.motion.sample(config.ts_s, steps);
-
-    // Noise is drawn for every step, so a gap mask never shifts the noise of other steps.
-    let mut rng = StdRng::seed_from_u64(config.seed);
-    let sigma = config.noise_var_m2.sqrt();
-    let measurements: Vec<Result<Measurement, GapReason>> = truth
+    let noise_vars = config.uav_noise_vars();
+    let streams: Vec<_> = noise_vars
         .iter()
         .enumerate()
-        .map(|(k, s)| {
-            let w = Vector2::new(gaussian(&mut rng, sigma), gaussian(&mut rng, sigma));
-            if config.gaps.iter().any(|&(a, b)| (a..=b).contains(&k)) {
-                Err(GapReason::GapMask)
-            } else {
-                Measurement::with_variance(s.position + w, config.noise_var_m2)
-                    .map_err(GapReason::Refused)
-            }
-        })
+        .map(|(j, v)| measurement_stream(setup, &truth, j, *v))
         .collect();
 
-    let of = CopyOf {
-        uav: 0,
-        target: 0,
-        gating: None,
+    // Every UAV flies every tracker; copies in record order, UAV then tracker.
+    let mut copies = Vec::new();
+    for (j, &noise_var) in noise_vars.iter().enumerate() {
+        let params = TrackerParams::new(
+            &config.tracking(),
+            noise_var,
+            config.footprint_radius_m(),
+            config.target_max_speed_mps,
+        );
+        for &kind in &config.trackers {
+            let of = CopyOf {
+                uav: j,
+                target: 0,
+                gating: None,
+            };
+            copies.push(
+                UavCopy::new(kind, of, &setup.design, &params, setup.uav_start, steps, config.seed)
+                    .map_err(RunError::Tracker)?,
+            );
+        }
+    }
+    let mut team = match config.trackers.contains(&TrackerKind::Dg2Team) {
+        true => {
+            let (graph, weights, team_config) =
+                team_protocol(&config.consensus, &noise_vars, config.affine)
+                    .map_err(|e| RunError::Team {
+                        key: e.key,
+                        expected: e.expected,
+                    })?;
+            Some(TeamConsensus::new(graph, weights, team_config).map_err(RunError::Tracker)?)
+        }
+        false => None,
     };
-    let mut copies = config
-        .trackers
-        .iter()
-        .map(|&kind| {
-            UavCopy::new(
-                kind,
-                of,
-                &setup.design,
-                &setup.params,
-                setup.uav_start,
-                steps,
-                config.seed,
-            )
-        })
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(RunError::Tracker)?;
+    let mut drops = StdRng::seed_from_u64(config.seed ^ 0x6472_6f70);
     let footprint_m = config.footprint_radius_m();
-    for (k, (s, m)) in truth.iter().zip(&measurements).enumerate() {
+    let per_uav = config.trackers.len();
+    for (k, s) in truth.iter().enumerate() {
         options.check_cancel(k, steps)?;
-        for c in &mut copies {
+        for (i, c) in copies.iter_mut().enumerate() {
             let x = c.state();
             let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < footprint_m;
-            let m = match m {
+            let m = match streams[i / per_uav][k] {
                 Ok(_) if config.fov_gating && !in_view => Err(GapReason::NotVisible),
-                other => *other,
+                other => other,
             };
             c.advance(m, s)?;
+        }
+        if let Some(team) = &mut team {
+            // One draw per directed edge, whether or not this step exchanges.
+            let n = noise_vars.len();
+            let dropped: Vec<bool> = (0..n * n)
+                .map(|_| drops.random::<f64>() < config.consensus.drop_probability)
+                .collect();
+            let delivered = |from: usize, to: usize| !dropped[from * n + to];
+            let mut members: Vec<_> = copies
+                .iter_mut()
+                .filter(|c| c.kind() == TrackerKind::Dg2Team)
+                .filter_map(UavCopy::data_guided_mut)
+                .collect();
+            team.after_step(k, &mut members, &delivered)
+                .map_err(RunError::Tracker)?;
         }
         options.report(k + 1, steps);
     }
@@ -82,6 +135,7 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         frame_images: 0,
         contact_sheet: None,
         transient_steps: setup.params.snapshots,
+        team: team.map(|t| TeamReport::of(&t)),
     })
 }
 

@@ -80,7 +80,7 @@ impl AnyTracker {
             TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
             TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(design.clone(), p.kf)?)),
             TrackerKind::Imm => AnyTracker::Imm(Box::new(ImmTracker::new(design.clone(), p.imm)?)),
-            TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8 => {
+            TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8 | TrackerKind::Dg2Team => {
                 AnyTracker::Dg(Box::new(DataGuidedTracker::new(
                     kind.name(),
                     design.clone(),
@@ -230,6 +230,19 @@ pub struct UavCopy {
 }
 
 impl UavCopy {
+    /// The data-guided tracker this copy flies, if it flies one (for a team's exchange).
+    pub fn data_guided_mut(&mut self) -> Option<&mut DataGuidedTracker> {
+        match &mut self.tracker {
+            AnyTracker::Dg(t) => Some(t.as_mut()),
+            _ => None,
+        }
+    }
+
+    /// The tracker kind.
+    pub fn kind(&self) -> TrackerKind {
+        self.kind
+    }
+
     /// A copy of the UAV `of` names at `start`, flown by a new `kind` tracker, with room for
     /// `steps` records; `seed` is the run's (a learner's exploration stream derives from it and
     /// the UAV's index).

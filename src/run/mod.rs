@@ -123,6 +123,14 @@ impl RunOptions<'_> {
 /// Why a run stopped without a record.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The team's consensus settings are refused.
+    #[error("consensus.{key}: {expected}")]
+    Team {
+        /// The key within `consensus`.
+        key: String,
+        /// What was expected.
+        expected: String,
+    },
     /// The run would exceed its budget.
     #[error(transparent)]
     Budget(#[from] BudgetError),

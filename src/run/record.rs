@@ -199,6 +199,59 @@ pub struct RunRecord {
     /// Steps of the transient: the m snapshots before the data-guided law may act. The error
     /// "after the transient" is taken over steps k ≥ m, i.e. t ≥ m·Ts, for every tracker alike.
     pub transient_steps: usize,
+    /// What the `dg2-team` copies' exchanges did.
+    pub team: Option<TeamReport>,
+}
+
+/// A team's graph and what its exchanges did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TeamReport {
+    /// Members.
+    pub agents: usize,
+    /// The graph's edges (UAV indices).
+    pub edges: Vec<(usize, usize)>,
+    /// Eigenvalues of the Laplacian, ascending.
+    pub laplacian_eigenvalues: Vec<f64>,
+    /// λ₂.
+    pub lambda2: f64,
+    /// λ_N.
+    pub lambda_max: f64,
+    /// The step ε or k_I in use.
+    pub step: f64,
+    /// ‖I − εL − 11ᵀ/N‖₂, the per-round contraction of the disagreement.
+    pub rate: f64,
+    /// Exchanges held.
+    pub exchanges: usize,
+    /// Exchanges skipped (a member had no model yet).
+    pub skipped: usize,
+    /// Directed messages sent and dropped.
+    pub messages_sent: usize,
+    /// Of those, dropped.
+    pub messages_dropped: usize,
+    /// Adoptions refused by a member (it kept its own model).
+    pub adoption_failures: usize,
+}
+
+impl TeamReport {
+    /// The report of `team`.
+    pub fn of(team: &skytrack_control::team::TeamConsensus) -> Self {
+        let g = team.graph();
+        let s = team.stats();
+        Self {
+            agents: g.agents(),
+            edges: g.edges().to_vec(),
+            laplacian_eigenvalues: g.spectrum().to_vec(),
+            lambda2: g.lambda2(),
+            lambda_max: g.lambda_max(),
+            step: team.step(),
+            rate: g.rate(team.step()),
+            exchanges: s.exchanges,
+            skipped: s.skipped,
+            messages_sent: s.messages_sent,
+            messages_dropped: s.messages_dropped,
+            adoption_failures: s.adoption_failures,
+        }
+    }
 }
 
 impl RunRecord {

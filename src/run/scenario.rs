@@ -236,6 +236,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         frame_images: film_roll.map_or(0, |f| f.images),
         contact_sheet: sheet,
         transient_steps: s.file.tracking.snapshots,
+        team: None,
     })
 }
 

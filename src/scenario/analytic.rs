@@ -12,7 +12,7 @@ use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 
 use super::convert::{TrackerParams, lqr_design};
-use super::format::{QEstimatorSpec, TrackerKind, TrackingSpec};
+use super::format::{ConsensusSpec, QEstimatorSpec, TrackerKind, TrackingSpec};
 use super::validate::MAX_DURATION_S;
 
 /// Where every analytic target starts (m): away from the world origin, so that a tracker whose
@@ -186,6 +186,14 @@ pub struct AnalyticConfig {
     pub world_offset_m: [f64; 2],
     /// Trackers compared, in order.
     pub trackers: Vec<TrackerKind>,
+    /// A team: one UAV per entry, each measuring with this σ² per axis (m²); empty: one UAV
+    /// with `noise_var_m2`. Every UAV flies every tracker; `dg2-team`'s copies agree.
+    pub team_noise_var_m2: Vec<f64>,
+    /// Share of steps each team UAV has no measurement, drawn independently per UAV and step
+    /// (occlusion stand-in); 0 for none.
+    pub team_gap_share: f64,
+    /// How `dg2-team`'s copies agree.
+    pub consensus: ConsensusSpec,
 }
 
 impl Default for AnalyticConfig {
@@ -227,6 +235,9 @@ impl Default for AnalyticConfig {
             uav_start: [0.0, -15.0, 0.0, 0.0],
             world_offset_m: [0.0, 0.0],
             trackers: super::format::defaults::trackers(),
+            team_noise_var_m2: Vec::new(),
+            team_gap_share: 0.0,
+            consensus: ConsensusSpec::default(),
         }
     }
 }
@@ -304,6 +315,15 @@ impl AnalyticConfig {
     /// Number of control steps, round(duration / Ts).
     pub fn steps(&self) -> usize {
         (self.duration_s / self.ts_s + 1e-9).round() as usize
+    }
+
+    /// σ² of each UAV: the team's, or the one UAV's.
+    pub fn uav_noise_vars(&self) -> Vec<f64> {
+        if self.team_noise_var_m2.is_empty() {
+            vec![self.noise_var_m2]
+        } else {
+            self.team_noise_var_m2.clone()
+        }
     }
 
     /// c(h) = h tan θ (2.5).
@@ -420,6 +440,34 @@ impl AnalyticConfig {
                     self.world_offset_m
                 ),
             ));
+        }
+        if self.team_noise_var_m2.len() > 64
+            || !self
+                .team_noise_var_m2
+                .iter()
+                .all(|v| super::validate::within(*v, [0.0, 1e4]))
+        {
+            return Err(invalid(
+                "team-noise-var",
+                format!(
+                    "expected at most 64 variances σ² in [0, 10000] m², got {:?}",
+                    self.team_noise_var_m2
+                ),
+            ));
+        }
+        check_range(
+            "team-gap-share",
+            self.team_gap_share,
+            0.0,
+            0.95,
+            "a share of steps",
+        )?;
+        if self.trackers.contains(&TrackerKind::Dg2Team) {
+            super::convert::team_protocol(&self.consensus, &self.uav_noise_vars(), self.affine)
+                .map_err(|e| AnalyticError::Invalid {
+                    option: format!("consensus.{}", e.key),
+                    expected: e.expected,
+                })?;
         }
         if !(1..=TrackerKind::ALL.len()).contains(&self.trackers.len()) {
             return Err(invalid(

@@ -10,6 +10,8 @@ use skytrack_control::imm::ImmConfig;
 use skytrack_control::qlearning::{
     LearnerState, QEstimator, QLearningConfig, QLearningTrackerConfig, parameter_count,
 };
+use skytrack_control::consensus::Graph;
+use skytrack_control::team::{Fusion, Method, TeamConfig, TeamConsensus};
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
@@ -20,8 +22,8 @@ use skytrack_vision::camera::Intrinsics;
 use skytrack_vision::geolocate::SensorNoise;
 
 use super::format::{
-    DetectorKind, MeasurementModel, MotionSpec, QEstimatorSpec, ScenarioFile, TrackerKind,
-    TrackingSpec,
+    ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
+    QEstimatorSpec, ScenarioFile, TrackerKind, TrackingSpec, WeightsSpec,
 };
 use super::validate::{Invalid, need};
 
@@ -118,6 +120,104 @@ pub fn qlearning_unknowns(kind: TrackerKind, t: &TrackingSpec) -> Option<usize> 
         _ => return None,
     };
     Some(p + usize::from(t.qlearning_estimator == QEstimatorSpec::Lstd))
+}
+
+/// A team's communication graph, member weights and protocol settings from the `consensus`
+/// settings and each member's σ² (for 1/σ² weights); errors name the key within `consensus`.
+pub(crate) fn team_protocol(
+    spec: &ConsensusSpec,
+    noise_vars: &[f64],
+    affine: bool,
+) -> Result<(Graph, Vec<f64>, TeamConfig), Invalid> {
+    let n = noise_vars.len();
+    let bad = |key: &str, expected: String| Invalid {
+        key: key.into(),
+        expected,
+    };
+    if affine {
+        return Err(bad(
+            "fusion",
+            "a team agrees on the position observable's operators, which share the world's \
+             origin; the affine observable's are centred on each UAV's first measurement"
+                .into(),
+        ));
+    }
+    let graph = match &spec.edges {
+        Some(edges) => {
+            let list: Vec<(usize, usize)> = edges.iter().map(|e| (e[0], e[1])).collect();
+            Graph::new(n, &list).map_err(|e| bad("edges", e.to_string()))?
+        }
+        None => match spec.graph {
+            GraphSpec::Path => Graph::path(n),
+            GraphSpec::Ring => Graph::ring(n),
+            GraphSpec::Complete => Graph::complete(n),
+            GraphSpec::Star => Graph::star(n),
+        }
+        .map_err(|e| bad("graph", e.to_string()))?,
+    };
+    let weights: Vec<f64> = match spec.weights {
+        WeightsSpec::InverseVariance => {
+            if let Some(j) = noise_vars.iter().position(|v| *v <= 0.0) {
+                return Err(bad(
+                    "weights",
+                    format!(
+                        "inverse_variance needs σ² > 0 for every UAV; UAV {j} has σ² = {} \
+                         (use `equal`)",
+                        noise_vars[j]
+                    ),
+                ));
+            }
+            noise_vars.iter().map(|v| 1.0 / v).collect()
+        }
+        WeightsSpec::Equal => vec![1.0; n],
+    };
+    if !(0.0..1.0).contains(&spec.drop_probability) {
+        return Err(bad(
+            "drop_probability",
+            format!("expected a probability in [0, 1), got {}", spec.drop_probability),
+        ));
+    }
+    if spec.delay_exchanges > 100 {
+        return Err(bad(
+            "delay_exchanges",
+            format!("expected at most 100, got {}", spec.delay_exchanges),
+        ));
+    }
+    if !(1..=1000).contains(&spec.rounds) || !(1..=100_000).contains(&spec.horizon_steps) {
+        return Err(bad(
+            if (1..=1000).contains(&spec.rounds) {
+                "horizon_steps"
+            } else {
+                "rounds"
+            },
+            format!(
+                "expected rounds in [1, 1000] and horizon_steps in [1, 100000], got {} and {}",
+                spec.rounds, spec.horizon_steps
+            ),
+        ));
+    }
+    let config = TeamConfig {
+        fusion: match spec.fusion {
+            FusionSpec::Operators => Fusion::Operators,
+            FusionSpec::Data => Fusion::Data,
+        },
+        method: match spec.method {
+            MethodSpec::Average => Method::Average,
+            MethodSpec::Static => Method::Static {
+                rounds: spec.rounds,
+            },
+            MethodSpec::Dynamic => Method::Dynamic,
+            MethodSpec::Edge => Method::Edge,
+        },
+        step: spec.step,
+        horizon_steps: spec.horizon_steps,
+        hold: spec.hold,
+        delay_exchanges: spec.delay_exchanges,
+    };
+    // The protocol's own checks: the step below 2/λ_N, a delay the method survives.
+    TeamConsensus::new(graph.clone(), weights.clone(), config)
+        .map_err(|e| bad(if spec.step.is_some() { "step" } else { "delay_exchanges" }, e.to_string()))?;
+    Ok((graph, weights, config))
 }
 
 /// The LQ design from diagonal weights.

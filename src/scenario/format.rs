@@ -34,6 +34,11 @@ pub enum TrackerKind {
     #[value(name = "qlearning-ez")]
     #[serde(rename = "qlearning-ez")]
     QlearningEz,
+    /// Algorithm 2 flown by a team: the copies of every UAV agree on the target model every
+    /// N_h steps (Algorithm 5, the `consensus` settings).
+    #[value(name = "dg2-team")]
+    #[serde(rename = "dg2-team")]
+    Dg2Team,
 }
 
 impl TrackerKind {
@@ -48,11 +53,12 @@ impl TrackerKind {
             TrackerKind::Dg2Line8 => "dg-alg2-line8",
             TrackerKind::Qlearning => "qlearning",
             TrackerKind::QlearningEz => "qlearning-ez",
+            TrackerKind::Dg2Team => "dg-alg2-team",
         }
     }
 
     /// Every tracker, in table order.
-    pub const ALL: [TrackerKind; 8] = [
+    pub const ALL: [TrackerKind; 9] = [
         TrackerKind::Lqr,
         TrackerKind::Kf,
         TrackerKind::Imm,
@@ -61,6 +67,7 @@ impl TrackerKind {
         TrackerKind::Dg2Line8,
         TrackerKind::Qlearning,
         TrackerKind::QlearningEz,
+        TrackerKind::Dg2Team,
     ];
 
     /// The tracker η (3.26) is measured against.
@@ -309,6 +316,108 @@ impl Default for TrackingSpec {
             qlearning_reference_noise: 1e-8,
         }
     }
+}
+
+/// How a team agrees on the target model (Chapter 5; the `dg2-team` tracker).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConsensusSpec {
+    /// What is agreed on: `operators` (the learned 𝒜_j, the chapter's) or `data` (the DMD sums
+    /// C_j, G_j; 𝒜 = G C⁻¹).
+    pub fusion: FusionSpec,
+    /// `average` (the exact weighted average (5.4)), `static` (rounds of (I − εL)), `dynamic`
+    /// (5.9) or `edge` (per-edge running sums, robust to drops and delays).
+    pub method: MethodSpec,
+    /// Rounds per exchange of `static`.
+    pub rounds: usize,
+    /// The communication graph: `path`, `ring`, `complete` or `star` over the team's UAVs in
+    /// order, unless `edges` lists them.
+    pub graph: GraphSpec,
+    /// An explicit edge list [[i, j], …] of UAV indices (overrides `graph`).
+    pub edges: Option<Vec<[usize; 2]>>,
+    /// ε or k_I; default 2/(λ₂ + λ_N), halved for `edge`. Must lie below 2/λ_N.
+    pub step: Option<f64>,
+    /// N_h: an exchange every this many control steps.
+    pub horizon_steps: usize,
+    /// Hold the agreed law until the next exchange (default: refine it from each UAV's own
+    /// later measurements).
+    pub hold: bool,
+    /// Member weights: `inverse_variance` (1/σ_j², the default) or `equal`.
+    pub weights: WeightsSpec,
+    /// Probability that a directed message is dropped (`dynamic`, `edge`).
+    pub drop_probability: f64,
+    /// Exchanges a message arrives late by (`dynamic`, `edge`).
+    pub delay_exchanges: usize,
+}
+
+impl Default for ConsensusSpec {
+    fn default() -> Self {
+        Self {
+            fusion: FusionSpec::Operators,
+            method: MethodSpec::Average,
+            rounds: 1,
+            graph: GraphSpec::Path,
+            edges: None,
+            step: None,
+            horizon_steps: 1,
+            hold: false,
+            weights: WeightsSpec::InverseVariance,
+            drop_probability: 0.0,
+            delay_exchanges: 0,
+        }
+    }
+}
+
+/// [`ConsensusSpec::fusion`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum FusionSpec {
+    /// The learned operators.
+    #[default]
+    Operators,
+    /// The DMD data sums.
+    Data,
+}
+
+/// [`ConsensusSpec::method`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodSpec {
+    /// The exact weighted average (5.4).
+    #[default]
+    Average,
+    /// Static consensus (5.5)–(5.6).
+    Static,
+    /// Dynamic average consensus (5.9).
+    Dynamic,
+    /// Per-edge running sums.
+    Edge,
+}
+
+/// [`ConsensusSpec::graph`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum GraphSpec {
+    /// 0 – 1 – … – (n−1).
+    #[default]
+    Path,
+    /// The path closed into a ring.
+    Ring,
+    /// Every pair joined.
+    Complete,
+    /// UAV 0 joined to every other.
+    Star,
+}
+
+/// [`ConsensusSpec::weights`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightsSpec {
+    /// λ_j = 1/σ_j².
+    #[default]
+    InverseVariance,
+    /// λ_j = 1.
+    Equal,
 }
 
 /// The Q-learner's estimator, as files name it.

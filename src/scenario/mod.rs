@@ -10,7 +10,7 @@
 //! range, its scene is sane and every UAV's LQ design solved — so a run never meets bad input.
 
 pub mod analytic;
-mod convert;
+pub(crate) mod convert;
 pub mod format;
 pub mod source;
 mod validate;
@@ -22,8 +22,8 @@ use skytrack_sim::scene::Scene;
 
 pub use convert::{Scenario, TrackerParams, UavSetup, lqr_design};
 pub use format::{
-    DetectorKind, MeasurementModel, MotionSpec, QEstimatorSpec, ScenarioFile, TargetSpec,
-    TrackerKind, TrackingSpec, UavSpec,
+    ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
+    QEstimatorSpec, ScenarioFile, TargetSpec, TrackerKind, TrackingSpec, UavSpec, WeightsSpec,
 };
 pub use source::ReadError;
 pub use validate::{MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX};
