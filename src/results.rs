@@ -12,8 +12,9 @@
 //!   table per value of a split axis: the mean and 95 % interval, the count of a 0/1 metric
 //!   ("k / n"), or the median.
 //! - `[[claims]]`: one row per claim of the text: what the dissertation says, what was measured
-//!   (a paired difference between two trackers or two settings, or one metric against zero or a
-//!   threshold) with n and its 95 % interval, and the verdict that follows from the interval
+//!   (a paired difference between two trackers or two settings — or its ratio to the second,
+//!   `relative` — or one metric against zero or a threshold, optionally for one UAV) with n and
+//!   its 95 % interval, and the verdict that follows from the interval
 //!   alone: *reproduced*, *refuted*, or *not reproduced in this setting* (the interval straddles
 //!   the claim's boundary).
 //!
@@ -175,6 +176,9 @@ struct TableSpec {
     filter: toml::Table,
     #[serde(default)]
     statistic: Statistic,
+    /// Only this UAV's rows.
+    #[serde(default)]
+    uav: Option<usize>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -214,6 +218,12 @@ struct ClaimSpec {
     expect: Expect,
     #[serde(default)]
     threshold: Option<f64>,
+    /// Compare (tracker − versus) / versus per pair instead of the difference.
+    #[serde(default)]
+    relative: bool,
+    /// Only this UAV's rows.
+    #[serde(default)]
+    uav: Option<usize>,
 }
 
 /// One loaded study.
@@ -481,11 +491,12 @@ fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
 }
 
 /// The metric of every row of `tracker` at the points.
-fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize) -> Vec<f64> {
+fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize, uav: Option<usize>) -> Vec<f64> {
     let points: std::collections::HashSet<usize> = points.iter().copied().collect();
     l.rows
         .iter()
         .filter(|r| points.contains(&r.point) && r.tracker == tracker)
+        .filter(|r| uav.is_none_or(|u| r.uav == u))
         .filter_map(|r| r.metrics[m])
         .collect()
 }
@@ -678,6 +689,9 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
     let mut out = String::new();
     for split in splits {
         let _ = write!(out, "### {}", t.title);
+        if let Some(u) = t.uav {
+            let _ = write!(out, " — uav {u}");
+        }
         if let (Some(key), Some(v)) = (&t.split, &split) {
             let _ = write!(out, " — {key} = {}", text(v));
         }
@@ -708,7 +722,7 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
                 .trackers
                 .iter()
                 .map(|tr| {
-                    let mut xs = values(l, &points, tr, m);
+                    let mut xs = values(l, &points, tr, m, t.uav);
                     n = n.max(xs.len());
                     if xs.is_empty() {
                         return "–".into();
@@ -781,10 +795,17 @@ fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f
             .rows
             .iter()
             .filter(|r| r.point == p && r.tracker == c.tracker)
+            .filter(|r| c.uav.is_none_or(|u| r.uav == u))
         {
             let other = index.get(&(q, r.seed, r.uav, r.measurement.as_str(), versus));
             if let (Some(a), Some(b)) = (r.metrics[m], other.and_then(|o| o.metrics[m])) {
-                diffs.push(a - b);
+                if c.relative {
+                    if b != 0.0 {
+                        diffs.push((a - b) / b);
+                    }
+                } else {
+                    diffs.push(a - b);
+                }
             }
         }
     }
@@ -832,6 +853,9 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
     if comparing != matches!(c.expect, Expect::Lower | Expect::Higher) {
         return Err("`lower`/`higher` compare with `versus` or `versus_where`; `nonnegative`/`below`/`above` take neither".into());
     }
+    if c.relative && !comparing {
+        return Err("`relative` compares with `versus` or `versus_where`".into());
+    }
     let mut lines = Vec::new();
     for (suffix, points) in groups {
         let (sample, label) = if comparing {
@@ -847,12 +871,18 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
                         .join(", ")
                 ),
             };
-            (
-                paired(c, l, &points, m)?,
-                format!("{} − {other}", c.tracker),
-            )
+            let label = if c.relative {
+                format!("({} − {other}) / {other}", c.tracker)
+            } else {
+                format!("{} − {other}", c.tracker)
+            };
+            (paired(c, l, &points, m)?, label)
         } else {
-            (values(l, &points, &c.tracker, m), c.tracker.clone())
+            (values(l, &points, &c.tracker, m, c.uav), c.tracker.clone())
+        };
+        let label = match c.uav {
+            Some(u) => format!("{label}, uav {u}"),
+            None => label,
         };
         let interval = Interval::of(&sample)
             .ok_or_else(|| format!("no rows of `{}` at the points `where` matches", c.tracker))?;

@@ -10,9 +10,11 @@
 //! - `Dynamic`: one step of dynamic average consensus (5.9) per exchange;
 //! - `Edge`: the per-edge running-sum variant, robust to drops and delays.
 //!
-//! After adopting, a member either keeps refining its model from its own measurements
-//! (`hold = false`, the default: its law follows its learner) or holds the agreed law until the
-//! next exchange. Message faults apply to the dynamic and per-edge methods, which exchange over
+//! With the average and static methods a member's learner restarts from the agreement, and the
+//! member then either keeps refining it from its own measurements (`hold = false`, the default:
+//! its law follows its learner) or holds the agreed law until the next exchange. The dynamic and
+//! per-edge methods integrate their signals, which must be the members' own estimates: there the
+//! learners are left alone and the law flies the agreement state until the next exchange. Message faults apply to the dynamic and per-edge methods, which exchange over
 //! the graph step by step; `Average` and `Static` stand for an exchange that completes.
 
 use nalgebra::DMatrix;
@@ -22,7 +24,7 @@ use crate::consensus::{
     Delivery, DynamicConsensus, EdgeConsensus, Graph, static_consensus, weighted_average,
 };
 use crate::dmd::SharedModel;
-use crate::tracker::{Agreed, DataGuidedTracker};
+use crate::tracker::{Adoption, Agreed, DataGuidedTracker};
 
 /// What the team agrees on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -328,10 +330,16 @@ impl TeamConsensus {
                 self.stats.adoption_failures += 1;
                 continue;
             }
-            if member
-                .adopt(&self.agreed(&(x / w)), self.config.hold)
-                .is_err()
-            {
+            // Average and static consensus restart each learner from the agreement (a
+            // projection: feeding it back is harmless); dynamic and per-edge consensus integrate
+            // their signals, which must stay the members' own estimates.
+            let adoption = match self.config.method {
+                Method::Average | Method::Static { .. } => Adoption::Restart {
+                    hold: self.config.hold,
+                },
+                Method::Dynamic | Method::Edge => Adoption::LawOnly,
+            };
+            if member.adopt(&self.agreed(&(x / w)), adoption).is_err() {
                 self.stats.adoption_failures += 1;
             }
         }

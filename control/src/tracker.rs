@@ -392,6 +392,18 @@ pub struct DataGuidedTracker {
     holding: bool,
 }
 
+/// How a team member takes on an agreement ([`DataGuidedTracker::adopt`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Adoption {
+    /// The learner restarts from the agreement; `hold` keeps the agreed law until the next.
+    Restart {
+        /// Keep the agreed law between agreements.
+        hold: bool,
+    },
+    /// Only the law flies the agreement (until the next); the learner keeps its own.
+    LawOnly,
+}
+
 /// What a team agreed on ([`DataGuidedTracker::adopt`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Agreed {
@@ -470,15 +482,27 @@ impl DataGuidedTracker {
         self.learner.shared()
     }
 
-    /// Takes on what the team agreed, re-solves the law, and — with `hold` — keeps that law
-    /// until the next agreement instead of re-solving from its own later refits.
-    pub fn adopt(&mut self, agreed: &Agreed, hold: bool) -> Result<(), ControlError> {
+    /// Takes on what the team agreed. `Restart`: the learner continues from the agreement
+    /// (later pairs refine it) and, with `hold`, the law stays the agreed one until the next
+    /// agreement. `LawOnly`: the law flies the agreement until the next one while the learner
+    /// keeps its own estimate — what dynamic consensus needs, whose signals must be the
+    /// members' own estimates, not its own output fed back.
+    pub fn adopt(&mut self, agreed: &Agreed, adoption: Adoption) -> Result<(), ControlError> {
+        let mut learner = self.learner.clone();
         match agreed {
-            Agreed::Regression(r) => self.learner.adopt_regression(r)?,
-            Agreed::Sums { gram, cross } => self.learner.adopt_sums(gram, cross)?,
+            Agreed::Regression(r) => learner.adopt_regression(r)?,
+            Agreed::Sums { gram, cross } => learner.adopt_sums(gram, cross)?,
         }
-        self.refresh();
-        self.holding = hold;
+        let law = AugmentedDesign::new(&self.design, learner.operator()?)?;
+        self.control = Some(law);
+        self.stats.feedforward_updates += 1;
+        self.holding = match adoption {
+            Adoption::Restart { hold } => {
+                self.learner = learner;
+                hold
+            }
+            Adoption::LawOnly => true,
+        };
         Ok(())
     }
 

@@ -28,8 +28,11 @@ fn measurement_stream(
     // UAV 0 keeps the run's own stream, so a team of one is the single-UAV run; the others
     // and the gap draws get streams of their own, and every step draws, so a gap never shifts
     // another step's noise.
-    let mut rng = StdRng::seed_from_u64(config.seed ^ (uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let mut gaps = StdRng::seed_from_u64(config.seed ^ 0x6761_7073 ^ (uav as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+    let mut rng =
+        StdRng::seed_from_u64(config.seed ^ (uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut gaps = StdRng::seed_from_u64(
+        config.seed ^ 0x6761_7073 ^ (uav as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9),
+    );
     let sigma = noise_var_m2.sqrt();
     truth
         .iter()
@@ -42,8 +45,7 @@ fn measurement_stream(
             } else if occluded {
                 Err(GapReason::NotVisible)
             } else {
-                Measurement::with_variance(s.position + w, noise_var_m2)
-                    .map_err(GapReason::Refused)
+                Measurement::with_variance(s.position + w, noise_var_m2).map_err(GapReason::Refused)
             }
         })
         .collect()
@@ -78,19 +80,28 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
                 gating: None,
             };
             copies.push(
-                UavCopy::new(kind, of, &setup.design, &params, setup.uav_start, steps, config.seed)
-                    .map_err(RunError::Tracker)?,
+                UavCopy::new(
+                    kind,
+                    of,
+                    &setup.design,
+                    &params,
+                    setup.uav_start,
+                    steps,
+                    config.seed,
+                )
+                .map_err(RunError::Tracker)?,
             );
         }
     }
     let mut team = match config.trackers.contains(&TrackerKind::Dg2Team) {
         true => {
             let (graph, weights, team_config) =
-                team_protocol(&config.consensus, &noise_vars, config.affine)
-                    .map_err(|e| RunError::Team {
+                team_protocol(&config.consensus, &noise_vars, config.affine).map_err(|e| {
+                    RunError::Team {
                         key: e.key,
                         expected: e.expected,
-                    })?;
+                    }
+                })?;
             Some(TeamConsensus::new(graph, weights, team_config).map_err(RunError::Tracker)?)
         }
         false => None,
@@ -405,6 +416,86 @@ mod tests {
                 assert!(lo > 0.0, "cv: dg-alg2 − kf from {lo} m");
             }
         }
+    }
+
+    /// Per seed, 1 − (team mean error over the UAVs of `dg2-team`) ÷ (that of `dg2` alone):
+    /// the relative cut consensus makes.
+    fn team_cuts(config: &AnalyticConfig, seeds: std::ops::RangeInclusive<u64>) -> Vec<f64> {
+        seeds
+            .map(|seed| {
+                let setup = AnalyticConfig {
+                    seed,
+                    ..config.clone()
+                }
+                .setup()
+                .unwrap();
+                let rec = analytic(&setup, &RunOptions::default()).unwrap();
+                let team_mean = |kind: TrackerKind| {
+                    let copies: Vec<_> = rec.copies.iter().filter(|c| c.tracker == kind).collect();
+                    copies
+                        .iter()
+                        .map(|c| {
+                            c.steps.iter().map(|s| s.error_m).sum::<f64>() / c.steps.len() as f64
+                        })
+                        .sum::<f64>()
+                        / copies.len() as f64
+                };
+                1.0 - team_mean(TrackerKind::Dg2Team) / team_mean(TrackerKind::Dg2)
+            })
+            .collect()
+    }
+
+    /// Mean and 95 % interval.
+    fn interval(xs: &[f64]) -> (f64, [f64; 2]) {
+        let i = crate::study::stats::Interval::of(xs).unwrap();
+        (i.mean, i.ci95.unwrap())
+    }
+
+    #[test]
+    fn a_team_that_averages_its_operators_cuts_the_error_where_measurements_have_gaps() {
+        // 200 seeds (3001–3200, used by no study), three UAVs with σ² = 1, 4, 9 m², the
+        // chapter's speeds (v̄_a = 20, v̄_t = 18 m/s), a cv target, (5.4) with 1/σ² weights
+        // every step. Relations with paired intervals, not the dissertation's percentages:
+        let team = AnalyticConfig {
+            team_noise_var_m2: vec![1.0, 4.0, 9.0],
+            max_speed_mps: 20.0,
+            target_max_speed_mps: 18.0,
+            trackers: vec![TrackerKind::Dg2, TrackerKind::Dg2Team],
+            ..AnalyticConfig::default()
+        };
+        // - in the chapter's learning setting (m = 8, ρ = 1), all measurements present, the
+        //   team is no worse than each UAV alone (measured on training seeds: +4.8 %);
+        let chapter = AnalyticConfig {
+            snapshots: 8,
+            rho: 1.0,
+            ..team.clone()
+        };
+        let (mean, [lo, _]) = interval(&team_cuts(&chapter, 3001..=3200));
+        assert!(lo > 0.0, "chapter's setting: cut {mean} [{lo}, …]");
+        // - with 30 % of each UAV's measurements missing, at the tuned m = 3, ρ = 0.3, it cuts
+        //   the team mean by at least 8 % (training seeds: 19.7 %);
+        let gaps = AnalyticConfig {
+            team_gap_share: 0.3,
+            ..team.clone()
+        };
+        let on_operators = team_cuts(&gaps, 3001..=3200);
+        let (mean, [lo, _]) = interval(&on_operators);
+        assert!(lo > 0.08, "30 % gaps: cut {mean} [{lo}, …]");
+        // - and agreeing on the data sums cuts it further than agreeing on the operators.
+        let data = AnalyticConfig {
+            consensus: crate::scenario::ConsensusSpec {
+                fusion: crate::scenario::FusionSpec::Data,
+                ..Default::default()
+            },
+            ..gaps.clone()
+        };
+        let gain: Vec<f64> = team_cuts(&data, 3001..=3200)
+            .iter()
+            .zip(&on_operators)
+            .map(|(d, o)| d - o)
+            .collect();
+        let (more, [lo, _]) = interval(&gain);
+        assert!(lo > 0.0, "data sums cut more by {more} [{lo}, …]");
     }
 
     /// Chapter 4's setting: a CV target, Ts = 1 s, 1500 s, noise-free, no UAV limits.

@@ -5,12 +5,12 @@
 
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::ControlError;
+use skytrack_control::consensus::Graph;
 use skytrack_control::dmd::{DmdOptions, Observable};
 use skytrack_control::imm::ImmConfig;
 use skytrack_control::qlearning::{
     LearnerState, QEstimator, QLearningConfig, QLearningTrackerConfig, parameter_count,
 };
-use skytrack_control::consensus::Graph;
 use skytrack_control::team::{Fusion, Method, TeamConfig, TeamConsensus};
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
@@ -174,7 +174,10 @@ pub(crate) fn team_protocol(
     if !(0.0..1.0).contains(&spec.drop_probability) {
         return Err(bad(
             "drop_probability",
-            format!("expected a probability in [0, 1), got {}", spec.drop_probability),
+            format!(
+                "expected a probability in [0, 1), got {}",
+                spec.drop_probability
+            ),
         ));
     }
     if spec.delay_exchanges > 100 {
@@ -215,8 +218,16 @@ pub(crate) fn team_protocol(
         delay_exchanges: spec.delay_exchanges,
     };
     // The protocol's own checks: the step below 2/λ_N, a delay the method survives.
-    TeamConsensus::new(graph.clone(), weights.clone(), config)
-        .map_err(|e| bad(if spec.step.is_some() { "step" } else { "delay_exchanges" }, e.to_string()))?;
+    TeamConsensus::new(graph.clone(), weights.clone(), config).map_err(|e| {
+        bad(
+            if spec.step.is_some() {
+                "step"
+            } else {
+                "delay_exchanges"
+            },
+            e.to_string(),
+        )
+    })?;
     Ok((graph, weights, config))
 }
 
