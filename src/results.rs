@@ -179,6 +179,18 @@ struct TableSpec {
     /// Only this UAV's rows.
     #[serde(default)]
     uav: Option<usize>,
+    /// Only this measurement model's rows.
+    #[serde(default)]
+    measurement: Option<String>,
+}
+
+impl TableSpec {
+    fn rows(&self) -> Rows<'_> {
+        Rows {
+            uav: self.uav,
+            measurement: self.measurement.as_deref(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -224,6 +236,18 @@ struct ClaimSpec {
     /// Only this UAV's rows.
     #[serde(default)]
     uav: Option<usize>,
+    /// Only this measurement model's rows.
+    #[serde(default)]
+    measurement: Option<String>,
+}
+
+impl ClaimSpec {
+    fn rows(&self) -> Rows<'_> {
+        Rows {
+            uav: self.uav,
+            measurement: self.measurement.as_deref(),
+        }
+    }
 }
 
 /// One loaded study.
@@ -491,12 +515,25 @@ fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
 }
 
 /// The metric of every row of `tracker` at the points.
-fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize, uav: Option<usize>) -> Vec<f64> {
+/// Which copies' rows count: one UAV's, one measurement model's, or all.
+#[derive(Debug, Clone, Copy, Default)]
+struct Rows<'a> {
+    uav: Option<usize>,
+    measurement: Option<&'a str>,
+}
+
+impl Rows<'_> {
+    fn take(&self, r: &RunRow) -> bool {
+        self.uav.is_none_or(|u| r.uav == u) && self.measurement.is_none_or(|m| r.measurement == m)
+    }
+}
+
+fn values(l: &Loaded, points: &[usize], tracker: &str, m: usize, rows: Rows) -> Vec<f64> {
     let points: std::collections::HashSet<usize> = points.iter().copied().collect();
     l.rows
         .iter()
         .filter(|r| points.contains(&r.point) && r.tracker == tracker)
-        .filter(|r| uav.is_none_or(|u| r.uav == u))
+        .filter(|r| rows.take(r))
         .filter_map(|r| r.metrics[m])
         .collect()
 }
@@ -692,6 +729,9 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
         if let Some(u) = t.uav {
             let _ = write!(out, " — uav {u}");
         }
+        if let Some(m) = &t.measurement {
+            let _ = write!(out, " — {m}");
+        }
         if let (Some(key), Some(v)) = (&t.split, &split) {
             let _ = write!(out, " — {key} = {}", text(v));
         }
@@ -722,7 +762,7 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
                 .trackers
                 .iter()
                 .map(|tr| {
-                    let mut xs = values(l, &points, tr, m, t.uav);
+                    let mut xs = values(l, &points, tr, m, t.rows());
                     n = n.max(xs.len());
                     if xs.is_empty() {
                         return "–".into();
@@ -795,7 +835,7 @@ fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f
             .rows
             .iter()
             .filter(|r| r.point == p && r.tracker == c.tracker)
-            .filter(|r| c.uav.is_none_or(|u| r.uav == u))
+            .filter(|r| c.rows().take(r))
         {
             let other = index.get(&(q, r.seed, r.uav, r.measurement.as_str(), versus));
             if let (Some(a), Some(b)) = (r.metrics[m], other.and_then(|o| o.metrics[m])) {
@@ -878,11 +918,16 @@ fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, 
             };
             (paired(c, l, &points, m)?, label)
         } else {
-            (values(l, &points, &c.tracker, m, c.uav), c.tracker.clone())
+            (
+                values(l, &points, &c.tracker, m, c.rows()),
+                c.tracker.clone(),
+            )
         };
-        let label = match c.uav {
-            Some(u) => format!("{label}, uav {u}"),
-            None => label,
+        let label = match (c.uav, &c.measurement) {
+            (Some(u), Some(m)) => format!("{label}, uav {u}, {m}"),
+            (Some(u), None) => format!("{label}, uav {u}"),
+            (None, Some(m)) => format!("{label}, {m}"),
+            (None, None) => label,
         };
         let interval = Interval::of(&sample)
             .ok_or_else(|| format!("no rows of `{}` at the points `where` matches", c.tracker))?;

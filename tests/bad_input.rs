@@ -436,6 +436,15 @@ fn bad_scenario_values_are_refused_and_located() {
             ],
         ),
         (
+            "team_disconnected",
+            (
+                "trackers = [\"lqr\"]\n",
+                "trackers = [\"lqr\", \"dg2-team\"]\nconsensus = { edges = [[0, 0]] }\n",
+            ),
+            "consensus",
+            &["consensus.edges", "joins an agent to itself"],
+        ),
+        (
             "snapshots_two",
             ("rho = 1.0", "rho = 1.0\nsnapshots = 2"),
             "snapshots",

@@ -400,3 +400,116 @@ fn counts_medians_feasibility_and_thresholds_above() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+const TEAM_STUDY: &str = r#"
+description = "results test: relative, per-UAV claims"
+seeds = 6
+[analytic]
+team_noise_var_m2 = [1.0, 4.0, 9.0]
+team_gap_share = 0.3
+trackers = ["dg2", "dg2-team"]
+[[axes]]
+key = "consensus.fusion"
+values = ["operators", "data"]
+"#;
+
+const TEAM_RESULTS: &str = r#"
+title = "Team test results"
+[studies]
+t = "t.toml"
+
+[[claims]]
+section = "r1"
+claim = "the team helps UAV 2"
+dissertation = "?"
+study = "t"
+where = { "consensus.fusion" = "data" }
+uav = 2
+metric = "mean_error_m"
+tracker = "dg-alg2-team"
+versus = "dg2-missing"
+relative = true
+expect = "lower"
+"#;
+
+#[test]
+fn relative_claims_for_one_uav_are_the_mean_ratio_of_its_pairs() {
+    let dir = temp_dir("results-team");
+    std::fs::write(dir.join("t.toml"), TEAM_STUDY).unwrap();
+    std::fs::write(
+        dir.join("r.toml"),
+        TEAM_RESULTS.replace("dg2-missing", "dg-alg2"),
+    )
+    .unwrap();
+    let out = skytrack_in(
+        &dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "studies",
+            "--run",
+            "--out",
+            "page.md",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    // By hand from runs.csv: mean over seeds of (team − alone)/alone for UAV 2, data sums.
+    let csv = std::fs::read_to_string(dir.join("studies/t/runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let mut by_seed: HashMap<(String, String), f64> = HashMap::new();
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f[col("consensus.fusion")] == "data" && f[col("uav")] == "2" {
+            by_seed.insert(
+                (f[col("seed")].to_string(), f[col("tracker")].to_string()),
+                f[col("mean_error_m")].parse().unwrap(),
+            );
+        }
+    }
+    let ratios: Vec<f64> = (1..=6)
+        .map(|s| {
+            let get = |t: &str| by_seed[&(s.to_string(), t.to_string())];
+            (get("dg-alg2-team") - get("dg-alg2")) / get("dg-alg2")
+        })
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / 6.0;
+    let line = page
+        .lines()
+        .find(|l| l.starts_with("| r1 | the team") && l.contains("(claimed"))
+        .unwrap();
+    assert!(
+        line.contains("(dg-alg2-team − dg-alg2) / dg-alg2, uav 2: "),
+        "{line}"
+    );
+    let shown: f64 = line
+        .split("uav 2: ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    assert!(
+        (shown - mean).abs() < 5e-3 * mean.abs().max(1e-3),
+        "{shown} vs {mean}"
+    );
+    assert!(line.contains("| 6 |"), "one pair per seed: {line}");
+    // A relative claim without anything to compare with is refused.
+    std::fs::write(
+        dir.join("bad.toml"),
+        TEAM_RESULTS
+            .replace("versus = \"dg2-missing\"\n", "")
+            .replace("expect = \"lower\"", "expect = \"below\"\nthreshold = 1.0"),
+    )
+    .unwrap();
+    let out = skytrack_in(&dir, &["results", "bad.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`relative` compares"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

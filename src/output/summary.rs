@@ -35,6 +35,9 @@ pub struct ScenarioSummary<'a> {
     pub frames_written: usize,
     /// One entry per (measurement model, UAV, tracker) copy, with its visibility shares.
     pub trackers: &'a [TrackerSummary],
+    /// Each `dg2-team` team's graph and exchanges, when they flew.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub teams: &'a [crate::run::record::TeamReport],
 }
 
 /// The adapter in `summary.json`.
@@ -69,6 +72,7 @@ impl<'a> ScenarioSummary<'a> {
             }),
             images_rendered: record.images_rendered,
             frames_written: record.frame_images,
+            teams: &record.teams,
             trackers,
         }
     }
@@ -90,8 +94,8 @@ pub struct AnalyticSummary<'a> {
     /// One entry per tracker.
     pub trackers: &'a [TrackerSummary],
     /// The `dg2-team` copies' graph and exchanges, when they flew.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub team: Option<&'a crate::run::record::TeamReport>,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub teams: &'a [crate::run::record::TeamReport],
 }
 
 impl<'a> AnalyticSummary<'a> {
@@ -108,7 +112,7 @@ impl<'a> AnalyticSummary<'a> {
             steps: record.steps(),
             residual_threshold_m: setup.params.residual_threshold_m,
             trackers,
-            team: record.team.as_ref(),
+            teams: &record.teams,
         }
     }
 }

@@ -146,7 +146,10 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         frame_images: 0,
         contact_sheet: None,
         transient_steps: setup.params.snapshots,
-        team: team.map(|t| TeamReport::of(&t)),
+        teams: team
+            .map(|t| TeamReport::of(&t, 0, (0..noise_vars.len()).collect(), None))
+            .into_iter()
+            .collect(),
     })
 }
 
@@ -234,11 +237,15 @@ mod tests {
                     affine: true,
                     snapshots: 5,
                     stable,
-                    trackers: TrackerKind::ALL.to_vec(),
+                    // A team needs the position observable (it is tested on its own).
+                    trackers: TrackerKind::ALL
+                        .into_iter()
+                        .filter(|&k| k != TrackerKind::Dg2Team)
+                        .collect(),
                     ..AnalyticConfig::default()
                 };
                 let (a, b) = (run_at(&config, [0.0, 0.0]), run_at(&config, offset));
-                for (i, kind) in TrackerKind::ALL.iter().enumerate() {
+                for (i, kind) in config.trackers.iter().enumerate() {
                     let d = largest_difference(&a, &b, offset, i);
                     // Coordinates 1000 m larger round differently in the last bit (~1e-13 m).
                     // The filters keep that below 1e-9 m; the data-guided trackers' affine fit

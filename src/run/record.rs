@@ -199,13 +199,19 @@ pub struct RunRecord {
     /// Steps of the transient: the m snapshots before the data-guided law may act. The error
     /// "after the transient" is taken over steps k ≥ m, i.e. t ≥ m·Ts, for every tracker alike.
     pub transient_steps: usize,
-    /// What the `dg2-team` copies' exchanges did.
-    pub team: Option<TeamReport>,
+    /// What the `dg2-team` copies' exchanges did: one team per target (and measurement model).
+    pub teams: Vec<TeamReport>,
 }
 
 /// A team's graph and what its exchanges did.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TeamReport {
+    /// The target the team tracks.
+    pub target: usize,
+    /// The measurement model its copies fly under (scenario runs).
+    pub measurement: Option<&'static str>,
+    /// The UAVs (graph node i is UAV `uavs[i]`).
+    pub uavs: Vec<usize>,
     /// Members.
     pub agents: usize,
     /// The graph's edges (UAV indices).
@@ -233,11 +239,19 @@ pub struct TeamReport {
 }
 
 impl TeamReport {
-    /// The report of `team`.
-    pub fn of(team: &skytrack_control::team::TeamConsensus) -> Self {
+    /// The report of `team`, which tracks `target` with `uavs` under `measurement`.
+    pub fn of(
+        team: &skytrack_control::team::TeamConsensus,
+        target: usize,
+        uavs: Vec<usize>,
+        measurement: Option<&'static str>,
+    ) -> Self {
         let g = team.graph();
         let s = team.stats();
         Self {
+            target,
+            measurement,
+            uavs,
             agents: g.agents(),
             edges: g.edges().to_vec(),
             laplacian_eigenvalues: g.spectrum().to_vec(),

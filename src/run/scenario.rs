@@ -21,8 +21,9 @@
 //! 8. `FilmRoll::film` — each UAV's filmed copy renders the frames due in the period, to the sink.
 
 use nalgebra::{Matrix2, Point2, Vector2, Vector3};
-use rand::{SeedableRng, rngs::StdRng};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
 use skytrack_control::Measurement;
+use skytrack_control::team::TeamConsensus;
 use skytrack_render::{Frame, Renderer};
 use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, Gimbal, LineOfSight, ideal_fov, line_of_sight};
@@ -33,10 +34,11 @@ use skytrack_vision::geolocate::geolocate_with_covariance;
 
 use super::contact_sheet::ContactSheet;
 use super::copy::{CopyOf, UavCopy};
-use super::record::{DetectionRecord, GapReason, RunRecord, Visibility};
+use super::record::{DetectionRecord, GapReason, RunRecord, TeamReport, Visibility};
 use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
 use super::{Cost, FrameKinds, FrameRequest, RunError, RunOptions, gaussian};
-use crate::scenario::{DetectorKind, MeasurementModel, Scenario, UavSetup};
+use crate::scenario::convert::Team;
+use crate::scenario::{DetectorKind, MeasurementModel, Scenario, TrackerKind, UavSetup};
 
 /// One UAV copy with its gimbal and what it sensed this step.
 struct CameraCopy {
@@ -194,6 +196,17 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         .contains(&MeasurementModel::Rendered)
         .then(|| ContactSheet::new(steps));
     let mut truth = vec![Vec::with_capacity(steps); s.targets.len()];
+    // One protocol per team (a target's UAVs) and measurement model; one drop stream.
+    let mut teams: Vec<(MeasurementModel, Team, TeamConsensus)> = Vec::new();
+    for &model in s.models() {
+        for team in s.teams() {
+            let protocol =
+                TeamConsensus::new(team.graph.clone(), team.weights.clone(), team.config)
+                    .map_err(RunError::Tracker)?;
+            teams.push((model, team, protocol));
+        }
+    }
+    let mut drops = StdRng::seed_from_u64(s.seed() ^ 0x6472_6f70);
     let mut film_roll = frames.as_ref().map(|request| FilmRoll {
         request,
         next_frame: 0,
@@ -222,6 +235,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
             k,
         );
         track(&mut fleet, &now, measured)?;
+        exchange(&mut fleet, s, &mut teams, &mut drops, k)?;
         if let (Some(roll), Some(r)) = (&mut film_roll, &mut rendering) {
             roll.film(&fleet, s, &mut world, r, k, options)?;
         }
@@ -236,7 +250,12 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         frame_images: film_roll.map_or(0, |f| f.images),
         contact_sheet: sheet,
         transient_steps: s.file.tracking.snapshots,
-        team: None,
+        teams: teams
+            .into_iter()
+            .map(|(model, team, protocol)| {
+                TeamReport::of(&protocol, team.target, team.members, Some(model.name()))
+            })
+            .collect(),
     })
 }
 
@@ -551,6 +570,40 @@ fn track(fleet: &mut Fleet, now: &[TargetNow], measured: Vec<Measured>) -> Resul
             rendered: measured.rendered,
         });
         record.detection = measured.detection;
+    }
+    Ok(())
+}
+
+/// After the step: each team's `dg2-team` copies (one per member UAV, under one measurement
+/// model) share and adopt what they agree on; one drop draw per directed pair and team.
+fn exchange(
+    fleet: &mut Fleet,
+    s: &Scenario,
+    teams: &mut [(MeasurementModel, Team, TeamConsensus)],
+    drops: &mut StdRng,
+    k: usize,
+) -> Result<(), RunError> {
+    let Some(index) = s.trackers().iter().position(|&t| t == TrackerKind::Dg2Team) else {
+        return Ok(());
+    };
+    let p_drop = s.file.consensus.drop_probability;
+    for (model, team, protocol) in teams.iter_mut() {
+        let n = team.members.len();
+        let dropped: Vec<bool> = (0..n * n).map(|_| drops.random::<f64>() < p_drop).collect();
+        let delivered = |from: usize, to: usize| !dropped[from * n + to];
+        let Some(copies) = fleet.models.iter_mut().find(|m| m.model == *model) else {
+            continue;
+        };
+        let mut members: Vec<_> = copies
+            .uavs
+            .iter_mut()
+            .enumerate()
+            .filter(|(j, _)| team.members.contains(j))
+            .filter_map(|(_, u)| u.by_tracker[index].copy.data_guided_mut())
+            .collect();
+        protocol
+            .after_step(k, &mut members, &delivered)
+            .map_err(RunError::Tracker)?;
     }
     Ok(())
 }

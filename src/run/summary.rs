@@ -402,7 +402,7 @@ mod tests {
             frame_images: 0,
             contact_sheet: None,
             transient_steps: 0,
-            team: None,
+            teams: Vec::new(),
         };
         let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
         // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.

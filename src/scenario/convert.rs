@@ -122,6 +122,21 @@ pub fn qlearning_unknowns(kind: TrackerKind, t: &TrackingSpec) -> Option<usize> 
     Some(p + usize::from(t.qlearning_estimator == QEstimatorSpec::Lstd))
 }
 
+/// The UAVs tracking one target that agree on its model, and how.
+#[derive(Debug, Clone)]
+pub struct Team {
+    /// The target.
+    pub target: usize,
+    /// The UAVs, in order (graph node i is UAV `members[i]`).
+    pub members: Vec<usize>,
+    /// The communication graph.
+    pub graph: Graph,
+    /// λ_i.
+    pub weights: Vec<f64>,
+    /// The protocol.
+    pub config: TeamConfig,
+}
+
 /// A team's communication graph, member weights and protocol settings from the `consensus`
 /// settings and each member's σ² (for 1/σ² weights); errors name the key within `consensus`.
 pub(crate) fn team_protocol(
@@ -297,6 +312,35 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The teams of `dg2-team`: for each target the UAVs tracking it, in order (with their
+    /// protocol settings); empty when no copy flies `dg2-team`.
+    pub fn teams(&self) -> Vec<Team> {
+        if !self.file.trackers.contains(&TrackerKind::Dg2Team) {
+            return Vec::new();
+        }
+        (0..self.targets.len())
+            .filter_map(|t| {
+                let members: Vec<usize> = (0..self.uavs.len())
+                    .filter(|&j| self.uavs[j].target == t)
+                    .collect();
+                let vars: Vec<f64> = members.iter().map(|&j| self.uavs[j].noise_var_m2).collect();
+                if members.is_empty() {
+                    return None;
+                }
+                // Checked when the scenario was built.
+                team_protocol(&self.file.consensus, &vars, self.file.tracking.affine)
+                    .ok()
+                    .map(|(graph, weights, config)| Team {
+                        target: t,
+                        members,
+                        graph,
+                        weights,
+                        config,
+                    })
+            })
+            .collect()
+    }
+
     /// Control period Ts (s).
     pub fn ts_s(&self) -> f64 {
         self.file.ts_s
@@ -573,6 +617,23 @@ pub(crate) fn convert(
                 file.targets[u.target].max_speed_mps,
             ),
         });
+    }
+    // Each target's team, when `dg2-team` flies: its graph, weights and step must work.
+    if file.trackers.contains(&TrackerKind::Dg2Team) {
+        for t in 0..targets.len() {
+            let vars: Vec<f64> = uavs
+                .iter()
+                .filter(|u| u.target == t)
+                .map(|u| u.noise_var_m2)
+                .collect();
+            if vars.is_empty() {
+                continue;
+            }
+            team_protocol(&file.consensus, &vars, file.tracking.affine).map_err(|e| Invalid {
+                key: format!("consensus.{}", e.key),
+                expected: format!("the team of target {t}: {}", e.expected),
+            })?;
+        }
     }
     Ok(Scenario {
         source_name: source_name.to_string(),

@@ -155,6 +155,9 @@ pub struct ScenarioFile {
     /// Tracker tuning.
     #[serde(default)]
     pub tracking: TrackingSpec,
+    /// How the `dg2-team` copies of the UAVs tracking one target agree (chapter 5).
+    #[serde(default)]
+    pub consensus: ConsensusSpec,
     /// Target vehicles.
     pub targets: Vec<TargetSpec>,
     /// UAVs.
