@@ -298,6 +298,18 @@ pub fn static_consensus(
     values: &[DMatrix<f64>],
     rounds: usize,
 ) -> Result<Vec<DMatrix<f64>>, ControlError> {
+    static_consensus_among(graph, step, values, rounds, &vec![true; graph.agents()])
+}
+
+/// [`static_consensus`] over the edges whose both ends are `present`: each connected group of
+/// the agents present agrees on its own average; an absent agent keeps its value.
+pub fn static_consensus_among(
+    graph: &Graph,
+    step: f64,
+    values: &[DMatrix<f64>],
+    rounds: usize,
+    present: &[bool],
+) -> Result<Vec<DMatrix<f64>>, ControlError> {
     same_shape(values)?;
     if values.len() != graph.agents() {
         return Err(ControlError::Dimension(format!(
@@ -311,6 +323,9 @@ pub fn static_consensus(
     for _ in 0..rounds {
         let mut next = x.clone();
         for &(a, b) in graph.edges() {
+            if !(present.get(a) == Some(&true) && present.get(b) == Some(&true)) {
+                continue;
+            }
             let flow = (&x[a] - &x[b]) * step;
             next[a] -= &flow;
             next[b] += &flow;

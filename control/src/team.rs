@@ -21,7 +21,7 @@ use nalgebra::DMatrix;
 
 use crate::ControlError;
 use crate::consensus::{
-    Delivery, DynamicConsensus, EdgeConsensus, Graph, static_consensus, weighted_average,
+    Delivery, DynamicConsensus, EdgeConsensus, Graph, static_consensus_among, weighted_average,
 };
 use crate::dmd::SharedModel;
 use crate::tracker::{Adoption, Agreed, DataGuidedTracker};
@@ -99,6 +99,8 @@ pub struct TeamConsensus {
     step: f64,
     runner: Runner,
     stats: TeamStats,
+    /// Members still in the team.
+    present: Vec<bool>,
 }
 
 impl std::fmt::Debug for TeamConsensus {
@@ -150,6 +152,7 @@ impl TeamConsensus {
             DynamicConsensus::new(graph.clone(), step, (1, 1), config.delay_exchanges)?;
         }
         Ok(Self {
+            present: vec![true; graph.agents()],
             config,
             graph,
             weights,
@@ -157,6 +160,25 @@ impl TeamConsensus {
             runner: Runner::None,
             stats: TeamStats::default(),
         })
+    }
+
+    /// Member `i` leaves: it sends and adopts nothing from now on and flies its own model. The
+    /// average and static methods agree among the rest; the per-edge method drops its edges
+    /// (the rest then agree on their own average); plain dynamic consensus keeps its share of
+    /// the integrators forever — the chapter's algorithm has no way to return it.
+    pub fn leave(&mut self, i: usize) {
+        if let Some(p) = self.present.get_mut(i) {
+            *p = false;
+        }
+        if let Runner::Edge(r) = &mut self.runner {
+            r[0].leave(i);
+            r[1].leave(i);
+        }
+    }
+
+    /// Whether member `i` is still in the team.
+    pub fn present(&self, i: usize) -> bool {
+        self.present.get(i).copied().unwrap_or(false)
     }
 
     /// The step in use.
@@ -216,6 +238,12 @@ impl TeamConsensus {
                 self.graph.agents()
             )));
         }
+        // A member that left flies its own model again.
+        for (i, m) in members.iter_mut().enumerate() {
+            if !self.present[i] {
+                m.release();
+            }
+        }
         if !(k + 1).is_multiple_of(self.config.horizon_steps) {
             return Ok(());
         }
@@ -240,13 +268,22 @@ impl TeamConsensus {
         let n = members.len();
         let fused: Vec<Option<(DMatrix<f64>, f64)>> = match self.config.method {
             Method::Average => {
-                let avg = weighted_average(&scaled, &vec![1.0; n])?;
-                let w = self.weights.iter().sum::<f64>() / n as f64;
-                vec![Some((avg, w)); n]
+                let (with, w): (Vec<_>, Vec<_>) = (0..n)
+                    .filter(|&i| self.present[i])
+                    .map(|i| (scaled[i].clone(), self.weights[i]))
+                    .unzip();
+                if with.is_empty() {
+                    vec![None; n]
+                } else {
+                    let avg = weighted_average(&with, &vec![1.0; with.len()])?;
+                    let w = w.iter().sum::<f64>() / w.len() as f64;
+                    vec![Some((avg, w)); n]
+                }
             }
             Method::Static { rounds } => {
-                let x = static_consensus(&self.graph, self.step, &scaled, rounds)?;
-                let w = static_consensus(&self.graph, self.step, &weights, rounds)?;
+                let (g, p) = (&self.graph, &self.present);
+                let x = static_consensus_among(g, self.step, &scaled, rounds, p)?;
+                let w = static_consensus_among(g, self.step, &weights, rounds, p)?;
                 x.into_iter()
                     .zip(w)
                     .map(|(x, w)| Some((x, w[(0, 0)])))
@@ -286,6 +323,12 @@ impl TeamConsensus {
                         ])),
                     };
                 }
+                if let Runner::Edge(r) = &mut self.runner {
+                    for i in (0..n).filter(|&i| !self.present[i]) {
+                        r[0].leave(i);
+                        r[1].leave(i);
+                    }
+                }
                 // One draw per directed message, shared by the payload and its weight.
                 let edges: Vec<(usize, usize)> = self
                     .graph
@@ -293,7 +336,11 @@ impl TeamConsensus {
                     .iter()
                     .flat_map(|&(a, b)| [(a, b), (b, a)])
                     .collect();
-                let arrived: Vec<bool> = edges.iter().map(|&(a, b)| delivered(a, b)).collect();
+                // A member that left sends and receives nothing.
+                let arrived: Vec<bool> = edges
+                    .iter()
+                    .map(|&(a, b)| self.present[a] && self.present[b] && delivered(a, b))
+                    .collect();
                 self.stats.messages_sent += edges.len();
                 self.stats.messages_dropped += arrived.iter().filter(|a| !**a).count();
                 let lookup = |from: usize, to: usize| {
@@ -324,8 +371,11 @@ impl TeamConsensus {
             }
         };
         self.stats.exchanges += 1;
-        for (member, f) in members.iter_mut().zip(fused) {
+        for (i, (member, f)) in members.iter_mut().zip(fused).enumerate() {
             let Some((x, w)) = f else { continue };
+            if !self.present[i] {
+                continue;
+            }
             if !(w.is_finite() && w > 0.0) {
                 self.stats.adoption_failures += 1;
                 continue;
@@ -440,6 +490,36 @@ mod tests {
                 assert_eq!(protocol.stats().exchanges, 1);
             }
         }
+    }
+
+    #[test]
+    fn a_member_that_left_is_left_out_of_the_average() {
+        let weights = vec![1.0, 0.25, 1.0 / 9.0];
+        let mut t = fed(8);
+        let shared: Vec<SharedModel> = t.iter().map(|m| m.shared().unwrap()).collect();
+        let want = (&shared[0].regression * 1.0 + &shared[1].regression * 0.25) / 1.25;
+        let own = shared[2].regression.clone();
+        let config = TeamConfig {
+            fusion: Fusion::Operators,
+            method: Method::Average,
+            step: None,
+            horizon_steps: 1,
+            hold: false,
+            delay_exchanges: 0,
+        };
+        let mut protocol = TeamConsensus::new(Graph::path(3).unwrap(), weights, config).unwrap();
+        protocol.leave(2);
+        assert!(!protocol.present(2) && protocol.present(0));
+        let mut refs: Vec<&mut DataGuidedTracker> = t.iter_mut().collect();
+        protocol.after_step(7, &mut refs, &always).unwrap();
+        for m in &t[..2] {
+            assert!((&m.shared().unwrap().regression - &want).norm() < 1e-9 * want.norm());
+        }
+        assert_eq!(
+            t[2].shared().unwrap().regression,
+            own,
+            "it flies its own model"
+        );
     }
 
     #[test]

@@ -506,6 +506,11 @@ impl DataGuidedTracker {
         Ok(())
     }
 
+    /// Leaves the team: the law follows this tracker's own learner again from the next fit.
+    pub fn release(&mut self) {
+        self.holding = false;
+    }
+
     /// Counters.
     pub fn stats(&self) -> DataGuidedStats {
         self.stats

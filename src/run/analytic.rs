@@ -51,6 +51,26 @@ fn measurement_stream(
         .collect()
 }
 
+/// This step's message drops for a team of `n`: one draw per ordered pair (from · n + to), or
+/// with `symmetric_drops` one per pair shared by both directions.
+pub(super) fn draw_drops(
+    rng: &mut StdRng,
+    n: usize,
+    spec: &crate::scenario::ConsensusSpec,
+) -> Vec<bool> {
+    let mut dropped: Vec<bool> = (0..n * n)
+        .map(|_| rng.random::<f64>() < spec.drop_probability)
+        .collect();
+    if spec.symmetric_drops {
+        for a in 0..n {
+            for b in 0..a {
+                dropped[a * n + b] = dropped[b * n + a];
+            }
+        }
+    }
+    dropped
+}
+
 /// Runs the analytic closed loop.
 pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord, RunError> {
     options.budget.check(&Cost::of_analytic(setup))?;
@@ -123,9 +143,12 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         if let Some(team) = &mut team {
             // One draw per directed edge, whether or not this step exchanges.
             let n = noise_vars.len();
-            let dropped: Vec<bool> = (0..n * n)
-                .map(|_| drops.random::<f64>() < config.consensus.drop_probability)
-                .collect();
+            for &[uav, at] in &config.consensus.leave {
+                if at == k {
+                    team.leave(uav);
+                }
+            }
+            let dropped = draw_drops(&mut drops, n, &config.consensus);
             let delivered = |from: usize, to: usize| !dropped[from * n + to];
             let mut members: Vec<_> = copies
                 .iter_mut()

@@ -21,7 +21,7 @@
 //! 8. `FilmRoll::film` — each UAV's filmed copy renders the frames due in the period, to the sink.
 
 use nalgebra::{Matrix2, Point2, Vector2, Vector3};
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::{SeedableRng, rngs::StdRng};
 use skytrack_control::Measurement;
 use skytrack_control::team::TeamConsensus;
 use skytrack_render::{Frame, Renderer};
@@ -586,10 +586,14 @@ fn exchange(
     let Some(index) = s.trackers().iter().position(|&t| t == TrackerKind::Dg2Team) else {
         return Ok(());
     };
-    let p_drop = s.file.consensus.drop_probability;
     for (model, team, protocol) in teams.iter_mut() {
         let n = team.members.len();
-        let dropped: Vec<bool> = (0..n * n).map(|_| drops.random::<f64>() < p_drop).collect();
+        for &[uav, at] in &s.file.consensus.leave {
+            if let (true, Some(i)) = (at == k, team.members.iter().position(|&m| m == uav)) {
+                protocol.leave(i);
+            }
+        }
+        let dropped = super::analytic::draw_drops(drops, n, &s.file.consensus);
         let delivered = |from: usize, to: usize| !dropped[from * n + to];
         let Some(copies) = fleet.models.iter_mut().find(|m| m.model == *model) else {
             continue;

@@ -462,6 +462,13 @@ impl AnalyticConfig {
             0.95,
             "a share of steps",
         )?;
+        let members = self.uav_noise_vars().len();
+        if let Some([uav, _]) = self.consensus.leave.iter().find(|l| l[0] >= members) {
+            return Err(invalid(
+                "consensus.leave",
+                format!("UAV {uav} is not in the team of {members}"),
+            ));
+        }
         if self.trackers.contains(&TrackerKind::Dg2Team) {
             super::convert::team_protocol(&self.consensus, &self.uav_noise_vars(), self.affine)
                 .map_err(|e| AnalyticError::Invalid {

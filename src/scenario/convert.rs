@@ -618,6 +618,13 @@ pub(crate) fn convert(
             ),
         });
     }
+    if let Some([uav, _]) = file.consensus.leave.iter().find(|l| l[0] >= uavs.len()) {
+        return Err(Invalid {
+            key: "consensus.leave".into(),
+            expected: format!("UAV {uav} is not one of the {} UAVs", uavs.len()),
+        }
+        .into());
+    }
     // Each target's team, when `dg2-team` flies: its graph, weights and step must work.
     if file.trackers.contains(&TrackerKind::Dg2Team) {
         for t in 0..targets.len() {

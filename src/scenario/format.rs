@@ -351,6 +351,12 @@ pub struct ConsensusSpec {
     pub drop_probability: f64,
     /// Exchanges a message arrives late by (`dynamic`, `edge`).
     pub delay_exchanges: usize,
+    /// Drop a link's two directions together (one draw per edge and step) instead of each
+    /// direction on its own.
+    pub symmetric_drops: bool,
+    /// Members that leave mid-run: [[uav, step], …] — from that control step on the UAV
+    /// sends and adopts nothing and flies its own model.
+    pub leave: Vec<[usize; 2]>,
 }
 
 impl Default for ConsensusSpec {
@@ -367,6 +373,8 @@ impl Default for ConsensusSpec {
             weights: WeightsSpec::InverseVariance,
             drop_probability: 0.0,
             delay_exchanges: 0,
+            symmetric_drops: false,
+            leave: Vec::new(),
         }
     }
 }
