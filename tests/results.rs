@@ -258,6 +258,45 @@ fn verdicts_follow_from_the_paired_intervals() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `skytrack results r.toml --studies studies --run --out page.md` in `dir`; the page.
+fn run_page(dir: &std::path::Path) -> String {
+    let out = skytrack_in(
+        dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "studies",
+            "--run",
+            "--out",
+            "page.md",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(dir.join("page.md")).unwrap()
+}
+
+/// The rows of `dir`/studies/`study`/runs.csv as (column lookup, fields).
+fn runs_csv(dir: &std::path::Path, study: &str) -> (HashMap<String, usize>, Vec<Vec<String>>) {
+    let csv = std::fs::read_to_string(dir.join(format!("studies/{study}/runs.csv"))).unwrap();
+    let mut lines = csv.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .enumerate()
+        .map(|(i, h)| (h.to_string(), i))
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
 const QLEARNING_STUDY: &str = r#"
 description = "results test: counts, medians, feasibility"
 seeds = 4
@@ -321,35 +360,16 @@ fn counts_medians_feasibility_and_thresholds_above() {
     let dir = temp_dir("results-q");
     std::fs::write(dir.join("q.toml"), QLEARNING_STUDY).unwrap();
     std::fs::write(dir.join("r.toml"), QLEARNING_RESULTS).unwrap();
-    let out = skytrack_in(
-        &dir,
-        &[
-            "results",
-            "r.toml",
-            "--studies",
-            "studies",
-            "--run",
-            "--out",
-            "page.md",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    let page = run_page(&dir);
     // Per N from runs.csv: how many seeds converged, and the median of the improvements.
-    let csv = std::fs::read_to_string(dir.join("studies/q/runs.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let rows: Vec<Vec<&str>> = lines
-        .map(|l| l.split(',').collect::<Vec<_>>())
+    let (cols, all) = runs_csv(&dir, "q");
+    let col = |n: &str| cols[n];
+    let rows: Vec<&Vec<String>> = all
+        .iter()
         .filter(|f| f[col("tracker")] == "qlearning")
         .collect();
     for n in ["15", "40"] {
-        let at: Vec<&Vec<&str>> = rows
+        let at: Vec<&&Vec<String>> = rows
             .iter()
             .filter(|f| f[col("qlearning_samples")] == n)
             .collect();
@@ -441,35 +461,15 @@ fn relative_claims_for_one_uav_are_the_mean_ratio_of_its_pairs() {
         TEAM_RESULTS.replace("dg2-missing", "dg-alg2"),
     )
     .unwrap();
-    let out = skytrack_in(
-        &dir,
-        &[
-            "results",
-            "r.toml",
-            "--studies",
-            "studies",
-            "--run",
-            "--out",
-            "page.md",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    let page = run_page(&dir);
     // By hand from runs.csv: mean over seeds of (team − alone)/alone for UAV 2, data sums.
-    let csv = std::fs::read_to_string(dir.join("studies/t/runs.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (cols, rows) = runs_csv(&dir, "t");
+    let col = |n: &str| cols[n];
     let mut by_seed: HashMap<(String, String), f64> = HashMap::new();
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
+    for f in &rows {
         if f[col("consensus.fusion")] == "data" && f[col("uav")] == "2" {
             by_seed.insert(
-                (f[col("seed")].to_string(), f[col("tracker")].to_string()),
+                (f[col("seed")].clone(), f[col("tracker")].clone()),
                 f[col("mean_error_m")].parse().unwrap(),
             );
         }

@@ -2,8 +2,11 @@
 //!
 //! A target from a motion class is integrated directly; each step it is measured as truth plus
 //! Gaussian noise of variance σ² per axis (covariance σ² I), except on the steps of the gap
-//! mask and, with FOV gating, while the target is outside the UAV's footprint d_k ≥ c(h). Every tracker flies its own [`UavCopy`] from the same start and sees the *same*
-//! measurement stream, so differences between trackers are the trackers' alone.
+//! mask and, with FOV gating, while the target is outside the UAV's footprint d_k ≥ c(h). Every
+//! tracker flies its own [`UavCopy`] from the same start and sees the *same* measurement stream,
+//! so differences between trackers are the trackers' alone. A team (`team_noise_var_m2`) is one
+//! UAV per σ², each with its own noise and gap streams; after every step its `dg2-team` copies
+//! exchange through [`TeamConsensus`].
 
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
@@ -406,13 +409,7 @@ mod tests {
     ) -> [f64; 2] {
         let diffs: Vec<f64> = seeds
             .map(|seed| {
-                let setup = AnalyticConfig {
-                    seed,
-                    ..config.clone()
-                }
-                .setup()
-                .unwrap();
-                let rec = analytic(&setup, &RunOptions::default()).unwrap();
+                let rec = run_seed(config, seed);
                 let mean = |c: usize| {
                     let s = &rec.copies[c].steps;
                     s.iter().map(|s| s.error_m).sum::<f64>() / s.len() as f64
@@ -448,18 +445,23 @@ mod tests {
         }
     }
 
+    /// One run of `config` with `seed`.
+    fn run_seed(config: &AnalyticConfig, seed: u64) -> RunRecord {
+        let setup = AnalyticConfig {
+            seed,
+            ..config.clone()
+        }
+        .setup()
+        .unwrap();
+        analytic(&setup, &RunOptions::default()).unwrap()
+    }
+
     /// Per seed, 1 − (team mean error over the UAVs of `dg2-team`) ÷ (that of `dg2` alone):
     /// the relative cut consensus makes.
     fn team_cuts(config: &AnalyticConfig, seeds: std::ops::RangeInclusive<u64>) -> Vec<f64> {
         seeds
             .map(|seed| {
-                let setup = AnalyticConfig {
-                    seed,
-                    ..config.clone()
-                }
-                .setup()
-                .unwrap();
-                let rec = analytic(&setup, &RunOptions::default()).unwrap();
+                let rec = run_seed(config, seed);
                 let team_mean = |kind: TrackerKind| {
                     let copies: Vec<_> = rec.copies.iter().filter(|c| c.tracker == kind).collect();
                     copies
