@@ -74,7 +74,8 @@ pub struct TeamConfig {
 pub struct TeamStats {
     /// Exchanges held.
     pub exchanges: usize,
-    /// Exchanges skipped because a member had no model yet.
+    /// Exchanges skipped: fewer than two members with a model, or (dynamic and per-edge
+    /// methods) a member without one.
     pub skipped: usize,
     /// Directed messages sent (dynamic and per-edge methods).
     pub messages_sent: usize,
@@ -247,10 +248,25 @@ impl TeamConsensus {
         if !(k + 1).is_multiple_of(self.config.horizon_steps) {
             return Ok(());
         }
-        let Some(shared) = members
+        // Members with a model take part; with the average and static methods the others sit
+        // this exchange out, with dynamic and per-edge consensus (whose integrators need every
+        // member's signal) the exchange waits for them.
+        let n = members.len();
+        let shared: Vec<Option<SharedModel>> = members.iter().map(|m| m.shared()).collect();
+        let ready: Vec<bool> = (0..n)
+            .map(|i| self.present[i] && shared[i].is_some())
+            .collect();
+        let waiting = (0..n).any(|i| self.present[i] && !ready[i]);
+        let too_few = ready.iter().filter(|r| **r).count() < 2;
+        if too_few || (waiting && matches!(self.config.method, Method::Dynamic | Method::Edge)) {
+            self.stats.skipped += 1;
+            return Ok(());
+        }
+        let Some(shape) = shared
             .iter()
-            .map(|m| m.shared())
-            .collect::<Option<Vec<SharedModel>>>()
+            .flatten()
+            .next()
+            .map(|s| self.payload(s).shape())
         else {
             self.stats.skipped += 1;
             return Ok(());
@@ -258,18 +274,21 @@ impl TeamConsensus {
         let scaled: Vec<DMatrix<f64>> = shared
             .iter()
             .zip(&self.weights)
-            .map(|(s, w)| self.payload(s) * *w)
+            .map(|(s, w)| match s {
+                Some(s) => self.payload(s) * *w,
+                None => DMatrix::zeros(shape.0, shape.1),
+            })
             .collect();
         let weights: Vec<DMatrix<f64>> = self
             .weights
             .iter()
-            .map(|w| DMatrix::from_element(1, 1, *w))
+            .zip(&ready)
+            .map(|(w, r)| DMatrix::from_element(1, 1, if *r { *w } else { 0.0 }))
             .collect();
-        let n = members.len();
         let fused: Vec<Option<(DMatrix<f64>, f64)>> = match self.config.method {
             Method::Average => {
                 let (with, w): (Vec<_>, Vec<_>) = (0..n)
-                    .filter(|&i| self.present[i])
+                    .filter(|&i| ready[i])
                     .map(|i| (scaled[i].clone(), self.weights[i]))
                     .unzip();
                 if with.is_empty() {
@@ -281,7 +300,7 @@ impl TeamConsensus {
                 }
             }
             Method::Static { rounds } => {
-                let (g, p) = (&self.graph, &self.present);
+                let (g, p) = (&self.graph, &ready);
                 let x = static_consensus_among(g, self.step, &scaled, rounds, p)?;
                 let w = static_consensus_among(g, self.step, &weights, rounds, p)?;
                 x.into_iter()
@@ -373,7 +392,7 @@ impl TeamConsensus {
         self.stats.exchanges += 1;
         for (i, (member, f)) in members.iter_mut().zip(fused).enumerate() {
             let Some((x, w)) = f else { continue };
-            if !self.present[i] {
+            if !ready[i] {
                 continue;
             }
             if !(w.is_finite() && w > 0.0) {
@@ -520,6 +539,31 @@ mod tests {
             own,
             "it flies its own model"
         );
+    }
+
+    #[test]
+    fn members_without_a_model_sit_an_average_out() {
+        let mut t = fed(8);
+        t[2] = member();
+        let shared: Vec<SharedModel> = t[..2].iter().map(|m| m.shared().unwrap()).collect();
+        let want = (&shared[0].regression + &shared[1].regression) / 2.0;
+        let config = TeamConfig {
+            fusion: Fusion::Operators,
+            method: Method::Average,
+            step: None,
+            horizon_steps: 1,
+            hold: false,
+            delay_exchanges: 0,
+        };
+        let mut protocol =
+            TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], config).unwrap();
+        let mut refs: Vec<&mut DataGuidedTracker> = t.iter_mut().collect();
+        protocol.after_step(7, &mut refs, &always).unwrap();
+        assert_eq!(protocol.stats().exchanges, 1);
+        for m in &t[..2] {
+            assert!((&m.shared().unwrap().regression - &want).norm() < 1e-9 * want.norm());
+        }
+        assert!(t[2].shared().is_none());
     }
 
     #[test]

@@ -228,7 +228,8 @@ pub struct TeamReport {
     pub rate: f64,
     /// Exchanges held.
     pub exchanges: usize,
-    /// Exchanges skipped (a member had no model yet).
+    /// Exchanges skipped (fewer than two members with a model; with the dynamic and per-edge
+    /// methods, any member without one).
     pub skipped: usize,
     /// Directed messages sent and dropped.
     pub messages_sent: usize,
