@@ -184,6 +184,7 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
         ids.pixels()
             .all(|p| p[0] == 0 || p[0] == 1 || p[0] == TARGET_ID_BASE as u16 || p[0] >= 1000)
     );
+    check_coco(&frames, 20);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames_written"], 40);
@@ -193,4 +194,88 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
             .is_some_and(|a| !a.is_empty())
     );
     std::fs::remove_dir_all(&base).unwrap();
+}
+
+/// `coco.json` next to `images` frames: the fields and types COCO requires (and ours), every
+/// RLE mask decoding to the id image's pixels of the target, and the truth reprojected with
+/// nothing but the metadata landing on the target's pixels:
+/// p = Rᵀ (q − t) with [R t] = world_from_camera, (u, v) = (K p) / p_z, pixel (⌊u⌋, ⌊v⌋).
+fn check_coco(frames: &Path, images: usize) {
+    use skytrack::output::coco::rle_decode;
+    let coco: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames.join("coco.json")).unwrap()).unwrap();
+    let imgs = coco["images"].as_array().unwrap();
+    assert_eq!(imgs.len(), images);
+    assert_eq!(coco["categories"][0]["id"], 1);
+    let anns = coco["annotations"].as_array().unwrap();
+    let mut reprojected = 0;
+    for img in imgs {
+        let id = img["id"].as_u64().unwrap();
+        let (w, h) = (
+            img["width"].as_u64().unwrap() as usize,
+            img["height"].as_u64().unwrap() as usize,
+        );
+        assert!(img["file_name"].as_str().unwrap().ends_with(".png"));
+        assert!(img["t_s"].as_f64().is_some());
+        let ids = image::open(frames.join("ids").join(img["file_name"].as_str().unwrap()))
+            .unwrap()
+            .as_luma16()
+            .unwrap()
+            .clone();
+        let k = |r: usize, c: usize| img["K"][r][c].as_f64().unwrap();
+        let m = |r: usize, c: usize| img["world_from_camera"][r][c].as_f64().unwrap();
+        for a in anns.iter().filter(|a| a["image_id"] == id) {
+            // The fields COCO requires, with their types.
+            assert!(a["id"].as_u64().is_some() && a["category_id"] == 1 && a["iscrowd"] == 0);
+            assert_eq!(a["bbox"].as_array().unwrap().len(), 4);
+            let area = a["area"].as_u64().unwrap() as usize;
+            let target = TARGET_ID_BASE as u16 + a["target_id"].as_u64().unwrap() as u16;
+            let truth: Vec<bool> = ids.pixels().map(|p| p[0] == target).collect();
+            assert_eq!(area, truth.iter().filter(|v| **v).count());
+            if area == 0 {
+                assert!(
+                    a.get("segmentation").is_none(),
+                    "a hidden target has no mask"
+                );
+                assert_eq!(a["visible_fraction"], 0.0);
+                continue;
+            }
+            let seg = &a["segmentation"];
+            assert_eq!(seg["size"], serde_json::json!([h, w]));
+            let counts: Vec<u64> = seg["counts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_u64().unwrap())
+                .collect();
+            assert_eq!(
+                rle_decode(&counts, w, h).unwrap(),
+                truth,
+                "RLE of image {id}"
+            );
+            // Reprojection of the box centre.
+            let q: Vec<f64> = (0..3)
+                .map(|i| a["position_m"][i].as_f64().unwrap())
+                .collect();
+            let d: Vec<f64> = (0..3).map(|i| q[i] - m(i, 3)).collect();
+            let p: Vec<f64> = (0..3)
+                .map(|j| (0..3).map(|i| m(i, j) * d[i]).sum::<f64>())
+                .collect();
+            let u = k(0, 0) * p[0] / p[2] + k(0, 2);
+            let v = k(1, 1) * p[1] / p[2] + k(1, 2);
+            let bbox: Vec<f64> = (0..4).map(|i| a["bbox"][i].as_f64().unwrap()).collect();
+            if a["los_fraction"] == 1.0 && a["visible_fraction"].as_f64().unwrap() > 0.5 {
+                let (c, r) = (u.floor() as u32, v.floor() as u32);
+                assert_eq!(ids.get_pixel(c, r)[0], target, "image {id}: ({u}, {v})");
+                assert!(
+                    u >= bbox[0]
+                        && u <= bbox[0] + bbox[2]
+                        && v >= bbox[1]
+                        && v <= bbox[1] + bbox[3]
+                );
+                reprojected += 1;
+            }
+        }
+    }
+    assert!(reprojected > 5, "{reprojected} frames reprojected");
 }

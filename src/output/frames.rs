@@ -1,7 +1,10 @@
 //! Image sequences on disk: `frames/uav{j}/{n:06}.png` (colour) and, with ids,
-//! `frames/uav{j}/ids/{n:06}.png` (16-bit grey). A writer thread encodes the PNGs (fast
-//! compression) and writes them atomically while the loop renders on; the first write that
-//! fails stops the writer, and the run learns why at its next frame.
+//! `frames/uav{j}/ids/{n:06}.png` (16-bit grey), with the sequence's camera metadata and
+//! ground-truth labels in `frames/uav{j}/coco.json` ([`super::coco`]; rewritten every
+//! [`COCO_EVERY`] frames and at the end, so a run that fails keeps the labels of all but its
+//! last few frames). A writer thread encodes the PNGs (fast compression) and writes them
+//! atomically while the loop renders on; the first write that fails stops the writer, and the
+//! run learns why at its next frame.
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -10,8 +13,11 @@ use std::thread::JoinHandle;
 
 use skytrack_render::Frame;
 
+use std::collections::BTreeMap;
+
+use super::coco::CocoSequence;
 use super::{OutputError, encode_png, write_atomic};
-use crate::run::{FrameKinds, FrameSink, SinkError};
+use crate::run::{FrameKinds, FrameMeta, FrameSink, SinkError};
 
 enum Job {
     Colour {
@@ -45,7 +51,12 @@ pub struct FrameWriter {
     dir: PathBuf,
     jobs: Mutex<Option<SyncSender<Job>>>,
     worker: Mutex<Option<JoinHandle<Result<usize, OutputError>>>>,
+    /// Each UAV's labels so far.
+    labels: Mutex<BTreeMap<usize, CocoSequence>>,
 }
+
+/// `coco.json` is rewritten after every this many frames of a UAV.
+pub const COCO_EVERY: usize = 25;
 
 fn work(jobs: Receiver<Job>) -> Result<usize, OutputError> {
     let mut written = 0;
@@ -94,7 +105,24 @@ impl FrameWriter {
             dir: dir.to_path_buf(),
             jobs: Mutex::new(Some(tx)),
             worker: Mutex::new(Some(std::thread::spawn(move || work(rx)))),
+            labels: Mutex::new(BTreeMap::new()),
         }
+    }
+
+    /// Writes UAV `uav`'s `coco.json` from its labels so far.
+    fn write_labels(&self, uav: usize, labels: &CocoSequence) -> Result<(), OutputError> {
+        let dir = self.dir.join(format!("uav{uav}"));
+        std::fs::create_dir_all(&dir).map_err(|source| OutputError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let path = dir.join("coco.json");
+        let text =
+            serde_json::to_string(&labels.to_json()).map_err(|source| OutputError::Json {
+                path: path.clone(),
+                source,
+            })?;
+        write_atomic(&path, text.as_bytes())
     }
 
     /// Waits for the writer thread and returns how many files it wrote, or why it stopped.
@@ -124,9 +152,16 @@ impl FrameWriter {
         self.join().and(Err(FrameWriteError::Stopped))
     }
 
-    /// Waits for every queued frame; returns how many files were written.
+    /// Waits for every queued frame and writes the labels; returns how many image files were
+    /// written.
     pub fn finish(self) -> Result<usize, FrameWriteError> {
-        self.join()
+        let written = self.join()?;
+        let labels =
+            std::mem::take(&mut *self.labels.lock().map_err(|_| FrameWriteError::Panicked)?);
+        for (uav, seq) in &labels {
+            self.write_labels(*uav, seq)?;
+        }
+        Ok(written)
     }
 }
 
@@ -137,8 +172,17 @@ impl FrameSink for FrameWriter {
         index: usize,
         frame: &Frame,
         kinds: FrameKinds,
+        meta: &FrameMeta,
     ) -> Result<(), SinkError> {
         let dir = self.dir.join(format!("uav{uav}"));
+        {
+            let mut labels = self.labels.lock().map_err(|_| FrameWriteError::Panicked)?;
+            let seq = labels.entry(uav).or_default();
+            seq.add(&format!("{index:06}.png"), frame, meta);
+            if seq.len().is_multiple_of(COCO_EVERY) {
+                self.write_labels(uav, seq).map_err(FrameWriteError::from)?;
+            }
+        }
         if kinds == FrameKinds::Ids {
             // Ids above 65535 saturate; the scene's ids stay far below.
             let ids = frame

@@ -10,6 +10,7 @@
 //! - [`report`]: `report.html`, the self-contained page of a run or a study;
 //! - [`study`]: a study's figures.
 
+pub mod coco;
 pub mod frames;
 pub mod plot;
 pub mod report;

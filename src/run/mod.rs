@@ -57,14 +57,46 @@ pub type SinkError = Box<dyn std::error::Error + Send + Sync + 'static>;
 /// Where saved frames go.
 pub trait FrameSink {
     /// Takes frame number `index` of UAV `uav`: its colour image, and with
-    /// [`FrameKinds::Ids`] its id image too.
+    /// [`FrameKinds::Ids`] its id image too, with what the frame shows (`meta`).
     fn frame(
         &self,
         uav: usize,
         index: usize,
         frame: &Frame,
         kinds: FrameKinds,
+        meta: &FrameMeta,
     ) -> Result<(), SinkError>;
+}
+
+/// What a saved frame shows: when, from where, and the truth of every target.
+#[derive(Debug, Clone)]
+pub struct FrameMeta {
+    /// Simulated time of the frame (s).
+    pub t_s: f64,
+    /// The camera: optical centre (ENU, m), gimbal attitude and intrinsics.
+    pub camera: skytrack_sim::visibility::Camera,
+    /// The UAV's planar velocity (m/s).
+    pub uav_velocity_mps: [f64; 2],
+    /// Every target.
+    pub targets: Vec<TargetInFrame>,
+}
+
+/// One target's truth at a frame.
+#[derive(Debug, Clone)]
+pub struct TargetInFrame {
+    /// Its index.
+    pub target: usize,
+    /// Its id in the id image.
+    pub id: u32,
+    /// Centre of its box (ENU, m).
+    pub centre_m: nalgebra::Vector3<f64>,
+    /// Length, width, height (m).
+    pub size_m: [f64; 3],
+    /// Heading of its length axis, counter-clockwise from east (rad).
+    pub yaw_rad: f64,
+    /// Share of its sample points the ray-traced line of sight sees (`None`: outside the
+    /// camera's frustum entirely).
+    pub los_fraction: Option<f64>,
 }
 
 /// Image sequences to save while running.

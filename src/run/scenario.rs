@@ -36,7 +36,9 @@ use super::contact_sheet::ContactSheet;
 use super::copy::{CopyOf, UavCopy};
 use super::record::{DetectionRecord, GapReason, RunRecord, TeamReport, Visibility};
 use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
-use super::{Cost, FrameKinds, FrameRequest, RunError, RunOptions, gaussian};
+use super::{
+    Cost, FrameKinds, FrameMeta, FrameRequest, RunError, RunOptions, TargetInFrame, gaussian,
+};
 use crate::scenario::convert::Team;
 use crate::scenario::{DetectorKind, MeasurementModel, Scenario, TrackerKind, UavSetup};
 
@@ -612,6 +614,41 @@ fn exchange(
     Ok(())
 }
 
+/// What UAV `u`'s camera at `position` with `attitude` sees of the targets at time `t_s`.
+fn frame_meta(
+    world: &World,
+    u: &UavSetup,
+    position: Vector3<f64>,
+    attitude: GimbalAngles,
+    velocity: [f64; 2],
+    t_s: f64,
+) -> FrameMeta {
+    let camera = Camera {
+        position,
+        attitude,
+        intrinsics: u.intrinsics,
+    };
+    let targets = (0..world.target_count())
+        .filter_map(|i| {
+            Some(TargetInFrame {
+                target: i,
+                id: TARGET_ID_BASE + i as u32,
+                centre_m: world.target_centre(i)?,
+                size_m: VEHICLE_SIZE_M,
+                yaw_rad: world.target_yaw_rad(i)?,
+                los_fraction: line_of_sight(world, &camera, i, u.los_min_visible_fraction)
+                    .map(|l| l.visible_fraction),
+            })
+        })
+        .collect();
+    FrameMeta {
+        t_s,
+        camera,
+        uav_velocity_mps: velocity,
+        targets,
+    }
+}
+
 /// The image sequences being saved: where they go and how far they got.
 struct FilmRoll<'a> {
     request: &'a FrameRequest<'a>,
@@ -648,6 +685,7 @@ impl FilmRoll<'_> {
             let tau = (tf - t0).max(0.0);
             let mut uavs = Vec::with_capacity(s.uavs.len());
             let mut views = Vec::with_capacity(s.uavs.len());
+            let mut metas = Vec::with_capacity(s.uavs.len());
             for (j, u) in s.uavs.iter().enumerate() {
                 let Some(c) = fleet.filmed(j) else { continue };
                 let Some(step) = c.copy.steps().get(k) else {
@@ -656,18 +694,20 @@ impl FilmRoll<'_> {
                 let p = Vector2::new(step.uav[0], step.uav[1])
                     + Vector2::new(step.uav[2], step.uav[3]) * tau
                     + step.applied * (tau * tau / 2.0);
+                let v = Vector2::new(step.uav[2], step.uav[3]) + step.applied * tau;
                 let pos = Vector3::new(p[0], p[1], u.altitude_m);
                 uavs.push(j);
                 views.push(camera_view(&pos, &c.gimbal.angles, &u.intrinsics));
+                metas.push(frame_meta(world, u, pos, c.gimbal.angles, [v[0], v[1]], tf));
             }
             r.renderer
                 .render(&views, &vehicle_boxes(world), &mut r.frames)
                 .map_err(RunError::Render)?;
             r.images += views.len();
-            for (&j, frame) in uavs.iter().zip(&r.frames) {
+            for ((&j, frame), meta) in uavs.iter().zip(&r.frames).zip(&metas) {
                 request
                     .sink
-                    .frame(j, next_frame, frame, request.kinds)
+                    .frame(j, next_frame, frame, request.kinds, meta)
                     .map_err(RunError::Frames)?;
                 self.images += if request.kinds == FrameKinds::Ids {
                     2

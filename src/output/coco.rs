@@ -1,0 +1,268 @@
+//! Ground-truth labels of a saved image sequence, as COCO (`frames/uav{j}/coco.json`).
+//!
+//! Pixel convention: the origin is the top-left corner of the image, u to the right, v down;
+//! pixel (c, r) covers [c, c + 1) × [r, r + 1), so its centre is (c + ½, r + ½). A camera-frame
+//! point p = (x, y, z) (x right, y down, z along the boresight; DESIGN §2) lands at
+//! (u, v) = (c_x + f x/z, c_y + f y/z), and a world (ENU) point q at p = Rᵀ (q − t) with
+//! [R t] the image's `world_from_camera`. `bbox` is [x, y, w, h] of the visible pixels,
+//! `segmentation` their mask as uncompressed COCO RLE (column-major run lengths starting with
+//! a run of zeros), `bbox_amodal` the bounds of the whole projected vehicle box, hidden parts
+//! included.
+
+use serde_json::{Value, json};
+use skytrack_render::Frame;
+
+use crate::run::FrameMeta;
+
+/// One UAV's sequence: its images and annotations so far.
+#[derive(Debug, Default)]
+pub struct CocoSequence {
+    images: Vec<Value>,
+    annotations: Vec<Value>,
+}
+
+/// Uncompressed COCO RLE of a row-major `mask` (`width` × `height`): the lengths of
+/// alternating runs of 0 and 1 in column-major order, starting with 0s.
+pub fn rle_encode(mask: &[bool], width: usize, height: usize) -> Vec<u64> {
+    let mut counts = Vec::new();
+    let (mut current, mut run) = (false, 0u64);
+    for c in 0..width {
+        for r in 0..height {
+            let v = mask[r * width + c];
+            if v != current {
+                counts.push(run);
+                current = v;
+                run = 0;
+            }
+            run += 1;
+        }
+    }
+    counts.push(run);
+    counts
+}
+
+/// The row-major mask of uncompressed COCO RLE `counts` for a `width` × `height` image;
+/// `None` when the runs do not cover the image exactly.
+pub fn rle_decode(counts: &[u64], width: usize, height: usize) -> Option<Vec<bool>> {
+    let mut mask = vec![false; width * height];
+    let mut i = 0usize;
+    for (k, &n) in counts.iter().enumerate() {
+        let on = k % 2 == 1;
+        for _ in 0..n {
+            if i >= width * height {
+                return None;
+            }
+            if on {
+                let (c, r) = (i / height, i % height);
+                mask[r * width + c] = true;
+            }
+            i += 1;
+        }
+    }
+    (i == width * height).then_some(mask)
+}
+
+/// The 8 corners of a vehicle box (centre, size [l, w, h], yaw about up) in ENU.
+fn corners(
+    centre: &nalgebra::Vector3<f64>,
+    size: [f64; 3],
+    yaw: f64,
+) -> Vec<nalgebra::Vector3<f64>> {
+    let (s, c) = yaw.sin_cos();
+    let mut out = Vec::with_capacity(8);
+    for sx in [-0.5, 0.5] {
+        for sy in [-0.5, 0.5] {
+            for sz in [-0.5, 0.5] {
+                let (x, y) = (sx * size[0], sy * size[1]);
+                out.push(
+                    centre + nalgebra::Vector3::new(c * x - s * y, s * x + c * y, sz * size[2]),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Area of the convex hull of `points` (monotone chain and the shoelace formula).
+fn hull_area(points: &mut [(f64, f64)]) -> f64 {
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    let n = hull.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % n]);
+            a.0 * b.1 - b.0 * a.1
+        })
+        .sum::<f64>()
+        .abs()
+        / 2.0
+}
+
+impl CocoSequence {
+    /// Adds image `file_name` (`frame`, as `meta` describes it) and one annotation per target.
+    pub fn add(&mut self, file_name: &str, frame: &Frame, meta: &FrameMeta) {
+        let image_id = self.images.len() as u64 + 1;
+        let cam = &meta.camera;
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let r = cam.attitude.world_from_camera();
+        let m = r.matrix();
+        let t = cam.position;
+        let c = cam.intrinsics.centre();
+        let f = cam.intrinsics.focal_px;
+        self.images.push(json!({
+            "id": image_id,
+            "file_name": file_name,
+            "width": w,
+            "height": h,
+            "t_s": meta.t_s,
+            "K": [[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]],
+            "world_from_camera": [
+                [m[(0, 0)], m[(0, 1)], m[(0, 2)], t[0]],
+                [m[(1, 0)], m[(1, 1)], m[(1, 2)], t[1]],
+                [m[(2, 0)], m[(2, 1)], m[(2, 2)], t[2]],
+                [0.0, 0.0, 0.0, 1.0],
+            ],
+            "gimbal_rad": {
+                "yaw": cam.attitude.yaw_rad,
+                "pitch": cam.attitude.pitch_rad,
+                "roll": cam.attitude.roll_rad,
+            },
+            "uav_state": {
+                "position_m": [t[0], t[1], t[2]],
+                "velocity_mps": [meta.uav_velocity_mps[0], meta.uav_velocity_mps[1]],
+            },
+        }));
+        let camera_from_world = r.inverse();
+        for target in &meta.targets {
+            let mask: Vec<bool> = frame.ids.iter().map(|&id| id == target.id).collect();
+            let area = mask.iter().filter(|v| **v).count();
+            let (mut c0, mut r0, mut c1, mut r1) = (usize::MAX, usize::MAX, 0, 0);
+            for (i, _) in mask.iter().enumerate().filter(|(_, v)| **v) {
+                let (col, row) = (i % w, i / w);
+                (c0, r0, c1, r1) = (c0.min(col), r0.min(row), c1.max(col), r1.max(row));
+            }
+            let mut projected: Vec<(f64, f64)> =
+                corners(&target.centre_m, target.size_m, target.yaw_rad)
+                    .iter()
+                    .filter_map(|q| cam.intrinsics.project(&(camera_from_world * (q - t))))
+                    .map(|p| (p[0], p[1]))
+                    .collect();
+            let amodal = (projected.len() == 8).then(|| {
+                let (u0, u1) = projected
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+                        (a.0.min(p.0), a.1.max(p.0))
+                    });
+                let (v0, v1) = projected
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+                        (a.0.min(p.1), a.1.max(p.1))
+                    });
+                [u0, v0, u1 - u0, v1 - v0]
+            });
+            let hull = if projected.len() == 8 {
+                hull_area(&mut projected)
+            } else {
+                0.0
+            };
+            let visible_fraction = if area == 0 || hull <= 0.0 {
+                0.0
+            } else {
+                (area as f64 / hull).min(1.0)
+            };
+            let mut a = json!({
+                "id": self.annotations.len() as u64 + 1,
+                "image_id": image_id,
+                "category_id": 1,
+                "iscrowd": 0,
+                "area": area,
+                "bbox": if area > 0 {
+                    json!([c0, r0, c1 - c0 + 1, r1 - r0 + 1])
+                } else {
+                    json!([0, 0, 0, 0])
+                },
+                "target_id": target.target,
+                "position_m": [target.centre_m[0], target.centre_m[1], target.centre_m[2]],
+                "size_m": target.size_m,
+                "yaw_rad": target.yaw_rad,
+                "bbox_amodal": amodal,
+                "visible_fraction": visible_fraction,
+                "los_fraction": target.los_fraction,
+            });
+            if area > 0 {
+                a["segmentation"] = json!({ "counts": rle_encode(&mask, w, h), "size": [h, w] });
+            }
+            self.annotations.push(a);
+        }
+    }
+
+    /// Images added.
+    pub fn len(&self) -> usize {
+        self.images.len()
+    }
+
+    /// No images yet.
+    pub fn is_empty(&self) -> bool {
+        self.images.is_empty()
+    }
+
+    /// The COCO document.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "info": {
+                "description": "skytrack image sequence with ground truth",
+                "version": env!("CARGO_PKG_VERSION"),
+            },
+            "licenses": [],
+            "images": self.images,
+            "annotations": self.annotations,
+            "categories": [{ "id": 1, "name": "vehicle", "supercategory": "vehicle" }],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rle_round_trips_and_is_column_major_starting_with_zeros() {
+        // 3 × 2 image, row-major: [1 0 1 / 1 1 0]; columns: (1,1), (0,1), (1,0).
+        let mask = [true, false, true, true, true, false];
+        let counts = rle_encode(&mask, 3, 2);
+        assert_eq!(counts, vec![0, 2, 1, 2, 1]);
+        assert_eq!(rle_decode(&counts, 3, 2).unwrap(), mask);
+        let empty = [false; 6];
+        assert_eq!(rle_encode(&empty, 3, 2), vec![6]);
+        assert!(
+            rle_decode(&[5], 3, 2).is_none(),
+            "runs must cover the image"
+        );
+    }
+
+    #[test]
+    fn the_hull_of_a_square_and_its_centre_is_its_area() {
+        let mut pts = vec![(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (1.0, 1.0)];
+        assert!((hull_area(&mut pts) - 4.0).abs() < 1e-12);
+    }
+}
