@@ -102,11 +102,22 @@ fn sigterm_and_sigint_stop_a_run_cleanly() {
         let run = incomplete_folder(&dir.join("out"));
         let marker = std::fs::read_to_string(run.join("INCOMPLETE.txt")).unwrap();
         assert!(marker.contains("interrupted"), "{marker}");
-        // What was written is valid: every frame file decodes.
-        let frames = entries(&run.join("frames/uav0"));
+        // What was written is valid: every frame file decodes, and the labels name only
+        // frames that are there.
+        let (labels, frames): (Vec<_>, Vec<_>) = entries(&run.join("frames/uav0"))
+            .into_iter()
+            .partition(|f| f.extension().is_some_and(|e| e == "json"));
         assert!(frames.len() >= 2);
         for f in frames {
             image::open(&f).unwrap_or_else(|e| panic!("{f:?}: {e}"));
+        }
+        for l in labels {
+            let coco: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&l).unwrap()).unwrap();
+            for img in coco["images"].as_array().unwrap() {
+                let name = img["file_name"].as_str().unwrap();
+                assert!(run.join("frames/uav0").join(name).is_file(), "{name}");
+            }
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
