@@ -341,11 +341,12 @@ impl TeamConsensus {
                             )?,
                         ])),
                     };
-                }
-                if let Runner::Edge(r) = &mut self.runner {
-                    for i in (0..n).filter(|&i| !self.present[i]) {
-                        r[0].leave(i);
-                        r[1].leave(i);
+                    // Members that left before the first exchange take their edges with them.
+                    if let Runner::Edge(r) = &mut self.runner {
+                        for i in (0..n).filter(|&i| !self.present[i]) {
+                            r[0].leave(i);
+                            r[1].leave(i);
+                        }
                     }
                 }
                 // One draw per directed message, shared by the payload and its weight.
@@ -459,6 +460,18 @@ mod tests {
         true
     }
 
+    /// An exchange every step, refining, the default step, no delay.
+    fn every_step(fusion: Fusion, method: Method) -> TeamConfig {
+        TeamConfig {
+            fusion,
+            method,
+            step: None,
+            horizon_steps: 1,
+            hold: false,
+            delay_exchanges: 0,
+        }
+    }
+
     #[test]
     fn every_member_adopts_the_weighted_average_of_the_operators_or_of_the_data() {
         let weights = vec![1.0, 0.25, 1.0 / 9.0];
@@ -487,14 +500,7 @@ mod tests {
             };
             for method in [Method::Average, Method::Static { rounds: 60 }] {
                 let mut t = fed(8);
-                let config = TeamConfig {
-                    fusion,
-                    method,
-                    step: None,
-                    horizon_steps: 1,
-                    hold: false,
-                    delay_exchanges: 0,
-                };
+                let config = every_step(fusion, method);
                 let mut protocol =
                     TeamConsensus::new(Graph::path(3).unwrap(), weights.clone(), config).unwrap();
                 let mut refs: Vec<&mut DataGuidedTracker> = t.iter_mut().collect();
@@ -518,14 +524,7 @@ mod tests {
         let shared: Vec<SharedModel> = t.iter().map(|m| m.shared().unwrap()).collect();
         let want = (&shared[0].regression * 1.0 + &shared[1].regression * 0.25) / 1.25;
         let own = shared[2].regression.clone();
-        let config = TeamConfig {
-            fusion: Fusion::Operators,
-            method: Method::Average,
-            step: None,
-            horizon_steps: 1,
-            hold: false,
-            delay_exchanges: 0,
-        };
+        let config = every_step(Fusion::Operators, Method::Average);
         let mut protocol = TeamConsensus::new(Graph::path(3).unwrap(), weights, config).unwrap();
         protocol.leave(2);
         assert!(!protocol.present(2) && protocol.present(0));
@@ -547,14 +546,7 @@ mod tests {
         t[2] = member();
         let shared: Vec<SharedModel> = t[..2].iter().map(|m| m.shared().unwrap()).collect();
         let want = (&shared[0].regression + &shared[1].regression) / 2.0;
-        let config = TeamConfig {
-            fusion: Fusion::Operators,
-            method: Method::Average,
-            step: None,
-            horizon_steps: 1,
-            hold: false,
-            delay_exchanges: 0,
-        };
+        let config = every_step(Fusion::Operators, Method::Average);
         let mut protocol =
             TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], config).unwrap();
         let mut refs: Vec<&mut DataGuidedTracker> = t.iter_mut().collect();
@@ -569,12 +561,9 @@ mod tests {
     #[test]
     fn exchanges_come_every_horizon_and_wait_for_every_model() {
         let config = TeamConfig {
-            fusion: Fusion::Operators,
-            method: Method::Average,
-            step: None,
             horizon_steps: 3,
             hold: true,
-            delay_exchanges: 0,
+            ..every_step(Fusion::Operators, Method::Average)
         };
         let mut protocol =
             TeamConsensus::new(Graph::path(3).unwrap(), vec![1.0; 3], config).unwrap();

@@ -21,14 +21,15 @@ pub struct CocoSequence {
     annotations: Vec<Value>,
 }
 
-/// Uncompressed COCO RLE of a row-major `mask` (`width` × `height`): the lengths of
-/// alternating runs of 0 and 1 in column-major order, starting with 0s.
-pub fn rle_encode(mask: &[bool], width: usize, height: usize) -> Vec<u64> {
+/// Uncompressed COCO RLE of the mask `on(i)` over the row-major pixels i of a `width` ×
+/// `height` image: the lengths of alternating runs of 0 and 1 in column-major order, starting
+/// with 0s.
+pub fn rle_encode(width: usize, height: usize, on: impl Fn(usize) -> bool) -> Vec<u64> {
     let mut counts = Vec::new();
     let (mut current, mut run) = (false, 0u64);
     for c in 0..width {
         for r in 0..height {
-            let v = mask[r * width + c];
+            let v = on(r * width + c);
             if v != current {
                 counts.push(run);
                 current = v;
@@ -153,14 +154,22 @@ impl CocoSequence {
             },
         }));
         let camera_from_world = r.inverse();
-        for target in &meta.targets {
-            let mask: Vec<bool> = frame.ids.iter().map(|&id| id == target.id).collect();
-            let area = mask.iter().filter(|v| **v).count();
-            let (mut c0, mut r0, mut c1, mut r1) = (usize::MAX, usize::MAX, 0, 0);
-            for (i, _) in mask.iter().enumerate().filter(|(_, v)| **v) {
+        // One pass over the id image: each target's visible pixel count and bounds.
+        let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); meta.targets.len()];
+        for (i, id) in frame.ids.iter().enumerate() {
+            if let Some(k) = meta.targets.iter().position(|t| t.id == *id) {
                 let (col, row) = (i % w, i / w);
-                (c0, r0, c1, r1) = (c0.min(col), r0.min(row), c1.max(col), r1.max(row));
+                let s = &mut seen[k];
+                *s = (
+                    s.0 + 1,
+                    s.1.min(col),
+                    s.2.min(row),
+                    s.3.max(col),
+                    s.4.max(row),
+                );
             }
+        }
+        for (target, &(area, c0, r0, c1, r1)) in meta.targets.iter().zip(&seen) {
             let mut projected: Vec<(f64, f64)> =
                 corners(&target.centre_m, target.size_m, target.yaw_rad)
                     .iter()
@@ -210,7 +219,8 @@ impl CocoSequence {
                 "los_fraction": target.los_fraction,
             });
             if area > 0 {
-                a["segmentation"] = json!({ "counts": rle_encode(&mask, w, h), "size": [h, w] });
+                let counts = rle_encode(w, h, |i| frame.ids[i] == target.id);
+                a["segmentation"] = json!({ "counts": counts, "size": [h, w] });
             }
             self.annotations.push(a);
         }
@@ -249,11 +259,11 @@ mod tests {
     fn rle_round_trips_and_is_column_major_starting_with_zeros() {
         // 3 × 2 image, row-major: [1 0 1 / 1 1 0]; columns: (1,1), (0,1), (1,0).
         let mask = [true, false, true, true, true, false];
-        let counts = rle_encode(&mask, 3, 2);
+        let counts = rle_encode(3, 2, |i| mask[i]);
         assert_eq!(counts, vec![0, 2, 1, 2, 1]);
         assert_eq!(rle_decode(&counts, 3, 2).unwrap(), mask);
         let empty = [false; 6];
-        assert_eq!(rle_encode(&empty, 3, 2), vec![6]);
+        assert_eq!(rle_encode(3, 2, |i| empty[i]), vec![6]);
         assert!(
             rle_decode(&[5], 3, 2).is_none(),
             "runs must cover the image"

@@ -11,13 +11,11 @@
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use skytrack_control::Measurement;
-use skytrack_control::team::TeamConsensus;
 
 use super::copy::{CopyOf, UavCopy};
 use super::record::{GapReason, RunRecord, TeamReport};
 use super::{Cost, RunError, RunOptions, gaussian};
 use crate::scenario::analytic::AnalyticSetup;
-use crate::scenario::convert::team_protocol;
 use crate::scenario::{TrackerKind, TrackerParams};
 
 /// One UAV's measurement stream: truth + noise of its σ², or a gap.
@@ -52,26 +50,6 @@ fn measurement_stream(
             }
         })
         .collect()
-}
-
-/// This step's message drops for a team of `n`: one draw per ordered pair (from · n + to), or
-/// with `symmetric_drops` one per pair shared by both directions.
-pub(super) fn draw_drops(
-    rng: &mut StdRng,
-    n: usize,
-    spec: &crate::scenario::ConsensusSpec,
-) -> Vec<bool> {
-    let mut dropped: Vec<bool> = (0..n * n)
-        .map(|_| rng.random::<f64>() < spec.drop_probability)
-        .collect();
-    if spec.symmetric_drops {
-        for a in 0..n {
-            for b in 0..a {
-                dropped[a * n + b] = dropped[b * n + a];
-            }
-        }
-    }
-    dropped
 }
 
 /// Runs the analytic closed loop.
@@ -116,19 +94,12 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
             );
         }
     }
-    let mut team = match config.trackers.contains(&TrackerKind::Dg2Team) {
-        true => {
-            let (graph, weights, team_config) =
-                team_protocol(&config.consensus, &noise_vars, config.affine).map_err(|e| {
-                    RunError::Team {
-                        key: e.key,
-                        expected: e.expected,
-                    }
-                })?;
-            Some(TeamConsensus::new(graph, weights, team_config).map_err(RunError::Tracker)?)
-        }
-        false => None,
-    };
+    let mut team = setup
+        .team
+        .as_ref()
+        .map(|t| t.protocol())
+        .transpose()
+        .map_err(RunError::Tracker)?;
     let mut drops = StdRng::seed_from_u64(config.seed ^ 0x6472_6f70);
     let footprint_m = config.footprint_radius_m();
     let per_uav = config.trackers.len();
@@ -151,7 +122,7 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
                     team.leave(uav);
                 }
             }
-            let dropped = draw_drops(&mut drops, n, &config.consensus);
+            let dropped = super::draw_drops(&mut drops, n, &config.consensus);
             let delivered = |from: usize, to: usize| !dropped[from * n + to];
             let mut members: Vec<_> = copies
                 .iter_mut()

@@ -155,14 +155,6 @@ impl RunOptions<'_> {
 /// Why a run stopped without a record.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    /// The team's consensus settings are refused.
-    #[error("consensus.{key}: {expected}")]
-    Team {
-        /// The key within `consensus`.
-        key: String,
-        /// What was expected.
-        expected: String,
-    },
     /// The run would exceed its budget.
     #[error(transparent)]
     Budget(#[from] BudgetError),
@@ -220,4 +212,25 @@ pub enum RunError {
         /// Steps in all.
         steps: usize,
     },
+}
+
+/// This step's message drops for a team of `n`: one draw per ordered pair (from · n + to), or
+/// with `symmetric_drops` one per pair shared by both directions.
+pub(crate) fn draw_drops(
+    rng: &mut impl rand::Rng,
+    n: usize,
+    spec: &crate::scenario::ConsensusSpec,
+) -> Vec<bool> {
+    use rand::RngExt;
+    let mut dropped: Vec<bool> = (0..n * n)
+        .map(|_| rng.random::<f64>() < spec.drop_probability)
+        .collect();
+    if spec.symmetric_drops {
+        for a in 0..n {
+            for b in 0..a {
+                dropped[a * n + b] = dropped[b * n + a];
+            }
+        }
+    }
+    dropped
 }

@@ -201,11 +201,9 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     // One protocol per team (a target's UAVs) and measurement model; one drop stream.
     let mut teams: Vec<(MeasurementModel, Team, TeamConsensus)> = Vec::new();
     for &model in s.models() {
-        for team in s.teams() {
-            let protocol =
-                TeamConsensus::new(team.graph.clone(), team.weights.clone(), team.config)
-                    .map_err(RunError::Tracker)?;
-            teams.push((model, team, protocol));
+        for team in &s.teams {
+            let protocol = team.protocol().map_err(RunError::Tracker)?;
+            teams.push((model, team.clone(), protocol));
         }
     }
     let mut drops = StdRng::seed_from_u64(s.seed() ^ 0x6472_6f70);
@@ -595,7 +593,7 @@ fn exchange(
                 protocol.leave(i);
             }
         }
-        let dropped = super::analytic::draw_drops(drops, n, &s.file.consensus);
+        let dropped = super::draw_drops(drops, n, &s.file.consensus);
         let delivered = |from: usize, to: usize| !dropped[from * n + to];
         let Some(copies) = fleet.models.iter_mut().find(|m| m.model == *model) else {
             continue;

@@ -11,6 +11,7 @@ use skytrack_control::tracker::LqrDesign;
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 
+use super::convert::Team;
 use super::convert::{TrackerParams, lqr_design};
 use super::format::{ConsensusSpec, QEstimatorSpec, TrackerKind, TrackingSpec};
 use super::validate::MAX_DURATION_S;
@@ -309,6 +310,8 @@ pub struct AnalyticSetup {
     pub design: LqrDesign,
     /// The trackers' parameters.
     pub params: TrackerParams,
+    /// The team of `dg2-team` (all the UAVs), when it flies.
+    pub team: Option<Team>,
 }
 
 impl AnalyticConfig {
@@ -469,13 +472,24 @@ impl AnalyticConfig {
                 format!("UAV {uav} is not in the team of {members}"),
             ));
         }
-        if self.trackers.contains(&TrackerKind::Dg2Team) {
-            super::convert::team_protocol(&self.consensus, &self.uav_noise_vars(), self.affine)
+        let vars = self.uav_noise_vars();
+        let team = self
+            .trackers
+            .contains(&TrackerKind::Dg2Team)
+            .then(|| {
+                super::convert::team_protocol(
+                    0,
+                    (0..members).collect(),
+                    &self.consensus,
+                    &vars,
+                    self.affine,
+                )
                 .map_err(|e| AnalyticError::Invalid {
                     option: format!("consensus.{}", e.key),
                     expected: e.expected,
-                })?;
-        }
+                })
+            })
+            .transpose()?;
         if !(1..=TrackerKind::ALL.len()).contains(&self.trackers.len()) {
             return Err(invalid(
                 "trackers",
@@ -507,6 +521,7 @@ impl AnalyticConfig {
             steps,
             design,
             params,
+            team,
             config: self,
         })
     }

@@ -137,13 +137,23 @@ pub struct Team {
     pub config: TeamConfig,
 }
 
-/// A team's communication graph, member weights and protocol settings from the `consensus`
-/// settings and each member's σ² (for 1/σ² weights); errors name the key within `consensus`.
+impl Team {
+    /// A fresh protocol for a run.
+    pub fn protocol(&self) -> Result<TeamConsensus, ControlError> {
+        TeamConsensus::new(self.graph.clone(), self.weights.clone(), self.config)
+    }
+}
+
+/// The team of `target` flown by the UAVs `members` (graph node i is UAV `members[i]`): its
+/// communication graph, member weights and protocol settings from the `consensus` settings and
+/// each member's σ² `noise_vars` (for 1/σ² weights); errors name the key within `consensus`.
 pub(crate) fn team_protocol(
+    target: usize,
+    members: Vec<usize>,
     spec: &ConsensusSpec,
     noise_vars: &[f64],
     affine: bool,
-) -> Result<(Graph, Vec<f64>, TeamConfig), Invalid> {
+) -> Result<Team, Invalid> {
     let n = noise_vars.len();
     let bad = |key: &str, expected: String| Invalid {
         key: key.into(),
@@ -232,8 +242,15 @@ pub(crate) fn team_protocol(
         hold: spec.hold,
         delay_exchanges: spec.delay_exchanges,
     };
+    let team = Team {
+        target,
+        members,
+        graph,
+        weights,
+        config,
+    };
     // The protocol's own checks: the step below 2/λ_N, a delay the method survives.
-    TeamConsensus::new(graph.clone(), weights.clone(), config).map_err(|e| {
+    team.protocol().map_err(|e| {
         bad(
             if spec.step.is_some() {
                 "step"
@@ -243,7 +260,7 @@ pub(crate) fn team_protocol(
             e.to_string(),
         )
     })?;
-    Ok((graph, weights, config))
+    Ok(team)
 }
 
 /// The LQ design from diagonal weights.
@@ -309,38 +326,12 @@ pub struct Scenario {
     pub targets: Vec<TargetMotion>,
     /// The UAVs.
     pub uavs: Vec<UavSetup>,
+    /// The `dg2-team` teams, one per target with UAVs tracking it (none when no copy flies
+    /// `dg2-team`).
+    pub teams: Vec<Team>,
 }
 
 impl Scenario {
-    /// The teams of `dg2-team`: for each target the UAVs tracking it, in order (with their
-    /// protocol settings); empty when no copy flies `dg2-team`.
-    pub fn teams(&self) -> Vec<Team> {
-        if !self.file.trackers.contains(&TrackerKind::Dg2Team) {
-            return Vec::new();
-        }
-        (0..self.targets.len())
-            .filter_map(|t| {
-                let members: Vec<usize> = (0..self.uavs.len())
-                    .filter(|&j| self.uavs[j].target == t)
-                    .collect();
-                let vars: Vec<f64> = members.iter().map(|&j| self.uavs[j].noise_var_m2).collect();
-                if members.is_empty() {
-                    return None;
-                }
-                // Checked when the scenario was built.
-                team_protocol(&self.file.consensus, &vars, self.file.tracking.affine)
-                    .ok()
-                    .map(|(graph, weights, config)| Team {
-                        target: t,
-                        members,
-                        graph,
-                        weights,
-                        config,
-                    })
-            })
-            .collect()
-    }
-
     /// Control period Ts (s).
     pub fn ts_s(&self) -> f64 {
         self.file.ts_s
@@ -626,20 +617,20 @@ pub(crate) fn convert(
         .into());
     }
     // Each target's team, when `dg2-team` flies: its graph, weights and step must work.
+    let mut teams = Vec::new();
     if file.trackers.contains(&TrackerKind::Dg2Team) {
         for t in 0..targets.len() {
-            let vars: Vec<f64> = uavs
-                .iter()
-                .filter(|u| u.target == t)
-                .map(|u| u.noise_var_m2)
-                .collect();
-            if vars.is_empty() {
+            let members: Vec<usize> = (0..uavs.len()).filter(|&j| uavs[j].target == t).collect();
+            if members.is_empty() {
                 continue;
             }
-            team_protocol(&file.consensus, &vars, file.tracking.affine).map_err(|e| Invalid {
-                key: format!("consensus.{}", e.key),
-                expected: format!("the team of target {t}: {}", e.expected),
-            })?;
+            let vars: Vec<f64> = members.iter().map(|&j| uavs[j].noise_var_m2).collect();
+            let team = team_protocol(t, members, &file.consensus, &vars, file.tracking.affine)
+                .map_err(|e| Invalid {
+                    key: format!("consensus.{}", e.key),
+                    expected: format!("the team of target {t}: {}", e.expected),
+                })?;
+            teams.push(team);
         }
     }
     Ok(Scenario {
@@ -648,5 +639,6 @@ pub(crate) fn convert(
         scene,
         targets,
         uavs,
+        teams,
     })
 }

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use skytrack_control::ControlError;
 use skytrack_sim::scene::Scene;
 
-pub use convert::{Scenario, TrackerParams, UavSetup, lqr_design};
+pub use convert::{Scenario, Team, TrackerParams, UavSetup, lqr_design};
 pub use format::{
     ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
     QEstimatorSpec, ScenarioFile, TargetSpec, TrackerKind, TrackingSpec, UavSpec, WeightsSpec,
