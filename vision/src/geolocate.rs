@@ -162,6 +162,49 @@ mod tests {
     }
 
     #[test]
+    fn geolocation_through_a_distorted_lens_is_unbiased() {
+        // Ground points all over the view of a barrel-distorted camera: the distorted pixel it
+        // projects to geolocates back onto the point. The same pixels read as a pinhole would
+        // miss by metres towards the image edge — the bias the inversion removes.
+        let lens = crate::camera::Distortion {
+            k1: -0.28,
+            k2: 0.09,
+            p1: 0.0012,
+            p2: -0.0008,
+        };
+        let distorted = k().with_distortion(lens);
+        let a = Vector3::new(0.0, 0.0, 60.0);
+        let att = GimbalAngles {
+            yaw_rad: 0.4,
+            pitch_rad: -1.1,
+            roll_rad: 0.0,
+        };
+        let camera_from_world = att.world_from_camera().inverse();
+        let (mut worst, mut worst_pinhole) = (0.0f64, 0.0f64);
+        for i in -4..=4 {
+            for j in -4..=4 {
+                let target = Vector3::new(20.0 + 6.0 * i as f64, 30.0 + 6.0 * j as f64, 0.75);
+                let Some(px) = distorted.project(&(camera_from_world * (target - a))) else {
+                    continue;
+                };
+                if !distorted.contains(&px) {
+                    continue;
+                }
+                let back = geolocate(&a, &att, &distorted, &px, 0.75).unwrap();
+                worst = worst.max((back - target).norm());
+                if let Some(naive) = geolocate(&a, &att, &k(), &px, 0.75) {
+                    worst_pinhole = worst_pinhole.max((naive - target).norm());
+                }
+            }
+        }
+        assert!(worst < 1e-6, "distortion inverted to {worst} m");
+        assert!(
+            worst_pinhole > 1.0,
+            "pinhole reading off by only {worst_pinhole} m"
+        );
+    }
+
+    #[test]
     fn rays_above_the_horizon_give_no_measurement() {
         let att = GimbalAngles {
             yaw_rad: 0.0,
