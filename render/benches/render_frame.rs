@@ -45,6 +45,7 @@ fn camera(position: DVec3, target: DVec3, width: u32, height: u32) -> CameraView
         world_from_camera: DMat3::from_cols(right, fwd.cross(right), fwd),
         focal_px: height as f64 / 2.0 / 30f64.to_radians().tan(),
         centre_px: [width as f64 / 2.0, height as f64 / 2.0],
+        distortion: [0.0; 4],
     }
 }
 

@@ -48,4 +48,28 @@ pub enum RenderError {
     /// A readback buffer's mapping never completed.
     #[error("a frame's readback did not complete")]
     MapIncomplete,
+    /// A realism option out of range.
+    #[error("render option `{field}`: {reason}")]
+    Look {
+        /// The option.
+        field: String,
+        /// What was expected.
+        reason: String,
+    },
+    /// Lens distortion the renderer cannot invert over the image.
+    #[error("lens distortion [k1, k2, p1, p2] = {coefficients:?}: {reason}")]
+    Distortion {
+        /// The coefficients.
+        coefficients: [f64; 4],
+        /// Why.
+        reason: String,
+    },
+    /// The adapter lacks something an option needs.
+    #[error("{what} is not supported on {adapter}")]
+    Unsupported {
+        /// What.
+        what: String,
+        /// The adapter.
+        adapter: String,
+    },
 }

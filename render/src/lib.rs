@@ -8,6 +8,8 @@
 //!
 //! - [`adapter`]: choosing and describing the adapter;
 //! - [`error`]: what can fail;
+//! - [`look`]: the realism options (MSAA, sun and shadows, sky, textures, sensor noise; lens
+//!   distortion per camera), all off by default;
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
 //!   y down, z forward (DESIGN.md §2), so that pixel centres match the camera model's;
 //! - [`renderer`]: one device and pipeline, camera slots keyed by image size (targets and
@@ -15,9 +17,11 @@
 
 pub mod adapter;
 pub mod error;
+pub mod look;
 pub mod projection;
 pub mod renderer;
 
 pub use adapter::{AdapterChoice, AdapterReport};
 pub use error::RenderError;
+pub use look::{Look, Sensor, Sun};
 pub use renderer::{BoxInstance, CameraView, Frame, Renderer, Surface};

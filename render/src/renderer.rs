@@ -1,19 +1,22 @@
 //! The renderer: one device per run and one instanced pipeline drawing unit cubes scaled,
 //! turned and placed per instance, into per-camera colour (RGBA8) and id (R32Uint) targets with a
-//! depth buffer.
+//! depth buffer, plus the passes the realism options add ([`Look`]): a shadow map drawn once
+//! per call from the sun, the sky behind everything, a separate single-sample id pass when the
+//! colour is multisampled, and a post pass for lens distortion and the sensor model.
 //!
-//! Cameras may differ in image size. Targets, uniform buffers and readback buffers live in camera
-//! slots keyed by size, made on first use and reused; every camera of a call is encoded into one
-//! command buffer and submitted once, all readbacks are mapped together, and every mapping's
-//! result is checked before its bytes are read.
+//! Cameras may differ in image size and lens. Targets, uniform buffers and readback buffers
+//! live in camera slots keyed by their sizes, made on first use and reused; every camera of a
+//! call is encoded into one command buffer and submitted once, all readbacks are mapped together,
+//! and every mapping's result is checked before its bytes are read.
 
 use std::sync::{Arc, Mutex};
 
-use glam::{DMat3, DVec3, Vec3};
+use glam::{DMat3, DVec3, Mat4, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
 use crate::adapter::{AdapterChoice, AdapterReport, select};
 use crate::error::RenderError;
+use crate::look::Look;
 use crate::projection::{camera_from_world, clip_from_camera};
 
 /// How a box's surface is shaded.
@@ -22,8 +25,10 @@ pub enum Surface {
     /// Flat colour with Lambert shading.
     #[default]
     Plain,
-    /// The ground: a faint 10 m grid on top of the colour.
+    /// The ground: a faint 10 m grid on top of the colour (asphalt with textures on).
     Grid,
+    /// A building: plain, or a facade with windows and a roof with textures on.
+    Facade,
 }
 
 /// One box to draw.
@@ -58,6 +63,8 @@ pub struct CameraView {
     pub focal_px: f64,
     /// Principal point (px).
     pub centre_px: [f64; 2],
+    /// Brown–Conrady lens distortion [k1, k2, p1, p2] (OpenCV's convention); zeros: a pinhole.
+    pub distortion: [f64; 4],
 }
 
 /// One camera's images.
@@ -102,53 +109,144 @@ impl From<&BoxInstance> for GpuInstance {
             surface: match b.surface {
                 Surface::Plain => 0,
                 Surface::Grid => 1,
+                Surface::Facade => 2,
             },
         }
     }
 }
 
+/// `Camera` of shader.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct CameraUniform {
     clip_from_world: [f32; 16],
+    world_from_camera: [f32; 16],
+    light_from_world: [f32; 16],
+    intrinsics: [f32; 4],
     to_sun: [f32; 4],
+    flags: [u32; 4],
+}
+
+/// `Post` of post.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct PostUniform {
+    intrinsics: [f32; 4],
+    scene_centre: [f32; 4],
+    distortion: [f32; 4],
+    sensor: [f32; 4],
+    counter: [u32; 4],
 }
 
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// The fixed fill light when there is no sun.
+const FILL_LIGHT: Vec3 = Vec3::new(0.35, -0.45, 0.82);
+/// The uniform sky colour when the sky gradient is off.
+const SKY: wgpu::Color = wgpu::Color {
+    r: 0.62,
+    g: 0.75,
+    b: 0.9,
+    a: 1.0,
+};
 
 /// What each readback's `map_async` callback reported (`None`: not called yet).
 type MapResults = Arc<Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>>;
 
-/// The GPU resources of one camera image of one size.
-struct CameraSlot {
+/// The sizes a camera slot is made for: the output image, and the pinhole image rendered for it
+/// (larger than the output when a lens needs a margin).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct SlotKey {
     width: u32,
     height: u32,
-    padded_row_bytes: u32,
+    scene_width: u32,
+    scene_height: u32,
+    post: bool,
+}
+
+/// The post pass's resources of a slot.
+struct PostTargets {
     uniform: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     colour: wgpu::Texture,
     ids: wgpu::Texture,
     colour_view: wgpu::TextureView,
     ids_view: wgpu::TextureView,
+}
+
+/// The GPU resources of one camera image of one size.
+struct CameraSlot {
+    key: SlotKey,
+    padded_row_bytes: u32,
+    uniform: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    scene_colour: wgpu::Texture,
+    scene_ids: wgpu::Texture,
+    scene_colour_view: wgpu::TextureView,
+    scene_ids_view: wgpu::TextureView,
+    /// The multisampled colour target, resolved into `scene_colour`.
+    msaa_view: Option<wgpu::TextureView>,
     depth_view: wgpu::TextureView,
+    /// The id pass's single-sample depth when colour is multisampled.
+    id_depth_view: Option<wgpu::TextureView>,
+    post: Option<PostTargets>,
     colour_readback: wgpu::Buffer,
     ids_readback: wgpu::Buffer,
+}
+
+impl CameraSlot {
+    /// The textures read back: the post pass's output, or the scene's.
+    fn outputs(&self) -> (&wgpu::Texture, &wgpu::Texture) {
+        match &self.post {
+            Some(p) => (&p.colour, &p.ids),
+            None => (&self.scene_colour, &self.scene_ids),
+        }
+    }
+}
+
+/// The pipelines a [`Look`] needs.
+struct Pipelines {
+    /// Boxes: colour and id (one sample), or colour only (multisampled).
+    boxes: wgpu::RenderPipeline,
+    /// Boxes into the id image alone, when colour is multisampled.
+    ids: Option<wgpu::RenderPipeline>,
+    sky: Option<wgpu::RenderPipeline>,
+    shadow: Option<wgpu::RenderPipeline>,
+    post: wgpu::RenderPipeline,
+}
+
+/// The shadow map and what draws into it.
+struct ShadowMap {
+    side_px: u32,
+    view: wgpu::TextureView,
+    uniform: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
 }
 
 /// The headless renderer.
 pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::RenderPipeline,
-    layout: wgpu::BindGroupLayout,
+    look: Look,
+    pipelines: Pipelines,
+    camera_layout: wgpu::BindGroupLayout,
+    post_layout: wgpu::BindGroupLayout,
+    shadow: Option<ShadowMap>,
+    /// Bound in place of the shadow map when there is no sun.
+    no_shadow_view: wgpu::TextureView,
+    comparison_sampler: wgpu::Sampler,
+    linear_sampler: wgpu::Sampler,
     cube: wgpu::Buffer,
     instances: wgpu::Buffer,
     instance_capacity: usize,
     static_instances: Vec<GpuInstance>,
-    /// Camera slots by image size; a call with n cameras of one size uses the first n.
-    slots: Vec<((u32, u32), Vec<CameraSlot>)>,
+    /// Bounds (min, max) of the static boxes that cast shadows.
+    static_bounds: Option<(Vec3, Vec3)>,
+    /// Camera slots by size; a call with n cameras of one key uses the first n.
+    slots: Vec<(SlotKey, Vec<CameraSlot>)>,
+    /// Calls so far: the sensor noise's frame counter.
+    calls: u32,
     max_side: u32,
     report: AdapterReport,
 }
@@ -185,11 +283,233 @@ fn cube_vertices() -> Vec<Vertex> {
     out
 }
 
+/// Brown–Conrady distortion of a normalised point (OpenCV's convention).
+fn distort(k: &[f64; 4], x: [f64; 2]) -> [f64; 2] {
+    let r2 = x[0] * x[0] + x[1] * x[1];
+    let radial = 1.0 + k[0] * r2 + k[1] * r2 * r2;
+    [
+        x[0] * radial + 2.0 * k[2] * x[0] * x[1] + k[3] * (r2 + 2.0 * x[0] * x[0]),
+        x[1] * radial + k[2] * (r2 + 2.0 * x[1] * x[1]) + 2.0 * k[3] * x[0] * x[1],
+    ]
+}
+
+/// How far the pinhole image must extend beyond the output on each side (px) for every output
+/// pixel to trace back into it: the output's border pulled back through the lens by fixed-point
+/// iteration (x ← x + (x_d − distort(x))), plus 2 px. An error where the iteration does not
+/// settle (the lens folds over inside the image) or the margin exceeds the image itself.
+fn lens_margin(cam: &CameraView) -> Result<[u32; 2], RenderError> {
+    let k = cam.distortion;
+    if k == [0.0; 4] {
+        return Ok([0, 0]);
+    }
+    let fail = |reason: String| RenderError::Distortion {
+        coefficients: k,
+        reason,
+    };
+    if k.iter().any(|c| !c.is_finite()) {
+        return Err(fail("expected finite coefficients".into()));
+    }
+    let (w, h) = (cam.width_px as f64, cam.height_px as f64);
+    let (f, [cx, cy]) = (cam.focal_px, cam.centre_px);
+    let mut border = Vec::new();
+    for i in 0..=64 {
+        let t = i as f64 / 64.0;
+        border.extend([[t * w, 0.0], [t * w, h], [0.0, t * h], [w, t * h]]);
+    }
+    let (mut mx, mut my) = (0.0f64, 0.0f64);
+    for [u, v] in border {
+        let xd = [(u - cx) / f, (v - cy) / f];
+        let mut x = xd;
+        for _ in 0..200 {
+            let d = distort(&k, x);
+            x = [x[0] + (xd[0] - d[0]), x[1] + (xd[1] - d[1])];
+        }
+        let d = distort(&k, x);
+        if !((d[0] - xd[0]).hypot(d[1] - xd[1]) * f < 1e-3) {
+            return Err(fail(format!(
+                "the lens does not invert at output pixel ({u:.0}, {v:.0}) — it folds over \
+                 inside the image; expected a distortion monotonic over the field of view"
+            )));
+        }
+        let (su, sv) = (cx + f * x[0], cy + f * x[1]);
+        mx = mx.max(-su).max(su - w);
+        my = my.max(-sv).max(sv - h);
+    }
+    if mx > w || my > h {
+        return Err(fail(format!(
+            "the pinhole image behind the lens would need margins of {mx:.0} × {my:.0} px, more \
+             than the {w} × {h} px image itself"
+        )));
+    }
+    Ok([mx.ceil() as u32 + 2, my.ceil() as u32 + 2])
+}
+
+/// An orthographic clip matrix looking along −`to_sun` at a sphere (`centre`, `radius`), depth 0
+/// at the near side and 1 at the far side (wgpu's convention).
+fn light_from_world(to_sun: Vec3, centre: Vec3, radius: f32) -> Mat4 {
+    let forward = -to_sun;
+    let up_hint = if forward.z.abs() > 0.99 { Vec3::Y } else { Vec3::Z };
+    let right = forward.cross(up_hint).normalize();
+    let up = right.cross(forward);
+    let eye = centre - forward * (radius + 1.0);
+    // Rows: right, up, forward; clip x = right·(p − eye)/r, y = up·(p − eye)/r,
+    // z = (forward·(p − eye) − 1)/(2r).
+    let depth = 2.0 * radius;
+    Mat4::from_cols(
+        Vec4::new(right.x / radius, up.x / radius, forward.x / depth, 0.0),
+        Vec4::new(right.y / radius, up.y / radius, forward.y / depth, 0.0),
+        Vec4::new(right.z / radius, up.z / radius, forward.z / depth, 0.0),
+        Vec4::new(
+            -right.dot(eye) / radius,
+            -up.dot(eye) / radius,
+            (-forward.dot(eye) - 1.0) / depth,
+            1.0,
+        ),
+    )
+}
+
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32, sample_type: wgpu::TextureSampleType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn sampler_entry(binding: u32, kind: wgpu::SamplerBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Sampler(kind),
+        count: None,
+    }
+}
+
+/// What a pipeline draws into.
+struct Targets<'a> {
+    colour: &'a [Option<wgpu::ColorTargetState>],
+    depth: Option<wgpu::DepthStencilState>,
+    samples: u32,
+}
+
+/// A pipeline of `module`'s `vs` and `fs` (`fs` `None`: depth only); `boxes` selects the
+/// instanced cube vertex layout, otherwise a full-screen triangle with no vertex buffers.
+fn pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    (vs, fs): (&str, Option<&str>),
+    boxes: bool,
+    targets: Targets,
+) -> wgpu::RenderPipeline {
+    let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+    let instance_attrs = wgpu::vertex_attr_array![
+        2 => Float32x3, 3 => Float32x3, 4 => Float32, 5 => Float32x3, 6 => Uint32, 7 => Uint32
+    ];
+    let buffers = [
+        Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &vertex_attrs,
+        }),
+        Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<GpuInstance>() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &instance_attrs,
+        }),
+    ];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(vs),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vs),
+            compilation_options: Default::default(),
+            buffers: if boxes { &buffers } else { &[] },
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: boxes.then_some(wgpu::Face::Back),
+            front_face: wgpu::FrontFace::Ccw,
+            ..Default::default()
+        },
+        depth_stencil: targets.depth,
+        multisample: wgpu::MultisampleState {
+            count: targets.samples,
+            ..Default::default()
+        },
+        fragment: fs.map(|fs| wgpu::FragmentState {
+            module,
+            entry_point: Some(fs),
+            compilation_options: Default::default(),
+            targets: targets.colour,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn depth_state(write: bool, compare: wgpu::CompareFunction) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil: Default::default(),
+        bias: Default::default(),
+    }
+}
+
+fn colour_target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState {
+        format,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })
+}
+
 impl Renderer {
-    /// Chooses an adapter and creates the device and the pipeline.
+    /// Chooses an adapter and creates the device and the pipelines, every realism option off.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
+        Self::with_look(choice, Look::default())
+    }
+
+    /// Chooses an adapter and creates the device and the pipelines `look` needs.
+    pub fn with_look(choice: &AdapterChoice, look: Look) -> Result<Self, RenderError> {
+        look.validate()?;
         let (_instance, adapter) = select(choice)?;
         let report = AdapterReport::of(&adapter.get_info());
+        let samples = look.samples();
+        if samples > 1 {
+            for format in [COLOUR_FORMAT, DEPTH_FORMAT] {
+                if !adapter
+                    .get_texture_format_features(format)
+                    .flags
+                    .sample_count_supported(samples)
+                {
+                    return Err(RenderError::Unsupported {
+                        what: format!("{samples}× multisampling of {format:?}"),
+                        adapter: report.name.clone(),
+                    });
+                }
+            }
+        }
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("skytrack"),
@@ -203,84 +523,192 @@ impl Renderer {
             adapter: report.name.clone(),
             source,
         })?;
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        let max_side = limits.max_texture_dimension_2d;
+        if let Some(sun) = &look.sun
+            && sun.shadow_map_px > max_side
+        {
+            return Err(RenderError::Look {
+                field: "sun.shadow_map_px".into(),
+                reason: format!("at most {max_side} px on {}", report.name),
+            });
+        }
+        let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("boxes"),
             source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
         });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let post_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("post"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("post.wgsl").into()),
+        });
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("camera"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
+            entries: &[
+                uniform_entry(0),
+                texture_entry(1, wgpu::TextureSampleType::Depth),
+                sampler_entry(2, wgpu::SamplerBindingType::Comparison),
+            ],
+        });
+        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow"),
+            entries: &[uniform_entry(0)],
+        });
+        let post_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("post"),
+            entries: &[
+                uniform_entry(0),
+                texture_entry(1, wgpu::TextureSampleType::Float { filterable: true }),
+                texture_entry(2, wgpu::TextureSampleType::Uint),
+                sampler_entry(3, wgpu::SamplerBindingType::Filtering),
+            ],
+        });
+        let layout_of = |layout: &wgpu::BindGroupLayout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: None,
+                bind_group_layouts: &[Some(layout)],
+                immediate_size: 0,
+            })
+        };
+        let (camera_pl, shadow_pl, post_pl) = (
+            layout_of(&camera_layout),
+            layout_of(&shadow_layout),
+            layout_of(&post_layout),
+        );
+        let less = depth_state(true, wgpu::CompareFunction::Less);
+        let behind = depth_state(false, wgpu::CompareFunction::Always);
+        let both = [colour_target(COLOUR_FORMAT), colour_target(ID_FORMAT)];
+        let colour_only = [colour_target(COLOUR_FORMAT)];
+        let id_only = [colour_target(ID_FORMAT)];
+        let multisampled = samples > 1;
+        let main_targets = |depth: &wgpu::DepthStencilState| Targets {
+            colour: if multisampled { &colour_only } else { &both },
+            depth: Some(depth.clone()),
+            samples,
+        };
+        let pipelines = Pipelines {
+            boxes: pipeline(
+                &device,
+                &camera_pl,
+                &scene_shader,
+                (
+                    "vs_main",
+                    Some(if multisampled { "fs_colour" } else { "fs_main" }),
+                ),
+                true,
+                main_targets(&less),
+            ),
+            ids: multisampled.then(|| {
+                pipeline(
+                    &device,
+                    &camera_pl,
+                    &scene_shader,
+                    ("vs_main", Some("fs_id")),
+                    true,
+                    Targets {
+                        colour: &id_only,
+                        depth: Some(less.clone()),
+                        samples: 1,
+                    },
+                )
+            }),
+            sky: look.sky.then(|| {
+                pipeline(
+                    &device,
+                    &camera_pl,
+                    &scene_shader,
+                    (
+                        "vs_screen",
+                        Some(if multisampled { "fs_sky_colour" } else { "fs_sky" }),
+                    ),
+                    false,
+                    main_targets(&behind),
+                )
+            }),
+            shadow: look.sun.map(|_| {
+                pipeline(
+                    &device,
+                    &shadow_pl,
+                    &scene_shader,
+                    ("vs_shadow", None),
+                    true,
+                    Targets {
+                        colour: &[],
+                        depth: Some(wgpu::DepthStencilState {
+                            bias: wgpu::DepthBiasState {
+                                constant: 2,
+                                slope_scale: 2.0,
+                                clamp: 0.0,
+                            },
+                            ..less.clone()
+                        }),
+                        samples: 1,
+                    },
+                )
+            }),
+            post: pipeline(
+                &device,
+                &post_pl,
+                &post_shader,
+                ("vs_screen", Some("fs_post")),
+                false,
+                Targets {
+                    colour: &both,
+                    depth: None,
+                    samples: 1,
                 },
-                count: None,
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("boxes"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attrs = wgpu::vertex_attr_array![
-            2 => Float32x3, 3 => Float32x3, 4 => Float32, 5 => Float32x3, 6 => Uint32, 7 => Uint32
-        ];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("boxes"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[
-                    Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &vertex_attrs,
-                    }),
-                    Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<GpuInstance>() as u64,
-                        step_mode: wgpu::VertexStepMode::Instance,
-                        attributes: &instance_attrs,
-                    }),
-                ],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                front_face: wgpu::FrontFace::Ccw,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
+            ),
+        };
+        let depth_texture = |side: u32| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("shadow map"),
+                size: wgpu::Extent3d {
+                    width: side,
+                    height: side,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
                 format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[
-                    Some(wgpu::ColorTargetState {
-                        format: COLOUR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    }),
-                    Some(wgpu::ColorTargetState {
-                        format: ID_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    }),
-                ],
-            }),
-            multiview_mask: None,
-            cache: None,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+        };
+        let shadow = look.sun.map(|sun| {
+            let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("shadow camera"),
+                size: std::mem::size_of::<CameraUniform>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("shadow camera"),
+                layout: &shadow_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                }],
+            });
+            ShadowMap {
+                side_px: sun.shadow_map_px,
+                view: depth_texture(sun.shadow_map_px).create_view(&Default::default()),
+                uniform,
+                bind_group,
+            }
+        });
+        let no_shadow_view = depth_texture(1).create_view(&Default::default());
+        let comparison_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        let linear_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("lens"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
         });
         let cube = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cube"),
@@ -292,14 +720,22 @@ impl Renderer {
         Ok(Self {
             device,
             queue,
-            pipeline,
-            layout,
+            look,
+            pipelines,
+            camera_layout,
+            post_layout,
+            shadow,
+            no_shadow_view,
+            comparison_sampler,
+            linear_sampler,
             cube,
             instances,
             instance_capacity,
             static_instances: Vec::new(),
+            static_bounds: None,
             slots: Vec::new(),
-            max_side: limits.max_texture_dimension_2d,
+            calls: 0,
+            max_side,
             report,
         })
     }
@@ -331,6 +767,11 @@ impl Renderer {
         &self.report
     }
 
+    /// The realism options in use.
+    pub fn look(&self) -> &Look {
+        &self.look
+    }
+
     /// The largest image side this adapter renders (px).
     pub fn max_image_side(&self) -> u32 {
         self.max_side
@@ -348,9 +789,30 @@ impl Renderer {
         Ok(())
     }
 
+    /// Checks that `camera` can be rendered: its size, and its lens over the whole image.
+    pub fn check_camera(&self, camera: &CameraView) -> Result<(), RenderError> {
+        self.key_of(camera).map(|_| ())
+    }
+
+    /// The slot sizes of `camera` and its pinhole image's principal point.
+    fn key_of(&self, cam: &CameraView) -> Result<SlotKey, RenderError> {
+        self.check_size(cam.width_px, cam.height_px)?;
+        let [mx, my] = lens_margin(cam)?;
+        let key = SlotKey {
+            width: cam.width_px,
+            height: cam.height_px,
+            scene_width: cam.width_px + 2 * mx,
+            scene_height: cam.height_px + 2 * my,
+            post: mx > 0 || my > 0 || self.look.sensor.is_some(),
+        };
+        self.check_size(key.scene_width, key.scene_height)?;
+        Ok(key)
+    }
+
     /// Sets the boxes drawn in every frame (ground, buildings).
     pub fn set_static(&mut self, boxes: &[BoxInstance]) {
         self.static_instances = boxes.iter().map(GpuInstance::from).collect();
+        self.static_bounds = bounds(boxes.iter().filter(|b| b.surface != Surface::Grid));
         self.reserve_instances(self.static_instances.len());
         self.queue.write_buffer(
             &self.instances,
@@ -359,110 +821,199 @@ impl Renderer {
         );
     }
 
-    fn slot(&self, width: u32, height: u32) -> CameraSlot {
+    fn slot(&self, key: SlotKey) -> CameraSlot {
         let d = &self.device;
-        let padded_row_bytes = (width * 4).div_ceil(256) * 256;
+        let padded_row_bytes = (key.width * 4).div_ceil(256) * 256;
         let uniform = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera"),
             size: std::mem::size_of::<CameraUniform>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let shadow_view = self
+            .shadow
+            .as_ref()
+            .map_or(&self.no_shadow_view, |s| &s.view);
         let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("camera"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            }],
+            layout: &self.camera_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.comparison_sampler),
+                },
+            ],
         });
-        let size = wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        };
-        let texture = |format, usage| {
+        let texture = |(width, height): (u32, u32), format, usage, samples| {
             d.create_texture(&wgpu::TextureDescriptor {
                 label: None,
-                size,
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: 1,
-                sample_count: 1,
+                sample_count: samples,
                 dimension: wgpu::TextureDimension::D2,
                 format,
                 usage,
                 view_formats: &[],
             })
         };
-        let target = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let colour = texture(COLOUR_FORMAT, target);
-        let ids = texture(ID_FORMAT, target);
-        let depth = texture(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let scene = (key.scene_width, key.scene_height);
+        let out = (key.width, key.height);
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let target = attach | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::TEXTURE_BINDING;
+        let samples = self.look.samples();
+        let scene_colour = texture(scene, COLOUR_FORMAT, target, 1);
+        let scene_ids = texture(scene, ID_FORMAT, target, 1);
+        let msaa_view = (samples > 1).then(|| {
+            texture(scene, COLOUR_FORMAT, attach, samples).create_view(&Default::default())
+        });
+        let depth_view = texture(scene, DEPTH_FORMAT, attach, samples).create_view(&Default::default());
+        let id_depth_view = (samples > 1)
+            .then(|| texture(scene, DEPTH_FORMAT, attach, 1).create_view(&Default::default()));
+        let scene_colour_view = scene_colour.create_view(&Default::default());
+        let scene_ids_view = scene_ids.create_view(&Default::default());
+        let post = key.post.then(|| {
+            let uniform = d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("post"),
+                size: std::mem::size_of::<PostUniform>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("post"),
+                layout: &self.post_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&scene_colour_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(&scene_ids_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::Sampler(&self.linear_sampler),
+                    },
+                ],
+            });
+            let copied = attach | wgpu::TextureUsages::COPY_SRC;
+            let colour = texture(out, COLOUR_FORMAT, copied, 1);
+            let ids = texture(out, ID_FORMAT, copied, 1);
+            PostTargets {
+                uniform,
+                bind_group,
+                colour_view: colour.create_view(&Default::default()),
+                ids_view: ids.create_view(&Default::default()),
+                colour,
+                ids,
+            }
+        });
         let readback = || {
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("readback"),
-                size: u64::from(padded_row_bytes) * u64::from(height),
+                size: u64::from(padded_row_bytes) * u64::from(key.height),
                 usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                 mapped_at_creation: false,
             })
         };
         CameraSlot {
-            width,
-            height,
+            key,
             padded_row_bytes,
             uniform,
             bind_group,
-            colour_view: colour.create_view(&Default::default()),
-            ids_view: ids.create_view(&Default::default()),
-            depth_view: depth.create_view(&Default::default()),
-            colour,
-            ids,
+            scene_colour,
+            scene_ids,
+            scene_colour_view,
+            scene_ids_view,
+            msaa_view,
+            depth_view,
+            id_depth_view,
+            post,
             colour_readback: readback(),
             ids_readback: readback(),
         }
     }
 
-    /// Makes sure there are `n` slots of images `width` × `height`; returns that size's group.
-    fn reserve_slots(&mut self, width: u32, height: u32, n: usize) -> usize {
-        let g = match self.slots.iter().position(|(s, _)| *s == (width, height)) {
+    /// Makes sure there are `n` slots for `key`; returns that key's group.
+    fn reserve_slots(&mut self, key: SlotKey, n: usize) -> usize {
+        let g = match self.slots.iter().position(|(k, _)| *k == key) {
             Some(g) => g,
             None => {
-                self.slots.push(((width, height), Vec::new()));
+                self.slots.push((key, Vec::new()));
                 self.slots.len() - 1
             }
         };
         while self.slots[g].1.len() < n {
-            let slot = self.slot(width, height);
+            let slot = self.slot(key);
             self.slots[g].1.push(slot);
         }
         g
     }
 
+    /// The light: towards the sun (or the fixed fill light), and the shadow map's clip matrix
+    /// and texel size (m) over everything that casts a shadow.
+    fn light(&self, dynamic: &[BoxInstance]) -> (Vec3, Option<(Mat4, f32)>) {
+        let Some(sun) = &self.look.sun else {
+            return (FILL_LIGHT.normalize(), None);
+        };
+        let to_sun = sun.direction().as_vec3();
+        let moving = bounds(dynamic.iter());
+        let all = match (self.static_bounds, moving) {
+            (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+            (a, b) => a.or(b),
+        };
+        let shadow = all.map(|(lo, hi)| {
+            let radius = ((hi - lo).length() / 2.0).max(1.0);
+            let side = self.shadow.as_ref().map_or(1, |s| s.side_px) as f32;
+            (
+                light_from_world(to_sun, (lo + hi) / 2.0, radius),
+                2.0 * radius / side,
+            )
+        });
+        (to_sun, shadow)
+    }
+
     /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
     /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
-    /// their buffers are reused). Cameras may have different image sizes.
+    /// their buffers are reused). Cameras may have different image sizes and lenses.
     pub fn render(
         &mut self,
         cameras: &[CameraView],
         dynamic: &[BoxInstance],
         frames: &mut Vec<Frame>,
     ) -> Result<(), RenderError> {
-        // Which slot each camera uses: (size group, index within the group).
-        let mut used: Vec<((u32, u32), usize)> = Vec::new();
+        // Which slot each camera uses: (key group, index within the group).
+        let mut used: Vec<(SlotKey, usize)> = Vec::new();
         let mut assigned = Vec::with_capacity(cameras.len());
         for cam in cameras {
-            self.check_size(cam.width_px, cam.height_px)?;
-            let size = (cam.width_px, cam.height_px);
-            let n = match used.iter_mut().find(|(s, _)| *s == size) {
+            let key = self.key_of(cam)?;
+            let n = match used.iter_mut().find(|(k, _)| *k == key) {
                 Some((_, n)) => {
                     *n += 1;
                     *n
                 }
                 None => {
-                    used.push((size, 1));
+                    used.push((key, 1));
                     1
                 }
             };
-            let g = self.reserve_slots(size.0, size.1, n);
+            let g = self.reserve_slots(key, n);
             assigned.push((g, n - 1));
         }
         // The static boxes are already on the GPU (set_static); only the dynamic ones go up.
@@ -475,26 +1026,112 @@ impl Renderer {
             self.queue
                 .write_buffer(&self.instances, offset, bytemuck::cast_slice(&moving));
         }
-        let to_sun = Vec3::new(0.35, -0.45, 0.82).normalize();
+        let (to_sun, shadow) = self.light(dynamic);
+        let (light, texel_m) = shadow.unwrap_or((Mat4::IDENTITY, 0.0));
+        let flags = [
+            u32::from(self.look.textures),
+            u32::from(shadow.is_some()),
+            0,
+            0,
+        ];
+        self.calls = self.calls.wrapping_add(1);
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        for (cam, &(g, i)) in cameras.iter().zip(&assigned) {
+        if let (Some(map), Some(pipeline), Some(_)) =
+            (&self.shadow, &self.pipelines.shadow, shadow)
+        {
+            let uniform = CameraUniform {
+                clip_from_world: light.to_cols_array(),
+                world_from_camera: Mat4::IDENTITY.to_cols_array(),
+                light_from_world: light.to_cols_array(),
+                intrinsics: [0.0; 4],
+                to_sun: to_sun.extend(0.0).to_array(),
+                flags,
+            };
+            self.queue
+                .write_buffer(&map.uniform, 0, bytemuck::bytes_of(&uniform));
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &map.view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &map.bind_group, &[]);
+            pass.set_vertex_buffer(0, self.cube.slice(..));
+            pass.set_vertex_buffer(1, self.instances.slice(..));
+            pass.draw(0..36, 0..total as u32);
+        }
+        for (n, (cam, &(g, i))) in cameras.iter().zip(&assigned).enumerate() {
             let slot = &self.slots[g].1[i];
-            let clip = clip_from_camera(slot.width, slot.height, cam.focal_px, cam.centre_px)
-                * camera_from_world(cam.world_from_camera, cam.position);
+            let key = slot.key;
+            let margin = [
+                f64::from(key.scene_width - key.width) / 2.0,
+                f64::from(key.scene_height - key.height) / 2.0,
+            ];
+            let scene_centre = [cam.centre_px[0] + margin[0], cam.centre_px[1] + margin[1]];
+            let clip = clip_from_camera(
+                key.scene_width,
+                key.scene_height,
+                cam.focal_px,
+                scene_centre,
+            ) * camera_from_world(cam.world_from_camera, cam.position);
+            let r = cam.world_from_camera.as_mat3();
             let uniform = CameraUniform {
                 clip_from_world: clip.as_mat4().to_cols_array(),
+                world_from_camera: Mat4::from_cols(
+                    r.x_axis.extend(0.0),
+                    r.y_axis.extend(0.0),
+                    r.z_axis.extend(0.0),
+                    cam.position.as_vec3().extend(1.0),
+                )
+                .to_cols_array(),
+                light_from_world: light.to_cols_array(),
+                intrinsics: [
+                    cam.focal_px as f32,
+                    scene_centre[0] as f32,
+                    scene_centre[1] as f32,
+                    texel_m,
+                ],
                 to_sun: to_sun.extend(0.0).to_array(),
+                flags,
             };
             self.queue
                 .write_buffer(&slot.uniform, 0, bytemuck::bytes_of(&uniform));
-            encode_camera(
-                &mut encoder,
-                &self.pipeline,
-                &self.cube,
-                &self.instances,
-                slot,
-                total,
-            );
+            if let Some(post) = &slot.post {
+                let sensor = self.look.sensor;
+                let seed = sensor.map_or(0, |s| s.seed);
+                let uniform = PostUniform {
+                    intrinsics: [
+                        cam.focal_px as f32,
+                        cam.centre_px[0] as f32,
+                        cam.centre_px[1] as f32,
+                        if cam.distortion == [0.0; 4] { 0.0 } else { 1.0 },
+                    ],
+                    scene_centre: [scene_centre[0] as f32, scene_centre[1] as f32, 0.0, 0.0],
+                    distortion: cam.distortion.map(|k| k as f32),
+                    sensor: sensor.map_or([1.0, 0.0, 0.0, 0.0], |s| {
+                        [
+                            s.exposure as f32,
+                            (s.read_noise_dn / 255.0) as f32,
+                            s.full_well_e as f32,
+                            1.0,
+                        ]
+                    }),
+                    counter: [seed as u32, (seed >> 32) as u32, self.calls, n as u32],
+                };
+                self.queue
+                    .write_buffer(&post.uniform, 0, bytemuck::bytes_of(&uniform));
+            }
+            self.encode_camera(&mut encoder, slot, total);
         }
         self.queue.submit([encoder.finish()]);
         // Map every readback; each callback reports its result into `mapped`.
@@ -530,101 +1167,146 @@ impl Renderer {
         }
         Ok(())
     }
-}
 
-/// Records one camera's render pass and the copies of its images into the readback buffers.
-fn encode_camera(
-    encoder: &mut wgpu::CommandEncoder,
-    pipeline: &wgpu::RenderPipeline,
-    cube: &wgpu::Buffer,
-    instances: &wgpu::Buffer,
-    slot: &CameraSlot,
-    total_instances: usize,
-) {
-    {
+    /// Records one camera's passes and the copies of its images into the readback buffers.
+    fn encode_camera(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        slot: &CameraSlot,
+        total_instances: usize,
+    ) {
+        let p = &self.pipelines;
         let clear = |c: wgpu::Color| wgpu::Operations {
             load: wgpu::LoadOp::Clear(c),
             store: wgpu::StoreOp::Store,
         };
-        let sky = wgpu::Color {
-            r: 0.62,
-            g: 0.75,
-            b: 0.9,
-            a: 1.0,
-        };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("frame"),
-            color_attachments: &[
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &slot.colour_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear(sky),
-                }),
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &slot.ids_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear(wgpu::Color::TRANSPARENT),
-                }),
-            ],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &slot.depth_view,
+        let depth = |view| {
+            Some(wgpu::RenderPassDepthStencilAttachment {
+                view,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
                 stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &slot.bind_group, &[]);
-        pass.set_vertex_buffer(0, cube.slice(..));
-        pass.set_vertex_buffer(1, instances.slice(..));
-        pass.draw(0..36, 0..total_instances as u32);
-    }
-    let size = wgpu::Extent3d {
-        width: slot.width,
-        height: slot.height,
-        depth_or_array_layers: 1,
-    };
-    for (texture, buffer) in [
-        (&slot.colour, &slot.colour_readback),
-        (&slot.ids, &slot.ids_readback),
-    ] {
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(slot.padded_row_bytes),
-                    rows_per_image: Some(slot.height),
+            })
+        };
+        let attachment = |view, resolve_target, c| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: clear(c),
+            })
+        };
+        let draw_boxes = |pass: &mut wgpu::RenderPass, pipeline| {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &slot.bind_group, &[]);
+            pass.set_vertex_buffer(0, self.cube.slice(..));
+            pass.set_vertex_buffer(1, self.instances.slice(..));
+            pass.draw(0..36, 0..total_instances as u32);
+        };
+        {
+            let colour = match &slot.msaa_view {
+                Some(msaa) => vec![attachment(msaa, Some(&slot.scene_colour_view), SKY)],
+                None => vec![
+                    attachment(&slot.scene_colour_view, None, SKY),
+                    attachment(&slot.scene_ids_view, None, wgpu::Color::TRANSPARENT),
+                ],
+            };
+            let mut pass = begin_pass(encoder, "frame", &colour, depth(&slot.depth_view));
+            if let Some(sky) = &p.sky {
+                pass.set_pipeline(sky);
+                pass.set_bind_group(0, &slot.bind_group, &[]);
+                pass.draw(0..3, 0..1);
+            }
+            draw_boxes(&mut pass, &p.boxes);
+        }
+        if let (Some(ids), Some(id_depth)) = (&p.ids, &slot.id_depth_view) {
+            let colour = [attachment(
+                &slot.scene_ids_view,
+                None,
+                wgpu::Color::TRANSPARENT,
+            )];
+            let mut pass = begin_pass(encoder, "ids", &colour, depth(id_depth));
+            draw_boxes(&mut pass, ids);
+        }
+        if let Some(post) = &slot.post {
+            let colour = [
+                attachment(&post.colour_view, None, wgpu::Color::BLACK),
+                attachment(&post.ids_view, None, wgpu::Color::TRANSPARENT),
+            ];
+            let mut pass = begin_pass(encoder, "post", &colour, None);
+            pass.set_pipeline(&p.post);
+            pass.set_bind_group(0, &post.bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        let size = wgpu::Extent3d {
+            width: slot.key.width,
+            height: slot.key.height,
+            depth_or_array_layers: 1,
+        };
+        let (colour, ids) = slot.outputs();
+        for (texture, buffer) in [(colour, &slot.colour_readback), (ids, &slot.ids_readback)] {
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
                 },
-            },
-            size,
-        );
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(slot.padded_row_bytes),
+                        rows_per_image: Some(slot.key.height),
+                    },
+                },
+                size,
+            );
+        }
     }
+}
+
+fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    colour: &[Option<wgpu::RenderPassColorAttachment>],
+    depth_stencil_attachment: Option<wgpu::RenderPassDepthStencilAttachment>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: colour,
+        depth_stencil_attachment,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+/// The axis-aligned bounds of boxes (their bounding spheres' boxes, so turned boxes fit).
+fn bounds<'a>(boxes: impl Iterator<Item = &'a BoxInstance>) -> Option<(Vec3, Vec3)> {
+    boxes.fold(None, |acc, b| {
+        let r = b.half_extents.truncate().length();
+        let e = Vec3::new(r, r, b.half_extents.z);
+        let (lo, hi) = (b.centre - e, b.centre + e);
+        Some(match acc {
+            Some((a, c)) => (lo.min(a), hi.max(c)),
+            None => (lo, hi),
+        })
+    })
 }
 
 /// Copies a slot's mapped readback buffers into `frame` (dropping the row padding) and unmaps
 /// them.
 fn read_back(slot: &CameraSlot, frame: &mut Frame) -> Result<(), RenderError> {
     let (w, h, row) = (
-        slot.width as usize,
-        slot.height as usize,
+        slot.key.width as usize,
+        slot.key.height as usize,
         slot.padded_row_bytes as usize,
     );
-    frame.width = slot.width;
-    frame.height = slot.height;
+    frame.width = slot.key.width;
+    frame.height = slot.key.height;
     frame.colour.clear();
     frame.ids.clear();
     {
@@ -662,6 +1344,7 @@ fn read_back(slot: &CameraSlot, frame: &mut Frame) -> Result<(), RenderError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::look::Look;
 
     const W: u32 = 640;
     const H: u32 = 480;
@@ -683,6 +1366,7 @@ mod tests {
             world_from_camera: DMat3::from_cols(DVec3::X, DVec3::NEG_Y, DVec3::NEG_Z),
             focal_px: focal(),
             centre_px: [W as f64 / 2.0, H as f64 / 2.0],
+            distortion: [0.0; 4],
         }
     }
 
@@ -838,6 +1522,7 @@ mod tests {
             world_from_camera: DMat3::from_cols(right, down, fwd),
             focal_px: focal(),
             centre_px: [320.0, 240.0],
+            distortion: [0.0; 4],
         };
         let mut frames = Vec::new();
         r.render(&[cam], &[car(target.as_vec3(), 0.0)], &mut frames)
@@ -924,6 +1609,55 @@ mod tests {
         };
         let e = r.render(&[huge], &[b], &mut frames).unwrap_err();
         assert!(matches!(e, RenderError::Size { .. }), "{e}");
+    }
+
+    /// A block of four buildings round a crossing, a car in the street, seen obliquely.
+    fn street_scene() -> (Vec<BoxInstance>, BoxInstance, CameraView) {
+        let mut boxes = vec![ground()];
+        for (k, (x, y, h)) in [(-25.0, -25.0, 30.0), (25.0, -25.0, 18.0), (-25.0, 25.0, 45.0), (25.0, 25.0, 24.0)]
+            .into_iter()
+            .enumerate()
+        {
+            boxes.push(BoxInstance {
+                centre: Vec3::new(x, y, h / 2.0),
+                half_extents: Vec3::new(18.0, 18.0, h / 2.0),
+                yaw_rad: 0.0,
+                colour: [0.8, 0.76, 0.7],
+                id: 1000 + k as u32,
+                surface: Surface::Facade,
+            });
+        }
+        let position = DVec3::new(-10.0, -60.0, 60.0);
+        let target = DVec3::new(0.0, 0.0, 0.0);
+        let fwd = (target - position).normalize();
+        let right = fwd.cross(DVec3::Z).normalize();
+        let cam = CameraView {
+            width_px: W,
+            height_px: H,
+            position,
+            world_from_camera: DMat3::from_cols(right, fwd.cross(right), fwd),
+            focal_px: focal(),
+            centre_px: [W as f64 / 2.0, H as f64 / 2.0],
+            distortion: [0.0; 4],
+        };
+        (boxes, car(Vec3::new(2.0, -3.0, 0.75), 0.3), cam)
+    }
+
+    #[test]
+    fn scratch_dump() {
+        let (boxes, car, cam) = street_scene();
+        for (name, look, k) in [
+            ("off", Look::default(), [0.0; 4]),
+            ("on", Look::all_on(), [-0.28, 0.09, 0.0012, -0.0008]),
+        ] {
+            let mut r = Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
+            r.set_static(&boxes);
+            let mut frames = Vec::new();
+            r.render(&[CameraView { distortion: k, ..cam }], &[car], &mut frames).unwrap_or_else(|e| panic!("{e}"));
+            std::fs::write(format!("/tmp/look-{name}.rgba"), &frames[0].colour).unwrap();
+            let ids: Vec<u8> = frames[0].ids.iter().map(|i| (i * 37 % 251) as u8).collect();
+            std::fs::write(format!("/tmp/look-{name}.ids"), &ids).unwrap();
+        }
     }
 
     /// Whether Mesa's CPU driver for `backend` is installed (Debian's file layout): the lavapipe

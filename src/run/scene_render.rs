@@ -42,7 +42,7 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
             yaw_rad: b.yaw_deg.to_radians() as f32,
             colour: [0.80, 0.76, 0.70],
             id: BUILDING_ID_BASE + i as u32,
-            surface: Surface::Plain,
+            surface: Surface::Facade,
         });
     }
     out
@@ -83,5 +83,6 @@ pub fn camera_view(
         world_from_camera: DMat3::from_cols(col(0), col(1), col(2)),
         focal_px: intrinsics.focal_px,
         centre_px: [c[0], c[1]],
+        distortion: intrinsics.distortion.coefficients(),
     }
 }
