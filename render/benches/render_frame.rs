@@ -8,7 +8,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DMat3, DVec3, Vec3};
-use skytrack_render::{AdapterChoice, BoxInstance, CameraView, Renderer, Surface};
+use skytrack_render::{
+    AdapterChoice, BoxInstance, CameraView, Look, Renderer, Sensor, Sun, Surface,
+};
 
 fn city() -> Vec<BoxInstance> {
     let mut boxes = vec![BoxInstance {
@@ -92,5 +94,88 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The realism options' cost: 640×480, one camera, each option alone and all of them on.
+fn realism(c: &mut Criterion) {
+    let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
+        .unwrap_or_default()
+        .parse()
+        .unwrap_or_default();
+    let car = [BoxInstance {
+        centre: Vec3::new(-27.5, 0.0, 0.75),
+        half_extents: Vec3::new(2.25, 0.9, 0.75),
+        yaw_rad: 1.57,
+        colour: [0.9, 0.1, 0.1],
+        id: 2,
+        surface: Surface::Plain,
+    }];
+    let lens = [-0.28, 0.09, 0.0012, -0.0008];
+    let off = Look::default();
+    let options: [(&str, Look, bool); 8] = [
+        ("off", off, false),
+        (
+            "msaa4",
+            Look {
+                msaa_samples: 4,
+                ..off
+            },
+            false,
+        ),
+        (
+            "sun",
+            Look {
+                sun: Some(Sun::default()),
+                ..off
+            },
+            false,
+        ),
+        ("sky", Look { sky: true, ..off }, false),
+        (
+            "textures",
+            Look {
+                textures: true,
+                ..off
+            },
+            false,
+        ),
+        (
+            "sensor",
+            Look {
+                sensor: Some(Sensor::default()),
+                ..off
+            },
+            false,
+        ),
+        ("lens", off, true),
+        ("all", Look::all_on(), true),
+    ];
+    let mut group = c.benchmark_group("render_realism");
+    group.throughput(Throughput::Elements(1));
+    for (name, look, distorted) in options {
+        let mut r = Renderer::with_look(&choice, look).unwrap_or_else(|e| panic!("{e}"));
+        let mut boxes = city();
+        for b in &mut boxes[1..] {
+            b.surface = Surface::Facade;
+        }
+        r.set_static(&boxes);
+        let mut cam = camera(
+            DVec3::new(-27.5, -30.0, 50.0),
+            DVec3::new(-27.5, 0.0, 0.75),
+            640,
+            480,
+        );
+        if distorted {
+            cam.distortion = lens;
+        }
+        let mut frames = Vec::new();
+        group.bench_function(format!("640x480_{name}"), |b| {
+            b.iter(|| {
+                r.render(&[cam], &car, &mut frames).unwrap();
+                black_box(frames[0].ids[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, realism);
 criterion_main!(benches);

@@ -59,7 +59,10 @@ impl Default for Sun {
 impl Sun {
     /// Unit vector towards the sun in ENU.
     pub fn direction(&self) -> DVec3 {
-        let (az, el) = (self.azimuth_deg.to_radians(), self.elevation_deg.to_radians());
+        let (az, el) = (
+            self.azimuth_deg.to_radians(),
+            self.elevation_deg.to_radians(),
+        );
         DVec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin())
     }
 }
@@ -118,12 +121,18 @@ impl Look {
         }
         if let Some(sun) = &self.sun {
             if !(sun.azimuth_deg.is_finite()) {
-                return bad("sun.azimuth_deg", format!("expected a finite angle, got {}", sun.azimuth_deg));
+                return bad(
+                    "sun.azimuth_deg",
+                    format!("expected a finite angle, got {}", sun.azimuth_deg),
+                );
             }
             if !(sun.elevation_deg > 0.0 && sun.elevation_deg <= 90.0) {
                 return bad(
                     "sun.elevation_deg",
-                    format!("expected an elevation in (0, 90]°, got {}", sun.elevation_deg),
+                    format!(
+                        "expected an elevation in (0, 90]°, got {}",
+                        sun.elevation_deg
+                    ),
                 );
             }
             if !(256..=8192).contains(&sun.shadow_map_px) {
@@ -135,7 +144,10 @@ impl Look {
         }
         if let Some(s) = &self.sensor {
             if !(s.exposure.is_finite() && s.exposure > 0.0 && s.exposure <= 100.0) {
-                return bad("sensor.exposure", format!("expected a gain in (0, 100], got {}", s.exposure));
+                return bad(
+                    "sensor.exposure",
+                    format!("expected a gain in (0, 100], got {}", s.exposure),
+                );
             }
             if !(s.read_noise_dn.is_finite() && (0.0..=255.0).contains(&s.read_noise_dn)) {
                 return bad(
@@ -146,7 +158,10 @@ impl Look {
             if !(s.full_well_e.is_finite() && (s.full_well_e == 0.0 || s.full_well_e >= 1.0)) {
                 return bad(
                     "sensor.full_well_e",
-                    format!("expected 0 (no shot noise) or at least 1 e⁻, got {}", s.full_well_e),
+                    format!(
+                        "expected 0 (no shot noise) or at least 1 e⁻, got {}",
+                        s.full_well_e
+                    ),
                 );
             }
         }

@@ -15,14 +15,18 @@ struct FragmentOut {
     @location(1) id: u32,
 };
 
+// Fixed per pipeline: a lens to trace back through, a sensor to apply.
+override LENS: bool = false;
+override SENSOR: bool = false;
+
 struct Post {
-    // f, c_x, c_y of the output image; 1 when distortion is on.
+    // f, c_x, c_y of the output image.
     intrinsics: vec4<f32>,
     // Where the output's principal point sits in the rendered image (its c_x, c_y).
     scene_centre: vec4<f32>,
     // k1, k2, p1, p2.
     distortion: vec4<f32>,
-    // Exposure gain, read-noise σ (full scale), full well (e⁻, 0: no shot noise), 1 when on.
+    // Exposure gain, read-noise σ (full scale), full well (e⁻, 0: no shot noise).
     sensor: vec4<f32>,
     // Seed (low, high), frame, camera.
     counter: vec4<u32>,
@@ -31,6 +35,10 @@ struct Post {
 @group(0) @binding(1) var scene_colour: texture_2d<f32>;
 @group(0) @binding(2) var scene_ids: texture_2d<u32>;
 @group(0) @binding(3) var linear_sampler: sampler;
+// Per output pixel, where its ray lands in the rendered image (px, the bits of an f32 in u32
+// textures, which every backend can render to); made once per lens.
+@group(0) @binding(4) var lens_map_u: texture_2d<u32>;
+@group(0) @binding(5) var lens_map_v: texture_2d<u32>;
 
 fn distort(x: vec2<f32>) -> vec2<f32> {
     let k = post.distortion;
@@ -61,8 +69,8 @@ fn undistort(xd: vec2<f32>) -> vec2<f32> {
     return x;
 }
 
-// A counter-based uniform in (0, 1] from the seed, frame, camera, pixel and channel.
-fn noise_uniform(pixel: vec2<u32>, channel: u32) -> f32 {
+// A counter-based 32-bit hash of the seed, frame, camera, pixel and channel.
+fn noise_bits(pixel: vec2<u32>, channel: u32) -> u32 {
     var h = post.counter.x ^ (post.counter.y * 0x9e3779b9u);
     h = h ^ (post.counter.z * 0x85ebca6bu) ^ (post.counter.w * 0xc2b2ae35u);
     h = h ^ (pixel.x * 0x27d4eb2fu) ^ (pixel.y * 0x165667b1u) ^ (channel * 0xd3a2646cu);
@@ -71,46 +79,65 @@ fn noise_uniform(pixel: vec2<u32>, channel: u32) -> f32 {
     h = h ^ (h >> 12u);
     h = h * 0x297a2d39u;
     h = h ^ (h >> 15u);
-    return (f32(h >> 8u) + 1.0) / 16777216.0;
+    return h;
 }
 
+// A standard normal by Irwin–Hall: the sum of the hash's four bytes as uniforms on [0, 1)
+// (mean 2, variance 4 (256² − 1)/(12 · 256²)) standardised; its tails end at ±3.46σ.
 fn gaussian(pixel: vec2<u32>, channel: u32) -> f32 {
-    // Box–Muller on two independent uniforms.
-    let u1 = noise_uniform(pixel, 2u * channel);
-    let u2 = noise_uniform(pixel, 2u * channel + 1u);
-    return sqrt(-2.0 * log(u1)) * cos(6.2831853 * u2);
+    let h = noise_bits(pixel, channel);
+    let sum = f32((h & 255u) + ((h >> 8u) & 255u) + ((h >> 16u) & 255u) + (h >> 24u)) + 2.0;
+    return (sum / 256.0 - 2.0) * 1.732064;
+}
+
+// The lens map: where output pixel `pos` traces back to in the rendered image.
+struct LensMapOut {
+    @location(0) u: u32,
+    @location(1) v: u32,
+};
+
+@fragment
+fn fs_lens_map(@builtin(position) pos: vec4<f32>) -> LensMapOut {
+    let f = post.intrinsics.x;
+    let src = post.scene_centre.xy + f * undistort((pos.xy - post.intrinsics.yz) / f);
+    return LensMapOut(bitcast<u32>(src.x), bitcast<u32>(src.y));
 }
 
 @fragment
 fn fs_post(@builtin(position) pos: vec4<f32>) -> FragmentOut {
-    var src = pos.xy - post.intrinsics.yz + post.scene_centre.xy;
-    if (post.intrinsics.w == 1.0) {
-        let f = post.intrinsics.x;
-        let x = undistort((pos.xy - post.intrinsics.yz) / f);
-        src = post.scene_centre.xy + f * x;
-    }
     let size = vec2<f32>(textureDimensions(scene_colour));
     var out: FragmentOut;
-    if (any(src < vec2<f32>(0.0)) || any(src >= size)) {
-        out.colour = vec4<f32>(0.0, 0.0, 0.0, 1.0);
-        out.id = 0u;
-        return out;
+    var c: vec3<f32>;
+    if (LENS) {
+        let p = vec2<i32>(pos.xy);
+        let src = vec2<f32>(
+            bitcast<f32>(textureLoad(lens_map_u, p, 0).r),
+            bitcast<f32>(textureLoad(lens_map_v, p, 0).r),
+        );
+        if (any(src < vec2<f32>(0.0)) || any(src >= size)) {
+            out.colour = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+            out.id = 0u;
+            return out;
+        }
+        c = textureSampleLevel(scene_colour, linear_sampler, src / size, 0.0).rgb;
+        out.id = textureLoad(scene_ids, vec2<i32>(floor(src)), 0).r;
+    } else {
+        let p = vec2<i32>(pos.xy);
+        c = textureLoad(scene_colour, p, 0).rgb;
+        out.id = textureLoad(scene_ids, p, 0).r;
     }
-    var c = textureSampleLevel(scene_colour, linear_sampler, src / size, 0.0).rgb;
-    out.id = textureLoad(scene_ids, vec2<i32>(floor(src)), 0).r;
-    if (post.sensor.w == 1.0) {
+    if (SENSOR) {
         c = min(c * post.sensor.x, vec3<f32>(1.0));
         let p = vec2<u32>(pos.xy);
+        let read_variance = post.sensor.y * post.sensor.y;
         let full_well = post.sensor.z;
-        var noisy = c;
-        for (var ch = 0u; ch < 3u; ch = ch + 1u) {
-            var variance = post.sensor.y * post.sensor.y;
-            if (full_well > 0.0) {
-                variance = variance + c[ch] / full_well;
-            }
-            noisy[ch] = c[ch] + sqrt(variance) * gaussian(p, ch);
+        var shot = vec3<f32>(0.0);
+        if (full_well > 0.0) {
+            shot = c / full_well;
         }
-        c = clamp(noisy, vec3<f32>(0.0), vec3<f32>(1.0));
+        let sigma = sqrt(vec3<f32>(read_variance) + shot);
+        let noise = vec3<f32>(gaussian(p, 0u), gaussian(p, 1u), gaussian(p, 2u));
+        c = clamp(c + sigma * noise, vec3<f32>(0.0), vec3<f32>(1.0));
     }
     out.colour = vec4<f32>(c, 1.0);
     return out;

@@ -141,6 +141,24 @@ struct PostUniform {
 const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// A lens map holds f32 bits in two u32 images (GL cannot render to float formats).
+const LENS_MAP_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+/// Side of the tiled white-noise texture the procedural textures filter (texels).
+const NOISE_SIDE: u32 = 256;
+
+/// The noise tile: one byte per texel from a fixed 64-bit xorshift stream, so every run draws
+/// the same city.
+fn noise_tile() -> Vec<u8> {
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    (0..NOISE_SIDE * NOISE_SIDE)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 56) as u8
+        })
+        .collect()
+}
 /// The fixed fill light when there is no sun.
 const FILL_LIGHT: Vec3 = Vec3::new(0.35, -0.45, 0.82);
 /// The uniform sky colour when the sky gradient is off.
@@ -162,6 +180,9 @@ struct SlotKey {
     height: u32,
     scene_width: u32,
     scene_height: u32,
+    /// The lens traced back through: the bits of f, c_x, c_y, k1, k2, p1, p2.
+    lens: Option<[u64; 7]>,
+    /// Drawn through the post pass (a lens or a sensor).
     post: bool,
 }
 
@@ -213,7 +234,10 @@ struct Pipelines {
     ids: Option<wgpu::RenderPipeline>,
     sky: Option<wgpu::RenderPipeline>,
     shadow: Option<wgpu::RenderPipeline>,
-    post: wgpu::RenderPipeline,
+    /// The post pass through a pinhole and through a lens.
+    post: [wgpu::RenderPipeline; 2],
+    /// Draws a lens map.
+    lens_map: wgpu::RenderPipeline,
 }
 
 /// The shadow map and what draws into it.
@@ -235,6 +259,11 @@ pub struct Renderer {
     shadow: Option<ShadowMap>,
     /// Bound in place of the shadow map when there is no sun.
     no_shadow_view: wgpu::TextureView,
+    /// Bound in place of a lens map for a pinhole.
+    no_lens_view: wgpu::TextureView,
+    noise_view: wgpu::TextureView,
+    noise_sampler: wgpu::Sampler,
+    lens_layout: wgpu::BindGroupLayout,
     comparison_sampler: wgpu::Sampler,
     linear_sampler: wgpu::Sampler,
     cube: wgpu::Buffer,
@@ -325,7 +354,8 @@ fn lens_margin(cam: &CameraView) -> Result<[u32; 2], RenderError> {
             x = [x[0] + (xd[0] - d[0]), x[1] + (xd[1] - d[1])];
         }
         let d = distort(&k, x);
-        if !((d[0] - xd[0]).hypot(d[1] - xd[1]) * f < 1e-3) {
+        let residual_px = (d[0] - xd[0]).hypot(d[1] - xd[1]) * f;
+        if residual_px.is_nan() || residual_px >= 1e-3 {
             return Err(fail(format!(
                 "the lens does not invert at output pixel ({u:.0}, {v:.0}) — it folds over \
                  inside the image; expected a distortion monotonic over the field of view"
@@ -348,7 +378,11 @@ fn lens_margin(cam: &CameraView) -> Result<[u32; 2], RenderError> {
 /// at the near side and 1 at the far side (wgpu's convention).
 fn light_from_world(to_sun: Vec3, centre: Vec3, radius: f32) -> Mat4 {
     let forward = -to_sun;
-    let up_hint = if forward.z.abs() > 0.99 { Vec3::Y } else { Vec3::Z };
+    let up_hint = if forward.z.abs() > 0.99 {
+        Vec3::Y
+    } else {
+        Vec3::Z
+    };
     let right = forward.cross(up_hint).normalize();
     let up = right.cross(forward);
     let eye = centre - forward * (radius + 1.0);
@@ -419,7 +453,12 @@ fn pipeline(
     (vs, fs): (&str, Option<&str>),
     boxes: bool,
     targets: Targets,
+    constants: &[(&str, f64)],
 ) -> wgpu::RenderPipeline {
+    let options = wgpu::PipelineCompilationOptions {
+        constants,
+        ..Default::default()
+    };
     let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let instance_attrs = wgpu::vertex_attr_array![
         2 => Float32x3, 3 => Float32x3, 4 => Float32, 5 => Float32x3, 6 => Uint32, 7 => Uint32
@@ -442,7 +481,7 @@ fn pipeline(
         vertex: wgpu::VertexState {
             module,
             entry_point: Some(vs),
-            compilation_options: Default::default(),
+            compilation_options: options.clone(),
             buffers: if boxes { &buffers } else { &[] },
         },
         primitive: wgpu::PrimitiveState {
@@ -458,7 +497,7 @@ fn pipeline(
         fragment: fs.map(|fs| wgpu::FragmentState {
             module,
             entry_point: Some(fs),
-            compilation_options: Default::default(),
+            compilation_options: options.clone(),
             targets: targets.colour,
         }),
         multiview_mask: None,
@@ -546,6 +585,8 @@ impl Renderer {
                 uniform_entry(0),
                 texture_entry(1, wgpu::TextureSampleType::Depth),
                 sampler_entry(2, wgpu::SamplerBindingType::Comparison),
+                texture_entry(3, wgpu::TextureSampleType::Float { filterable: true }),
+                sampler_entry(4, wgpu::SamplerBindingType::Filtering),
             ],
         });
         let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -559,7 +600,13 @@ impl Renderer {
                 texture_entry(1, wgpu::TextureSampleType::Float { filterable: true }),
                 texture_entry(2, wgpu::TextureSampleType::Uint),
                 sampler_entry(3, wgpu::SamplerBindingType::Filtering),
+                texture_entry(4, wgpu::TextureSampleType::Uint),
+                texture_entry(5, wgpu::TextureSampleType::Uint),
             ],
+        });
+        let lens_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("lens map"),
+            entries: &[uniform_entry(0)],
         });
         let layout_of = |layout: &wgpu::BindGroupLayout| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -568,13 +615,14 @@ impl Renderer {
                 immediate_size: 0,
             })
         };
-        let (camera_pl, shadow_pl, post_pl) = (
+        let (camera_pl, shadow_pl, post_pl, lens_pl) = (
             layout_of(&camera_layout),
             layout_of(&shadow_layout),
             layout_of(&post_layout),
+            layout_of(&lens_layout),
         );
         let less = depth_state(true, wgpu::CompareFunction::Less);
-        let behind = depth_state(false, wgpu::CompareFunction::Always);
+        let behind = depth_state(false, wgpu::CompareFunction::LessEqual);
         let both = [colour_target(COLOUR_FORMAT), colour_target(ID_FORMAT)];
         let colour_only = [colour_target(COLOUR_FORMAT)];
         let id_only = [colour_target(ID_FORMAT)];
@@ -583,6 +631,27 @@ impl Renderer {
             colour: if multisampled { &colour_only } else { &both },
             depth: Some(depth.clone()),
             samples,
+        };
+        let on = |b: bool| if b { 1.0 } else { 0.0 };
+        let scene_constants = [
+            ("TEXTURES", on(look.textures)),
+            ("SUN", on(look.sun.is_some())),
+        ];
+        let sensor = on(look.sensor.is_some());
+        let post = |lens: bool| {
+            pipeline(
+                &device,
+                &post_pl,
+                &post_shader,
+                ("vs_screen", Some("fs_post")),
+                false,
+                Targets {
+                    colour: &both,
+                    depth: None,
+                    samples: 1,
+                },
+                &[("LENS", on(lens)), ("SENSOR", sensor)],
+            )
         };
         let pipelines = Pipelines {
             boxes: pipeline(
@@ -595,6 +664,7 @@ impl Renderer {
                 ),
                 true,
                 main_targets(&less),
+                &scene_constants,
             ),
             ids: multisampled.then(|| {
                 pipeline(
@@ -608,6 +678,7 @@ impl Renderer {
                         depth: Some(less.clone()),
                         samples: 1,
                     },
+                    &scene_constants,
                 )
             }),
             sky: look.sky.then(|| {
@@ -617,10 +688,15 @@ impl Renderer {
                     &scene_shader,
                     (
                         "vs_screen",
-                        Some(if multisampled { "fs_sky_colour" } else { "fs_sky" }),
+                        Some(if multisampled {
+                            "fs_sky_colour"
+                        } else {
+                            "fs_sky"
+                        }),
                     ),
                     false,
                     main_targets(&behind),
+                    &scene_constants,
                 )
             }),
             shadow: look.sun.map(|_| {
@@ -642,19 +718,25 @@ impl Renderer {
                         }),
                         samples: 1,
                     },
+                    &scene_constants,
                 )
             }),
-            post: pipeline(
+            post: [post(false), post(true)],
+            lens_map: pipeline(
                 &device,
-                &post_pl,
+                &lens_pl,
                 &post_shader,
-                ("vs_screen", Some("fs_post")),
+                ("vs_screen", Some("fs_lens_map")),
                 false,
                 Targets {
-                    colour: &both,
+                    colour: &[
+                        colour_target(LENS_MAP_FORMAT),
+                        colour_target(LENS_MAP_FORMAT),
+                    ],
                     depth: None,
                     samples: 1,
                 },
+                &[("LENS", 1.0), ("SENSOR", 0.0)],
             ),
         };
         let depth_texture = |side: u32| {
@@ -697,6 +779,51 @@ impl Renderer {
             }
         });
         let no_shadow_view = depth_texture(1).create_view(&Default::default());
+        let no_lens_view = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("no lens"),
+                size: wgpu::Extent3d {
+                    width: 1,
+                    height: 1,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: LENS_MAP_FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        let noise_view = device
+            .create_texture_with_data(
+                &queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("noise"),
+                    size: wgpu::Extent3d {
+                        width: NOISE_SIDE,
+                        height: NOISE_SIDE,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::R8Unorm,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &noise_tile(),
+            )
+            .create_view(&Default::default());
+        let noise_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("noise"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
         let comparison_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -726,6 +853,10 @@ impl Renderer {
             post_layout,
             shadow,
             no_shadow_view,
+            no_lens_view,
+            noise_view,
+            noise_sampler,
+            lens_layout,
             comparison_sampler,
             linear_sampler,
             cube,
@@ -803,6 +934,11 @@ impl Renderer {
             height: cam.height_px,
             scene_width: cam.width_px + 2 * mx,
             scene_height: cam.height_px + 2 * my,
+            lens: (mx > 0 || my > 0).then(|| {
+                let [cx, cy] = cam.centre_px;
+                let [k1, k2, p1, p2] = cam.distortion;
+                [cam.focal_px, cx, cy, k1, k2, p1, p2].map(f64::to_bits)
+            }),
             post: mx > 0 || my > 0 || self.look.sensor.is_some(),
         };
         self.check_size(key.scene_width, key.scene_height)?;
@@ -850,6 +986,14 @@ impl Renderer {
                     binding: 2,
                     resource: wgpu::BindingResource::Sampler(&self.comparison_sampler),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&self.noise_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&self.noise_sampler),
+                },
             ],
         });
         let texture = |(width, height): (u32, u32), format, usage, samples| {
@@ -878,11 +1022,23 @@ impl Renderer {
         let msaa_view = (samples > 1).then(|| {
             texture(scene, COLOUR_FORMAT, attach, samples).create_view(&Default::default())
         });
-        let depth_view = texture(scene, DEPTH_FORMAT, attach, samples).create_view(&Default::default());
+        let depth_view =
+            texture(scene, DEPTH_FORMAT, attach, samples).create_view(&Default::default());
         let id_depth_view = (samples > 1)
             .then(|| texture(scene, DEPTH_FORMAT, attach, 1).create_view(&Default::default()));
         let scene_colour_view = scene_colour.create_view(&Default::default());
         let scene_ids_view = scene_ids.create_view(&Default::default());
+        let lens_map = key.lens.map(|_| {
+            [(); 2].map(|_| {
+                texture(
+                    out,
+                    LENS_MAP_FORMAT,
+                    attach | wgpu::TextureUsages::TEXTURE_BINDING,
+                    1,
+                )
+                .create_view(&Default::default())
+            })
+        });
         let post = key.post.then(|| {
             let uniform = d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("post"),
@@ -910,6 +1066,18 @@ impl Renderer {
                         binding: 3,
                         resource: wgpu::BindingResource::Sampler(&self.linear_sampler),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::TextureView(
+                            lens_map.as_ref().map_or(&self.no_lens_view, |m| &m[0]),
+                        ),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: wgpu::BindingResource::TextureView(
+                            lens_map.as_ref().map_or(&self.no_lens_view, |m| &m[1]),
+                        ),
+                    },
                 ],
             });
             let copied = attach | wgpu::TextureUsages::COPY_SRC;
@@ -932,6 +1100,9 @@ impl Renderer {
                 mapped_at_creation: false,
             })
         };
+        if let (Some(map), Some(lens)) = (&lens_map, key.lens) {
+            self.draw_lens_map(map, key, lens);
+        }
         CameraSlot {
             key,
             padded_row_bytes,
@@ -948,6 +1119,57 @@ impl Renderer {
             colour_readback: readback(),
             ids_readback: readback(),
         }
+    }
+
+    /// Draws the lens map of a slot: per output pixel, where Newton's method on the lens model
+    /// (post.wgsl) says its ray lands in the rendered pinhole image.
+    fn draw_lens_map(&self, map: &[wgpu::TextureView; 2], key: SlotKey, lens: [u64; 7]) {
+        let [f, cx, cy, k1, k2, p1, p2] = lens.map(f64::from_bits);
+        let margin = [
+            f64::from(key.scene_width - key.width) / 2.0,
+            f64::from(key.scene_height - key.height) / 2.0,
+        ];
+        let uniform = PostUniform {
+            intrinsics: [f as f32, cx as f32, cy as f32, 0.0],
+            scene_centre: [(cx + margin[0]) as f32, (cy + margin[1]) as f32, 0.0, 0.0],
+            distortion: [k1, k2, p1, p2].map(|k| k as f32),
+            sensor: [0.0; 4],
+            counter: [0; 4],
+        };
+        let buffer = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("lens"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lens"),
+            layout: &self.lens_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buffer.as_entire_binding(),
+            }],
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        {
+            let colour = map.each_ref().map(|view| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })
+            });
+            let mut pass = begin_pass(&mut encoder, "lens map", &colour, None);
+            pass.set_pipeline(&self.pipelines.lens_map);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        self.queue.submit([encoder.finish()]);
     }
 
     /// Makes sure there are `n` slots for `key`; returns that key's group.
@@ -979,6 +1201,11 @@ impl Renderer {
             (a, b) => a.or(b),
         };
         let shadow = all.map(|(lo, hi)| {
+            // Reach the ground where the tallest box's shadow falls: h / tan(elevation) away.
+            let el = sun.elevation_deg.to_radians();
+            let reach = (hi.z.max(0.0) as f64 / el.tan()).min(2000.0) as f32;
+            let lo = Vec3::new(lo.x - reach, lo.y - reach, lo.z.min(0.0));
+            let hi = Vec3::new(hi.x + reach, hi.y + reach, hi.z);
             let radius = ((hi - lo).length() / 2.0).max(1.0);
             let side = self.shadow.as_ref().map_or(1, |s| s.side_px) as f32;
             (
@@ -1028,16 +1255,10 @@ impl Renderer {
         }
         let (to_sun, shadow) = self.light(dynamic);
         let (light, texel_m) = shadow.unwrap_or((Mat4::IDENTITY, 0.0));
-        let flags = [
-            u32::from(self.look.textures),
-            u32::from(shadow.is_some()),
-            0,
-            0,
-        ];
+        let flags = [u32::from(shadow.is_some()), 0, 0, 0];
         self.calls = self.calls.wrapping_add(1);
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        if let (Some(map), Some(pipeline), Some(_)) =
-            (&self.shadow, &self.pipelines.shadow, shadow)
+        if let (Some(map), Some(pipeline), Some(_)) = (&self.shadow, &self.pipelines.shadow, shadow)
         {
             let uniform = CameraUniform {
                 clip_from_world: light.to_cols_array(),
@@ -1114,7 +1335,7 @@ impl Renderer {
                         cam.focal_px as f32,
                         cam.centre_px[0] as f32,
                         cam.centre_px[1] as f32,
-                        if cam.distortion == [0.0; 4] { 0.0 } else { 1.0 },
+                        0.0,
                     ],
                     scene_centre: [scene_centre[0] as f32, scene_centre[1] as f32, 0.0, 0.0],
                     distortion: cam.distortion.map(|k| k as f32),
@@ -1123,7 +1344,7 @@ impl Renderer {
                             s.exposure as f32,
                             (s.read_noise_dn / 255.0) as f32,
                             s.full_well_e as f32,
-                            1.0,
+                            0.0,
                         ]
                     }),
                     counter: [seed as u32, (seed >> 32) as u32, self.calls, n as u32],
@@ -1214,12 +1435,11 @@ impl Renderer {
                 ],
             };
             let mut pass = begin_pass(encoder, "frame", &colour, depth(&slot.depth_view));
+            draw_boxes(&mut pass, &p.boxes);
             if let Some(sky) = &p.sky {
                 pass.set_pipeline(sky);
-                pass.set_bind_group(0, &slot.bind_group, &[]);
                 pass.draw(0..3, 0..1);
             }
-            draw_boxes(&mut pass, &p.boxes);
         }
         if let (Some(ids), Some(id_depth)) = (&p.ids, &slot.id_depth_view) {
             let colour = [attachment(
@@ -1236,7 +1456,7 @@ impl Renderer {
                 attachment(&post.ids_view, None, wgpu::Color::TRANSPARENT),
             ];
             let mut pass = begin_pass(encoder, "post", &colour, None);
-            pass.set_pipeline(&p.post);
+            pass.set_pipeline(&p.post[usize::from(slot.key.lens.is_some())]);
             pass.set_bind_group(0, &post.bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
@@ -1614,9 +1834,14 @@ mod tests {
     /// A block of four buildings round a crossing, a car in the street, seen obliquely.
     fn street_scene() -> (Vec<BoxInstance>, BoxInstance, CameraView) {
         let mut boxes = vec![ground()];
-        for (k, (x, y, h)) in [(-25.0, -25.0, 30.0), (25.0, -25.0, 18.0), (-25.0, 25.0, 45.0), (25.0, 25.0, 24.0)]
-            .into_iter()
-            .enumerate()
+        for (k, (x, y, h)) in [
+            (-25.0, -25.0, 30.0),
+            (25.0, -25.0, 18.0),
+            (-25.0, 25.0, 45.0),
+            (25.0, 25.0, 24.0),
+        ]
+        .into_iter()
+        .enumerate()
         {
             boxes.push(BoxInstance {
                 centre: Vec3::new(x, y, h / 2.0),
@@ -1643,21 +1868,295 @@ mod tests {
         (boxes, car(Vec3::new(2.0, -3.0, 0.75), 0.3), cam)
     }
 
+    fn render_one(
+        look: Look,
+        boxes: &[BoxInstance],
+        cam: CameraView,
+        moving: &[BoxInstance],
+    ) -> Frame {
+        let mut r =
+            Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
+        r.set_static(boxes);
+        let mut frames = Vec::new();
+        r.render(&[cam], moving, &mut frames)
+            .unwrap_or_else(|e| panic!("{e}"));
+        frames.swap_remove(0)
+    }
+
     #[test]
-    fn scratch_dump() {
+    fn realism_leaves_the_id_image_exact() {
         let (boxes, car, cam) = street_scene();
-        for (name, look, k) in [
-            ("off", Look::default(), [0.0; 4]),
-            ("on", Look::all_on(), [-0.28, 0.09, 0.0012, -0.0008]),
-        ] {
-            let mut r = Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
-            r.set_static(&boxes);
-            let mut frames = Vec::new();
-            r.render(&[CameraView { distortion: k, ..cam }], &[car], &mut frames).unwrap_or_else(|e| panic!("{e}"));
-            std::fs::write(format!("/tmp/look-{name}.rgba"), &frames[0].colour).unwrap();
-            let ids: Vec<u8> = frames[0].ids.iter().map(|i| (i * 37 % 251) as u8).collect();
-            std::fs::write(format!("/tmp/look-{name}.ids"), &ids).unwrap();
+        let plain = render_one(Look::default(), &boxes, cam, &[car]);
+        let real = render_one(Look::all_on(), &boxes, cam, &[car]);
+        assert_eq!(
+            plain.ids, real.ids,
+            "MSAA, sun, sky, textures and noise change no id"
+        );
+        let differ = plain
+            .colour
+            .chunks_exact(4)
+            .zip(real.colour.chunks_exact(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(
+            differ > (W * H) as usize * 9 / 10,
+            "only {differ} colour pixels changed"
+        );
+    }
+
+    /// The mean of channel `c` over pixels with `id` whose ground point (nadir camera at
+    /// `altitude`, pinhole written out) satisfies `keep`.
+    fn ground_mean(f: &Frame, id: u32, altitude: f64, keep: impl Fn(f64, f64) -> bool) -> f64 {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (i, px) in f.colour.chunks_exact(4).enumerate() {
+            let (u, v) = ((i % W as usize) as f64 + 0.5, (i / W as usize) as f64 + 0.5);
+            let (x, y) = (
+                (u - 320.0) * altitude / focal(),
+                -(v - 240.0) * altitude / focal(),
+            );
+            if f.ids[i] == id && keep(x, y) {
+                sum += px[0] as f64;
+                n += 1;
+            }
         }
+        assert!(n > 100, "only {n} pixels");
+        sum / n as f64
+    }
+
+    #[test]
+    fn the_sun_casts_a_building_s_shadow_away_from_it() {
+        // A 20 m tower, the sun due east 45° up: its shadow covers the ground 5…25 m west.
+        let tower = BoxInstance {
+            centre: Vec3::new(0.0, 0.0, 10.0),
+            half_extents: Vec3::new(5.0, 5.0, 10.0),
+            yaw_rad: 0.0,
+            colour: [0.8, 0.76, 0.7],
+            id: 1000,
+            surface: Surface::Facade,
+        };
+        let look = Look {
+            sun: Some(crate::look::Sun {
+                azimuth_deg: 90.0,
+                elevation_deg: 45.0,
+                shadow_map_px: 1024,
+            }),
+            ..Look::default()
+        };
+        let f = render_one(
+            look,
+            &[ground(), tower],
+            nadir(DVec3::new(0.0, 0.0, 100.0)),
+            &[],
+        );
+        let strip = |x0: f64, x1: f64| move |x: f64, y: f64| (x0..x1).contains(&x) && y.abs() < 3.0;
+        let west = ground_mean(&f, 1, 100.0, strip(-22.0, -8.0));
+        let east = ground_mean(&f, 1, 100.0, strip(8.0, 22.0));
+        let beyond = ground_mean(&f, 1, 100.0, strip(-45.0, -30.0));
+        // Shadowed ground gets the ambient 0.38 only, lit ground 0.38 + 0.72·sin 45° = 0.89.
+        let ratio = west / east;
+        assert!(
+            (ratio - 0.38 / 0.89).abs() < 0.06,
+            "shadow/lit {west:.1}/{east:.1} = {ratio:.3}"
+        );
+        assert!(
+            (beyond / east - 1.0).abs() < 0.05,
+            "past the shadow {beyond:.1} vs {east:.1}"
+        );
+    }
+
+    #[test]
+    fn msaa_blends_the_edges_of_a_box() {
+        let plain_ground = BoxInstance {
+            surface: Surface::Plain,
+            ..ground()
+        };
+        let cam = nadir(DVec3::new(0.0, 0.0, 30.0));
+        let b = [car(Vec3::new(1.0, 2.0, 0.75), 0.5)];
+        let distinct = |f: &Frame| {
+            f.colour
+                .chunks_exact(4)
+                .collect::<std::collections::HashSet<_>>()
+                .len()
+        };
+        let one = render_one(Look::default(), &[plain_ground], cam, &b);
+        let four = render_one(
+            Look {
+                msaa_samples: 4,
+                ..Look::default()
+            },
+            &[plain_ground],
+            cam,
+            &b,
+        );
+        // Without MSAA: ground, car top and at most two sides. With it: blends along every edge.
+        assert!(
+            distinct(&one) <= 4,
+            "{} colours without MSAA",
+            distinct(&one)
+        );
+        assert!(distinct(&four) > 8, "{} colours with MSAA", distinct(&four));
+        assert_eq!(one.ids, four.ids);
+    }
+
+    #[test]
+    fn sensor_noise_has_the_modelled_mean_and_variance() {
+        let plain_ground = BoxInstance {
+            surface: Surface::Plain,
+            ..ground()
+        };
+        let cam = nadir(DVec3::new(0.0, 0.0, 30.0));
+        let clean = render_one(Look::default(), &[plain_ground], cam, &[]);
+        let sensor = crate::look::Sensor {
+            exposure: 1.0,
+            read_noise_dn: 4.0,
+            full_well_e: 2000.0,
+            seed: 42,
+        };
+        let look = Look {
+            sensor: Some(sensor),
+            ..Look::default()
+        };
+        let mut r =
+            Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
+        r.set_static(&[plain_ground]);
+        let (mut first, mut second) = (Vec::new(), Vec::new());
+        r.render(&[cam], &[], &mut first).unwrap();
+        r.render(&[cam], &[], &mut second).unwrap();
+        for c in 0..3 {
+            let s = clean.colour[c] as f64;
+            let values: Vec<f64> = first[0]
+                .colour
+                .chunks_exact(4)
+                .map(|p| p[c] as f64)
+                .collect();
+            let n = values.len() as f64;
+            let mean = values.iter().sum::<f64>() / n;
+            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            // σ² = read² + shot² (s/255 of full scale times 2000 e⁻, in DN) + 1/12 for rounding.
+            let want = 4.0f64.powi(2) + s / 255.0 / 2000.0 * 255.0f64.powi(2) + 1.0 / 12.0;
+            assert!((mean - s).abs() < 0.3, "channel {c}: mean {mean:.2} vs {s}");
+            assert!(
+                (var / want - 1.0).abs() < 0.05,
+                "channel {c}: variance {var:.2} vs {want:.2}"
+            );
+        }
+        assert_ne!(
+            first[0].colour, second[0].colour,
+            "each frame draws new noise"
+        );
+        // The same seed and the same sequence of calls give the same images.
+        let mut again = Renderer::with_look(&AdapterChoice::Auto, look).unwrap();
+        again.set_static(&[plain_ground]);
+        let mut repeat = Vec::new();
+        again.render(&[cam], &[], &mut repeat).unwrap();
+        assert_eq!(first[0].colour, repeat[0].colour);
+        // Exposure 2 doubles the signal.
+        let bright = render_one(
+            Look {
+                sensor: Some(crate::look::Sensor {
+                    exposure: 2.0,
+                    read_noise_dn: 0.0,
+                    full_well_e: 0.0,
+                    seed: 0,
+                }),
+                ..Look::default()
+            },
+            &[plain_ground],
+            cam,
+            &[],
+        );
+        let s = clean.colour[1] as f64;
+        assert!(((bright.colour[1] as f64) - (2.0 * s).min(255.0)).abs() <= 1.0);
+    }
+
+    /// OpenCV's Brown–Conrady model, written out: the distorted normalised point of x.
+    fn brown_conrady(k: [f64; 4], x: [f64; 2]) -> [f64; 2] {
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        let radial = 1.0 + k[0] * r2 + k[1] * r2 * r2;
+        [
+            x[0] * radial + 2.0 * k[2] * x[0] * x[1] + k[3] * (r2 + 2.0 * x[0] * x[0]),
+            x[1] * radial + k[2] * (r2 + 2.0 * x[1] * x[1]) + 2.0 * k[3] * x[0] * x[1],
+        ]
+    }
+
+    const LENS: [f64; 4] = [-0.28, 0.09, 0.0012, -0.0008];
+
+    #[test]
+    fn lens_distortion_moves_pixels_where_the_model_says_and_keeps_ids_exact() {
+        let cam = nadir(DVec3::new(0.0, 0.0, 50.0));
+        let lens = CameraView {
+            distortion: LENS,
+            ..cam
+        };
+        // A car near the top-left corner, where barrel distortion pulls it tens of px inwards.
+        let b = [car(Vec3::new(-30.0, 20.0, 0.75), 0.2)];
+        let pinhole = render_one(Look::default(), &[ground()], cam, &b);
+        let distorted = render_one(Look::default(), &[ground()], lens, &b);
+        let (n0, c0) = id_stats(&pinhole, 7);
+        let (n1, c1) = id_stats(&distorted, 7);
+        let f = focal();
+        let want = brown_conrady(LENS, [(c0[0] - 320.0) / f, (c0[1] - 240.0) / f]);
+        let want = [320.0 + f * want[0], 240.0 + f * want[1]];
+        let moved = (c0[0] - want[0]).hypot(c0[1] - want[1]);
+        let off = (c1[0] - want[0]).hypot(c1[1] - want[1]);
+        assert!(moved > 15.0, "the lens moved the car only {moved:.1} px");
+        assert!(
+            off < 0.5,
+            "centroid {c1:?} vs the model's {want:?}: {off:.2} px"
+        );
+        assert!(
+            n1 < n0,
+            "barrel distortion shrinks the car off-centre ({n1} vs {n0} px)"
+        );
+        // Every distorted pixel's id is the pinhole image's id where the model says its ray
+        // went (fixed-point inversion written out here), barring rays within 0.02 px of a
+        // pixel edge.
+        let (mut checked, mut wrong) = (0usize, 0usize);
+        for v in (0..H).step_by(3) {
+            for u in (0..W).step_by(3) {
+                let xd = [(u as f64 + 0.5 - 320.0) / f, (v as f64 + 0.5 - 240.0) / f];
+                let mut x = xd;
+                for _ in 0..200 {
+                    let d = brown_conrady(LENS, x);
+                    x = [x[0] + xd[0] - d[0], x[1] + xd[1] - d[1]];
+                }
+                let (pu, pv) = (320.0 + f * x[0], 240.0 + f * x[1]);
+                let near_edge = |p: f64| (p - p.round()).abs() < 0.02;
+                if !(0.0..W as f64).contains(&pu)
+                    || !(0.0..H as f64).contains(&pv)
+                    || near_edge(pu)
+                    || near_edge(pv)
+                {
+                    continue;
+                }
+                checked += 1;
+                let want = pinhole.ids[pv as usize * W as usize + pu as usize];
+                if distorted.ids[(v * W + u) as usize] != want {
+                    wrong += 1;
+                }
+            }
+        }
+        assert!(checked > 20_000, "{checked}");
+        assert!(wrong * 1000 <= checked, "{wrong} of {checked} ids differ");
+    }
+
+    #[test]
+    fn impossible_options_are_refused_by_name() {
+        let r = renderer(&AdapterChoice::Auto);
+        let folding = CameraView {
+            distortion: [-1.5, 0.0, 0.0, 0.0],
+            ..nadir(DVec3::new(0.0, 0.0, 50.0))
+        };
+        let e = r.check_camera(&folding).unwrap_err();
+        assert!(matches!(e, RenderError::Distortion { .. }), "{e}");
+        assert!(e.to_string().contains("folds over"), "{e}");
+        let e = Look {
+            msaa_samples: 3,
+            ..Look::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("msaa_samples"), "{e}");
     }
 
     /// Whether Mesa's CPU driver for `backend` is installed (Debian's file layout): the lavapipe

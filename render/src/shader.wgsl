@@ -10,12 +10,20 @@ struct Camera {
     intrinsics: vec4<f32>,
     // xyz: unit vector towards the light.
     to_sun: vec4<f32>,
-    // x: textures on, y: sun with shadows on.
+    // x: 1 when the shadow map covers the scene (the sun may have nothing to shadow).
     flags: vec4<u32>,
 };
+
+// Fixed per pipeline, so that an option that is off costs nothing (CPU rasterisers execute
+// both sides of a branch on a uniform).
+override TEXTURES: bool = false;
+override SUN: bool = false;
 @group(0) @binding(0) var<uniform> cam: Camera;
 @group(0) @binding(1) var shadow_map: texture_depth_2d;
 @group(0) @binding(2) var shadow_sampler: sampler_comparison;
+// 256 × 256 texels of white noise in [0, 1], tiled: value noise by bilinear filtering.
+@group(0) @binding(3) var noise_texture: texture_2d<f32>;
+@group(0) @binding(4) var noise_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
@@ -58,6 +66,10 @@ fn vs_main(v: VertexIn) -> VertexOut {
     out.world = world;
     out.normal = vec3<f32>(c * v.normal.x - s * v.normal.y, s * v.normal.x + c * v.normal.y, v.normal.z);
     out.colour = v.colour;
+    if (TEXTURES && v.surface == 2u) {
+        // A building's facade colour from the palette, by its id.
+        out.colour = palette(u32(hash2(vec2<i32>(i32(v.id), 7), 3u) * 6.0));
+    }
     out.id = v.id;
     out.surface = v.surface;
     out.local = v.position * v.half_extents;
@@ -86,16 +98,11 @@ fn hash2(p: vec2<i32>, salt: u32) -> f32 {
     return f32(h >> 8u) / 16777216.0;
 }
 
-// Smooth value noise in [0, 1).
+// Smooth value noise in [0, 1]: the noise texture, bilinearly filtered, at one texel per unit
+// of x; `salt` shifts to an unrelated part of the tile.
 fn value_noise(x: vec2<f32>, salt: u32) -> f32 {
-    let i = vec2<i32>(floor(x));
-    let f = fract(x);
-    let u = f * f * (3.0 - 2.0 * f);
-    let a = hash2(i, salt);
-    let b = hash2(i + vec2<i32>(1, 0), salt);
-    let c = hash2(i + vec2<i32>(0, 1), salt);
-    let d = hash2(i + vec2<i32>(1, 1), salt);
-    return mix(mix(a, b, u.x), mix(c, d, u.x), u.y);
+    let offset = vec2<f32>(f32(salt % 16u), f32((salt / 16u) % 16u)) * 16.37;
+    return textureSampleLevel(noise_texture, noise_sampler, (x + offset) / 256.0, 0.0).r;
 }
 
 fn palette(k: u32) -> vec3<f32> {
@@ -125,9 +132,8 @@ fn textured(i: VertexOut) -> vec3<f32> {
     if (i.surface != 2u) {
         return i.colour;
     }
-    // A building: its facade colour from the palette by id.
-    let pick = u32(hash2(vec2<i32>(i32(i.id), 7), 3u) * 6.0) % 6u;
-    let base = palette(pick);
+    // A building, in its facade colour (chosen per building in the vertex shader).
+    let base = i.colour;
     let n = i.local_normal;
     if (n.z > 0.5) {
         // Roof: gravel.
@@ -160,7 +166,7 @@ fn sunlight(world: vec3<f32>, normal: vec3<f32>) -> f32 {
 
 fn shade(i: VertexOut) -> vec3<f32> {
     var base = i.colour;
-    if (cam.flags.x == 1u) {
+    if (TEXTURES) {
         base = textured(i);
     } else if (i.surface == 1u) {
         // Ground: a faint grid every 10 m so that motion reads in the frames.
@@ -171,8 +177,11 @@ fn shade(i: VertexOut) -> vec3<f32> {
     }
     let n = normalize(i.normal);
     let lambert = max(dot(n, cam.to_sun.xyz), 0.0);
-    if (cam.flags.y == 1u) {
-        let lit = select(0.0, sunlight(i.world, n), lambert > 0.0);
+    if (SUN) {
+        var lit = 1.0;
+        if (cam.flags.x == 1u) {
+            lit = select(0.0, sunlight(i.world, n), lambert > 0.0);
+        }
         return base * (0.38 + 0.72 * lambert * lit);
     }
     return base * (0.45 + 0.55 * lambert);
@@ -202,7 +211,8 @@ fn fs_id(i: VertexOut) -> @location(0) u32 {
     return i.id;
 }
 
-// A triangle that covers the screen, at the far plane.
+// A triangle that covers the screen, at the far plane: drawn after the boxes, it fills only
+// the pixels nothing else covered.
 @vertex
 fn vs_screen(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
     let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
