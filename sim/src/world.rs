@@ -10,6 +10,10 @@
 //! except yaw, which turns the box to face its velocity. Ground friction is zero so nothing but
 //! the command and contacts moves the box horizontally.
 //!
+//! Distractors — other traffic — are the same servoed boxes, driving their own motions; they
+//! collide with the ground and the buildings but with no other vehicle (a collision group), so
+//! they never push a target off its path, and they never block a line of sight.
+//!
 //! Positions are f32 inside Rapier and f64 outside. Time advances by whole physics steps.
 
 use nalgebra::{Vector2, Vector3};
@@ -22,6 +26,8 @@ use crate::scene::{Building, Scene, SceneError};
 pub const VEHICLE_SIZE_M: [f64; 3] = [4.5, 1.8, 1.5];
 /// Vehicle mass (kg).
 const VEHICLE_MASS_KG: f64 = 1600.0;
+/// The collision group of distractors: they meet fixed colliders (every group) only.
+const TRAFFIC_GROUP: Group = Group::GROUP_3;
 
 struct Vehicle {
     motion: TargetMotion,
@@ -128,6 +134,8 @@ pub struct World {
     occluders: Option<Occluders>,
     buildings: Vec<Building>,
     vehicles: Vec<Vehicle>,
+    /// Distractor vehicles.
+    traffic: Vec<Vehicle>,
     dt_s: f64,
     steps: u64,
 }
@@ -140,6 +148,16 @@ impl World {
     /// Builds the scene's buildings and one vehicle per target motion, at its start, on the
     /// ground, facing its initial velocity. `dt_s` is the fixed physics step.
     pub fn new(scene: &Scene, targets: &[TargetMotion], dt_s: f64) -> Result<Self, SceneError> {
+        Self::with_traffic(scene, targets, &[], dt_s)
+    }
+
+    /// [`World::new`] plus one distractor vehicle per motion in `traffic`.
+    pub fn with_traffic(
+        scene: &Scene,
+        targets: &[TargetMotion],
+        traffic: &[TargetMotion],
+        dt_s: f64,
+    ) -> Result<Self, SceneError> {
         scene.validate()?;
         if !(dt_s.is_finite() && dt_s > 0.0 && dt_s <= 0.1) {
             return Err(SceneError {
@@ -172,38 +190,22 @@ impl World {
                 ),
             );
         }
-        let [l, w, h] = VEHICLE_SIZE_M;
-        let density = VEHICLE_MASS_KG / (l * w * h);
-        let mut vehicles = Vec::new();
-        for motion in targets {
-            let v0 = motion.velocity(0.0, &motion.start);
-            let yaw = if v0.norm() > 1e-9 {
-                v0[1].atan2(v0[0])
-            } else {
-                0.0
-            };
-            let (body, _) = physics.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(Vector::new(
-                        motion.start[0] as f32,
-                        motion.start[1] as f32,
-                        h as f32 / 2.0,
-                    ))
-                    .rotation(Vector::new(0.0, 0.0, yaw as f32))
-                    .enabled_rotations(false, false, true)
-                    .ccd_enabled(true)
-                    .can_sleep(false),
-                ColliderBuilder::cuboid(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0)
-                    .density(density as f32)
-                    .friction(0.0)
-                    .friction_combine_rule(CoefficientCombineRule::Min),
-            );
-            vehicles.push(Vehicle {
-                motion: motion.clone(),
-                body,
-                reference: motion.start,
-            });
-        }
+        // Targets meet everything but traffic; traffic meets fixed colliders only.
+        let target_groups = InteractionGroups::new(
+            Group::ALL,
+            Group::ALL.difference(TRAFFIC_GROUP),
+            InteractionTestMode::And,
+        );
+        let traffic_groups =
+            InteractionGroups::new(TRAFFIC_GROUP, Group::GROUP_1, InteractionTestMode::And);
+        let vehicles = targets
+            .iter()
+            .map(|m| add_vehicle(&mut physics, m, target_groups))
+            .collect();
+        let traffic = traffic
+            .iter()
+            .map(|m| add_vehicle(&mut physics, m, traffic_groups))
+            .collect();
         // Queries see nothing until collisions were detected once.
         physics.detect_collisions(&(), &());
         let occluders = (buildings.len() < MAX_BRUTE_FORCE_OCCLUDERS)
@@ -213,6 +215,7 @@ impl World {
             occluders,
             buildings,
             vehicles,
+            traffic,
             dt_s,
             steps: 0,
         })
@@ -242,37 +245,9 @@ impl World {
     pub fn step(&mut self) {
         let t = self.time_s();
         let dt = self.dt_s;
-        for v in &mut self.vehicles {
-            let Some(body) = self.physics.bodies.get_mut(v.body) else {
-                continue;
-            };
-            let p = body.translation();
-            let p = Vector2::new(p.x as f64, p.y as f64);
-            if (v.reference - p).norm() > REFERENCE_RESYNC_M {
-                v.reference = p;
-            }
-            // RK2 (midpoint) step of the commanded kinematics, then the velocity that lands the
-            // body on the new reference point.
-            let r = v.reference;
-            let k1 = v.motion.velocity(t, &r);
-            let v_mid = v.motion.velocity(t + dt / 2.0, &(r + k1 * (dt / 2.0)));
-            v.reference = r + v_mid * dt;
-            let mut vel = (v.reference - p) / dt;
-            let v_max = v.motion.max_speed_mps * 1.05;
-            if vel.norm() > v_max {
-                vel *= v_max / vel.norm();
-            }
-            let vz = body.linvel().z;
-            body.set_linvel(Vector::new(vel[0] as f32, vel[1] as f32, vz), true);
-            if vel.norm() > 0.05 {
-                let fwd = body.rotation() * Vector::X;
-                let yaw = (fwd.y as f64).atan2(fwd.x as f64);
-                let want = vel[1].atan2(vel[0]);
-                let err = (want - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
-                body.set_angvel(Vector::new(0.0, 0.0, (err / dt) as f32), true);
-            } else {
-                body.set_angvel(Vector::ZERO, true);
+        for v in self.vehicles.iter_mut().chain(self.traffic.iter_mut()) {
+            if let Some(body) = self.physics.bodies.get_mut(v.body) {
+                servo(v, body, t, dt);
             }
         }
         self.physics.step();
@@ -296,6 +271,22 @@ impl World {
             position: Vector2::new(p.x as f64, p.y as f64),
             velocity: Vector2::new(v.x as f64, v.y as f64),
         })
+    }
+
+    /// Number of distractor vehicles.
+    pub fn distractor_count(&self) -> usize {
+        self.traffic.len()
+    }
+
+    /// Centre (m) and heading (rad, counter-clockwise from east) of distractor `i`'s box.
+    pub fn distractor_pose(&self, i: usize) -> Option<(Vector3<f64>, f64)> {
+        let body = self.physics.bodies.get(self.traffic.get(i)?.body)?;
+        let p = body.translation();
+        let fwd = body.rotation() * Vector::X;
+        Some((
+            Vector3::new(p.x as f64, p.y as f64, p.z as f64),
+            (fwd.y as f64).atan2(fwd.x as f64),
+        ))
     }
 
     /// Centre of target `i`'s box (m).
@@ -352,6 +343,76 @@ impl World {
         self.physics
             .cast_ray(&ray, len as f32, true, QueryFilter::only_fixed())
             .is_some()
+    }
+}
+
+/// Adds a vehicle box at its motion's start, on the ground, facing its initial velocity.
+fn add_vehicle(
+    physics: &mut PhysicsWorld,
+    motion: &TargetMotion,
+    groups: InteractionGroups,
+) -> Vehicle {
+    let [l, w, h] = VEHICLE_SIZE_M;
+    let density = VEHICLE_MASS_KG / (l * w * h);
+    let v0 = motion.velocity(0.0, &motion.start);
+    let yaw = if v0.norm() > 1e-9 {
+        v0[1].atan2(v0[0])
+    } else {
+        0.0
+    };
+    let (body, _) = physics.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(
+                motion.start[0] as f32,
+                motion.start[1] as f32,
+                h as f32 / 2.0,
+            ))
+            .rotation(Vector::new(0.0, 0.0, yaw as f32))
+            .enabled_rotations(false, false, true)
+            .ccd_enabled(true)
+            .can_sleep(false),
+        ColliderBuilder::cuboid(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0)
+            .density(density as f32)
+            .friction(0.0)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .collision_groups(groups),
+    );
+    Vehicle {
+        motion: motion.clone(),
+        body,
+        reference: motion.start,
+    }
+}
+
+/// Servos one vehicle's body onto its commanded kinematics for the step from `t` to `t + dt`.
+fn servo(v: &mut Vehicle, body: &mut RigidBody, t: f64, dt: f64) {
+    let p = body.translation();
+    let p = Vector2::new(p.x as f64, p.y as f64);
+    if (v.reference - p).norm() > REFERENCE_RESYNC_M {
+        v.reference = p;
+    }
+    // RK2 (midpoint) step of the commanded kinematics, then the velocity that lands the body on
+    // the new reference point.
+    let r = v.reference;
+    let k1 = v.motion.velocity(t, &r);
+    let v_mid = v.motion.velocity(t + dt / 2.0, &(r + k1 * (dt / 2.0)));
+    v.reference = r + v_mid * dt;
+    let mut vel = (v.reference - p) / dt;
+    let v_max = v.motion.max_speed_mps * 1.05;
+    if vel.norm() > v_max {
+        vel *= v_max / vel.norm();
+    }
+    let vz = body.linvel().z;
+    body.set_linvel(Vector::new(vel[0] as f32, vel[1] as f32, vz), true);
+    if vel.norm() > 0.05 {
+        let fwd = body.rotation() * Vector::X;
+        let yaw = (fwd.y as f64).atan2(fwd.x as f64);
+        let want = vel[1].atan2(vel[0]);
+        let err = (want - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        body.set_angvel(Vector::new(0.0, 0.0, (err / dt) as f32), true);
+    } else {
+        body.set_angvel(Vector::ZERO, true);
     }
 }
 
@@ -519,6 +580,54 @@ mod tests {
         let x = world.target_state(0).unwrap().position[0];
         // Wall face at x = 29, car half-length 2.25.
         assert!(x < 29.0 - 2.25 + 0.05 && x > 20.0, "x = {x}");
+    }
+
+    #[test]
+    fn traffic_drives_through_a_target_without_touching_it_but_stops_at_a_wall() {
+        let wall = Building {
+            centre_m: [-60.0, 0.0],
+            size_m: [2.0, 40.0],
+            height_m: 10.0,
+            yaw_deg: 0.0,
+        };
+        // The target drives east along y = 0; a distractor comes head-on along the same line,
+        // and another follows the same line towards the wall.
+        let target = vec![motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::new(6.0, 0.0),
+            },
+            Vector2::new(-40.0, 0.0),
+        )];
+        let traffic = vec![
+            motion(
+                MotionClass::ConstantVelocity {
+                    velocity: Vector2::new(-6.0, 0.0),
+                },
+                Vector2::new(40.0, 0.0),
+            ),
+            motion(
+                MotionClass::ConstantVelocity {
+                    velocity: Vector2::new(-8.0, 0.0),
+                },
+                Vector2::new(-45.0, 0.0),
+            ),
+        ];
+        let sc = scene(vec![wall]);
+        let mut alone = World::new(&sc, &target, 1.0 / 60.0).unwrap();
+        let mut busy = World::with_traffic(&sc, &target, &traffic, 1.0 / 60.0).unwrap();
+        assert_eq!((busy.target_count(), busy.distractor_count()), (1, 2));
+        alone.advance_to(12.0);
+        busy.advance_to(12.0);
+        // They met head-on at t ≈ 6.7 s; the target's path is untouched (to f32 rounding).
+        let (a, b) = (alone.target_state(0).unwrap(), busy.target_state(0).unwrap());
+        assert!((a.position - b.position).norm() < 1e-4, "{a:?} vs {b:?}");
+        assert!((b.position[0] - 32.0).abs() < 0.05, "{b:?}");
+        let (oncoming, _) = busy.distractor_pose(0).unwrap();
+        assert!((oncoming[0] + 32.0).abs() < 0.05, "it drove through: {oncoming}");
+        // The wall's east face is at x = −59: the second distractor stopped there.
+        let (stopped, _) = busy.distractor_pose(1).unwrap();
+        assert!(stopped[0] > -59.0 + 2.25 - 0.05 && stopped[0] < -50.0, "{stopped}");
+        assert!(busy.distractor_pose(2).is_none());
     }
 
     fn camera_at(position: Vector3<f64>, aim: Vector3<f64>) -> Camera {
