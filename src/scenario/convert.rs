@@ -15,17 +15,26 @@ use skytrack_control::team::{Fusion, Method, TeamConfig, TeamConsensus};
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
-use skytrack_sim::scene::{Building, Scene};
+use skytrack_sim::scene::{Building, Route, Scene};
 use skytrack_sim::visibility::FovModel;
 use skytrack_sim::world::VEHICLE_SIZE_M;
-use skytrack_vision::camera::Intrinsics;
+use skytrack_vision::camera::{Distortion, Intrinsics};
 use skytrack_vision::geolocate::SensorNoise;
 
 use super::format::{
-    ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
+    CameraSpec, ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
     QEstimatorSpec, ScenarioFile, TrackerKind, TrackingSpec, WeightsSpec,
 };
 use super::validate::{Invalid, need};
+
+/// A distractor vehicle: how it drives and its colour (linear RGB).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Distractor {
+    /// Its motion (a route).
+    pub motion: TargetMotion,
+    /// Its colour.
+    pub colour: [f64; 3],
+}
 
 /// Everything needed to build any of the trackers for one UAV.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -324,6 +333,8 @@ pub struct Scenario {
     pub scene: Scene,
     /// The target motions, routes resolved.
     pub targets: Vec<TargetMotion>,
+    /// Other traffic.
+    pub distractors: Vec<Distractor>,
     /// The UAVs.
     pub uavs: Vec<UavSetup>,
     /// The `dg2-team` teams, one per target with UAVs tracking it (none when no copy flies
@@ -583,11 +594,7 @@ pub(crate) fn convert(
             start: Vector4::from(u.start),
             target: u.target,
             fov,
-            intrinsics: Intrinsics::from_vertical_fov(
-                u.camera.width_px,
-                u.camera.height_px,
-                u.camera.vertical_fov_deg.to_radians(),
-            ),
+            intrinsics: camera_intrinsics(&u.camera, j)?,
             gimbal_max_rate_rad_s: u.gimbal_max_rate_deg_s.to_radians(),
             perfect_pointing: u.perfect_pointing,
             initial_aim_m: u.initial_aim_m.map(|p| Vector2::new(p[0], p[1])),
@@ -633,12 +640,114 @@ pub(crate) fn convert(
             teams.push(team);
         }
     }
+    let distractors = traffic(&file, &scene, &targets)?;
     Ok(Scenario {
         source_name: source_name.to_string(),
         file,
         scene,
         targets,
+        distractors,
         uavs,
         teams,
     })
+}
+
+/// A camera's intrinsics with its lens; a lens that folds over inside the image (its
+/// distortion cannot be inverted at a corner or an edge) is refused.
+fn camera_intrinsics(c: &CameraSpec, uav: usize) -> Result<Intrinsics, Invalid> {
+    let [k1, k2, p1, p2] = c.distortion;
+    let k = Intrinsics::from_vertical_fov(c.width_px, c.height_px, c.vertical_fov_deg.to_radians())
+        .with_distortion(Distortion { k1, k2, p1, p2 });
+    let (w, h) = (f64::from(c.width_px), f64::from(c.height_px));
+    for (u, v) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h), (w / 2.0, 0.0), (0.0, h / 2.0)] {
+        need(
+            k.undistort_pixel(&nalgebra::Point2::new(u, v)).is_some(),
+            format!("uavs[{uav}].camera.distortion"),
+            format!(
+                "the lens {:?} cannot be inverted at pixel ({u}, {v}): it folds over inside the                  image; expected a distortion monotonic over the field of view",
+                c.distortion
+            ),
+        )?;
+    }
+    Ok(k)
+}
+
+/// The distractor vehicles of `[distractors]`: distractor i drives `routes[i mod n]` from a
+/// seeded random point along it at a seeded random speed, in `colours[i mod m]`; a start within
+/// 8 m of a target's is drawn again (up to 20 times).
+fn traffic(
+    file: &ScenarioFile,
+    scene: &Scene,
+    targets: &[TargetMotion],
+) -> Result<Vec<Distractor>, Invalid> {
+    use rand::{RngExt, SeedableRng};
+    let d = &file.distractors;
+    if d.count == 0 {
+        return Ok(Vec::new());
+    }
+    let routes: Vec<&Route> = if d.routes.is_empty() {
+        scene.routes.iter().collect()
+    } else {
+        d.routes
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                scene.route(name).ok_or_else(|| Invalid {
+                    key: format!("distractors.routes[{i}]"),
+                    expected: format!("a route of scene `{}`, got `{name}`", scene.name),
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    need(
+        !routes.is_empty(),
+        "distractors.routes",
+        format!("scene `{}` has no routes for traffic to drive", scene.name),
+    )?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(d.seed.unwrap_or(file.seed) ^ 0x7472_6166);
+    let mut out = Vec::with_capacity(d.count);
+    for i in 0..d.count {
+        let r = routes[i % routes.len()];
+        let waypoints: Vec<Vector2<f64>> = r.waypoints_m.iter().map(|w| Vector2::new(w[0], w[1])).collect();
+        let mut start = waypoints[0];
+        for _ in 0..20 {
+            start = point_along(&waypoints, r.closed, rng.random_range(0.0..1.0));
+            if targets.iter().all(|t| (t.start - start).norm() > 8.0) {
+                break;
+            }
+        }
+        let [lo, hi] = d.speed_mps;
+        let speed = if hi > lo { rng.random_range(lo..hi) } else { lo };
+        out.push(Distractor {
+            motion: TargetMotion {
+                class: MotionClass::Route {
+                    waypoints,
+                    speed_mps: speed,
+                    closed: r.closed,
+                },
+                start,
+                max_speed_mps: speed,
+            },
+            colour: d.colours[i % d.colours.len()],
+        });
+    }
+    Ok(out)
+}
+
+/// The point a `fraction` of the way along a polyline (by arc length).
+fn point_along(waypoints: &[Vector2<f64>], closed: bool, fraction: f64) -> Vector2<f64> {
+    let mut points = waypoints.to_vec();
+    if closed && let Some(&first) = waypoints.first() {
+        points.push(first);
+    }
+    let total: f64 = points.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let mut left = fraction * total;
+    for w in points.windows(2) {
+        let len = (w[1] - w[0]).norm();
+        if left <= len && len > 0.0 {
+            return w[0] + (w[1] - w[0]) * (left / len);
+        }
+        left -= len;
+    }
+    points.last().copied().unwrap_or_default()
 }

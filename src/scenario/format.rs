@@ -158,10 +158,130 @@ pub struct ScenarioFile {
     /// How the `dg2-team` copies of the UAVs tracking one target agree (chapter 5).
     #[serde(default)]
     pub consensus: ConsensusSpec,
+    /// How the cameras' pictures look (realism options; all off by default).
+    #[serde(default, skip_serializing_if = "RenderSpec::is_off")]
+    pub render: RenderSpec,
+    /// Other traffic on the streets (none by default).
+    #[serde(default, skip_serializing_if = "DistractorSpec::is_none")]
+    pub distractors: DistractorSpec,
     /// Target vehicles.
     pub targets: Vec<TargetSpec>,
     /// UAVs.
     pub uavs: Vec<UavSpec>,
+}
+
+/// `[render]`: the realism options of the rendered frames, all off by default (flat-shaded
+/// boxes, a fixed fill light, a uniform sky, an ideal sensor). Lens distortion is a camera's
+/// (`uavs[j].camera.distortion`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderSpec {
+    /// 4× multisampling of the colour image (the id image stays exact).
+    pub msaa: bool,
+    /// A sun with shadow mapping.
+    pub sun: bool,
+    /// The sun's azimuth, clockwise from north (deg).
+    pub sun_azimuth_deg: f64,
+    /// The sun's elevation (deg), in (0, 90].
+    pub sun_elevation_deg: f64,
+    /// Side of the shadow map (px), 256–8192.
+    pub shadow_map_px: u32,
+    /// A sky gradient by view direction.
+    pub sky: bool,
+    /// Varied building colours, facades with windows, roofs and an asphalt ground.
+    pub textures: bool,
+    /// Sensor shot and read noise.
+    pub sensor_noise: bool,
+    /// Exposure gain before the 8-bit clip (1: as rendered).
+    pub exposure: f64,
+    /// Read noise σ (8-bit digital numbers).
+    pub read_noise_dn: f64,
+    /// Full-well capacity (e⁻ at full scale) setting the shot noise.
+    pub full_well_e: f64,
+}
+
+impl Default for RenderSpec {
+    fn default() -> Self {
+        Self {
+            msaa: false,
+            sun: false,
+            sun_azimuth_deg: 135.0,
+            sun_elevation_deg: 50.0,
+            shadow_map_px: 1024,
+            sky: false,
+            textures: false,
+            sensor_noise: false,
+            exposure: 1.0,
+            read_noise_dn: 4.0,
+            full_well_e: 2000.0,
+        }
+    }
+}
+
+impl RenderSpec {
+    /// Everything at its default (off).
+    pub fn is_off(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Every option on, at the defaults of its parameters.
+    pub fn all_on() -> Self {
+        Self {
+            msaa: true,
+            sun: true,
+            sky: true,
+            textures: true,
+            sensor_noise: true,
+            ..Self::default()
+        }
+    }
+}
+
+/// `[distractors]`: other vehicles driving the scene's routes, some perhaps in the target's
+/// colour, for the colour detector to tell apart. Distractor i drives `routes[i mod n]` in
+/// `colours[i mod m]`, starting at a seeded random point along it, at a seeded random speed in
+/// `speed_mps`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DistractorSpec {
+    /// How many.
+    pub count: usize,
+    /// Routes of the scene they drive (empty: every route of the scene).
+    pub routes: Vec<String>,
+    /// Linear RGB colours in [0, 1], cycled.
+    pub colours: Vec<[f64; 3]>,
+    /// Range of their cruise speeds [min, max] (m/s).
+    #[serde(deserialize_with = "exact")]
+    pub speed_mps: [f64; 2],
+    /// Seed of their starts and speeds (default: the scenario's seed).
+    pub seed: Option<u64>,
+}
+
+/// The colour of the target vehicles (linear RGB).
+pub const TARGET_COLOUR: [f64; 3] = [0.92, 0.12, 0.10];
+
+impl Default for DistractorSpec {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            routes: Vec::new(),
+            colours: vec![
+                TARGET_COLOUR,
+                [0.15, 0.35, 0.75],
+                [0.90, 0.90, 0.88],
+                [0.20, 0.20, 0.22],
+            ],
+            speed_mps: [4.0, 9.0],
+            seed: None,
+        }
+    }
+}
+
+impl DistractorSpec {
+    /// No distractors, and nothing else set.
+    pub fn is_none(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// The defaults of the scenario format.
@@ -555,6 +675,17 @@ pub struct CameraSpec {
     pub height_px: u32,
     /// Full vertical field of view (deg).
     pub vertical_fov_deg: f64,
+    /// Brown–Conrady lens distortion [k1, k2, p1, p2], OpenCV's convention (zeros: a pinhole).
+    #[serde(
+        default,
+        deserialize_with = "exact",
+        skip_serializing_if = "no_distortion"
+    )]
+    pub distortion: [f64; 4],
+}
+
+fn no_distortion(k: &[f64; 4]) -> bool {
+    *k == [0.0; 4]
 }
 
 impl Default for CameraSpec {
@@ -563,6 +694,7 @@ impl Default for CameraSpec {
             width_px: 640,
             height_px: 480,
             vertical_fov_deg: 60.0,
+            distortion: [0.0; 4],
         }
     }
 }

@@ -20,10 +20,11 @@ use std::path::{Path, PathBuf};
 use skytrack_control::ControlError;
 use skytrack_sim::scene::Scene;
 
-pub use convert::{Scenario, Team, TrackerParams, UavSetup, lqr_design};
+pub use convert::{Distractor, Scenario, Team, TrackerParams, UavSetup, lqr_design};
 pub use format::{
-    ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
-    QEstimatorSpec, ScenarioFile, TargetSpec, TrackerKind, TrackingSpec, UavSpec, WeightsSpec,
+    ConsensusSpec, DetectorKind, DistractorSpec, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
+    QEstimatorSpec, RenderSpec, ScenarioFile, TargetSpec, TrackerKind, TrackingSpec, UavSpec,
+    WeightsSpec,
 };
 pub use source::ReadError;
 pub use validate::{MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX};

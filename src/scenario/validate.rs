@@ -9,7 +9,7 @@ use std::collections::HashSet;
 
 use skytrack_sim::scene::{MAX_COORDINATE_M, Scene};
 
-use super::format::{MotionSpec, ScenarioFile, TrackingSpec};
+use super::format::{DistractorSpec, MotionSpec, RenderSpec, ScenarioFile, TrackingSpec};
 
 /// A value outside its range: the key path and what was expected.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,8 +98,78 @@ fn distinct<T: Eq + std::hash::Hash>(key: &str, items: &[T], what: &str) -> Chec
     )
 }
 
+/// The `[render]` table.
+fn validate_render(r: &RenderSpec) -> Check {
+    range(
+        "render.sun_azimuth_deg",
+        r.sun_azimuth_deg,
+        [-360.0, 360.0],
+        "an azimuth (deg)",
+    )?;
+    above(
+        "render.sun_elevation_deg",
+        r.sun_elevation_deg,
+        0.0,
+        90.0,
+        "an elevation (deg)",
+    )?;
+    need(
+        (256..=8192).contains(&r.shadow_map_px),
+        "render.shadow_map_px",
+        format!("expected 256…8192 px, got {}", r.shadow_map_px),
+    )?;
+    above("render.exposure", r.exposure, 0.0, 100.0, "a gain")?;
+    range(
+        "render.read_noise_dn",
+        r.read_noise_dn,
+        [0.0, 255.0],
+        "a read noise σ (DN)",
+    )?;
+    need(
+        r.full_well_e.is_finite() && (r.full_well_e == 0.0 || (1.0..=1e7).contains(&r.full_well_e)),
+        "render.full_well_e",
+        format!(
+            "expected 0 (no shot noise) or a full well in [1, 10⁷] e⁻, got {}",
+            r.full_well_e
+        ),
+    )
+}
+
+/// The `[distractors]` table (its routes are resolved against the scene in `convert`).
+fn validate_distractors(d: &DistractorSpec) -> Check {
+    need(
+        d.count <= MAX_DISTRACTORS,
+        "distractors.count",
+        format!("expected at most {MAX_DISTRACTORS} distractors, got {}", d.count),
+    )?;
+    need(
+        !d.colours.is_empty() || d.count == 0,
+        "distractors.colours",
+        "expected at least one colour",
+    )?;
+    for (i, c) in d.colours.iter().enumerate() {
+        each(
+            &format!("distractors.colours[{i}]"),
+            c,
+            [0.0, 1.0],
+            "a linear RGB value",
+        )?;
+    }
+    let [lo, hi] = d.speed_mps;
+    need(
+        within(lo, [0.1, MAX_SPEED_MPS]) && within(hi, [0.1, MAX_SPEED_MPS]) && lo <= hi,
+        "distractors.speed_mps",
+        format!("expected [min, max] with 0.1 ≤ min ≤ max ≤ {MAX_SPEED_MPS} m/s, got [{lo}, {hi}]"),
+    )
+}
+
+/// Most distractor vehicles in one scenario.
+pub const MAX_DISTRACTORS: usize = 500;
+
 /// Checks every value of `s` (and the references into `scene`) against its range.
 pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
+    validate_render(&s.render)?;
+    validate_distractors(&s.distractors)?;
     need(
         s.description.chars().count() <= 4096,
         "description",
@@ -404,6 +474,12 @@ pub(crate) fn validate(s: &ScenarioFile, scene: &Scene) -> Check {
             c.vertical_fov_deg,
             [1.0, 170.0],
             "a field of view (deg)",
+        )?;
+        each(
+            &p("camera.distortion"),
+            &c.distortion,
+            [-2.0, 2.0],
+            "Brown–Conrady coefficients [k1, k2, p1, p2]",
         )?;
         range(
             &p("gimbal_max_rate_deg_s"),

@@ -3,7 +3,8 @@
 //! [`detect_id`] reads the renderer's exact per-object id image: every pixel carrying the target's
 //! id counts. [`detect_colour`] works from the colour image alone, the way a real camera would:
 //! pixels whose colour passes the target's colour test are grouped into 4-connected components
-//! and the largest one is the detection. Either way a partly hidden target yields the centroid of
+//! ([`colour_blobs`]); on its own, the largest one is the detection, and with other vehicles of
+//! the target's colour about, `associate` picks among them. Either way a partly hidden target yields the centroid of
 //! what is visible, shifted from the car's centre — a real effect that shows up downstream.
 
 use nalgebra::Point2;
@@ -95,24 +96,33 @@ impl ColourTest {
     }
 }
 
-/// The largest 4-connected region of target-coloured pixels in an RGBA8 image; `None` below
-/// `min_pixels`.
-pub fn detect_colour(
+/// One 4-connected region of target-coloured pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColourBlob {
+    /// Its size, centroid and bounds.
+    pub detection: Detection,
+    /// Its pixels (row-major indices).
+    pub pixels: Vec<usize>,
+}
+
+/// Every 4-connected region of target-coloured pixels in an RGBA8 image with at least
+/// `min_pixels` pixels, largest first (ties: first found in row-major order first).
+pub fn colour_blobs(
     rgba: &[u8],
     width: u32,
     height: u32,
     test: &ColourTest,
     min_pixels: usize,
-) -> Option<Detection> {
+) -> Vec<ColourBlob> {
     let (w, h) = (width as usize, height as usize);
     let n = w * h;
     if rgba.len() < n * 4 {
-        return None;
+        return Vec::new();
     }
     let mut mask: Vec<bool> = (0..n)
         .map(|i| test.matches(&rgba[i * 4..i * 4 + 4]))
         .collect();
-    let mut best: Option<Accumulator> = None;
+    let mut blobs = Vec::new();
     let mut stack = Vec::new();
     for start in 0..n {
         if !mask[start] {
@@ -121,9 +131,11 @@ pub fn detect_colour(
         mask[start] = false;
         stack.push(start);
         let mut acc = Accumulator::new();
+        let mut pixels = Vec::new();
         while let Some(i) = stack.pop() {
             let (u, v) = (i % w, i / w);
             acc.add(u as u32, v as u32);
+            pixels.push(i);
             let mut visit = |j: usize| {
                 if mask[j] {
                     mask[j] = false;
@@ -143,11 +155,29 @@ pub fn detect_colour(
                 visit(i + w);
             }
         }
-        if best.as_ref().is_none_or(|b| acc.n > b.n) {
-            best = Some(acc);
+        if let Some(detection) = acc.finish(min_pixels) {
+            pixels.sort_unstable();
+            blobs.push(ColourBlob { detection, pixels });
         }
     }
-    best.and_then(|b| b.finish(min_pixels))
+    // Stable: equal sizes keep their row-major order.
+    blobs.sort_by(|a, b| b.detection.pixel_count.cmp(&a.detection.pixel_count));
+    blobs
+}
+
+/// The largest 4-connected region of target-coloured pixels in an RGBA8 image; `None` below
+/// `min_pixels`.
+pub fn detect_colour(
+    rgba: &[u8],
+    width: u32,
+    height: u32,
+    test: &ColourTest,
+    min_pixels: usize,
+) -> Option<Detection> {
+    colour_blobs(rgba, width, height, test, min_pixels)
+        .into_iter()
+        .next()
+        .map(|b| b.detection)
 }
 
 #[cfg(test)]
@@ -192,5 +222,12 @@ mod tests {
         assert_eq!(d.pixel_count, 6);
         assert!((d.centroid - Point2::new(3.5, 3.0)).norm() < 1e-12);
         assert_eq!(d.bbox, [2, 2, 4, 3]);
+        // Every blob, largest first, with its pixels; the lone pixel falls below 2.
+        let blobs = colour_blobs(&img, w, h, &ColourTest::default(), 1);
+        assert_eq!(blobs.len(), 2);
+        assert_eq!(blobs[0].detection, d);
+        assert_eq!(blobs[0].pixels, [22, 23, 24, 32, 33, 34]);
+        assert_eq!(blobs[1].pixels, [58]);
+        assert_eq!(colour_blobs(&img, w, h, &ColourTest::default(), 2).len(), 1);
     }
 }
