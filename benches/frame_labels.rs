@@ -52,6 +52,7 @@ fn bench(c: &mut Criterion) {
             yaw_rad: 0.0,
             los_fraction: Some(1.0),
         }],
+        distractors: Vec::new(),
     };
     c.bench_function("coco_label_640x480", |b| {
         b.iter(|| {

@@ -11,7 +11,7 @@ use common::{ROOT, run_dir, temp_dir};
 
 use glam::{DMat4, DVec3, Vec3};
 use nalgebra::{Point2, Vector3};
-use skytrack::run::scene_render::{TARGET_ID_BASE, camera_view};
+use skytrack::run::scene_render::{DISTRACTOR_ID_BASE, TARGET_ID_BASE, camera_view};
 use skytrack_render::projection::{camera_from_world, clip_from_camera, pixel_of};
 use skytrack_render::{AdapterChoice, BoxInstance, Renderer, Surface};
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
@@ -197,18 +197,25 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
 }
 
 /// `coco.json` next to `images` frames: the fields and types COCO requires (and ours), every
-/// RLE mask decoding to the id image's pixels of the target, and the truth reprojected with
-/// nothing but the metadata landing on the target's pixels:
-/// p = Rᵀ (q − t) with [R t] = world_from_camera, (u, v) = (K p) / p_z, pixel (⌊u⌋, ⌊v⌋).
-fn check_coco(frames: &Path, images: usize) {
+/// RLE mask decoding to the id image's pixels of its vehicle, and the truth reprojected with
+/// nothing but the metadata landing on the vehicle's pixels: p = Rᵀ (q − t) with
+/// [R t] = world_from_camera, x = p_x/p_z, y = p_y/p_z through OpenCV's Brown–Conrady model
+/// with the image's `distortion` [k1, k2, p1, p2] (r² = x² + y²,
+/// x_d = x (1 + k1 r² + k2 r⁴) + 2 p1 x y + p2 (r² + 2x²),
+/// y_d = y (1 + k1 r² + k2 r⁴) + p1 (r² + 2y²) + 2 p2 x y), (u, v) = K (x_d, y_d, 1), pixel
+/// (⌊u⌋, ⌊v⌋). Returns the annotations of targets and of distractors checked by reprojection.
+fn check_coco(frames: &Path, images: usize) -> [usize; 2] {
     use skytrack::output::coco::rle_decode;
     let coco: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(frames.join("coco.json")).unwrap()).unwrap();
     let imgs = coco["images"].as_array().unwrap();
     assert_eq!(imgs.len(), images);
     assert_eq!(coco["categories"][0]["id"], 1);
+    assert_eq!(coco["categories"][0]["name"], "target");
+    assert_eq!(coco["categories"][1]["id"], 2);
+    assert_eq!(coco["categories"][1]["name"], "distractor");
     let anns = coco["annotations"].as_array().unwrap();
-    let mut reprojected = 0;
+    let mut reprojected = [0, 0];
     for img in imgs {
         let id = img["id"].as_u64().unwrap();
         let (w, h) = (
@@ -224,12 +231,21 @@ fn check_coco(frames: &Path, images: usize) {
             .clone();
         let k = |r: usize, c: usize| img["K"][r][c].as_f64().unwrap();
         let m = |r: usize, c: usize| img["world_from_camera"][r][c].as_f64().unwrap();
+        let lens: Vec<f64> = (0..4)
+            .map(|i| img["distortion"][i].as_f64().unwrap())
+            .collect();
         for a in anns.iter().filter(|a| a["image_id"] == id) {
             // The fields COCO requires, with their types.
-            assert!(a["id"].as_u64().is_some() && a["category_id"] == 1 && a["iscrowd"] == 0);
+            assert!(a["id"].as_u64().is_some() && a["iscrowd"] == 0);
             assert_eq!(a["bbox"].as_array().unwrap().len(), 4);
             let area = a["area"].as_u64().unwrap() as usize;
-            let target = TARGET_ID_BASE as u16 + a["target_id"].as_u64().unwrap() as u16;
+            let is_target = a["category_id"] == 1;
+            let target = if is_target {
+                TARGET_ID_BASE as u16 + a["target_id"].as_u64().unwrap() as u16
+            } else {
+                assert_eq!(a["category_id"], 2);
+                DISTRACTOR_ID_BASE as u16 + a["distractor_id"].as_u64().unwrap() as u16
+            };
             let truth: Vec<bool> = ids.pixels().map(|p| p[0] == target).collect();
             assert_eq!(area, truth.iter().filter(|v| **v).count());
             if area == 0 {
@@ -261,10 +277,22 @@ fn check_coco(frames: &Path, images: usize) {
             let p: Vec<f64> = (0..3)
                 .map(|j| (0..3).map(|i| m(i, j) * d[i]).sum::<f64>())
                 .collect();
-            let u = k(0, 0) * p[0] / p[2] + k(0, 2);
-            let v = k(1, 1) * p[1] / p[2] + k(1, 2);
+            let (x, y) = (p[0] / p[2], p[1] / p[2]);
+            let r2 = x * x + y * y;
+            let radial = 1.0 + lens[0] * r2 + lens[1] * r2 * r2;
+            let xd = x * radial + 2.0 * lens[2] * x * y + lens[3] * (r2 + 2.0 * x * x);
+            let yd = y * radial + lens[2] * (r2 + 2.0 * y * y) + 2.0 * lens[3] * x * y;
+            let u = k(0, 0) * xd + k(0, 2);
+            let v = k(1, 1) * yd + k(1, 2);
             let bbox: Vec<f64> = (0..4).map(|i| a["bbox"][i].as_f64().unwrap()).collect();
-            if a["los_fraction"] == 1.0 && a["visible_fraction"].as_f64().unwrap() > 0.5 {
+            // Targets: where line of sight sees all of it; distractors (no line of sight is
+            // traced for them): where nearly all of the box is visible.
+            let clear = if is_target {
+                a["los_fraction"] == 1.0 && a["visible_fraction"].as_f64().unwrap() > 0.5
+            } else {
+                a["los_fraction"].is_null() && a["visible_fraction"].as_f64().unwrap() > 0.9
+            };
+            if clear {
                 let (c, r) = (u.floor() as u32, v.floor() as u32);
                 assert_eq!(ids.get_pixel(c, r)[0], target, "image {id}: ({u}, {v})");
                 assert!(
@@ -273,9 +301,13 @@ fn check_coco(frames: &Path, images: usize) {
                         && v >= bbox[1]
                         && v <= bbox[1] + bbox[3]
                 );
-                reprojected += 1;
+                reprojected[usize::from(!is_target)] += 1;
             }
         }
     }
-    assert!(reprojected > 5, "{reprojected} frames reprojected");
+    assert!(
+        reprojected[0] > 5,
+        "{reprojected:?} annotations reprojected"
+    );
+    reprojected
 }

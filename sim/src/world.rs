@@ -619,14 +619,23 @@ mod tests {
         alone.advance_to(12.0);
         busy.advance_to(12.0);
         // They met head-on at t ≈ 6.7 s; the target's path is untouched (to f32 rounding).
-        let (a, b) = (alone.target_state(0).unwrap(), busy.target_state(0).unwrap());
+        let (a, b) = (
+            alone.target_state(0).unwrap(),
+            busy.target_state(0).unwrap(),
+        );
         assert!((a.position - b.position).norm() < 1e-4, "{a:?} vs {b:?}");
         assert!((b.position[0] - 32.0).abs() < 0.05, "{b:?}");
         let (oncoming, _) = busy.distractor_pose(0).unwrap();
-        assert!((oncoming[0] + 32.0).abs() < 0.05, "it drove through: {oncoming}");
+        assert!(
+            (oncoming[0] + 32.0).abs() < 0.05,
+            "it drove through: {oncoming}"
+        );
         // The wall's east face is at x = −59: the second distractor stopped there.
         let (stopped, _) = busy.distractor_pose(1).unwrap();
-        assert!(stopped[0] > -59.0 + 2.25 - 0.05 && stopped[0] < -50.0, "{stopped}");
+        assert!(
+            stopped[0] > -59.0 + 2.25 - 0.05 && stopped[0] < -50.0,
+            "{stopped}"
+        );
         assert!(busy.distractor_pose(2).is_none());
     }
 

@@ -12,7 +12,12 @@
 use serde_json::{Value, json};
 use skytrack_render::Frame;
 
-use crate::run::FrameMeta;
+use crate::run::{FrameMeta, TargetInFrame};
+
+/// COCO category of the tracked targets.
+pub const TARGET_CATEGORY: u64 = 1;
+/// COCO category of the other traffic.
+pub const DISTRACTOR_CATEGORY: u64 = 2;
 
 /// One UAV's sequence: its images and annotations so far.
 #[derive(Debug, Default)]
@@ -137,6 +142,7 @@ impl CocoSequence {
             "height": h,
             "t_s": meta.t_s,
             "K": [[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]],
+            "distortion": cam.intrinsics.distortion.coefficients(),
             "world_from_camera": [
                 [m[(0, 0)], m[(0, 1)], m[(0, 2)], t[0]],
                 [m[(1, 0)], m[(1, 1)], m[(1, 2)], t[1]],
@@ -154,10 +160,16 @@ impl CocoSequence {
             },
         }));
         let camera_from_world = r.inverse();
-        // One pass over the id image: each target's visible pixel count and bounds.
-        let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); meta.targets.len()];
+        // One pass over the id image: each vehicle's visible pixel count and bounds.
+        let vehicles: Vec<(&TargetInFrame, bool)> = meta
+            .targets
+            .iter()
+            .map(|t| (t, false))
+            .chain(meta.distractors.iter().map(|d| (d, true)))
+            .collect();
+        let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); vehicles.len()];
         for (i, id) in frame.ids.iter().enumerate() {
-            if let Some(k) = meta.targets.iter().position(|t| t.id == *id) {
+            if let Some(k) = vehicles.iter().position(|(t, _)| t.id == *id) {
                 let (col, row) = (i % w, i / w);
                 let s = &mut seen[k];
                 *s = (
@@ -169,7 +181,7 @@ impl CocoSequence {
                 );
             }
         }
-        for (target, &(area, c0, r0, c1, r1)) in meta.targets.iter().zip(&seen) {
+        for (&(target, distractor), &(area, c0, r0, c1, r1)) in vehicles.iter().zip(&seen) {
             let mut projected: Vec<(f64, f64)> =
                 corners(&target.centre_m, target.size_m, target.yaw_rad)
                     .iter()
@@ -202,7 +214,7 @@ impl CocoSequence {
             let mut a = json!({
                 "id": self.annotations.len() as u64 + 1,
                 "image_id": image_id,
-                "category_id": 1,
+                "category_id": if distractor { DISTRACTOR_CATEGORY } else { TARGET_CATEGORY },
                 "iscrowd": 0,
                 "area": area,
                 "bbox": if area > 0 {
@@ -210,7 +222,7 @@ impl CocoSequence {
                 } else {
                     json!([0, 0, 0, 0])
                 },
-                "target_id": target.target,
+                if distractor { "distractor_id" } else { "target_id" }: target.target,
                 "position_m": [target.centre_m[0], target.centre_m[1], target.centre_m[2]],
                 "size_m": target.size_m,
                 "yaw_rad": target.yaw_rad,
@@ -246,7 +258,10 @@ impl CocoSequence {
             "licenses": [],
             "images": self.images,
             "annotations": self.annotations,
-            "categories": [{ "id": 1, "name": "vehicle", "supercategory": "vehicle" }],
+            "categories": [
+                { "id": TARGET_CATEGORY, "name": "target", "supercategory": "vehicle" },
+                { "id": DISTRACTOR_CATEGORY, "name": "distractor", "supercategory": "vehicle" },
+            ],
         })
     }
 }

@@ -8,7 +8,8 @@ use crate::run::RunRecord;
 pub const HEADER: &str = "k,t_s,uav,tracker,gating,target,target_x,target_y,target_vx,target_vy,\
 measured,meas_x,meas_y,uav_x,uav_y,uav_vx,uav_vy,cmd_ux,cmd_uy,ux,uy,accel_saturated,\
 speed_saturated,estimate_x,estimate_y,error_m,ideal_fov,line_of_sight,rendered,los_fraction,\
-target_pixels,centroid_u,centroid_v,cov_xx,cov_xy,cov_yy,gap_reason";
+target_pixels,centroid_u,centroid_v,cov_xx,cov_xy,cov_yy,gap_reason,truth_pixels,colour_blobs,\
+associated,association_d2";
 
 /// The CSV text of a run.
 pub fn steps_csv(record: &RunRecord) -> String {
@@ -22,10 +23,11 @@ pub fn steps_csv(record: &RunRecord) -> String {
             let v = r.visibility;
             let d = r.detection;
             let cov = d.and_then(|d| d.covariance);
+            let c = r.colour;
             let _ = writeln!(
                 out,
                 "{k},{:.3},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{:.6},{:.6},{:.6},\
-                 {:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{}",
+                 {:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 s.t_s,
                 t.uav,
                 t.tracker.name(),
@@ -62,6 +64,12 @@ pub fn steps_csv(record: &RunRecord) -> String {
                 opt(cov.map(|c| c[(0, 1)])),
                 opt(cov.map(|c| c[(1, 1)])),
                 r.gap.map_or("", |g| g.name()),
+                c.map(|c| c.truth_pixels.to_string()).unwrap_or_default(),
+                c.map(|c| c.candidates.to_string()).unwrap_or_default(),
+                c.and_then(|c| c.associated)
+                    .map(|a| a.label())
+                    .unwrap_or_default(),
+                opt(c.and_then(|c| c.distance2)),
             );
         }
     }

@@ -319,6 +319,7 @@ impl UavCopy {
             gap: measurement.err(),
             visibility: None,
             detection: None,
+            colour: None,
             commanded,
             applied: st.applied_accel,
             accel_saturated: st.accel_saturated,

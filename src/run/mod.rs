@@ -79,6 +79,8 @@ pub struct FrameMeta {
     pub uav_velocity_mps: [f64; 2],
     /// Every target.
     pub targets: Vec<TargetInFrame>,
+    /// Every distractor (`target` is the distractor's index; no line of sight is traced).
+    pub distractors: Vec<TargetInFrame>,
 }
 
 /// One target's truth at a frame.

@@ -35,6 +35,44 @@ pub struct DetectionRecord {
     pub covariance: Option<Matrix2<f64>>,
 }
 
+/// What the blob the colour detector associated is, by the id image under its pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Associated {
+    /// Mostly the target's pixels: a right association.
+    Target,
+    /// Mostly distractor i's pixels: a wrong association.
+    Distractor(usize),
+    /// Mostly something else (a building, the ground): a false detection.
+    Clutter,
+}
+
+impl Associated {
+    /// How `steps.csv` writes it: `target`, `distractor:i` or `clutter`.
+    pub fn label(self) -> String {
+        match self {
+            Associated::Target => "target".into(),
+            Associated::Distractor(i) => format!("distractor:{i}"),
+            Associated::Clutter => "clutter".into(),
+        }
+    }
+}
+
+/// The colour detector at one rendered step, scored against the id image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColourOutcome {
+    /// The target's pixels in the id image (the truth).
+    pub truth_pixels: usize,
+    /// Whether that is enough to count as visible (the UAV's `min_target_pixels`).
+    pub truth_visible: bool,
+    /// Blobs of the target's colour found (the candidates).
+    pub candidates: usize,
+    /// What the chosen blob is; `None` when none was chosen.
+    pub associated: Option<Associated>,
+    /// Squared Mahalanobis distance of the chosen blob from the gate's prediction (`None`:
+    /// nothing chosen, or the first association, which has no prediction).
+    pub distance2: Option<f64>,
+}
+
 /// Why a step has no measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum GapReason {
@@ -46,6 +84,9 @@ pub enum GapReason {
     NotDetected,
     /// Rendered: the line of sight through the centroid does not reach the ground plane.
     MissesGround,
+    /// Rendered, colour detector: blobs of the target's colour, none inside the association
+    /// gate.
+    OutsideGate,
     /// The measurement was refused at the chokepoint (non-finite, bad covariance).
     Refused(InvalidMeasurement),
 }
@@ -58,6 +99,7 @@ impl GapReason {
             GapReason::NotVisible => "not_visible",
             GapReason::NotDetected => "not_detected",
             GapReason::MissesGround => "misses_ground",
+            GapReason::OutsideGate => "outside_gate",
             GapReason::Refused(r) => r.name(),
         }
     }
@@ -76,6 +118,8 @@ pub struct StepRecord {
     pub visibility: Option<Visibility>,
     /// The detection in the rendered frame (rendered copies only).
     pub detection: Option<DetectionRecord>,
+    /// The colour detector's association, scored (rendered copies with the colour detector).
+    pub colour: Option<ColourOutcome>,
     /// The tracker's command u_k.
     pub commanded: Vector2<f64>,
     /// The acceleration applied after saturation.

@@ -28,14 +28,20 @@ use skytrack_render::{Frame, Renderer};
 use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, Gimbal, LineOfSight, ideal_fov, line_of_sight};
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+use skytrack_vision::associate::{Association, GATE_CHI2_99, TrackGate};
 use skytrack_vision::camera::GimbalAngles;
-use skytrack_vision::detect::{ColourTest, Detection, detect_colour, detect_id};
+use skytrack_vision::detect::{ColourBlob, ColourTest, Detection, colour_blobs, detect_id};
 use skytrack_vision::geolocate::geolocate_with_covariance;
 
 use super::contact_sheet::ContactSheet;
 use super::copy::{CopyOf, UavCopy};
-use super::record::{DetectionRecord, GapReason, RunRecord, TeamReport, Visibility};
-use super::scene_render::{TARGET_ID_BASE, camera_view, static_boxes, vehicle_boxes};
+use super::record::{
+    Associated, ColourOutcome, DetectionRecord, GapReason, RunRecord, TeamReport, Visibility,
+};
+use super::scene_render::{
+    DISTRACTOR_ID_BASE, DISTRACTOR_ID_SPAN, TARGET_ID_BASE, camera_view, look, static_boxes,
+    vehicle_boxes,
+};
 use super::{
     Cost, FrameKinds, FrameMeta, FrameRequest, RunError, RunOptions, TargetInFrame, gaussian,
 };
@@ -47,7 +53,16 @@ struct CameraCopy {
     copy: UavCopy,
     gimbal: Gimbal,
     sensed: Option<Sensed>,
+    /// The colour detector's association gate (rendered copies with the colour detector).
+    gate: TrackGate,
 }
+
+/// Process noise q of the association gate's constant-velocity model (m²/s³): enough for a
+/// car turning a street corner between two frames a second apart.
+const GATE_PROCESS_NOISE: f64 = 10.0;
+/// Control periods without an association after which the gate's track counts as lost and the
+/// largest blob is taken again.
+const GATE_MAX_COAST_STEPS: usize = 5;
 
 /// What a copy's camera saw at this step, before measuring.
 struct Sensed {
@@ -99,6 +114,12 @@ impl Fleet {
                 .map_err(RunError::Tracker)?,
                 gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
                 sensed: None,
+                gate: TrackGate::new(
+                    GATE_PROCESS_NOISE,
+                    GATE_CHI2_99,
+                    s.file.targets[u.target].max_speed_mps,
+                    GATE_MAX_COAST_STEPS,
+                ),
             })
         };
         let mut models = Vec::with_capacity(s.models().len());
@@ -163,15 +184,18 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     let cost = Cost::of_scenario(s, frames.map(|f| (f.kinds, f.rate_hz)))?;
     options.budget.check(&cost)?;
     let steps = s.steps();
-    let mut world =
-        World::new(&s.scene, &s.targets, s.file.physics_dt_s).map_err(RunError::World)?;
+    let traffic: Vec<_> = s.distractors.iter().map(|d| d.motion.clone()).collect();
+    let mut world = World::with_traffic(&s.scene, &s.targets, &traffic, s.file.physics_dt_s)
+        .map_err(RunError::World)?;
     let mut fleet = Fleet::new(s)?;
     let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
-        let mut renderer = Renderer::new(&options.adapter).map_err(RunError::Render)?;
+        let mut renderer = Renderer::with_look(&options.adapter, look(&s.file.render, s.seed()))
+            .map_err(RunError::Render)?;
         for (j, u) in s.uavs.iter().enumerate() {
             let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
+            let view = camera_view(&Vector3::zeros(), &GimbalAngles::default(), &u.intrinsics);
             renderer
-                .check_size(w, h)
+                .check_camera(&view)
                 .map_err(|source| RunError::Camera {
                     uav: j,
                     width: w,
@@ -391,7 +415,7 @@ fn render_views(
     }
     if !views.is_empty() {
         r.renderer
-            .render(&views, &vehicle_boxes(world), &mut r.frames)
+            .render(&views, &vehicle_boxes(world, s), &mut r.frames)
             .map_err(RunError::Render)?;
         r.images += views.len();
     }
@@ -405,6 +429,21 @@ struct Measured {
     found: Option<Detection>,
     detection: Option<DetectionRecord>,
     rendered: Option<bool>,
+    /// The colour detector's association, scored.
+    colour: Option<ColourOutcome>,
+}
+
+impl Measured {
+    /// No detection in a rendered frame.
+    fn not_detected() -> Self {
+        Self {
+            measurement: Err(GapReason::NotDetected),
+            found: None,
+            detection: None,
+            rendered: Some(false),
+            colour: None,
+        }
+    }
 }
 
 /// The one chokepoint between sensors and trackers: a position with its covariance becomes a
@@ -416,11 +455,12 @@ fn checked(position: Vector2<f64>, covariance: Matrix2<f64>) -> Result<Measureme
 /// Stage 6 for one copy: its measurement model's verdict.
 fn measure(
     model: MeasurementModel,
-    c: &CameraCopy,
+    c: &mut CameraCopy,
     u: &UavSetup,
     truth: &TargetState,
     noise: &NoiseDraw,
     frame: Option<&Frame>,
+    ts_s: f64,
 ) -> Measured {
     let sensed = c.sensed.as_ref();
     let gated = |visible: bool| Measured {
@@ -435,92 +475,189 @@ fn measure(
         found: None,
         detection: None,
         rendered: None,
+        colour: None,
     };
     match model {
         MeasurementModel::IdealFov => gated(sensed.is_some_and(|v| v.ideal_fov)),
         MeasurementModel::LineOfSight => gated(sensed.is_some_and(|v| v.los.visible)),
         MeasurementModel::Always => gated(true),
         MeasurementModel::Rendered => {
-            let (Some(frame), Some(sensed)) = (frame, sensed) else {
-                return Measured {
-                    measurement: Err(GapReason::NotDetected),
-                    found: None,
-                    detection: None,
-                    rendered: Some(false),
-                };
+            // The gate's clock runs every step, frame or not.
+            if u.detector == DetectorKind::Colour {
+                c.gate.predict(ts_s);
+            }
+            let (Some(frame), Some(position)) = (frame, sensed.map(|v| v.position)) else {
+                return Measured::not_detected();
             };
-            let found = detect(frame, u, c.copy.of().target);
-            geolocate(found, c.gimbal.angles, sensed.position, u, noise)
+            let target_id = TARGET_ID_BASE + c.copy.of().target as u32;
+            let attitude = noisy_attitude(c.gimbal.angles, u, noise);
+            match u.detector {
+                DetectorKind::Ids => {
+                    let found = detect_id(&frame.ids, frame.width, target_id, u.min_target_pixels);
+                    geolocate(found, &attitude, position, u, noise)
+                }
+                DetectorKind::Colour => {
+                    associate_colour(frame, &mut c.gate, &attitude, position, u, noise, target_id)
+                }
+            }
         }
     }
 }
 
-/// The target in a rendered frame, by the UAV's detector.
-fn detect(frame: &Frame, u: &UavSetup, target: usize) -> Option<Detection> {
-    match u.detector {
-        DetectorKind::Ids => detect_id(
-            &frame.ids,
-            frame.width,
-            TARGET_ID_BASE + target as u32,
-            u.min_target_pixels,
-        ),
-        DetectorKind::Colour => detect_colour(
-            &frame.colour,
-            frame.width,
-            frame.height,
-            &ColourTest::default(),
-            u.min_target_pixels,
-        ),
+/// The gimbal angles the vision reports: the true ones plus this step's attitude noise.
+fn noisy_attitude(attitude: GimbalAngles, u: &UavSetup, noise: &NoiseDraw) -> GimbalAngles {
+    let sd = u.sensor.attitude_std_rad;
+    GimbalAngles {
+        yaw_rad: attitude.yaw_rad + noise.attitude[0] * sd,
+        pitch_rad: attitude.pitch_rad + noise.attitude[1] * sd,
+        roll_rad: attitude.roll_rad + noise.attitude[2] * sd,
     }
 }
 
-/// A detection geolocated by (2.7) from the noisy centroid and noisy gimbal angles the vision
-/// reports; its covariance is the first-order one plus the geolocation-level σ² I.
+/// A detection's centroid, with this step's pixel noise, geolocated by (2.7): the measured
+/// position and its covariance (first order plus the geolocation-level σ² I).
+fn locate(
+    d: &Detection,
+    attitude: &GimbalAngles,
+    position: Vector3<f64>,
+    u: &UavSetup,
+    noise: &NoiseDraw,
+) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+    let px = d.centroid + noise.pixel * u.sensor.pixel_std_px;
+    let g = geolocate_with_covariance(
+        &position,
+        attitude,
+        &u.intrinsics,
+        &Point2::from(px.coords),
+        u.target_height_m,
+        &u.sensor,
+    )?;
+    Some((
+        g.position + noise.geolocation,
+        g.covariance + Matrix2::identity() * u.noise_var_m2,
+    ))
+}
+
+/// A detection geolocated ([`locate`]), or the gap it leaves.
 fn geolocate(
     found: Option<Detection>,
-    attitude: GimbalAngles,
+    attitude: &GimbalAngles,
     position: Vector3<f64>,
     u: &UavSetup,
     noise: &NoiseDraw,
 ) -> Measured {
     let Some(d) = found else {
-        return Measured {
-            measurement: Err(GapReason::NotDetected),
-            found: None,
-            detection: None,
-            rendered: Some(false),
-        };
+        return Measured::not_detected();
     };
-    let sensor = u.sensor;
-    let px = d.centroid + noise.pixel * sensor.pixel_std_px;
-    let att = GimbalAngles {
-        yaw_rad: attitude.yaw_rad + noise.attitude[0] * sensor.attitude_std_rad,
-        pitch_rad: attitude.pitch_rad + noise.attitude[1] * sensor.attitude_std_rad,
-        roll_rad: attitude.roll_rad + noise.attitude[2] * sensor.attitude_std_rad,
-    };
-    let g = geolocate_with_covariance(
-        &position,
-        &att,
-        &u.intrinsics,
-        &Point2::from(px.coords),
-        u.target_height_m,
-        &sensor,
-    );
+    let located = locate(&d, attitude, position, u, noise);
     Measured {
-        measurement: match g {
-            Some(g) => checked(
-                g.position + noise.geolocation,
-                g.covariance + Matrix2::identity() * u.noise_var_m2,
-            ),
+        measurement: match located {
+            Some((z, r)) => checked(z, r),
             None => Err(GapReason::MissesGround),
         },
         found: Some(d),
         detection: Some(DetectionRecord {
             pixels: d.pixel_count,
             centroid: d.centroid.coords,
-            covariance: g.map(|g| g.covariance),
+            covariance: located.map(|(_, r)| r),
         }),
         rendered: Some(true),
+        colour: None,
+    }
+}
+
+/// The colour detector with association: every blob of the target's colour is geolocated,
+/// and the one nearest the gate's prediction inside its gate is the measurement (the largest
+/// before there is a prediction). The choice is scored against the id image: what the chosen
+/// blob's pixels mostly are, and whether the target was there to be found.
+fn associate_colour(
+    frame: &Frame,
+    gate: &mut TrackGate,
+    attitude: &GimbalAngles,
+    position: Vector3<f64>,
+    u: &UavSetup,
+    noise: &NoiseDraw,
+    target_id: u32,
+) -> Measured {
+    let blobs = colour_blobs(
+        &frame.colour,
+        frame.width,
+        frame.height,
+        &ColourTest::default(),
+        u.min_target_pixels,
+    );
+    let truth_pixels = frame.ids.iter().filter(|&&id| id == target_id).count();
+    let located: Vec<(usize, (Vector2<f64>, Matrix2<f64>))> = blobs
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| Some((i, locate(&b.detection, attitude, position, u, noise)?)))
+        .collect();
+    let candidates: Vec<_> = located.iter().map(|(_, zr)| *zr).collect();
+    let association = gate.associate(&candidates);
+    let chosen = association.index().map(|k| (located[k].0, candidates[k]));
+    if let Some((_, (z, r))) = &chosen {
+        gate.update(z, r);
+    }
+    let colour = Some(ColourOutcome {
+        truth_pixels,
+        truth_visible: truth_pixels >= u.min_target_pixels.max(1),
+        candidates: blobs.len(),
+        associated: chosen.map(|(b, _)| what_is(&blobs[b], &frame.ids, target_id)),
+        distance2: match association {
+            Association::Gated { distance2, .. } => Some(distance2),
+            _ => None,
+        },
+    });
+    let Some((b, (z, r))) = chosen else {
+        return Measured {
+            measurement: Err(if blobs.is_empty() {
+                GapReason::NotDetected
+            } else if located.is_empty() {
+                GapReason::MissesGround
+            } else {
+                GapReason::OutsideGate
+            }),
+            found: None,
+            detection: None,
+            rendered: Some(false),
+            colour,
+        };
+    };
+    let d = blobs[b].detection;
+    Measured {
+        measurement: checked(z, r),
+        found: Some(d),
+        detection: Some(DetectionRecord {
+            pixels: d.pixel_count,
+            centroid: d.centroid.coords,
+            covariance: Some(r),
+        }),
+        rendered: Some(true),
+        colour,
+    }
+}
+
+/// What a blob is by the id image under its pixels: the target, a distractor, or clutter —
+/// whichever has the most of its pixels.
+fn what_is(blob: &ColourBlob, ids: &[u32], target_id: u32) -> Associated {
+    let mut counts: Vec<(u32, usize)> = Vec::new();
+    for &i in &blob.pixels {
+        let id = ids.get(i).copied().unwrap_or(0);
+        match counts.iter_mut().find(|(k, _)| *k == id) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((id, 1)),
+        }
+    }
+    let most = counts
+        .iter()
+        .max_by_key(|(_, n)| *n)
+        .map_or(0, |(id, _)| *id);
+    if most == target_id {
+        Associated::Target
+    } else if most >= DISTRACTOR_ID_BASE && most < DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN {
+        Associated::Distractor((most - DISTRACTOR_ID_BASE) as usize)
+    } else {
+        Associated::Clutter
     }
 }
 
@@ -544,7 +681,15 @@ fn measure_all(
             .as_ref()
             .and_then(|v| v.frame)
             .and_then(|i| rendering.and_then(|r| r.frames.get(i)));
-        let measured = measure(model, c, u, &now[of.target].state, &draws[of.uav], frame);
+        let measured = measure(
+            model,
+            c,
+            u,
+            &now[of.target].state,
+            &draws[of.uav],
+            frame,
+            s.ts_s(),
+        );
         if model == MeasurementModel::Rendered
             && let (Some(frame), Some(sheet)) = (frame, sheet.take())
         {
@@ -570,6 +715,7 @@ fn track(fleet: &mut Fleet, now: &[TargetNow], measured: Vec<Measured>) -> Resul
             rendered: measured.rendered,
         });
         record.detection = measured.detection;
+        record.colour = measured.colour;
     }
     Ok(())
 }
@@ -639,11 +785,25 @@ fn frame_meta(
             })
         })
         .collect();
+    let distractors = (0..world.distractor_count())
+        .filter_map(|i| {
+            let (centre_m, yaw_rad) = world.distractor_pose(i)?;
+            Some(TargetInFrame {
+                target: i,
+                id: DISTRACTOR_ID_BASE + i as u32,
+                centre_m,
+                size_m: VEHICLE_SIZE_M,
+                yaw_rad,
+                los_fraction: None,
+            })
+        })
+        .collect();
     FrameMeta {
         t_s,
         camera,
         uav_velocity_mps: velocity,
         targets,
+        distractors,
     }
 }
 
@@ -699,7 +859,7 @@ impl FilmRoll<'_> {
                 metas.push(frame_meta(world, u, pos, c.gimbal.angles, [v[0], v[1]], tf));
             }
             r.renderer
-                .render(&views, &vehicle_boxes(world), &mut r.frames)
+                .render(&views, &vehicle_boxes(world, s), &mut r.frames)
                 .map_err(RunError::Render)?;
             r.images += views.len();
             for ((&j, frame), meta) in uavs.iter().zip(&r.frames).zip(&metas) {

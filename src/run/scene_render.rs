@@ -4,17 +4,47 @@
 
 use glam::{DMat3, DVec3, Vec3};
 use nalgebra::Vector3;
-use skytrack_render::{BoxInstance, CameraView, Surface};
+use skytrack_render::{BoxInstance, CameraView, Look, Sensor, Sun, Surface};
 use skytrack_sim::scene::Scene;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+
+use crate::scenario::format::TARGET_COLOUR;
+use crate::scenario::{RenderSpec, Scenario};
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
 /// Id of the ground in id images; 0 is "nothing" (sky).
 pub const GROUND_ID: u32 = 1;
 /// Id of target i is `TARGET_ID_BASE + i`.
 pub const TARGET_ID_BASE: u32 = 2;
+/// Id of distractor d is `DISTRACTOR_ID_BASE + d` (targets end below it, buildings start above).
+pub const DISTRACTOR_ID_BASE: u32 = 500;
+/// Distractor ids span `DISTRACTOR_ID_BASE … DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN − 1`.
+pub const DISTRACTOR_ID_SPAN: u32 = crate::scenario::MAX_DISTRACTORS as u32;
 /// Id of building b is `BUILDING_ID_BASE + b`.
 pub const BUILDING_ID_BASE: u32 = 1000;
+const _: () = assert!(DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN <= BUILDING_ID_BASE);
+
+/// The renderer's realism options of a scenario's `[render]` table; the sensor noise stream is
+/// seeded from the run's seed.
+pub fn look(r: &RenderSpec, seed: u64) -> Look {
+    let sensor = (r.sensor_noise || r.exposure != 1.0).then(|| Sensor {
+        exposure: r.exposure,
+        read_noise_dn: if r.sensor_noise { r.read_noise_dn } else { 0.0 },
+        full_well_e: if r.sensor_noise { r.full_well_e } else { 0.0 },
+        seed: seed ^ 0x7365_6e73_6f72,
+    });
+    Look {
+        msaa_samples: if r.msaa { 4 } else { 1 },
+        sun: r.sun.then(|| Sun {
+            azimuth_deg: r.sun_azimuth_deg,
+            elevation_deg: r.sun_elevation_deg,
+            shadow_map_px: r.shadow_map_px,
+        }),
+        sky: r.sky,
+        textures: r.textures,
+        sensor,
+    }
+}
 
 /// The ground and the buildings of a scene, for `Renderer::set_static`.
 pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
@@ -48,22 +78,34 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
     out
 }
 
-/// The target vehicles where they are now.
-pub fn vehicle_boxes(world: &World) -> Vec<BoxInstance> {
+/// The target vehicles and the distractors where they are now.
+pub fn vehicle_boxes(world: &World, s: &Scenario) -> Vec<BoxInstance> {
     let [l, w, h] = VEHICLE_SIZE_M;
-    (0..world.target_count())
-        .filter_map(|i| {
-            let c = world.target_centre(i)?;
-            Some(BoxInstance {
-                centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
-                half_extents: Vec3::new(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0),
-                yaw_rad: world.target_yaw_rad(i)? as f32,
-                colour: [0.92, 0.12, 0.10],
-                id: TARGET_ID_BASE + i as u32,
-                surface: Surface::Plain,
-            })
+    let half = Vec3::new(l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0);
+    let f32s = |c: [f64; 3]| c.map(|x| x as f32);
+    let targets = (0..world.target_count()).filter_map(|i| {
+        let c = world.target_centre(i)?;
+        Some(BoxInstance {
+            centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
+            half_extents: half,
+            yaw_rad: world.target_yaw_rad(i)? as f32,
+            colour: f32s(TARGET_COLOUR),
+            id: TARGET_ID_BASE + i as u32,
+            surface: Surface::Plain,
         })
-        .collect()
+    });
+    let traffic = s.distractors.iter().enumerate().filter_map(|(i, d)| {
+        let (c, yaw) = world.distractor_pose(i)?;
+        Some(BoxInstance {
+            centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
+            half_extents: half,
+            yaw_rad: yaw as f32,
+            colour: f32s(d.colour),
+            id: DISTRACTOR_ID_BASE + i as u32,
+            surface: Surface::Plain,
+        })
+    });
+    targets.chain(traffic).collect()
 }
 
 /// The render camera of a UAV: its position, the gimbal's `world_from_camera`, its intrinsics.

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::record::{CopyRecord, RunRecord, Visibility};
+use super::record::{Associated, ColourOutcome, CopyRecord, RunRecord, Visibility};
 use crate::scenario::TrackerKind;
 
 /// Mean, RMS, max and final of a tracking-error series d_k (m).
@@ -228,6 +228,74 @@ pub struct TrackerSummary {
     pub qlearning: Option<super::record::QLearningReport>,
     /// Steps without a measurement by reason, in order of first occurrence.
     pub gap_reasons: Vec<GapReasonCount>,
+    /// The colour detector's associations scored against the id image (rendered copies with
+    /// the colour detector).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub colour_detector: Option<ColourScore>,
+}
+
+/// The colour detector against the id image's truth over a run. A frame is a positive when the
+/// target has at least `min_target_pixels` pixels in the id image; a detection is the blob the
+/// association chose.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ColourScore {
+    /// Rendered frames scored.
+    pub frames: usize,
+    /// Frames in which the target is visible in the id image.
+    pub target_visible_frames: usize,
+    /// Detections that are the target (true positives).
+    pub correct: usize,
+    /// Detections that are a distractor (wrong associations).
+    pub wrong_distractor: usize,
+    /// Detections that are neither (false detections on buildings, ground).
+    pub wrong_clutter: usize,
+    /// Frames with the target visible and not detected (false negatives).
+    pub missed: usize,
+    /// correct / detections.
+    pub precision: Option<f64>,
+    /// correct / frames with the target visible.
+    pub recall: Option<f64>,
+    /// ‖ȳ − p_t‖ of the correct detections (m).
+    pub correct_geolocation_error: ErrorStats,
+}
+
+impl ColourScore {
+    /// The score of `copy`'s steps; `None` when it has no colour outcomes.
+    pub fn of(copy: &CopyRecord, truth: &[skytrack_sim::motion::TargetState]) -> Option<Self> {
+        let scored: Vec<_> = copy
+            .steps
+            .iter()
+            .zip(truth)
+            .filter_map(|(s, tr)| s.colour.map(|c| (s, c, tr)))
+            .collect();
+        if scored.is_empty() {
+            return None;
+        }
+        let count =
+            |f: &dyn Fn(&ColourOutcome) -> bool| scored.iter().filter(|(_, c, _)| f(c)).count();
+        let correct = count(&|c| c.associated == Some(Associated::Target));
+        let wrong_distractor = count(&|c| matches!(c.associated, Some(Associated::Distractor(_))));
+        let wrong_clutter = count(&|c| c.associated == Some(Associated::Clutter));
+        let visible = count(&|c| c.truth_visible);
+        let missed = count(&|c| c.truth_visible && c.associated != Some(Associated::Target));
+        let detections = correct + wrong_distractor + wrong_clutter;
+        let errors: Vec<f64> = scored
+            .iter()
+            .filter(|(_, c, _)| c.associated == Some(Associated::Target))
+            .filter_map(|(s, _, tr)| s.measurement.map(|m| (m - tr.position).norm()))
+            .collect();
+        Some(Self {
+            frames: scored.len(),
+            target_visible_frames: visible,
+            correct,
+            wrong_distractor,
+            wrong_clutter,
+            missed,
+            precision: (detections > 0).then(|| correct as f64 / detections as f64),
+            recall: (visible > 0).then(|| correct as f64 / visible as f64),
+            correct_geolocation_error: ErrorStats::of(&errors),
+        })
+    }
 }
 
 impl TrackerSummary {
@@ -277,6 +345,7 @@ impl TrackerSummary {
             data_guided: t.data_guided.clone(),
             qlearning: t.qlearning.clone(),
             gap_reasons,
+            colour_detector: ColourScore::of(t, truth),
         }
     }
 }

@@ -22,8 +22,8 @@ use skytrack_vision::camera::{Distortion, Intrinsics};
 use skytrack_vision::geolocate::SensorNoise;
 
 use super::format::{
-    CameraSpec, ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
-    QEstimatorSpec, ScenarioFile, TrackerKind, TrackingSpec, WeightsSpec,
+    CameraSpec, ConsensusSpec, DetectorKind, FusionSpec, GraphSpec, MeasurementModel, MethodSpec,
+    MotionSpec, QEstimatorSpec, ScenarioFile, TrackerKind, TrackingSpec, WeightsSpec,
 };
 use super::validate::{Invalid, need};
 
@@ -659,7 +659,14 @@ fn camera_intrinsics(c: &CameraSpec, uav: usize) -> Result<Intrinsics, Invalid> 
     let k = Intrinsics::from_vertical_fov(c.width_px, c.height_px, c.vertical_fov_deg.to_radians())
         .with_distortion(Distortion { k1, k2, p1, p2 });
     let (w, h) = (f64::from(c.width_px), f64::from(c.height_px));
-    for (u, v) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h), (w / 2.0, 0.0), (0.0, h / 2.0)] {
+    for (u, v) in [
+        (0.0, 0.0),
+        (w, 0.0),
+        (0.0, h),
+        (w, h),
+        (w / 2.0, 0.0),
+        (0.0, h / 2.0),
+    ] {
         need(
             k.undistort_pixel(&nalgebra::Point2::new(u, v)).is_some(),
             format!("uavs[{uav}].camera.distortion"),
@@ -708,7 +715,11 @@ fn traffic(
     let mut out = Vec::with_capacity(d.count);
     for i in 0..d.count {
         let r = routes[i % routes.len()];
-        let waypoints: Vec<Vector2<f64>> = r.waypoints_m.iter().map(|w| Vector2::new(w[0], w[1])).collect();
+        let waypoints: Vec<Vector2<f64>> = r
+            .waypoints_m
+            .iter()
+            .map(|w| Vector2::new(w[0], w[1]))
+            .collect();
         let mut start = waypoints[0];
         for _ in 0..20 {
             start = point_along(&waypoints, r.closed, rng.random_range(0.0..1.0));
@@ -717,7 +728,11 @@ fn traffic(
             }
         }
         let [lo, hi] = d.speed_mps;
-        let speed = if hi > lo { rng.random_range(lo..hi) } else { lo };
+        let speed = if hi > lo {
+            rng.random_range(lo..hi)
+        } else {
+            lo
+        };
         out.push(Distractor {
             motion: TargetMotion {
                 class: MotionClass::Route {

@@ -22,12 +22,12 @@ use skytrack_sim::scene::Scene;
 
 pub use convert::{Distractor, Scenario, Team, TrackerParams, UavSetup, lqr_design};
 pub use format::{
-    ConsensusSpec, DetectorKind, DistractorSpec, FusionSpec, GraphSpec, MeasurementModel, MethodSpec, MotionSpec,
-    QEstimatorSpec, RenderSpec, ScenarioFile, TargetSpec, TrackerKind, TrackingSpec, UavSpec,
-    WeightsSpec,
+    ConsensusSpec, DetectorKind, DistractorSpec, FusionSpec, GraphSpec, MeasurementModel,
+    MethodSpec, MotionSpec, QEstimatorSpec, RenderSpec, ScenarioFile, TargetSpec, TrackerKind,
+    TrackingSpec, UavSpec, WeightsSpec,
 };
 pub use source::ReadError;
-pub use validate::{MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX};
+pub use validate::{MAX_DISTRACTORS, MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX};
 
 use source::{MAX_SCENARIO_BYTES, clip, line_column, locate, read_text};
 

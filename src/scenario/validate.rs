@@ -140,7 +140,10 @@ fn validate_distractors(d: &DistractorSpec) -> Check {
     need(
         d.count <= MAX_DISTRACTORS,
         "distractors.count",
-        format!("expected at most {MAX_DISTRACTORS} distractors, got {}", d.count),
+        format!(
+            "expected at most {MAX_DISTRACTORS} distractors, got {}",
+            d.count
+        ),
     )?;
     need(
         !d.colours.is_empty() || d.count == 0,

@@ -6,7 +6,8 @@
 //! the squared Mahalanobis distance of its innovation, d_i² = (z_i − ẑ)ᵀ (P + R_i)⁻¹ (z_i − ẑ),
 //! and the nearest candidate inside the gate d² ≤ γ is the target (nearest-neighbour
 //! association; γ = 9.21 is the 99 % point of χ² with two degrees of freedom). Before the first
-//! association there is no prediction and the largest candidate is taken. A decoy closer to the
+//! association — and after `max_coast` predictions without one, when the track is taken as lost
+//! — there is no prediction to trust and the largest candidate is taken. A decoy closer to the
 //! prediction than the target is chosen — the failure the gate cannot prevent.
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
@@ -59,23 +60,41 @@ pub struct TrackGate {
     gate_chi2: f64,
     /// Prior velocity standard deviation at the first update (m/s).
     initial_speed_std_mps: f64,
+    /// Predictions since the last update.
+    coasted: usize,
+    /// Predictions without an update after which the track is lost.
+    max_coast: usize,
 }
 
 impl TrackGate {
-    /// A gate with process noise `q` (m²/s³), gate `gate_chi2` on d², and a prior speed
-    /// uncertainty at the first update (m/s).
-    pub fn new(process_noise: f64, gate_chi2: f64, initial_speed_std_mps: f64) -> Self {
+    /// A gate with process noise `q` (m²/s³), gate `gate_chi2` on d², a prior speed
+    /// uncertainty at the first update (m/s), and the predictions without an update after which
+    /// the track counts as lost (`usize::MAX`: never).
+    pub fn new(
+        process_noise: f64,
+        gate_chi2: f64,
+        initial_speed_std_mps: f64,
+        max_coast: usize,
+    ) -> Self {
         Self {
             state: None,
             process_noise,
             gate_chi2,
             initial_speed_std_mps,
+            coasted: 0,
+            max_coast,
         }
+    }
+
+    /// Whether the track is lost: never associated, or coasted past `max_coast` predictions.
+    pub fn is_lost(&self) -> bool {
+        self.state.is_none() || self.coasted > self.max_coast
     }
 
     /// Advances the prediction by `dt_s`.
     pub fn predict(&mut self, dt_s: f64) {
         let q = self.process_noise;
+        self.coasted = self.coasted.saturating_add(1);
         if let Some((x, p)) = &mut self.state {
             let mut f = Matrix4::identity();
             f[(0, 2)] = dt_s;
@@ -114,7 +133,7 @@ impl TrackGate {
         if candidates.is_empty() {
             return Association::Nothing;
         }
-        if self.state.is_none() {
+        if self.is_lost() {
             return Association::Initial { index: 0 };
         }
         let nearest = candidates
@@ -137,6 +156,11 @@ impl TrackGate {
 
     /// Updates with the associated measurement `z` (covariance `r`).
     pub fn update(&mut self, z: &Vector2<f64>, r: &Matrix2<f64>) {
+        let lost = self.is_lost();
+        self.coasted = 0;
+        if lost {
+            self.state = None;
+        }
         let Some((x, p)) = &mut self.state else {
             let mut p = Matrix4::zeros();
             p.fixed_view_mut::<2, 2>(0, 0).copy_from(r);
@@ -167,7 +191,7 @@ mod tests {
 
     #[test]
     fn mahalanobis_distance_by_hand() {
-        let mut g = TrackGate::new(0.0, GATE_CHI2_99, 1.0);
+        let mut g = TrackGate::new(0.0, GATE_CHI2_99, 1.0, usize::MAX);
         // First update: P = diag(4, 1, 1, 1) around (10, 0), at rest.
         g.update(&Vector2::new(10.0, 0.0), &Matrix2::new(4.0, 0.0, 0.0, 1.0));
         // Candidate (13, 1) with R = I: S = diag(5, 2), d² = 9/5 + 1/2 = 2.3.
@@ -187,7 +211,7 @@ mod tests {
     #[test]
     fn the_gate_follows_the_target_past_a_decoy_and_is_fooled_when_the_target_is_hidden() {
         // The target drives east at 5 m/s along y = 0; a decoy drives north across its path.
-        let mut g = TrackGate::new(0.5, GATE_CHI2_99, 10.0);
+        let mut g = TrackGate::new(0.5, GATE_CHI2_99, 10.0, 3);
         let r = Matrix2::identity();
         let mut wrong = 0;
         for k in 0..30 {
@@ -202,7 +226,7 @@ mod tests {
                     // Nothing to predict from: take the largest, which is wrong here; start
                     // again from the target's true position instead, as a hand-off would.
                     assert_eq!(index, 0);
-                    g = TrackGate::new(0.5, GATE_CHI2_99, 10.0);
+                    g = TrackGate::new(0.5, GATE_CHI2_99, 10.0, 3);
                     g.update(&target, &r);
                     continue;
                 }
@@ -224,7 +248,23 @@ mod tests {
         g.predict(1.0);
         let (zp, _) = g.prediction().unwrap();
         let fooled = g.associate(&[(zp + Vector2::new(2.0, 0.0), r)]);
-        assert!(matches!(fooled, Association::Gated { index: 0, .. }), "{fooled:?}");
+        assert!(
+            matches!(fooled, Association::Gated { index: 0, .. }),
+            "{fooled:?}"
+        );
         assert_eq!(g.associate(&[]), Association::Nothing);
+        // Three more predictions without an update: the track is lost, and the largest
+        // candidate is taken wherever it is.
+        for _ in 0..3 {
+            g.predict(1.0);
+        }
+        assert!(g.is_lost());
+        assert_eq!(
+            g.associate(&[(Vector2::new(500.0, 500.0), r)]),
+            Association::Initial { index: 0 }
+        );
+        g.update(&Vector2::new(500.0, 500.0), &r);
+        assert!(!g.is_lost());
+        assert_eq!(g.prediction().unwrap().0, Vector2::new(500.0, 500.0));
     }
 }
