@@ -311,3 +311,87 @@ fn check_coco(frames: &Path, images: usize) -> [usize; 2] {
     );
     reprojected
 }
+
+#[test]
+fn the_dataset_scenario_labels_targets_and_distractors_through_the_lens() {
+    // The shipped dataset scenario, 6 s of it with one tracker, frames at 2 per second.
+    let base = temp_dir("dataset");
+    let scenario = base.join("dataset.toml");
+    let text = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/dataset.toml"))
+        .unwrap()
+        .replace("duration_s = 180.0", "duration_s = 6.0")
+        .replace("trackers = [\"kf\", \"dg2\"]", "trackers = [\"kf\"]");
+    std::fs::write(&scenario, text).unwrap();
+    let dir = run_dir(
+        Path::new(ROOT),
+        &skytrack(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--frames",
+            "ids",
+            "--frame-rate",
+            "2",
+            "--out",
+            base.to_str().unwrap(),
+        ]),
+    );
+    let mut distractors_reprojected = 0;
+    for j in 0..3 {
+        let frames = dir.join(format!("frames/uav{j}"));
+        let [_, d] = check_coco(&frames, 12);
+        distractors_reprojected += d;
+        // The lens is in the metadata; every annotation names a target or a distractor.
+        let coco: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(frames.join("coco.json")).unwrap())
+                .unwrap();
+        assert!(coco["images"][0]["distortion"][0].as_f64().unwrap() < 0.0);
+        // Sensor noise: neighbouring pixels of one surface differ.
+        let img = image::open(frames.join("000003.png")).unwrap().to_rgba8();
+        let differ = img
+            .as_raw()
+            .chunks_exact(4)
+            .collect::<Vec<_>>()
+            .windows(2)
+            .filter(|w| w[0] != w[1])
+            .count();
+        assert!(
+            differ > 640 * 480 / 2,
+            "{differ} neighbouring pixels differ"
+        );
+    }
+    assert!(
+        distractors_reprojected > 0,
+        "no distractor was seen whole by any UAV"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for t in summary["trackers"].as_array().unwrap() {
+        let c = &t["colour_detector"];
+        assert_eq!(c["frames"], 6, "{c}");
+        let detections = ["correct", "wrong_distractor", "wrong_clutter"]
+            .map(|k| c[k].as_u64().unwrap())
+            .iter()
+            .sum::<u64>();
+        assert!(detections > 0, "{c}");
+        let p = c["precision"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&p));
+    }
+    // steps.csv says what each association was.
+    let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
+    let header: Vec<&str> = steps.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "associated").unwrap();
+    let associated: Vec<&str> = steps
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(column).unwrap())
+        .collect();
+    assert!(associated.contains(&"target"), "{associated:?}");
+    assert!(
+        associated.iter().all(|a| a.is_empty()
+            || *a == "target"
+            || *a == "clutter"
+            || a.starts_with("distractor:")),
+        "{associated:?}"
+    );
+    std::fs::remove_dir_all(&base).unwrap();
+}
