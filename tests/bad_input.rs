@@ -460,6 +460,87 @@ fn bad_scenario_values_are_refused_and_located() {
             &["uavs[0].start", "speed"],
         ),
         (
+            "render_msaa_number",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[render]\nmsaa = 4",
+            ),
+            "msaa = 4",
+            &["msaa", "bool"],
+        ),
+        (
+            "render_unknown_option",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[render]\nshadows = true",
+            ),
+            "shadows = true",
+            &["shadows", "msaa"],
+        ),
+        (
+            "render_sun_on_the_horizon",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[render]\nsun = true\nsun_elevation_deg = 0.0",
+            ),
+            "sun_elevation_deg",
+            &["render.sun_elevation_deg", "(0, 90]"],
+        ),
+        (
+            "render_negative_read_noise",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[render]\nsensor_noise = true\nread_noise_dn = -1.0",
+            ),
+            "read_noise_dn",
+            &["render.read_noise_dn"],
+        ),
+        (
+            "lens_folds_over",
+            (
+                "vertical_fov_deg = 90.0 }",
+                "vertical_fov_deg = 90.0, distortion = [-0.3, 0.0, 0.0, 0.0] }",
+            ),
+            "camera =",
+            &["uavs[0].camera.distortion", "folds over"],
+        ),
+        (
+            "lens_three_coefficients",
+            (
+                "vertical_fov_deg = 90.0 }",
+                "vertical_fov_deg = 90.0, distortion = [-0.1, 0.0, 0.0] }",
+            ),
+            "camera =",
+            &["exactly 4 numbers", "found 3"],
+        ),
+        (
+            "distractor_unknown_route",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[distractors]\ncount = 3\nroutes = [\"ring\"]",
+            ),
+            "routes = [",
+            &["distractors.routes[0]", "ring", "open"],
+        ),
+        (
+            "distractor_colour_out_of_range",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[distractors]\ncount = 3\ncolours = [[2.0, 0.0, 0.0]]",
+            ),
+            "colours = [",
+            &["distractors.colours[0]", "[0, 1]"],
+        ),
+        (
+            "distractor_speeds_reversed",
+            (
+                "min_target_pixels = 2",
+                "min_target_pixels = 2\n\n[distractors]\ncount = 3\nspeed_mps = [9.0, 4.0]",
+            ),
+            "speed_mps = [",
+            &["distractors.speed_mps", "min ≤ max"],
+        ),
+        (
             "bad_target_index",
             ("min_target_pixels = 2", "min_target_pixels = 2\ntarget = 5"),
             "target = 5",

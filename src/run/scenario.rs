@@ -514,6 +514,9 @@ fn noisy_attitude(attitude: GimbalAngles, u: &UavSetup, noise: &NoiseDraw) -> Gi
     }
 }
 
+/// A measured ground position and its covariance.
+type Located = (Vector2<f64>, Matrix2<f64>);
+
 /// A detection's centroid, with this step's pixel noise, geolocated by (2.7): the measured
 /// position and its covariance (first order plus the geolocation-level σ² I).
 fn locate(
@@ -522,7 +525,7 @@ fn locate(
     position: Vector3<f64>,
     u: &UavSetup,
     noise: &NoiseDraw,
-) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+) -> Option<Located> {
     let px = d.centroid + noise.pixel * u.sensor.pixel_std_px;
     let g = geolocate_with_covariance(
         &position,
@@ -587,7 +590,7 @@ fn associate_colour(
         u.min_target_pixels,
     );
     let truth_pixels = frame.ids.iter().filter(|&&id| id == target_id).count();
-    let located: Vec<(usize, (Vector2<f64>, Matrix2<f64>))> = blobs
+    let located: Vec<(usize, Located)> = blobs
         .iter()
         .enumerate()
         .filter_map(|(i, b)| Some((i, locate(&b.detection, attitude, position, u, noise)?)))
@@ -654,7 +657,7 @@ fn what_is(blob: &ColourBlob, ids: &[u32], target_id: u32) -> Associated {
         .map_or(0, |(id, _)| *id);
     if most == target_id {
         Associated::Target
-    } else if most >= DISTRACTOR_ID_BASE && most < DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN {
+    } else if (DISTRACTOR_ID_BASE..DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN).contains(&most) {
         Associated::Distractor((most - DISTRACTOR_ID_BASE) as usize)
     } else {
         Associated::Clutter

@@ -27,7 +27,7 @@ const _: () = assert!(DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN <= BUILDING_ID_BAS
 /// The renderer's realism options of a scenario's `[render]` table; the sensor noise stream is
 /// seeded from the run's seed.
 pub fn look(r: &RenderSpec, seed: u64) -> Look {
-    let sensor = (r.sensor_noise || r.exposure != 1.0).then(|| Sensor {
+    let sensor = (r.sensor_noise || r.exposure != 1.0).then_some(Sensor {
         exposure: r.exposure,
         read_noise_dn: if r.sensor_noise { r.read_noise_dn } else { 0.0 },
         full_well_e: if r.sensor_noise { r.full_well_e } else { 0.0 },
@@ -35,7 +35,7 @@ pub fn look(r: &RenderSpec, seed: u64) -> Look {
     });
     Look {
         msaa_samples: if r.msaa { 4 } else { 1 },
-        sun: r.sun.then(|| Sun {
+        sun: r.sun.then_some(Sun {
             azimuth_deg: r.sun_azimuth_deg,
             elevation_deg: r.sun_elevation_deg,
             shadow_map_px: r.shadow_map_px,

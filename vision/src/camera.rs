@@ -120,18 +120,35 @@ impl Distortion {
         ]
     }
 
+    /// Whether the radial part r (1 + k1 r² + k2 r⁴) increases on [0, √r2]: its derivative
+    /// 1 + 3 k1 ρ + 5 k2 ρ², a quadratic in ρ = r², is positive at both ends and at its vertex.
+    fn radially_monotonic(&self, r2: f64) -> bool {
+        let d = |rho: f64| 1.0 + 3.0 * self.k1 * rho + 5.0 * self.k2 * rho * rho;
+        let vertex = if self.k2 != 0.0 {
+            -3.0 * self.k1 / (10.0 * self.k2)
+        } else {
+            0.0
+        };
+        d(r2) > 0.0 && (!(0.0..r2).contains(&vertex) || d(vertex) > 0.0)
+    }
+
     /// The pinhole point whose distortion is `xd`: Newton's method from x = xd, to 10⁻¹⁴ or
-    /// 50 steps; `None` where the model folds over (singular Jacobian) or does not converge.
+    /// 50 steps; `None` where the model folds over (beyond where r (1 + k1 r² + k2 r⁴) stops
+    /// increasing, where a second, spurious preimage lies) or does not converge.
     pub fn undistort(&self, xd: [f64; 2]) -> Option<[f64; 2]> {
         if self.is_none() {
             return Some(xd);
         }
+        let accept = |x: [f64; 2]| {
+            let same_side = x[0] * xd[0] + x[1] * xd[1] >= 0.0;
+            (same_side && self.radially_monotonic(x[0] * x[0] + x[1] * x[1])).then_some(x)
+        };
         let mut x = xd;
         for _ in 0..50 {
             let d = self.distort(x);
             let (ex, ey) = (d[0] - xd[0], d[1] - xd[1]);
             if ex.hypot(ey) < 1e-14 {
-                return Some(x);
+                return accept(x);
             }
             let j = self.jacobian(x);
             let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
@@ -142,7 +159,11 @@ impl Distortion {
             x[1] -= (-j[1][0] * ex + j[0][0] * ey) / det;
         }
         let d = self.distort(x);
-        ((d[0] - xd[0]).hypot(d[1] - xd[1]) < 1e-10).then_some(x)
+        if (d[0] - xd[0]).hypot(d[1] - xd[1]) < 1e-10 {
+            accept(x)
+        } else {
+            None
+        }
     }
 }
 
@@ -341,5 +362,14 @@ mod tests {
         // Barrel distortion pulls the corner in: its pinhole position lies further out.
         let corner = k.undistort_pixel(&Point2::new(0.0, 0.0)).unwrap();
         assert!(corner[0] < 0.0 && corner[1] < 0.0, "{corner:?}");
+        // A lens so strong it folds over: r (1 − 0.3 r²) peaks at 0.70 (r = 1.05), so the
+        // distorted radius 1.67 has only the spurious preimage behind the fold, r = −2.28.
+        let folding = Distortion {
+            k1: -0.3,
+            ..Distortion::default()
+        };
+        let xd = [4.0 / 3.0, 1.0];
+        assert!(folding.undistort(xd).is_none());
+        assert!(folding.undistort([0.5, 0.2]).is_some(), "inside the fold");
     }
 }

@@ -161,7 +161,7 @@ pub fn colour_blobs(
         }
     }
     // Stable: equal sizes keep their row-major order.
-    blobs.sort_by(|a, b| b.detection.pixel_count.cmp(&a.detection.pixel_count));
+    blobs.sort_by_key(|b| std::cmp::Reverse(b.detection.pixel_count));
     blobs
 }
 
