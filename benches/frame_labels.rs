@@ -1,15 +1,19 @@
 //! `frame_labels`: labelling one saved 640×480 frame for `coco.json` — the target's mask from
 //! the id image, its bbox and RLE, the amodal box and the image's metadata — with the car in
-//! view, as `--frames` does per frame and UAV.
+//! view, as `--frames` does per frame and UAV; and `render_and_label`: rendering that frame in
+//! the city (every realism option off, and all on with a distorted lens) and labelling it.
+//! `SKYTRACK_ADAPTER` picks the adapter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a bench failure
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec3;
 use nalgebra::Vector3;
 use skytrack::output::coco::CocoSequence;
+use skytrack::run::scene_render::camera_view;
 use skytrack::run::{FrameMeta, TargetInFrame};
-use skytrack_render::Frame;
+use skytrack_render::{AdapterChoice, BoxInstance, Frame, Look, Renderer, Surface};
 use skytrack_sim::visibility::Camera;
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
@@ -63,5 +67,93 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A 3 × 3 grid of 40 m blocks, 10–60 m tall, on a 400 m ground.
+fn city() -> Vec<BoxInstance> {
+    let mut boxes = vec![BoxInstance {
+        centre: Vec3::new(0.0, 0.0, -0.5),
+        half_extents: Vec3::new(200.0, 200.0, 0.5),
+        yaw_rad: 0.0,
+        colour: [0.5, 0.55, 0.5],
+        id: 1,
+        surface: Surface::Grid,
+    }];
+    for j in 0..3 {
+        for i in 0..3 {
+            let h = 10.0 + 50.0 * (((i * 3 + j) * 7 % 9) as f32 / 8.0);
+            boxes.push(BoxInstance {
+                centre: Vec3::new(-55.0 + 55.0 * i as f32, -55.0 + 55.0 * j as f32, h / 2.0),
+                half_extents: Vec3::new(20.0, 20.0, h / 2.0),
+                yaw_rad: 0.0,
+                colour: [0.8, 0.76, 0.7],
+                id: 1000 + (i * 3 + j) as u32,
+                surface: Surface::Facade,
+            });
+        }
+    }
+    boxes
+}
+
+fn render_and_label(c: &mut Criterion) {
+    let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
+        .unwrap_or_default()
+        .parse()
+        .unwrap_or_default();
+    let car = BoxInstance {
+        centre: Vec3::new(-27.5, 0.0, 0.75),
+        half_extents: Vec3::new(2.25, 0.9, 0.75),
+        yaw_rad: 1.57,
+        colour: [0.92, 0.12, 0.10],
+        id: 2,
+        surface: Surface::Plain,
+    };
+    let position = Vector3::new(-27.5, -30.0, 50.0);
+    let attitude = GimbalAngles::looking_along(&(Vector3::new(-27.5, 0.0, 0.75) - position));
+    let pinhole = Intrinsics::from_vertical_fov(640, 480, 60f64.to_radians());
+    let lens = pinhole.with_distortion(skytrack_vision::camera::Distortion {
+        k1: -0.25,
+        k2: 0.07,
+        p1: 0.0005,
+        p2: -0.0005,
+    });
+    let mut group = c.benchmark_group("render_and_label");
+    group.throughput(Throughput::Elements(1));
+    for (name, look, intrinsics) in [
+        ("off", Look::default(), pinhole),
+        ("all", Look::all_on(), lens),
+    ] {
+        let mut r = Renderer::with_look(&choice, look).unwrap_or_else(|e| panic!("{e}"));
+        r.set_static(&city());
+        let view = camera_view(&position, &attitude, &intrinsics);
+        let meta = FrameMeta {
+            t_s: 1.0,
+            camera: Camera {
+                position,
+                attitude,
+                intrinsics,
+            },
+            uav_velocity_mps: [0.0, 0.0],
+            targets: vec![TargetInFrame {
+                target: 0,
+                id: 2,
+                centre_m: Vector3::new(-27.5, 0.0, 0.75),
+                size_m: [4.5, 1.8, 1.5],
+                yaw_rad: 1.57,
+                los_fraction: Some(1.0),
+            }],
+            distractors: Vec::new(),
+        };
+        let mut frames = Vec::new();
+        group.bench_function(format!("640x480_{name}"), |b| {
+            b.iter(|| {
+                r.render(&[view], &[car], &mut frames).unwrap();
+                let mut seq = CocoSequence::default();
+                seq.add("000000.png", &frames[0], &meta);
+                black_box(seq.len())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, render_and_label);
 criterion_main!(benches);

@@ -10,7 +10,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 34] = [
+pub const METRICS: [&str; 38] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -45,6 +45,10 @@ pub const METRICS: [&str; 34] = [
     "qlearning_log10_gain_error_after_4",
     "qlearning_log10_gain_error_after_5",
     "qlearning_log10_gain_error_after_6",
+    "colour_precision",
+    "colour_recall",
+    "colour_wrong_associations",
+    "colour_geolocation_error_m",
 ];
 
 /// Intervals whose gain error runs.csv holds (the `qlearning_log10_gain_error_after_j`).
@@ -123,6 +127,15 @@ impl RunRow {
             (1..=GAIN_ERROR_INTERVALS)
                 .map(|j| ql.and_then(|q| q.gain_error_after(j)).map(f64::log10)),
         );
+        let colour = t.colour_detector.as_ref();
+        metrics.extend([
+            colour.and_then(|c| c.precision),
+            colour.and_then(|c| c.recall),
+            colour.map(|c| (c.wrong_distractor + c.wrong_clutter) as f64),
+            colour
+                .filter(|c| c.correct > 0)
+                .map(|c| c.correct_geolocation_error.mean_m),
+        ]);
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
             point,
