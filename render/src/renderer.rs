@@ -2205,5 +2205,26 @@ mod tests {
             differ <= edge.max(10),
             "{differ} id pixels differ between GL and Vulkan"
         );
+        // Every realism option and a lens: both backends build the pipelines and agree on the
+        // id image (the lens maps are computed in f32 on each, so edge pixels may differ).
+        let (boxes, car, street) = street_scene();
+        let lens = CameraView {
+            distortion: LENS,
+            ..street
+        };
+        let mut ids = Vec::new();
+        for backend in [wgpu::Backend::Gl, wgpu::Backend::Vulkan] {
+            let mut r = Renderer::with_look(&AdapterChoice::Backend(backend), Look::all_on())
+                .unwrap_or_else(|e| panic!("{e}"));
+            r.set_static(&boxes);
+            let mut f = Vec::new();
+            r.render(&[lens], &[car], &mut f).unwrap();
+            ids.push(f.swap_remove(0).ids);
+        }
+        let differ = ids[0].iter().zip(&ids[1]).filter(|(a, b)| a != b).count();
+        assert!(
+            differ <= ids[0].len() / 200,
+            "{differ} id pixels differ between GL and Vulkan with realism on"
+        );
     }
 }
