@@ -2,19 +2,6 @@
 // k1, k2, p1, p2) into the rendered pinhole image — colour bilinearly, id at the nearest pixel —
 // and the sensor's exposure and noise are applied to the colour.
 
-// A triangle that covers the screen.
-@vertex
-fn vs_screen(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
-    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(k & 2u) * 2.0 - 1.0;
-    return vec4<f32>(x, y, 1.0, 1.0);
-}
-
-struct FragmentOut {
-    @location(0) colour: vec4<f32>,
-    @location(1) id: u32,
-};
-
 // Fixed per pipeline: a lens to trace back through, a sensor to apply.
 override LENS: bool = false;
 override SENSOR: bool = false;

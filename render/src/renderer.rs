@@ -573,11 +573,15 @@ impl Renderer {
         }
         let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("boxes"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("screen.wgsl"), include_str!("shader.wgsl")).into(),
+            ),
         });
         let post_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("post"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("post.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("screen.wgsl"), include_str!("post.wgsl")).into(),
+            ),
         });
         let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("camera"),

@@ -187,11 +187,6 @@ fn shade(i: VertexOut) -> vec3<f32> {
     return base * (0.45 + 0.55 * lambert);
 }
 
-struct FragmentOut {
-    @location(0) colour: vec4<f32>,
-    @location(1) id: u32,
-};
-
 @fragment
 fn fs_main(i: VertexOut) -> FragmentOut {
     var out: FragmentOut;
@@ -209,15 +204,6 @@ fn fs_colour(i: VertexOut) -> @location(0) vec4<f32> {
 @fragment
 fn fs_id(i: VertexOut) -> @location(0) u32 {
     return i.id;
-}
-
-// A triangle that covers the screen, at the far plane: drawn after the boxes, it fills only
-// the pixels nothing else covered.
-@vertex
-fn vs_screen(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
-    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(k & 2u) * 2.0 - 1.0;
-    return vec4<f32>(x, y, 1.0, 1.0);
 }
 
 fn sky_colour(pixel: vec2<f32>) -> vec3<f32> {
