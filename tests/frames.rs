@@ -322,18 +322,23 @@ fn the_dataset_scenario_labels_targets_and_distractors_through_the_lens() {
         .replace("duration_s = 180.0", "duration_s = 6.0")
         .replace("trackers = [\"kf\", \"dg2\"]", "trackers = [\"kf\"]");
     std::fs::write(&scenario, text).unwrap();
-    let dir = run_dir(
-        Path::new(ROOT),
-        &skytrack(&[
-            "run",
-            scenario.to_str().unwrap(),
-            "--frames",
-            "ids",
-            "--frame-rate",
-            "2",
-            "--out",
-            base.to_str().unwrap(),
-        ]),
+    let out = skytrack(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--frames",
+        "ids",
+        "--frame-rate",
+        "2",
+        "--out",
+        base.to_str().unwrap(),
+    ]);
+    let dir = run_dir(Path::new(ROOT), &out);
+    // The printed table scores each colour-detector copy.
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        printed.contains("colour detector vs the id image")
+            && printed.contains("precision  recall  correct  distractor  clutter  missed"),
+        "{printed}"
     );
     let mut distractors_reprojected = 0;
     for j in 0..3 {
