@@ -201,6 +201,14 @@ impl CocoSequence {
                     });
                 [u0, v0, u1 - u0, v1 - v0]
             });
+            // A distractor is labelled when some of it is seen or its box reaches into the
+            // image; the tracked targets are labelled in every image, hidden or not.
+            let in_frame = amodal.is_some_and(|[u, v, bw, bh]| {
+                u < w as f64 && v < h as f64 && u + bw > 0.0 && v + bh > 0.0
+            });
+            if distractor && area == 0 && !in_frame {
+                continue;
+            }
             let hull = if projected.len() == 8 {
                 hull_area(&mut projected)
             } else {
