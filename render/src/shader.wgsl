@@ -105,6 +105,13 @@ fn value_noise(x: vec2<f32>, salt: u32) -> f32 {
     return textureSampleLevel(noise_texture, noise_sampler, (x + offset) / 256.0, 0.0).r;
 }
 
+// White noise in [0, 1]: the noise texel under x (one per unit of x), unfiltered — grain, at a
+// fraction of a filtered sample's cost on a CPU rasteriser.
+fn grain_noise(x: vec2<f32>, salt: u32) -> f32 {
+    let texel = (vec2<i32>(floor(x)) + vec2<i32>(i32(salt * 37u), i32(salt * 101u))) & vec2<i32>(255);
+    return textureLoad(noise_texture, texel, 0).r;
+}
+
 fn palette(k: u32) -> vec3<f32> {
     var colours = array<vec3<f32>, 6>(
     vec3<f32>(0.80, 0.76, 0.70),
@@ -121,7 +128,7 @@ fn palette(k: u32) -> vec3<f32> {
 fn textured(i: VertexOut) -> vec3<f32> {
     if (i.surface == 1u) {
         // Asphalt: grain and large lighter patches.
-        let grain = value_noise(i.world.xy * 3.0, 11u);
+        let grain = grain_noise(i.world.xy * 3.0, 11u);
         let patches = value_noise(i.world.xy / 18.0, 12u);
         var asphalt = vec3<f32>(0.30, 0.31, 0.32) * (0.85 + 0.3 * grain);
         if (patches > 0.7) {
@@ -137,7 +144,7 @@ fn textured(i: VertexOut) -> vec3<f32> {
     let n = i.local_normal;
     if (n.z > 0.5) {
         // Roof: gravel.
-        return base * (0.7 + 0.2 * value_noise(i.local.xy * 2.0, i.id));
+        return base * (0.7 + 0.2 * grain_noise(i.local.xy * 4.0, i.id));
     }
     // Wall: floors every 3.2 m, window columns every 2.6 m along the wall.
     let along = select(i.local.y, i.local.x, abs(n.y) > 0.5);
@@ -150,7 +157,7 @@ fn textured(i: VertexOut) -> vec3<f32> {
         let lit = hash2(cell, i.id);
         return vec3<f32>(0.16, 0.20, 0.26) + vec3<f32>(0.25, 0.22, 0.12) * step(0.85, lit);
     }
-    return base * (0.92 + 0.08 * value_noise(vec2<f32>(along, height) * 1.5, i.id));
+    return base * (0.92 + 0.08 * grain_noise(vec2<f32>(along, height) * 3.0, i.id));
 }
 
 // Share of the sun that reaches a point (1: lit), 4-tap comparison filtered.
