@@ -1,7 +1,8 @@
 //! `frame_labels`: labelling one saved 640×480 frame for `coco.json` — the target's mask from
 //! the id image, its bbox and RLE, the amodal box and the image's metadata — with the car in
 //! view, as `--frames` does per frame and UAV; and `render_and_label`: rendering that frame in
-//! the city (every realism option off, and all on with a distorted lens) and labelling it.
+//! the embedded default scenario's city, as a run builds it (every realism option off, and all on
+//! with a distorted lens), and labelling it.
 //! `SKYTRACK_ADAPTER` picks the adapter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a bench failure
 
@@ -11,10 +12,12 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use nalgebra::Vector3;
 use skytrack::output::coco::CocoSequence;
-use skytrack::run::scene_render::camera_view;
+use skytrack::run::scene_render::{camera_view, static_boxes};
 use skytrack::run::{FrameMeta, TargetInFrame};
+use skytrack::scenario::load_default;
 use skytrack_render::{AdapterChoice, BoxInstance, Frame, Look, Renderer, Surface};
 use skytrack_sim::visibility::Camera;
+use skytrack_sim::world::World;
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
 fn bench(c: &mut Criterion) {
@@ -67,32 +70,6 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-/// A 3 × 3 grid of 40 m blocks, 10–60 m tall, on a 400 m ground.
-fn city() -> Vec<BoxInstance> {
-    let mut boxes = vec![BoxInstance {
-        centre: Vec3::new(0.0, 0.0, -0.5),
-        half_extents: Vec3::new(200.0, 200.0, 0.5),
-        yaw_rad: 0.0,
-        colour: [0.5, 0.55, 0.5],
-        id: 1,
-        surface: Surface::Grid,
-    }];
-    for j in 0..3 {
-        for i in 0..3 {
-            let h = 10.0 + 50.0 * (((i * 3 + j) * 7 % 9) as f32 / 8.0);
-            boxes.push(BoxInstance {
-                centre: Vec3::new(-55.0 + 55.0 * i as f32, -55.0 + 55.0 * j as f32, h / 2.0),
-                half_extents: Vec3::new(20.0, 20.0, h / 2.0),
-                yaw_rad: 0.0,
-                colour: [0.8, 0.76, 0.7],
-                id: 1000 + (i * 3 + j) as u32,
-                surface: Surface::Facade,
-            });
-        }
-    }
-    boxes
-}
-
 fn render_and_label(c: &mut Criterion) {
     let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
         .unwrap_or_default()
@@ -115,6 +92,9 @@ fn render_and_label(c: &mut Criterion) {
         p1: 0.0005,
         p2: -0.0005,
     });
+    let s = load_default().unwrap_or_else(|e| panic!("{e}"));
+    let world = World::new(&s.scene, &s.targets, s.file.physics_dt_s).unwrap();
+    let buildings = static_boxes(&s.scene, &world);
     let mut group = c.benchmark_group("render_and_label");
     group.throughput(Throughput::Elements(1));
     for (name, look, intrinsics) in [
@@ -122,7 +102,7 @@ fn render_and_label(c: &mut Criterion) {
         ("all", Look::all_on(), lens),
     ] {
         let mut r = Renderer::with_look(&choice, look).unwrap_or_else(|e| panic!("{e}"));
-        r.set_static(&city());
+        r.set_static(&buildings);
         let view = camera_view(&position, &attitude, &intrinsics);
         let meta = FrameMeta {
             t_s: 1.0,

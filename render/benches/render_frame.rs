@@ -30,7 +30,7 @@ fn city() -> Vec<BoxInstance> {
                 yaw_rad: 0.0,
                 colour: [0.8, 0.75, 0.7],
                 id: 1000 + (i * 3 + j) as u32,
-                surface: Surface::Plain,
+                surface: Surface::Facade,
             });
         }
     }
@@ -51,19 +51,28 @@ fn camera(position: DVec3, target: DVec3, width: u32, height: u32) -> CameraView
     }
 }
 
-fn bench(c: &mut Criterion) {
-    let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
+/// The adapter `SKYTRACK_ADAPTER` names (auto when unset).
+fn adapter_choice() -> AdapterChoice {
+    std::env::var("SKYTRACK_ADAPTER")
         .unwrap_or_default()
         .parse()
-        .unwrap_or_default();
-    let car = [BoxInstance {
+        .unwrap_or_default()
+}
+
+/// The car, in the street west of the central block.
+fn car() -> BoxInstance {
+    BoxInstance {
         centre: Vec3::new(-27.5, 0.0, 0.75),
         half_extents: Vec3::new(2.25, 0.9, 0.75),
         yaw_rad: 1.57,
         colour: [0.9, 0.1, 0.1],
         id: 2,
         surface: Surface::Plain,
-    }];
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let (choice, car) = (adapter_choice(), [car()]);
     let mut group = c.benchmark_group("render_frame");
     let mut r = Renderer::new(&choice).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(
@@ -96,18 +105,7 @@ fn bench(c: &mut Criterion) {
 
 /// The realism options' cost: 640×480, one camera, each option alone and all of them on.
 fn realism(c: &mut Criterion) {
-    let choice: AdapterChoice = std::env::var("SKYTRACK_ADAPTER")
-        .unwrap_or_default()
-        .parse()
-        .unwrap_or_default();
-    let car = [BoxInstance {
-        centre: Vec3::new(-27.5, 0.0, 0.75),
-        half_extents: Vec3::new(2.25, 0.9, 0.75),
-        yaw_rad: 1.57,
-        colour: [0.9, 0.1, 0.1],
-        id: 2,
-        surface: Surface::Plain,
-    }];
+    let (choice, car) = (adapter_choice(), [car()]);
     let lens = [-0.28, 0.09, 0.0012, -0.0008];
     let off = Look::default();
     let options: [(&str, Look, bool); 8] = [
@@ -152,11 +150,7 @@ fn realism(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for (name, look, distorted) in options {
         let mut r = Renderer::with_look(&choice, look).unwrap_or_else(|e| panic!("{e}"));
-        let mut boxes = city();
-        for b in &mut boxes[1..] {
-            b.surface = Surface::Facade;
-        }
-        r.set_static(&boxes);
+        r.set_static(&city());
         let mut cam = camera(
             DVec3::new(-27.5, -30.0, 50.0),
             DVec3::new(-27.5, 0.0, 0.75),

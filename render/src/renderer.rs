@@ -272,6 +272,8 @@ pub struct Renderer {
     static_instances: Vec<GpuInstance>,
     /// Bounds (min, max) of the static boxes that cast shadows.
     static_bounds: Option<(Vec3, Vec3)>,
+    /// Lens margins computed so far, by image size and lens.
+    margins: Vec<(LensKey, [u32; 2])>,
     /// Camera slots by size; a call with n cameras of one key uses the first n.
     slots: Vec<(SlotKey, Vec<CameraSlot>)>,
     /// Calls so far: the sensor noise's frame counter.
@@ -310,6 +312,16 @@ fn cube_vertices() -> Vec<Vertex> {
         }
     }
     out
+}
+
+/// An image size and the bits of a lens: f, c_x, c_y, k1, k2, p1, p2.
+type LensKey = ((u32, u32), [u64; 7]);
+
+/// The bits of `cam`'s f, c_x, c_y, k1, k2, p1, p2.
+fn lens_bits(cam: &CameraView) -> [u64; 7] {
+    let [cx, cy] = cam.centre_px;
+    let [k1, k2, p1, p2] = cam.distortion;
+    [cam.focal_px, cx, cy, k1, k2, p1, p2].map(f64::to_bits)
 }
 
 /// Brown–Conrady distortion of a normalised point (OpenCV's convention).
@@ -868,6 +880,7 @@ impl Renderer {
             instance_capacity,
             static_instances: Vec::new(),
             static_bounds: None,
+            margins: Vec::new(),
             slots: Vec::new(),
             calls: 0,
             max_side,
@@ -926,23 +939,32 @@ impl Renderer {
 
     /// Checks that `camera` can be rendered: its size, and its lens over the whole image.
     pub fn check_camera(&self, camera: &CameraView) -> Result<(), RenderError> {
-        self.key_of(camera).map(|_| ())
+        self.check_size(camera.width_px, camera.height_px)?;
+        self.key_of(camera, lens_margin(camera)?).map(|_| ())
     }
 
-    /// The slot sizes of `camera` and its pinhole image's principal point.
-    fn key_of(&self, cam: &CameraView) -> Result<SlotKey, RenderError> {
-        self.check_size(cam.width_px, cam.height_px)?;
-        let [mx, my] = lens_margin(cam)?;
+    /// The margin `camera`'s lens needs ([`lens_margin`]), computed once per size and lens.
+    fn margin_of(&mut self, cam: &CameraView) -> Result<[u32; 2], RenderError> {
+        if cam.distortion == [0.0; 4] {
+            return Ok([0, 0]);
+        }
+        let lens = ((cam.width_px, cam.height_px), lens_bits(cam));
+        if let Some((_, margin)) = self.margins.iter().find(|(l, _)| *l == lens) {
+            return Ok(*margin);
+        }
+        let margin = lens_margin(cam)?;
+        self.margins.push((lens, margin));
+        Ok(margin)
+    }
+
+    /// The slot sizes of `camera` with its lens margin [m_x, m_y].
+    fn key_of(&self, cam: &CameraView, [mx, my]: [u32; 2]) -> Result<SlotKey, RenderError> {
         let key = SlotKey {
             width: cam.width_px,
             height: cam.height_px,
             scene_width: cam.width_px + 2 * mx,
             scene_height: cam.height_px + 2 * my,
-            lens: (mx > 0 || my > 0).then(|| {
-                let [cx, cy] = cam.centre_px;
-                let [k1, k2, p1, p2] = cam.distortion;
-                [cam.focal_px, cx, cy, k1, k2, p1, p2].map(f64::to_bits)
-            }),
+            lens: (mx > 0 || my > 0).then(|| lens_bits(cam)),
             post: mx > 0 || my > 0 || self.look.sensor.is_some(),
         };
         self.check_size(key.scene_width, key.scene_height)?;
@@ -1233,7 +1255,9 @@ impl Renderer {
         let mut used: Vec<(SlotKey, usize)> = Vec::new();
         let mut assigned = Vec::with_capacity(cameras.len());
         for cam in cameras {
-            let key = self.key_of(cam)?;
+            self.check_size(cam.width_px, cam.height_px)?;
+            let margin = self.margin_of(cam)?;
+            let key = self.key_of(cam, margin)?;
             let n = match used.iter_mut().find(|(k, _)| *k == key) {
                 Some((_, n)) => {
                     *n += 1;

@@ -168,8 +168,18 @@ impl CocoSequence {
             .chain(meta.distractors.iter().map(|d| (d, true)))
             .collect();
         let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); vehicles.len()];
+        // Which vehicle an id is, by table: vehicle ids are small, and this runs per pixel.
+        let top = vehicles
+            .iter()
+            .map(|(t, _)| t.id as usize)
+            .max()
+            .unwrap_or(0);
+        let mut vehicle_of = vec![None; top + 1];
+        for (k, (t, _)) in vehicles.iter().enumerate() {
+            vehicle_of[t.id as usize] = Some(k);
+        }
         for (i, id) in frame.ids.iter().enumerate() {
-            if let Some(k) = vehicles.iter().position(|(t, _)| t.id == *id) {
+            if let Some(&Some(k)) = vehicle_of.get(*id as usize) {
                 let (col, row) = (i % w, i / w);
                 let s = &mut seen[k];
                 *s = (

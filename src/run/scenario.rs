@@ -39,7 +39,7 @@ use super::record::{
     Associated, ColourOutcome, DetectionRecord, GapReason, RunRecord, TeamReport, Visibility,
 };
 use super::scene_render::{
-    DISTRACTOR_ID_BASE, DISTRACTOR_ID_SPAN, TARGET_ID_BASE, camera_view, look, static_boxes,
+    DISTRACTOR_ID_BASE, DISTRACTOR_ID_SPAN, TARGET_ID_BASE, camera_view, static_boxes,
     vehicle_boxes,
 };
 use super::{
@@ -189,7 +189,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         .map_err(RunError::World)?;
     let mut fleet = Fleet::new(s)?;
     let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
-        let mut renderer = Renderer::with_look(&options.adapter, look(&s.file.render, s.seed()))
+        let mut renderer = Renderer::with_look(&options.adapter, s.file.render.look(s.seed()))
             .map_err(RunError::Render)?;
         for (j, u) in s.uavs.iter().enumerate() {
             let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
@@ -879,5 +879,45 @@ impl FilmRoll<'_> {
             self.next_frame += 1;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point2;
+
+    fn blob(pixels: Vec<usize>) -> ColourBlob {
+        ColourBlob {
+            detection: Detection {
+                pixel_count: pixels.len(),
+                centroid: Point2::origin(),
+                bbox: [0, 0, 0, 0],
+            },
+            pixels,
+        }
+    }
+
+    #[test]
+    fn a_blob_is_what_most_of_its_pixels_are_in_the_id_image() {
+        let target = TARGET_ID_BASE;
+        let d3 = DISTRACTOR_ID_BASE + 3;
+        let building = super::super::scene_render::BUILDING_ID_BASE;
+        // Pixels 0–5: target, target, distractor 3, building, distractor 3, distractor 3.
+        let ids = [target, target, d3, building, d3, d3];
+        assert_eq!(
+            what_is(&blob(vec![0, 1, 2, 3]), &ids, target),
+            Associated::Target
+        );
+        assert_eq!(
+            what_is(&blob(vec![0, 2, 4, 5]), &ids, target),
+            Associated::Distractor(3)
+        );
+        assert_eq!(what_is(&blob(vec![3]), &ids, target), Associated::Clutter);
+        // Another target's pixels are not this copy's target.
+        assert_eq!(
+            what_is(&blob(vec![0, 1]), &ids, target + 1),
+            Associated::Clutter
+        );
     }
 }

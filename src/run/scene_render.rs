@@ -4,12 +4,12 @@
 
 use glam::{DMat3, DVec3, Vec3};
 use nalgebra::Vector3;
-use skytrack_render::{BoxInstance, CameraView, Look, Sensor, Sun, Surface};
+use skytrack_render::{BoxInstance, CameraView, Surface};
 use skytrack_sim::scene::Scene;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
 
+use crate::scenario::Scenario;
 use crate::scenario::format::TARGET_COLOUR;
-use crate::scenario::{RenderSpec, Scenario};
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
 /// Id of the ground in id images; 0 is "nothing" (sky).
@@ -23,28 +23,6 @@ pub const DISTRACTOR_ID_SPAN: u32 = crate::scenario::MAX_DISTRACTORS as u32;
 /// Id of building b is `BUILDING_ID_BASE + b`.
 pub const BUILDING_ID_BASE: u32 = 1000;
 const _: () = assert!(DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN <= BUILDING_ID_BASE);
-
-/// The renderer's realism options of a scenario's `[render]` table; the sensor noise stream is
-/// seeded from the run's seed.
-pub fn look(r: &RenderSpec, seed: u64) -> Look {
-    let sensor = (r.sensor_noise || r.exposure != 1.0).then_some(Sensor {
-        exposure: r.exposure,
-        read_noise_dn: if r.sensor_noise { r.read_noise_dn } else { 0.0 },
-        full_well_e: if r.sensor_noise { r.full_well_e } else { 0.0 },
-        seed: seed ^ 0x7365_6e73_6f72,
-    });
-    Look {
-        msaa_samples: if r.msaa { 4 } else { 1 },
-        sun: r.sun.then_some(Sun {
-            azimuth_deg: r.sun_azimuth_deg,
-            elevation_deg: r.sun_elevation_deg,
-            shadow_map_px: r.shadow_map_px,
-        }),
-        sky: r.sky,
-        textures: r.textures,
-        sensor,
-    }
-}
 
 /// The ground and the buildings of a scene, for `Renderer::set_static`.
 pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {

@@ -454,6 +454,65 @@ mod tests {
     }
 
     #[test]
+    fn colour_scores_by_hand() {
+        use super::super::record::{Associated, ColourOutcome, StepRecord};
+        use nalgebra::{Vector2, Vector4};
+        // Truth at the origin throughout; per step (visible in the id image, what was chosen,
+        // the measurement): 1. target at (3, 4); 2. distractor 2 at (10, 0); 3. hidden, clutter
+        // chosen at (0, 7); 4. visible, nothing chosen; 5. target at (0, 1); 6. not scored.
+        let outcomes = [
+            (Some(true), Some(Associated::Target), Some([3.0, 4.0])),
+            (
+                Some(true),
+                Some(Associated::Distractor(2)),
+                Some([10.0, 0.0]),
+            ),
+            (Some(false), Some(Associated::Clutter), Some([0.0, 7.0])),
+            (Some(true), None, None),
+            (Some(true), Some(Associated::Target), Some([0.0, 1.0])),
+            (None, None, None),
+        ];
+        let mut c = copy(TrackerKind::Kf, 0, None, 0.0);
+        for (visible, associated, m) in outcomes {
+            c.steps.push(StepRecord {
+                uav: Vector4::zeros(),
+                measurement: m.map(Vector2::from),
+                gap: None,
+                visibility: None,
+                detection: None,
+                colour: visible.map(|v| ColourOutcome {
+                    truth_pixels: if v { 50 } else { 0 },
+                    truth_visible: v,
+                    candidates: 1,
+                    associated,
+                    distance2: None,
+                }),
+                commanded: Vector2::zeros(),
+                applied: Vector2::zeros(),
+                accel_saturated: false,
+                speed_saturated: false,
+                estimate: None,
+                error_m: 0.0,
+            });
+        }
+        let truth = vec![
+            skytrack_sim::motion::TargetState {
+                t_s: 0.0,
+                position: Vector2::zeros(),
+                velocity: Vector2::zeros(),
+            };
+            6
+        ];
+        let s = ColourScore::of(&c, &truth).unwrap();
+        assert_eq!((s.frames, s.target_visible_frames, s.correct), (5, 4, 2));
+        assert_eq!((s.wrong_distractor, s.wrong_clutter, s.missed), (1, 1, 2));
+        // 2 correct of 4 detections, 2 correct of 4 visible frames; errors 5 m and 1 m.
+        assert_eq!((s.precision, s.recall), (Some(0.5), Some(0.5)));
+        assert_eq!(s.correct_geolocation_error.mean_m, 3.0);
+        assert!(ColourScore::of(&copy(TrackerKind::Kf, 0, None, 0.0), &truth).is_none());
+    }
+
+    #[test]
     fn eta_pairs_each_copy_with_its_own_baseline() {
         use crate::scenario::MeasurementModel::{IdealFov, Rendered};
         let record = RunRecord {

@@ -5,6 +5,7 @@
 //! The same structs serialise the scenario echo in `summary.json`.
 
 use serde::{Deserialize, Serialize};
+use skytrack_render::{Look, Sensor, Sun};
 use skytrack_sim::fixed_array::{exact, exact_each, exact_option};
 
 /// Which tracker a copy of a UAV flies.
@@ -222,6 +223,62 @@ impl RenderSpec {
     /// Everything at its default (off).
     pub fn is_off(&self) -> bool {
         *self == Self::default()
+    }
+
+    /// The renderer's realism options; the sensor noise stream is seeded from `seed`. Exposure
+    /// other than 1 without `sensor_noise` is a noiseless sensor.
+    pub fn look(&self, seed: u64) -> Look {
+        let noisy = self.sensor_noise;
+        Look {
+            sun: self.sun.then_some(self.sun_parameters()),
+            sensor: (noisy || self.exposure != 1.0).then_some(Sensor {
+                read_noise_dn: if noisy { self.read_noise_dn } else { 0.0 },
+                full_well_e: if noisy { self.full_well_e } else { 0.0 },
+                ..self.sensor_parameters(seed)
+            }),
+            ..self.every_parameter()
+        }
+    }
+
+    /// Every parameter present, whether its option is on or not, so that all are checked.
+    pub(crate) fn every_parameter(&self) -> Look {
+        Look {
+            msaa_samples: if self.msaa { 4 } else { 1 },
+            sun: Some(self.sun_parameters()),
+            sky: self.sky,
+            textures: self.textures,
+            sensor: Some(self.sensor_parameters(0)),
+        }
+    }
+
+    fn sun_parameters(&self) -> Sun {
+        Sun {
+            azimuth_deg: self.sun_azimuth_deg,
+            elevation_deg: self.sun_elevation_deg,
+            shadow_map_px: self.shadow_map_px,
+        }
+    }
+
+    fn sensor_parameters(&self, seed: u64) -> Sensor {
+        Sensor {
+            exposure: self.exposure,
+            read_noise_dn: self.read_noise_dn,
+            full_well_e: self.full_well_e,
+            seed: seed ^ 0x7365_6e73_6f72,
+        }
+    }
+
+    /// The key in this table of a [`Look`] field as `Look::validate` names it.
+    pub(crate) fn key_of(look_field: &str) -> &'static str {
+        match look_field {
+            "msaa_samples" => "msaa",
+            "sun.azimuth_deg" => "sun_azimuth_deg",
+            "sun.elevation_deg" => "sun_elevation_deg",
+            "sun.shadow_map_px" => "shadow_map_px",
+            "sensor.exposure" => "exposure",
+            "sensor.read_noise_dn" => "read_noise_dn",
+            _ => "full_well_e",
+        }
     }
 
     /// Every option on, at the defaults of its parameters.

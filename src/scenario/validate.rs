@@ -7,6 +7,7 @@
 
 use std::collections::HashSet;
 
+use skytrack_render::RenderError;
 use skytrack_sim::scene::{MAX_COORDINATE_M, Scene};
 
 use super::format::{DistractorSpec, MotionSpec, RenderSpec, ScenarioFile, TrackingSpec};
@@ -98,41 +99,19 @@ fn distinct<T: Eq + std::hash::Hash>(key: &str, items: &[T], what: &str) -> Chec
     )
 }
 
-/// The `[render]` table.
+/// The `[render]` table: every parameter, on or off, against the renderer's own ranges
+/// (`Look::validate`), named by its key here.
 fn validate_render(r: &RenderSpec) -> Check {
-    range(
-        "render.sun_azimuth_deg",
-        r.sun_azimuth_deg,
-        [-360.0, 360.0],
-        "an azimuth (deg)",
-    )?;
-    above(
-        "render.sun_elevation_deg",
-        r.sun_elevation_deg,
-        0.0,
-        90.0,
-        "an elevation (deg)",
-    )?;
-    need(
-        (256..=8192).contains(&r.shadow_map_px),
-        "render.shadow_map_px",
-        format!("expected 256…8192 px, got {}", r.shadow_map_px),
-    )?;
-    above("render.exposure", r.exposure, 0.0, 100.0, "a gain")?;
-    range(
-        "render.read_noise_dn",
-        r.read_noise_dn,
-        [0.0, 255.0],
-        "a read noise σ (DN)",
-    )?;
-    need(
-        r.full_well_e.is_finite() && (r.full_well_e == 0.0 || (1.0..=1e7).contains(&r.full_well_e)),
-        "render.full_well_e",
-        format!(
-            "expected 0 (no shot noise) or a full well in [1, 10⁷] e⁻, got {}",
-            r.full_well_e
-        ),
-    )
+    r.every_parameter().validate().map_err(|e| match e {
+        RenderError::Look { field, reason } => Invalid {
+            key: format!("render.{}", RenderSpec::key_of(&field)),
+            expected: reason,
+        },
+        other => Invalid {
+            key: "render".into(),
+            expected: other.to_string(),
+        },
+    })
 }
 
 /// The `[distractors]` table (its routes are resolved against the scene in `convert`).
