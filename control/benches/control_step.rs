@@ -11,7 +11,6 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use skytrack_control::Measurement;
 use skytrack_control::dmd::{DmdOptions, Observable, SnapshotPair, fit_batch};
-use skytrack_control::imm::{ImmConfig, ImmTracker};
 use skytrack_control::qlearning::{
     LearnerState, QEstimator, QLearningConfig, QLearningTracker, QLearningTrackerConfig,
 };
@@ -19,6 +18,7 @@ use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate, KalmanConfig,
     LqrDesign, Tracker,
 };
+use skytrack_control::tracker::{ImmConfig, ImmTracker};
 use skytrack_control::uav::UavModel;
 
 fn spiral(k: usize) -> Measurement {

@@ -10,9 +10,9 @@
 //!   online rank-1 updates (3.18)–(3.19), noise-bias correction (3.8), the stability-constrained
 //!   fit by constraint generation (3.9)–(3.13), and the affine lifting;
 //! - [`measurement`]: the checked measurement (position and covariance) trackers consume;
-//! - [`tracker`]: the trackers behind one trait — the LQR baseline, the constant-velocity Kalman
-//!   filter baseline and the data-guided augmented LQR (Algorithms 1 and 2);
-//! - [`imm`]: the interacting-multiple-model baseline (constant velocity + coordinated turns);
+//! - [`tracker`]: the trackers behind one trait, one file each — the LQR baseline, the
+//!   constant-velocity Kalman filter, the interacting-multiple-model filter and the data-guided
+//!   augmented LQR (Algorithms 1 and 2);
 //! - [`qlearning`]: model-free policy iteration on Q-functions (Algorithm 3);
 //! - [`consensus`]: a team's agreement on what it learned — graphs, (5.4), static and dynamic
 //!   average consensus (5.5)–(5.9), and the per-edge variant that survives drops and departures;
@@ -21,7 +21,6 @@
 pub mod consensus;
 pub mod dmd;
 mod error;
-pub mod imm;
 pub mod linalg;
 pub mod measurement;
 pub mod qlearning;

@@ -6,10 +6,10 @@
 //! from.
 
 use nalgebra::{Vector2, Vector4};
-use skytrack_control::imm::ImmTracker;
 use skytrack_control::qlearning::{
     LearnerState, QLearningStatus, QLearningTracker, QLearningTrackerConfig,
 };
+use skytrack_control::tracker::ImmTracker;
 use skytrack_control::tracker::{
     DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate,
     KalmanTracker, LqrDesign, LqrTracker, Tracker,

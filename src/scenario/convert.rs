@@ -7,11 +7,11 @@ use nalgebra::{Vector2, Vector4};
 use skytrack_control::ControlError;
 use skytrack_control::consensus::Graph;
 use skytrack_control::dmd::{DmdOptions, Observable};
-use skytrack_control::imm::ImmConfig;
 use skytrack_control::qlearning::{
     LearnerState, QEstimator, QLearningConfig, QLearningTrackerConfig, parameter_count,
 };
 use skytrack_control::team::{Fusion, Method, TeamConfig, TeamConsensus};
+use skytrack_control::tracker::ImmConfig;
 use skytrack_control::tracker::{KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};

@@ -26,9 +26,10 @@
 
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
 
+use super::kalman::white_noise_acceleration_cov;
+use super::{LqrDesign, Tracker};
 use crate::ControlError;
 use crate::measurement::Measurement;
-use crate::tracker::{LqrDesign, Tracker, white_noise_acceleration_cov};
 
 /// The modes: constant velocity, turning left (+ω), turning right (−ω).
 pub const MODES: usize = 3;
