@@ -14,7 +14,7 @@ use skytrack_control::dmd::{
     weighted_residual,
 };
 
-use crate::scenario::source::{ReadError, clip, read_text};
+use crate::config::source::{ReadError, clip, read_text};
 
 /// Largest track file read (bytes): about a million rows.
 pub const MAX_TRACK_BYTES: u64 = 64 << 20;

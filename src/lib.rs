@@ -12,9 +12,11 @@
 //! intervals — [`results`], the results page generated from study folders (`skytrack
 //! results`), and [`fit`], learning a target operator from a recorded track (`skytrack fit`).
 
+pub mod config;
 pub mod fit;
 pub mod output;
 pub mod results;
 pub mod run;
 pub mod scenario;
+pub mod streams;
 pub mod study;

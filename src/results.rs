@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::scenario::ScenarioError;
+use crate::config::ConfigError;
 use crate::study::runs::{METRICS, RunRow};
 use crate::study::spec::PlanEcho;
 use crate::study::stats::Interval;
@@ -38,7 +38,7 @@ use crate::study::{self, StudyError};
 pub enum ResultsError {
     /// The results file itself.
     #[error(transparent)]
-    File(#[from] ScenarioError),
+    File(#[from] ConfigError),
     /// A study folder it names.
     #[error("study `{name}` in {}", dir.display())]
     Study {
@@ -320,10 +320,9 @@ fn interval_text(i: &Interval) -> String {
 }
 
 fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {
-    let text_in = crate::scenario::read_input(spec_path)?;
-    let file_name = crate::scenario::source::clip(&spec_path.display().to_string());
-    let spec = crate::scenario::parse_toml(&file_name, &text_in)?;
-    Ok((file_name, spec))
+    let doc = crate::config::read_document(spec_path)?;
+    let spec = doc.typed()?;
+    Ok((doc.name().to_string(), spec))
 }
 
 /// The studies a results file names: (name, study file), the file resolved against the results

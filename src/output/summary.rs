@@ -6,8 +6,8 @@ use serde::Serialize;
 
 use crate::run::RunRecord;
 use crate::run::summary::TrackerSummary;
-use crate::scenario::analytic::{AnalyticConfig, AnalyticSetup};
-use crate::scenario::{Scenario, ScenarioFile};
+use crate::scenario::analytic::AnalyticEcho;
+use crate::scenario::{AnalyticSetup, Scenario, ScenarioSpec};
 
 /// `summary.json` of a scenario run.
 #[derive(Debug, Clone, Serialize)]
@@ -19,7 +19,7 @@ pub struct ScenarioSummary<'a> {
     /// Where the scenario came from.
     pub scenario_file: &'a str,
     /// Echo of the scenario (includes the seed).
-    pub scenario: &'a ScenarioFile,
+    pub scenario: &'a ScenarioSpec,
     /// Scene name.
     pub scene: &'a str,
     /// Number of buildings in the scene.
@@ -60,7 +60,7 @@ impl<'a> ScenarioSummary<'a> {
             mode: "scenario",
             skytrack_version: env!("CARGO_PKG_VERSION"),
             scenario_file: &s.source_name,
-            scenario: &s.file,
+            scenario: s.echo(),
             scene: &s.scene.name,
             buildings: record.buildings.len(),
             steps: record.steps(),
@@ -86,7 +86,7 @@ pub struct AnalyticSummary<'a> {
     /// The skytrack version that wrote it.
     pub skytrack_version: &'static str,
     /// Echo of the configuration (includes the seed).
-    pub config: &'a AnalyticConfig,
+    pub config: AnalyticEcho<'a>,
     /// Number of steps.
     pub steps: usize,
     /// ε = β c(h) used by Algorithm 1 (m).
@@ -108,9 +108,9 @@ impl<'a> AnalyticSummary<'a> {
         Self {
             mode: "analytic",
             skytrack_version: env!("CARGO_PKG_VERSION"),
-            config: &setup.config,
+            config: AnalyticEcho(&setup.spec),
             steps: record.steps(),
-            residual_threshold_m: setup.params.residual_threshold_m,
+            residual_threshold_m: setup.residual_threshold_m(),
             trackers,
             teams: &record.teams,
         }

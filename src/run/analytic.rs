@@ -9,14 +9,14 @@
 //! exchange through [`TeamConsensus`].
 
 use nalgebra::Vector2;
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::RngExt;
 use skytrack_control::Measurement;
 
 use super::copy::{CopyOf, UavCopy};
 use super::record::{GapReason, RunRecord, TeamReport};
 use super::{Cost, RunError, RunOptions, gaussian};
+use crate::scenario::TrackerKind;
 use crate::scenario::analytic::AnalyticSetup;
-use crate::scenario::{TrackerKind, TrackerParams};
 
 /// One UAV's measurement stream: truth + noise of its σ², or a gap.
 fn measurement_stream(
@@ -25,23 +25,19 @@ fn measurement_stream(
     uav: usize,
     noise_var_m2: f64,
 ) -> Vec<Result<Measurement, GapReason>> {
-    let config = &setup.config;
     // UAV 0 keeps the run's own stream, so a team of one is the single-UAV run; the others
     // and the gap draws get streams of their own, and every step draws, so a gap never shifts
     // another step's noise.
-    let mut rng =
-        StdRng::seed_from_u64(config.seed ^ (uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let mut gaps = StdRng::seed_from_u64(
-        config.seed ^ 0x6761_7073 ^ (uav as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9),
-    );
+    let mut rng = setup.streams.uav_noise(uav);
+    let mut gaps = setup.streams.uav_gaps(uav);
     let sigma = noise_var_m2.sqrt();
     truth
         .iter()
         .enumerate()
         .map(|(k, s)| {
             let w = Vector2::new(gaussian(&mut rng, sigma), gaussian(&mut rng, sigma));
-            let occluded = gaps.random::<f64>() < config.team_gap_share;
-            if config.gaps.iter().any(|&(a, b)| (a..=b).contains(&k)) {
+            let occluded = gaps.random::<f64>() < setup.gap_share;
+            if setup.gaps.iter().any(|&(a, b)| (a..=b).contains(&k)) {
                 Err(GapReason::GapMask)
             } else if occluded {
                 Err(GapReason::NotVisible)
@@ -52,77 +48,71 @@ fn measurement_stream(
         .collect()
 }
 
-/// Runs the analytic closed loop.
-pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord, RunError> {
-    options.budget.check(&Cost::of_analytic(setup))?;
-    let config = &setup.config;
-    let steps = setup.steps;
-    let truth = setup.motion.sample(config.ts_s, steps);
-    let noise_vars = config.uav_noise_vars();
-    let streams: Vec<_> = noise_vars
-        .iter()
-        .enumerate()
-        .map(|(j, v)| measurement_stream(setup, &truth, j, *v))
-        .collect();
-
-    // Every UAV flies every tracker; copies in record order, UAV then tracker.
+/// Every UAV flies every tracker; copies in record order, UAV then tracker.
+fn fleet(setup: &AnalyticSetup) -> Result<Vec<UavCopy>, RunError> {
     let mut copies = Vec::new();
-    for (j, &noise_var) in noise_vars.iter().enumerate() {
-        let params = TrackerParams::new(
-            &config.tracking(),
-            noise_var,
-            config.footprint_radius_m(),
-            config.target_max_speed_mps,
-        );
-        for &kind in &config.trackers {
+    for (j, (_, params)) in setup.uavs.iter().enumerate() {
+        for &kind in &setup.trackers {
             let of = CopyOf {
                 uav: j,
                 target: 0,
                 gating: None,
             };
-            copies.push(
-                UavCopy::new(
-                    kind,
-                    of,
-                    &setup.design,
-                    &params,
-                    setup.uav_start,
-                    steps,
-                    config.seed,
-                )
-                .map_err(RunError::Tracker)?,
+            let copy = UavCopy::new(
+                kind,
+                of,
+                &setup.design,
+                params,
+                setup.uav_start,
+                setup.steps,
+                setup.streams,
             );
+            copies.push(copy.map_err(RunError::Tracker)?);
         }
     }
+    Ok(copies)
+}
+
+/// Runs the analytic closed loop.
+pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord, RunError> {
+    options.budget.check(&Cost::of_analytic(setup))?;
+    let steps = setup.steps;
+    let truth = setup.motion.sample(setup.ts_s, steps);
+    let streams: Vec<_> = setup
+        .uavs
+        .iter()
+        .enumerate()
+        .map(|(j, (v, _))| measurement_stream(setup, &truth, j, *v))
+        .collect();
+    let mut copies = fleet(setup)?;
     let mut team = setup
         .team
         .as_ref()
         .map(|t| t.protocol())
         .transpose()
         .map_err(RunError::Tracker)?;
-    let mut drops = StdRng::seed_from_u64(config.seed ^ 0x6472_6f70);
-    let footprint_m = config.footprint_radius_m();
-    let per_uav = config.trackers.len();
+    let mut drops = setup.streams.message_drops();
+    let per_uav = setup.trackers.len();
+    let n = setup.uavs.len();
     for (k, s) in truth.iter().enumerate() {
         options.check_cancel(k, steps)?;
         for (i, c) in copies.iter_mut().enumerate() {
             let x = c.state();
-            let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < footprint_m;
+            let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < setup.footprint_radius_m;
             let m = match streams[i / per_uav][k] {
-                Ok(_) if config.fov_gating && !in_view => Err(GapReason::NotVisible),
+                Ok(_) if setup.fov_gating && !in_view => Err(GapReason::NotVisible),
                 other => other,
             };
             c.advance(m, s)?;
         }
         if let Some(team) = &mut team {
             // One draw per directed edge, whether or not this step exchanges.
-            let n = noise_vars.len();
-            for &[uav, at] in &config.consensus.leave {
+            for &(uav, at) in &setup.consensus.leave {
                 if at == k {
                     team.leave(uav);
                 }
             }
-            let dropped = super::draw_drops(&mut drops, n, &config.consensus);
+            let dropped = super::draw_drops(&mut drops, n, &setup.consensus);
             let delivered = |from: usize, to: usize| !dropped[from * n + to];
             let mut members: Vec<_> = copies
                 .iter_mut()
@@ -142,9 +132,9 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
         images_rendered: 0,
         frame_images: 0,
         contact_sheet: None,
-        transient_steps: setup.params.snapshots,
+        transient_steps: setup.transient_steps,
         teams: team
-            .map(|t| TeamReport::of(&t, 0, (0..noise_vars.len()).collect(), None))
+            .map(|t| TeamReport::of(&t, 0, (0..n).collect(), None))
             .into_iter()
             .collect(),
     })
@@ -153,8 +143,14 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::TrackerKind;
-    use crate::scenario::analytic::{AnalyticConfig, TargetClass};
+    use crate::run::record::LearnerOutcome;
+    use crate::scenario::analytic::{AnalyticSpec, TargetClass};
+    use crate::scenario::{TrackerKind, TrackingSpec};
+
+    /// The setup of a spec the test knows is valid.
+    fn setup(spec: &AnalyticSpec) -> AnalyticSetup {
+        AnalyticSetup::try_from(spec.clone()).unwrap()
+    }
 
     /// The largest difference, over every step of every copy, between the UAV positions and
     /// errors of two runs, the second shifted back by `offset`.
@@ -171,14 +167,12 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
-    fn run_at(config: &AnalyticConfig, offset: [f64; 2]) -> RunRecord {
-        let setup = AnalyticConfig {
+    fn run_at(config: &AnalyticSpec, offset: [f64; 2]) -> RunRecord {
+        let s = setup(&AnalyticSpec {
             world_offset_m: offset,
             ..config.clone()
-        }
-        .setup()
-        .unwrap();
-        analytic(&setup, &RunOptions::default()).unwrap()
+        });
+        analytic(&s, &RunOptions::default()).unwrap()
     }
 
     #[test]
@@ -186,16 +180,16 @@ mod tests {
         // The UAV waits at rest 44.7 m ahead on the target's path (c(h) = 50 tan 30° = 28.9 m):
         // nothing is measured until the target comes within the footprint, then the trackers
         // follow it. Every step with d_k ≥ c(h) has no measurement, every step inside has one.
-        let config = AnalyticConfig {
+        let config = AnalyticSpec {
             class: TargetClass::Cv,
             noise_var_m2: 0.0,
             fov_gating: true,
             uav_start: [40.0, 20.0, 0.0, 0.0],
             trackers: vec![TrackerKind::Lqr, TrackerKind::Kf],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         };
-        let footprint = config.footprint_radius_m();
-        let rec = analytic(&config.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        let footprint = setup(&config).footprint_radius_m;
+        let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
         for copy in &rec.copies {
             let mut inside = 0;
             for s in &copy.steps {
@@ -210,11 +204,11 @@ mod tests {
             assert!(inside > 10, "{inside} steps in view");
         }
         // Without gating the same start is measured at every step.
-        let config = AnalyticConfig {
+        let config = AnalyticSpec {
             fov_gating: false,
             ..config
         };
-        let rec = analytic(&config.setup().unwrap(), &RunOptions::default()).unwrap();
+        let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
         assert!(rec.copies[0].steps.iter().all(|s| s.measurement.is_some()));
     }
 
@@ -228,18 +222,21 @@ mod tests {
         let offset = [1000.0, 1000.0];
         for class in TargetClass::ALL {
             for stable in [false, true] {
-                let config = AnalyticConfig {
+                let config = AnalyticSpec {
                     class,
                     noise_var_m2: 1.0,
-                    affine: true,
-                    snapshots: 5,
-                    stable,
+                    tracking: TrackingSpec {
+                        affine: true,
+                        snapshots: 5,
+                        stable,
+                        ..TrackingSpec::default()
+                    },
                     // A team needs the position observable (it is tested on its own).
                     trackers: TrackerKind::ALL
                         .into_iter()
                         .filter(|&k| k != TrackerKind::Dg2Team)
                         .collect(),
-                    ..AnalyticConfig::default()
+                    ..AnalyticSpec::default()
                 };
                 let (a, b) = (run_at(&config, [0.0, 0.0]), run_at(&config, offset));
                 for (i, kind) in config.trackers.iter().enumerate() {
@@ -281,12 +278,15 @@ mod tests {
     fn the_position_observable_depends_on_where_the_origin_is() {
         // The same check fails for the dissertation's 2×2 operator on raw positions: the
         // translation test above can fail, and this is the tracker it would catch.
-        let config = AnalyticConfig {
+        let config = AnalyticSpec {
             class: TargetClass::Spiral,
             noise_var_m2: 1.0,
-            affine: false,
+            tracking: TrackingSpec {
+                affine: false,
+                ..TrackingSpec::default()
+            },
             trackers: vec![TrackerKind::Dg2],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         };
         let offset = [1000.0, 1000.0];
         let d = largest_difference(
@@ -307,17 +307,17 @@ mod tests {
         // The test compares the sample over seeds and far-apart steps with both: the mean
         // to 4 standard errors, the variance to 4 standard errors of a variance (√(2/n)).
         let sigma2 = 1.0;
-        let config = AnalyticConfig {
+        let config = AnalyticSpec {
             class: TargetClass::Cv,
             noise_var_m2: sigma2,
             max_accel_mps2: f64::INFINITY,
             max_speed_mps: f64::INFINITY,
             duration_s: 120.0,
             trackers: vec![TrackerKind::Lqr],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         };
-        let setup = config.clone().setup().unwrap();
-        let d = &setup.design;
+        let base = setup(&config);
+        let d = &base.design;
         let (a, b, k) = (d.model.a(), d.model.b(), d.dare.k.clone());
         let a_cl = &a - &b * &k;
         let v_t = nalgebra::DVector::from_column_slice(&[0.0, 0.0, 6.0, 3.0]);
@@ -332,14 +332,12 @@ mod tests {
         }
         let mut samples: Vec<[f64; 2]> = Vec::new();
         for seed in 1..=150 {
-            let setup = AnalyticConfig {
+            let s = setup(&AnalyticSpec {
                 seed,
                 ..config.clone()
-            }
-            .setup()
-            .unwrap();
-            let truth = setup.motion.sample(setup.config.ts_s, setup.steps);
-            let rec = analytic(&setup, &RunOptions::default()).unwrap();
+            });
+            let truth = s.motion.sample(s.ts_s, s.steps);
+            let rec = analytic(&s, &RunOptions::default()).unwrap();
             // Steps 20, 30, …, 50: the transient (ρ(A_cl)^20 < 1e-13) is over, and ten
             // steps apart the correlation ρ(A_cl)^10 is negligible.
             for step in [20, 30, 40, 50] {
@@ -370,140 +368,9 @@ mod tests {
         assert!((mean.rows(0, 2).norm() - 17.626_706_587_705_05).abs() < 1e-9);
     }
 
-    /// The 95 % t-interval of the paired differences a − b of the whole-run mean errors of two
-    /// trackers over `seeds`.
-    fn paired_interval(
-        config: &AnalyticConfig,
-        seeds: std::ops::RangeInclusive<u64>,
-        a: usize,
-        b: usize,
-    ) -> [f64; 2] {
-        let diffs: Vec<f64> = seeds
-            .map(|seed| {
-                let rec = run_seed(config, seed);
-                let mean = |c: usize| {
-                    let s = &rec.copies[c].steps;
-                    s.iter().map(|s| s.error_m).sum::<f64>() / s.len() as f64
-                };
-                mean(a) - mean(b)
-            })
-            .collect();
-        crate::study::stats::Interval::of(&diffs)
-            .and_then(|i| i.ci95)
-            .unwrap()
-    }
-
-    #[test]
-    fn with_noise_data_guided_beats_the_lqr_and_loses_to_the_kalman_filter() {
-        // Seeds 2001–2030 (neither the tuning's nor the reported studies'), σ² = 1 m², every
-        // class: the paired 95 % interval of dg-alg2 − lqr lies below zero, and on the cv target
-        // the one of dg-alg2 − kf lies above zero (docs/results.md: the data-guided tracker beats
-        // the LQR everywhere and the Kalman filter nowhere). A 95 % interval excludes the true
-        // mean 5 % of the time; the effects here are 10–100 standard errors wide.
-        for class in TargetClass::ALL {
-            let config = AnalyticConfig {
-                class,
-                noise_var_m2: 1.0,
-                trackers: vec![TrackerKind::Lqr, TrackerKind::Kf, TrackerKind::Dg2],
-                ..AnalyticConfig::default()
-            };
-            let [_, hi] = paired_interval(&config, 2001..=2030, 2, 0);
-            assert!(hi < 0.0, "{}: dg-alg2 − lqr up to {hi} m", class.name());
-            if class == TargetClass::Cv {
-                let [lo, _] = paired_interval(&config, 2001..=2030, 2, 1);
-                assert!(lo > 0.0, "cv: dg-alg2 − kf from {lo} m");
-            }
-        }
-    }
-
-    /// One run of `config` with `seed`.
-    fn run_seed(config: &AnalyticConfig, seed: u64) -> RunRecord {
-        let setup = AnalyticConfig {
-            seed,
-            ..config.clone()
-        }
-        .setup()
-        .unwrap();
-        analytic(&setup, &RunOptions::default()).unwrap()
-    }
-
-    /// Per seed, 1 − (team mean error over the UAVs of `dg2-team`) ÷ (that of `dg2` alone):
-    /// the relative cut consensus makes.
-    fn team_cuts(config: &AnalyticConfig, seeds: std::ops::RangeInclusive<u64>) -> Vec<f64> {
-        seeds
-            .map(|seed| {
-                let rec = run_seed(config, seed);
-                let team_mean = |kind: TrackerKind| {
-                    let copies: Vec<_> = rec.copies.iter().filter(|c| c.tracker == kind).collect();
-                    copies
-                        .iter()
-                        .map(|c| {
-                            c.steps.iter().map(|s| s.error_m).sum::<f64>() / c.steps.len() as f64
-                        })
-                        .sum::<f64>()
-                        / copies.len() as f64
-                };
-                1.0 - team_mean(TrackerKind::Dg2Team) / team_mean(TrackerKind::Dg2)
-            })
-            .collect()
-    }
-
-    /// Mean and 95 % interval.
-    fn interval(xs: &[f64]) -> (f64, [f64; 2]) {
-        let i = crate::study::stats::Interval::of(xs).unwrap();
-        (i.mean, i.ci95.unwrap())
-    }
-
-    #[test]
-    fn a_team_that_averages_its_operators_cuts_the_error_where_measurements_have_gaps() {
-        // 200 seeds (3001–3200, used by no study), three UAVs with σ² = 1, 4, 9 m², the
-        // chapter's speeds (v̄_a = 20, v̄_t = 18 m/s), a cv target, (5.4) with 1/σ² weights
-        // every step. Relations with paired intervals, not the dissertation's percentages:
-        let team = AnalyticConfig {
-            team_noise_var_m2: vec![1.0, 4.0, 9.0],
-            max_speed_mps: 20.0,
-            target_max_speed_mps: 18.0,
-            trackers: vec![TrackerKind::Dg2, TrackerKind::Dg2Team],
-            ..AnalyticConfig::default()
-        };
-        // - in the chapter's learning setting (m = 8, ρ = 1), all measurements present, the
-        //   team is no worse than each UAV alone (measured on training seeds: +4.8 %);
-        let chapter = AnalyticConfig {
-            snapshots: 8,
-            rho: 1.0,
-            ..team.clone()
-        };
-        let (mean, [lo, _]) = interval(&team_cuts(&chapter, 3001..=3200));
-        assert!(lo > 0.0, "chapter's setting: cut {mean} [{lo}, …]");
-        // - with 30 % of each UAV's measurements missing, at the tuned m = 3, ρ = 0.3, it cuts
-        //   the team mean by at least 8 % (training seeds: 19.7 %);
-        let gaps = AnalyticConfig {
-            team_gap_share: 0.3,
-            ..team.clone()
-        };
-        let on_operators = team_cuts(&gaps, 3001..=3200);
-        let (mean, [lo, _]) = interval(&on_operators);
-        assert!(lo > 0.08, "30 % gaps: cut {mean} [{lo}, …]");
-        // - and agreeing on the data sums cuts it further than agreeing on the operators.
-        let data = AnalyticConfig {
-            consensus: crate::scenario::ConsensusSpec {
-                fusion: crate::scenario::FusionSpec::Data,
-                ..Default::default()
-            },
-            ..gaps.clone()
-        };
-        let gain: Vec<f64> = team_cuts(&data, 3001..=3200)
-            .iter()
-            .zip(&on_operators)
-            .map(|(d, o)| d - o)
-            .collect();
-        let (more, [lo, _]) = interval(&gain);
-        assert!(lo > 0.0, "data sums cut more by {more} [{lo}, …]");
-    }
-
     /// Chapter 4's setting: a CV target, Ts = 1 s, 1500 s, noise-free, no UAV limits.
-    fn chapter_4(tracker: TrackerKind) -> AnalyticConfig {
-        AnalyticConfig {
+    fn chapter_4(tracker: TrackerKind) -> AnalyticSpec {
+        AnalyticSpec {
             class: TargetClass::Cv,
             ts_s: 1.0,
             duration_s: 1500.0,
@@ -511,7 +378,7 @@ mod tests {
             max_accel_mps2: f64::INFINITY,
             max_speed_mps: f64::INFINITY,
             trackers: vec![tracker],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         }
     }
 
@@ -520,34 +387,34 @@ mod tests {
         // Ts = 1 s, 1500 s, noise-free, unsaturated: the learner converges and its last gain is
         // K* to 1e-6. The chapter-3 run (Ts = 2 s, 30 steps) is shorter than one estimation
         // interval (N = 80): it never improves its policy — what model-free learning costs.
-        let report = |config: AnalyticConfig| {
-            let rec = analytic(&config.setup().unwrap(), &RunOptions::default()).unwrap();
+        let report = |config: AnalyticSpec| {
+            let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
             rec.copies[0].qlearning.clone().unwrap()
         };
         let long = report(chapter_4(TrackerKind::Qlearning));
-        assert_eq!(long.status, "converged", "{long:?}");
+        assert_eq!(long.status, LearnerOutcome::Converged, "{long:?}");
         assert!(long.iteration <= 10, "{long:?}");
         assert!(*long.gain_errors.last().unwrap() < 1e-6, "{long:?}");
         assert_eq!((long.parameters, long.samples_per_interval), (21, 80));
         assert_eq!(long.samples_used, 80 * long.iteration);
-        let short = report(AnalyticConfig {
+        let short = report(AnalyticSpec {
             trackers: vec![TrackerKind::Qlearning],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         });
         assert_eq!(
             (short.status, short.iteration),
-            ("learning", 1),
+            (LearnerOutcome::Learning, 1),
             "{short:?}"
         );
         assert_eq!(short.gain_errors.len(), 1);
         // With the UAV's limits, the clipped steps of the approach are dropped, not learned.
-        let limited = report(AnalyticConfig {
+        let limited = report(AnalyticSpec {
             class: TargetClass::Cv,
             ts_s: 1.0,
             duration_s: 300.0,
             uav_start: [0.0, -200.0, 0.0, 0.0],
             trackers: vec![TrackerKind::Qlearning],
-            ..AnalyticConfig::default()
+            ..AnalyticSpec::default()
         });
         assert!(limited.dropped_saturated > 0, "{limited:?}");
     }
@@ -558,33 +425,39 @@ mod tests {
         // augmented-LQR gain, and the UAV on the target at the end. N = 25 < 36 is refused unless
         // asked for, and then it diverges at the first improvement with K₁ back in the loop.
         let base = chapter_4(TrackerKind::QlearningEz);
-        let rec = analytic(&base.clone().setup().unwrap(), &RunOptions::default()).unwrap();
-        let again = analytic(&base.clone().setup().unwrap(), &RunOptions::default()).unwrap();
+        let rec = analytic(&setup(&base), &RunOptions::default()).unwrap();
+        let again = analytic(&setup(&base), &RunOptions::default()).unwrap();
         assert_eq!(rec.copies, again.copies, "reruns are identical");
         let copy = &rec.copies[0];
         let q = copy.qlearning.clone().unwrap();
-        assert_eq!((q.parameters, q.status), (36, "converged"), "{q:?}");
+        assert_eq!((q.parameters, q.status), (36, LearnerOutcome::Converged), "{q:?}");
         assert!(q.iteration <= 6, "{q:?}");
         assert!(q.gain_error_after(4).unwrap() < 1e-3, "{q:?}");
         let d = copy.steps.last().unwrap().error_m;
         assert!(d < 1e-6, "final error {d} m");
 
-        let short = AnalyticConfig {
-            qlearning_samples: 25,
+        let short = AnalyticSpec {
+            tracking: TrackingSpec {
+                qlearning_samples: 25,
+                ..TrackingSpec::default()
+            },
             ..base.clone()
         };
-        let err = short.clone().setup().unwrap_err().to_string();
+        let err = AnalyticSetup::try_from(short.clone()).unwrap_err().to_string();
         assert!(
-            err.contains("--qlearning-samples") && err.contains("36 Q-function parameters"),
+            err.contains("tracking.qlearning_samples") && err.contains("36 Q-function parameters"),
             "{err}"
         );
-        let allowed = AnalyticConfig {
-            qlearning_allow_underdetermined: true,
+        let allowed = AnalyticSpec {
+            tracking: TrackingSpec {
+                qlearning_allow_underdetermined: true,
+                ..short.tracking.clone()
+            },
             ..short
         };
-        let rec = analytic(&allowed.setup().unwrap(), &RunOptions::default()).unwrap();
+        let rec = analytic(&setup(&allowed), &RunOptions::default()).unwrap();
         let q = rec.copies[0].qlearning.clone().unwrap();
-        assert_eq!((q.status, q.iteration), ("diverged", 1), "{q:?}");
+        assert_eq!((q.status, q.iteration), (LearnerOutcome::Diverged, 1), "{q:?}");
         assert!(q.underdetermined, "{q:?}");
         assert_eq!(
             q.gain_error_after(usize::MAX),

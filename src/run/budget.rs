@@ -143,7 +143,8 @@ impl Cost {
     /// The cost of an analytic run.
     pub fn of_analytic(setup: &AnalyticSetup) -> Self {
         Cost {
-            copy_steps: (setup.steps as u64).saturating_mul(setup.config.trackers.len() as u64),
+            copy_steps: (setup.steps as u64)
+                .saturating_mul((setup.uavs.len() * setup.trackers.len()) as u64),
             ..Cost::default()
         }
     }

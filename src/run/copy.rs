@@ -7,7 +7,7 @@
 
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::qlearning::{
-    LearnerState, QLearningStatus, QLearningTracker, QLearningTrackerConfig,
+    LearnerState, QEstimator, QLearningStatus, QLearningTracker, QLearningTrackerConfig,
 };
 use skytrack_control::tracker::ImmTracker;
 use skytrack_control::tracker::{
@@ -17,8 +17,11 @@ use skytrack_control::tracker::{
 use skytrack_control::{ControlError, Measurement};
 use skytrack_sim::motion::TargetState;
 
-use super::record::{CopyRecord, DataGuidedReport, GapReason, QLearningReport, StepRecord};
-use crate::scenario::{MeasurementModel, TrackerKind, TrackerParams};
+use super::record::{
+    CopyRecord, DataGuidedReport, GapReason, LearnerOutcome, QLearningReport, StepRecord,
+};
+use crate::scenario::{MeasurementModel, QEstimatorSpec, TrackerKind, TrackerParams};
+use crate::streams::Streams;
 
 /// A tracker of any kind, with access to its diagnostics.
 #[derive(Debug, Clone)]
@@ -122,11 +125,15 @@ impl AnyTracker {
         // target operator is in the loop and its Stein equation is solvable).
         let k_star = t.optimal_gain().ok().flatten();
         let (status, iteration, reason) = match l.status() {
-            QLearningStatus::Learning { iteration } => ("learning", iteration, None),
-            QLearningStatus::Converged { iteration } => ("converged", iteration, None),
-            QLearningStatus::IterationLimit { iteration } => ("iteration_limit", iteration, None),
+            QLearningStatus::Learning { iteration } => (LearnerOutcome::Learning, iteration, None),
+            QLearningStatus::Converged { iteration } => {
+                (LearnerOutcome::Converged, iteration, None)
+            }
+            QLearningStatus::IterationLimit { iteration } => {
+                (LearnerOutcome::IterationLimit, iteration, None)
+            }
             QLearningStatus::Diverged { iteration, reason } => {
-                ("diverged", iteration, Some(reason.name()))
+                (LearnerOutcome::Diverged, iteration, Some(reason.into()))
             }
         };
         Some(QLearningReport {
@@ -135,7 +142,10 @@ impl AnyTracker {
             few_samples: l.few_samples(),
             underdetermined: l.underdetermined(),
             unknowns: l.unknowns(),
-            estimator: l.config().estimator.name(),
+            estimator: match l.config().estimator {
+                QEstimator::RecursiveLeastSquares => QEstimatorSpec::Rls,
+                QEstimator::Lstd => QEstimatorSpec::Lstd,
+            },
             status,
             iteration,
             divergence: reason,
@@ -244,8 +254,7 @@ impl UavCopy {
     }
 
     /// A copy of the UAV `of` names at `start`, flown by a new `kind` tracker, with room for
-    /// `steps` records; `seed` is the run's (a learner's exploration stream derives from it and
-    /// the UAV's index).
+    /// `steps` records; a learner's exploration stream is the UAV's of the run's `streams`.
     pub fn new(
         kind: TrackerKind,
         of: CopyOf,
@@ -253,11 +262,9 @@ impl UavCopy {
         params: &TrackerParams,
         start: Vector4<f64>,
         steps: usize,
-        seed: u64,
+        streams: Streams,
     ) -> Result<Self, ControlError> {
-        // The exploration stream: its own purpose constant, then the UAV.
-        let exploration_seed =
-            seed ^ 0xE4F1_0000_0000_0000 ^ (of.uav as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let exploration_seed = streams.exploration_seed(of.uav);
         Ok(Self {
             kind,
             of,
@@ -359,8 +366,8 @@ mod tests {
     };
 
     fn params() -> TrackerParams {
-        let t = crate::scenario::TrackingSpec::default();
-        TrackerParams::new(&t, 1.0, 28.0, 8.0)
+        let t = crate::scenario::Tuning::try_from(&crate::scenario::TrackingSpec::default()).unwrap();
+        t.for_uav(1.0, 28.0, 8.0)
     }
 
     fn design(max_accel: f64, max_speed: f64) -> LqrDesign {
@@ -382,7 +389,7 @@ mod tests {
         let (kp, kv) = (0.293_924_785_209_386_64, 0.772_326_840_369_290_7);
         let d = design(f64::INFINITY, f64::INFINITY);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2, 1).unwrap();
+        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2, Streams::new(1)).unwrap();
         let truth = target(10.0, 0.0, 1.0);
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &truth).unwrap();
@@ -429,7 +436,7 @@ mod tests {
         // ū = 0.5 m/s²: the first command (≈ 9.3 m/s² on y) is clipped per axis.
         let d = design(0.5, 10.0);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1, 1).unwrap();
+        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1, Streams::new(1)).unwrap();
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &target(10.0, 0.0, 0.0)).unwrap();
         assert!(r.accel_saturated);

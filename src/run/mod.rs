@@ -43,12 +43,21 @@ pub(crate) fn gaussian(rng: &mut impl rand::Rng, sigma: f64) -> f64 {
 pub const MAX_FRAME_RATE_HZ: f64 = 1000.0;
 
 /// Which images a run saves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FrameKinds {
     /// Colour frames only.
     Colour,
     /// Colour frames and 16-bit id images.
     Ids,
+}
+
+impl std::str::FromStr for FrameKinds {
+    type Err = String;
+    /// `colour` or `ids`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        crate::config::parse_name(s)
+    }
 }
 
 /// An error of a frame sink, kept with its type for the caller to report.
@@ -221,7 +230,7 @@ pub enum RunError {
 pub(crate) fn draw_drops(
     rng: &mut impl rand::Rng,
     n: usize,
-    spec: &crate::scenario::ConsensusSpec,
+    spec: &crate::scenario::Consensus,
 ) -> Vec<bool> {
     use rand::RngExt;
     let mut dropped: Vec<bool> = (0..n * n)

@@ -9,7 +9,7 @@ use skytrack_render::AdapterReport;
 use skytrack_sim::motion::TargetState;
 
 use super::contact_sheet::ContactSheet;
-use crate::scenario::{MeasurementModel, TrackerKind};
+use crate::scenario::{MeasurementModel, QEstimatorSpec, TrackerKind};
 
 /// Visibility of the target at one step, under each model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,6 +151,68 @@ pub struct DataGuidedReport {
     pub spectral_radius: Option<f64>,
 }
 
+/// Where a Q-learner ended, as `summary.json` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LearnerOutcome {
+    /// Still in an estimation interval.
+    Learning,
+    /// The gain stopped changing (‖K_{j+1} − K_j‖ below the tolerance).
+    Converged,
+    /// The most intervals allowed were used.
+    IterationLimit,
+    /// It gave up and fell back to the initial gain.
+    Diverged,
+}
+
+/// Why a Q-learner gave up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Divergence {
+    /// The estimated H_uu is not positive definite.
+    #[serde(rename = "indefinite_h_uu")]
+    IndefiniteInputBlock,
+    /// The estimate held NaN or infinity.
+    #[serde(rename = "non_finite")]
+    NonFinite,
+    /// The state left its bound.
+    #[serde(rename = "state_unbounded")]
+    StateUnbounded,
+}
+
+impl From<skytrack_control::qlearning::DivergenceReason> for Divergence {
+    fn from(r: skytrack_control::qlearning::DivergenceReason) -> Self {
+        use skytrack_control::qlearning::DivergenceReason as R;
+        match r {
+            R::IndefiniteInputBlock => Divergence::IndefiniteInputBlock,
+            R::NonFinite => Divergence::NonFinite,
+            R::StateUnbounded => Divergence::StateUnbounded,
+        }
+    }
+}
+
+impl std::fmt::Display for Divergence {
+    /// The name `summary.json` gives it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Divergence::IndefiniteInputBlock => "indefinite_h_uu",
+            Divergence::NonFinite => "non_finite",
+            Divergence::StateUnbounded => "state_unbounded",
+        })
+    }
+}
+
+impl std::fmt::Display for LearnerOutcome {
+    /// The name `summary.json` gives it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LearnerOutcome::Learning => "learning",
+            LearnerOutcome::Converged => "converged",
+            LearnerOutcome::IterationLimit => "iteration_limit",
+            LearnerOutcome::Diverged => "diverged",
+        })
+    }
+}
+
 /// Diagnostics of the Q-learning tracker at the end of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct QLearningReport {
@@ -167,13 +229,13 @@ pub struct QLearningReport {
     /// allowed).
     pub underdetermined: bool,
     /// The interval estimator, `rls` or `lstd`.
-    pub estimator: &'static str,
-    /// `learning`, `converged`, `iteration_limit` or `diverged`.
-    pub status: &'static str,
+    pub estimator: QEstimatorSpec,
+    /// Where the learner ended.
+    pub status: LearnerOutcome,
     /// The interval it is in, or the improvements made.
     pub iteration: usize,
     /// Why it diverged.
-    pub divergence: Option<&'static str>,
+    pub divergence: Option<Divergence>,
     /// ‖K_j − K*‖ / ‖K*‖ for K_1, K_2, … in the learner's coordinates. K* is the discounted
     /// LQR gain of the UAV model on the relative state (`qlearning`), or on [e; z] the
     /// discounted augmented-LQR gain of the target operator in the loop at the end
@@ -195,7 +257,7 @@ impl QLearningReport {
         if errors.is_empty() {
             return None;
         }
-        if self.status == "diverged" && j >= self.iteration {
+        if self.status == LearnerOutcome::Diverged && j >= self.iteration {
             return errors.first().copied();
         }
         errors.get(j.min(errors.len() - 1)).copied()

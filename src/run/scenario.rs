@@ -21,7 +21,7 @@
 //! 8. `FilmRoll::film` — each UAV's filmed copy renders the frames due in the period, to the sink.
 
 use nalgebra::{Matrix2, Point2, Vector2, Vector3};
-use rand::{SeedableRng, rngs::StdRng};
+use rand::rngs::StdRng;
 use skytrack_control::Measurement;
 use skytrack_control::team::TeamConsensus;
 use skytrack_render::{Frame, Renderer};
@@ -45,8 +45,7 @@ use super::scene_render::{
 use super::{
     Cost, FrameKinds, FrameMeta, FrameRequest, RunError, RunOptions, TargetInFrame, gaussian,
 };
-use crate::scenario::convert::Team;
-use crate::scenario::{DetectorKind, MeasurementModel, Scenario, TrackerKind, UavSetup};
+use crate::scenario::{DetectorKind, MeasurementModel, Scenario, Team, TrackerKind, UavSetup};
 
 /// One UAV copy with its gimbal and what it sensed this step.
 struct CameraCopy {
@@ -109,7 +108,7 @@ impl Fleet {
                     &u.trackers,
                     u.start,
                     steps,
-                    s.seed(),
+                    s.streams(),
                 )
                 .map_err(RunError::Tracker)?,
                 gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
@@ -117,7 +116,7 @@ impl Fleet {
                 gate: TrackGate::new(
                     GATE_PROCESS_NOISE,
                     GATE_CHI2_99,
-                    s.file.targets[u.target].max_speed_mps,
+                    s.targets[u.target].max_speed_mps,
                     GATE_MAX_COAST_STEPS,
                 ),
             })
@@ -185,11 +184,11 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     options.budget.check(&cost)?;
     let steps = s.steps();
     let traffic: Vec<_> = s.distractors.iter().map(|d| d.motion.clone()).collect();
-    let mut world = World::with_traffic(&s.scene, &s.targets, &traffic, s.file.physics_dt_s)
+    let mut world = World::with_traffic(&s.scene, &s.targets, &traffic, s.timing.physics_dt_s)
         .map_err(RunError::World)?;
     let mut fleet = Fleet::new(s)?;
     let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
-        let mut renderer = Renderer::with_look(&options.adapter, s.file.render.look(s.seed()))
+        let mut renderer = Renderer::with_look(&options.adapter, s.look())
             .map_err(RunError::Render)?;
         for (j, u) in s.uavs.iter().enumerate() {
             let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
@@ -214,7 +213,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
     };
     // One noise stream per UAV, drawn every step whether or not the target is seen.
     let mut rngs: Vec<StdRng> = (0..s.uavs.len())
-        .map(|j| StdRng::seed_from_u64(s.seed() ^ (j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)))
+        .map(|j| s.streams().uav_noise(j))
         .collect();
     // The contact sheet shows the first rendered copy in record order.
     let mut sheet = s
@@ -230,7 +229,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
             teams.push((model, team.clone(), protocol));
         }
     }
-    let mut drops = StdRng::seed_from_u64(s.seed() ^ 0x6472_6f70);
+    let mut drops = s.streams().message_drops();
     let mut film_roll = frames.as_ref().map(|request| FilmRoll {
         request,
         next_frame: 0,
@@ -273,7 +272,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         images_rendered: rendering.as_ref().map_or(0, |r| r.images),
         frame_images: film_roll.map_or(0, |f| f.images),
         contact_sheet: sheet,
-        transient_steps: s.file.tracking.snapshots,
+        transient_steps: s.transient_steps,
         teams: teams
             .into_iter()
             .map(|(model, team, protocol)| {
@@ -737,12 +736,12 @@ fn exchange(
     };
     for (model, team, protocol) in teams.iter_mut() {
         let n = team.members.len();
-        for &[uav, at] in &s.file.consensus.leave {
+        for &(uav, at) in &s.consensus.leave {
             if let (true, Some(i)) = (at == k, team.members.iter().position(|&m| m == uav)) {
                 protocol.leave(i);
             }
         }
-        let dropped = super::draw_drops(drops, n, &s.file.consensus);
+        let dropped = super::draw_drops(drops, n, &s.consensus);
         let delivered = |from: usize, to: usize| !dropped[from * n + to];
         let Some(copies) = fleet.models.iter_mut().find(|m| m.model == *model) else {
             continue;

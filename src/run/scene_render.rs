@@ -9,7 +9,7 @@ use skytrack_sim::scene::Scene;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
 
 use crate::scenario::Scenario;
-use crate::scenario::format::TARGET_COLOUR;
+use crate::scenario::TARGET_COLOUR;
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
 /// Id of the ground in id images; 0 is "nothing" (sky).

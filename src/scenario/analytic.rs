@@ -1,28 +1,40 @@
-//! The analytic loop's options: a target of one motion class measured as truth + Gaussian noise
-//! with an optional gap mask, one UAV, the trackers to compare. Defaults are the dissertation's
-//! Table 3.1 setting, with the data-guided tuning chosen on training seeds (see
-//! `TrackingSpec`'s defaults). [`AnalyticConfig::setup`] validates every option (naming it as the CLI spells it)
-//! and builds the domain types the loop takes.
+//! The analytic loop's spec: a target of one motion class measured as truth + Gaussian noise
+//! with an optional gap mask, one UAV (or a team of them), the trackers to compare. Defaults are
+//! the dissertation's Table 3.1 setting, with the tracker tuning of `[tracking]` (chosen on
+//! training seeds; see [`TrackingSpec`]'s defaults). Written like a scenario file: a TOML table
+//! (`skytrack run --analytic FILE.toml`, a study's `[analytic]`), edited by key path (`--set`,
+//! study axes). The tuning's keys may also be written at the top level (`rho = 0.3`), as the
+//! analytic options were before `[tracking]` existed; [`canonical_key`] maps them.
+//!
+//! [`AnalyticSetup::try_from`] checks every value (naming it by key path) and builds the domain
+//! types the loop takes.
 
 use nalgebra::{Vector2, Vector4};
 use serde::{Deserialize, Serialize};
-use skytrack_control::ControlError;
 use skytrack_control::tracker::LqrDesign;
 use skytrack_control::uav::UavModel;
 use skytrack_sim::motion::{MotionClass, TargetMotion};
+use skytrack_sim::visibility::FovModel;
 
-use super::convert::Team;
-use super::convert::{TrackerParams, lqr_design};
-use super::format::{ConsensusSpec, QEstimatorSpec, TrackerKind, TrackingSpec};
-use super::validate::MAX_DURATION_S;
+use super::consensus::{Consensus, ConsensusSpec, Team};
+use super::kinds::TrackerKind;
+use super::spec::{check_period_and_duration, check_trackers};
+use super::tracking::{TrackerParams, TrackingSpec, Tuning};
+use super::uav::MAX_SPEED_MPS;
+use crate::config::check::{Check, count, need, range, within};
+use crate::config::document::resolved_table;
+use crate::config::{ConfigError, Document, Invalid, KeyPath, Override};
+use crate::streams::Streams;
 
 /// Where every analytic target starts (m): away from the world origin, so that a tracker whose
 /// result depends on where the origin is (raw-position DMD) is not flattered by it.
 pub const TARGET_START_M: [f64; 2] = [500.0, 300.0];
+/// Name of an analytic document nobody wrote, in messages.
+pub const ANALYTIC_DEFAULTS_NAME: &str = "<analytic defaults (Table 3.1)>";
 
 /// The motion classes the analytic loop offers (Section 3.7), with the default parameters of
 /// each. All start at [`TARGET_START_M`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TargetClass {
     /// Constant velocity (6, 3) m/s (Fig. 3.5).
@@ -40,6 +52,14 @@ pub enum TargetClass {
     /// (150, 20) m from the start — exactly representable by a 2×2 operator only when the centre
     /// is the world origin.
     Spiral,
+}
+
+impl std::str::FromStr for TargetClass {
+    type Err = String;
+    /// `cv`, `linear`, `nonlinear`, `aggressive` or `spiral`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        crate::config::parse_name(s)
+    }
 }
 
 impl TargetClass {
@@ -108,11 +128,10 @@ impl TargetClass {
     }
 }
 
-/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1 setting. A study's
-/// `[analytic]` table deserialises into it (unknown fields refused, missing ones defaulted).
+/// Everything an analytic run depends on. Defaults: the dissertation's Table 3.1 setting.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct AnalyticConfig {
+pub struct AnalyticSpec {
     /// Target motion class.
     pub class: TargetClass,
     /// Control / sampling period Ts (s).
@@ -125,59 +144,19 @@ pub struct AnalyticConfig {
     pub fov_half_angle_deg: f64,
     /// Measurement noise variance σ² per axis (m²).
     pub noise_var_m2: f64,
-    /// Steps without measurement, as inclusive ranges of step indices.
+    /// Steps without measurement, as inclusive ranges [first, last] of step indices.
     pub gaps: Vec<(usize, usize)>,
     /// Measure only while the target is inside the camera footprint, d_k < c(h) (2.5), as the
     /// dissertation's measurement phase assumes; off: truth + noise at every step.
     pub fov_gating: bool,
-    /// Seed of the measurement-noise stream.
+    /// Seed of the run's random streams.
     pub seed: u64,
-    /// m, the number of snapshots before the data-guided law is used.
-    pub snapshots: usize,
-    /// Forgetting factor ρ.
-    pub rho: f64,
-    /// Stability-constrained fit (3.9)–(3.13).
-    pub stable: bool,
-    /// Noise-bias correction (3.8) with σ² (only when σ² > 0).
-    pub noise_correction: bool,
-    /// Affine observable [p; 1] instead of p.
-    pub affine: bool,
-    /// β of Algorithm 1's threshold ε = β c(h).
-    pub beta: f64,
-    /// Acceleration limit ū per axis (m/s²).
+    /// Acceleration limit ū per axis (m/s²); `inf` for none.
     pub max_accel_mps2: f64,
-    /// UAV speed limit v̄_a (m/s).
+    /// UAV speed limit v̄_a (m/s); `inf` for none.
     pub max_speed_mps: f64,
     /// Target speed limit v̄_t (m/s).
     pub target_max_speed_mps: f64,
-    /// Diagonal of Q (position x, y, velocity x, y).
-    pub q_diag: [f64; 4],
-    /// Diagonal of R.
-    pub r_diag: [f64; 2],
-    /// Kalman filter's white-noise acceleration spectral density (m²/s³).
-    pub kf_process_noise: f64,
-    /// IMM filter's white-noise acceleration spectral density (m²/s³).
-    pub imm_process_noise: f64,
-    /// |ω| of the IMM's coordinated-turn modes (rad/s).
-    pub imm_turn_rate_rad_s: f64,
-    /// Probability that the IMM's target leaves its mode per period.
-    pub imm_switch_probability: f64,
-    /// Q-learning: samples per estimation interval N.
-    pub qlearning_samples: usize,
-    /// Q-learning: run with N below the parameter count anyway.
-    pub qlearning_allow_underdetermined: bool,
-    /// Q-learning: the interval estimator.
-    pub qlearning_estimator: QEstimatorSpec,
-    /// Q-learning: β of S₀ = β I.
-    pub qlearning_rls_scale: f64,
-    /// Q-learning: exploration σ_e (m/s²).
-    pub qlearning_exploration_std: f64,
-    /// Q-learning: discount factor γ.
-    pub qlearning_discount: f64,
-    /// Q-learning: steps before the learner takes samples.
-    pub qlearning_settle_steps: usize,
-    /// Q-learning: the reference filter's acceleration noise spectral density (m²/s³).
-    pub qlearning_reference_noise: f64,
     /// UAV start state relative to the target's start: [Δp_x, Δp_y, v_x, v_y] (m, m/s). The
     /// default, 15 m south at rest, puts the target inside the camera footprint c(h) at t = 0, as
     /// the dissertation's measurement phase assumes.
@@ -193,13 +172,14 @@ pub struct AnalyticConfig {
     /// Share of steps each team UAV has no measurement, drawn independently per UAV and step
     /// (occlusion stand-in); 0 for none.
     pub team_gap_share: f64,
-    /// How `dg2-team`'s copies agree.
+    /// Tracker tuning, as a scenario's `[tracking]`.
+    pub tracking: TrackingSpec,
+    /// How `dg2-team`'s copies agree, as a scenario's `[consensus]`.
     pub consensus: ConsensusSpec,
 }
 
-impl Default for AnalyticConfig {
+impl Default for AnalyticSpec {
     fn default() -> Self {
-        let t = TrackingSpec::default();
         Self {
             class: TargetClass::Cv,
             ts_s: 2.0,
@@ -210,116 +190,131 @@ impl Default for AnalyticConfig {
             gaps: Vec::new(),
             fov_gating: false,
             seed: 1,
-            snapshots: t.snapshots,
-            rho: t.rho,
-            stable: t.stable,
-            noise_correction: t.noise_correction,
-            affine: t.affine,
-            beta: t.beta,
             max_accel_mps2: 5.0,
             max_speed_mps: 10.0,
             target_max_speed_mps: 8.0,
-            q_diag: t.q_diag,
-            r_diag: t.r_diag,
-            kf_process_noise: t.kf_process_noise,
-            imm_process_noise: t.imm_process_noise,
-            imm_turn_rate_rad_s: t.imm_turn_rate_rad_s,
-            imm_switch_probability: t.imm_switch_probability,
-            qlearning_samples: t.qlearning_samples,
-            qlearning_allow_underdetermined: t.qlearning_allow_underdetermined,
-            qlearning_estimator: t.qlearning_estimator,
-            qlearning_rls_scale: t.qlearning_rls_scale,
-            qlearning_exploration_std: t.qlearning_exploration_std,
-            qlearning_discount: t.qlearning_discount,
-            qlearning_settle_steps: t.qlearning_settle_steps,
-            qlearning_reference_noise: t.qlearning_reference_noise,
             uav_start: [0.0, -15.0, 0.0, 0.0],
             world_offset_m: [0.0, 0.0],
-            trackers: super::format::defaults::trackers(),
+            trackers: TrackerKind::defaults(),
             team_noise_var_m2: Vec::new(),
             team_gap_share: 0.0,
+            tracking: TrackingSpec::default(),
             consensus: ConsensusSpec::default(),
         }
     }
 }
 
-/// An analytic option out of range, named as the command line spells it.
-#[derive(Debug, thiserror::Error)]
-pub enum AnalyticError {
-    /// A value outside its range.
-    #[error("--{option}: {expected}")]
-    Invalid {
-        /// The option, without the dashes.
-        option: String,
-        /// What was expected.
-        expected: String,
-    },
-    /// The LQ design has no solution for these options.
-    #[error("--ts, --max-accel, --max-speed: the LQ design has no solution")]
-    Design(#[source] ControlError),
+/// The keys of `[tracking]`, which an analytic spec may also write at its top level.
+fn tracking_keys() -> Vec<String> {
+    resolved_table(&TrackingSpec::default())
+        .map(|t| t.keys().cloned().collect())
+        .unwrap_or_default()
 }
 
-fn invalid(option: &'static str, expected: String) -> AnalyticError {
-    AnalyticError::Invalid {
-        option: option.into(),
-        expected,
+/// The key path an analytic key stands for: a key of `[tracking]` written at the top level
+/// (`rho`, `kf_process_noise`) is that key in `tracking`; any other key is itself.
+pub fn canonical_key(key: &KeyPath) -> KeyPath {
+    match key.first_key() {
+        Some(k) if tracking_keys().iter().any(|t| t == k) => {
+            KeyPath::root().key("tracking").join(key)
+        }
+        _ => key.clone(),
     }
 }
 
-fn check_range(
-    option: &'static str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    what: &str,
-) -> Result<(), AnalyticError> {
-    if super::validate::within(v, [lo, hi]) {
-        Ok(())
-    } else {
-        Err(invalid(
-            option,
-            format!("expected {what} in [{lo}, {hi}], got {v}"),
-        ))
+/// The analytic spec of `doc` (a file, a study's `[analytic]` table, or nothing: the defaults)
+/// with `overrides` applied, checked into the loop's setup; every error located where its value
+/// came from.
+pub fn from_document(
+    mut doc: Document,
+    overrides: &[Override],
+) -> Result<AnalyticSetup, ConfigError> {
+    normalise(&mut doc)?;
+    let spec: AnalyticSpec = doc.apply(&canonical(overrides))?;
+    AnalyticSetup::try_from(spec).map_err(|e| doc.invalid(e))
+}
+
+/// Moves the tuning's keys written at the top level of `doc` into its `tracking` table.
+pub fn normalise(doc: &mut Document) -> Result<(), ConfigError> {
+    let keys = tracking_keys();
+    let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+    doc.move_into("tracking", &keys)
+}
+
+/// The overrides with their keys canonical ([`canonical_key`]).
+pub fn canonical(overrides: &[Override]) -> Vec<Override> {
+    overrides
+        .iter()
+        .map(|o| Override {
+            key: canonical_key(&o.key),
+            ..o.clone()
+        })
+        .collect()
+}
+
+/// A validated analytic run: what the loop is built from, and the spec it came from.
+#[derive(Debug, Clone)]
+pub struct AnalyticSetup {
+    /// Control period Ts (s).
+    pub ts_s: f64,
+    /// Number of control steps.
+    pub steps: usize,
+    /// The run's random streams.
+    pub streams: Streams,
+    /// The target's motion (world offset applied).
+    pub motion: TargetMotion,
+    /// The UAVs' absolute start state [p_x, p_y, v_x, v_y].
+    pub uav_start: Vector4<f64>,
+    /// The UAVs' LQ design.
+    pub design: LqrDesign,
+    /// Each UAV's σ² and its trackers' parameters (one UAV, or the team's).
+    pub uavs: Vec<(f64, TrackerParams)>,
+    /// The trackers every UAV flies, in order.
+    pub trackers: Vec<TrackerKind>,
+    /// Steps without measurement (inclusive ranges).
+    pub gaps: Vec<(usize, usize)>,
+    /// Measure only inside the footprint c(h), of radius `footprint_radius_m`.
+    pub fov_gating: bool,
+    /// c(h) (m).
+    pub footprint_radius_m: f64,
+    /// Share of steps each UAV misses at random.
+    pub gap_share: f64,
+    /// Steps of the transient: the m snapshots before the data-guided law may act.
+    pub transient_steps: usize,
+    /// The exchange settings (departures, drops) of the team.
+    pub consensus: Consensus,
+    /// The team of `dg2-team` (all the UAVs), when it flies.
+    pub team: Option<Team>,
+    /// The spec, defaults filled in (echoed in `summary.json`).
+    pub spec: AnalyticSpec,
+}
+
+impl AnalyticSetup {
+    /// The same run with another seed.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.streams = Streams::new(seed);
+        self.spec.seed = seed;
+        self
+    }
+
+    /// The residual threshold ε = β c(h) of Algorithm 1 (m).
+    pub fn residual_threshold_m(&self) -> f64 {
+        self.uavs
+            .first()
+            .map_or(0.0, |(_, p)| p.residual_threshold_m)
     }
 }
 
 /// A limit in (0, hi] or infinite (no limit).
-fn check_limit(option: &'static str, v: f64, hi: f64) -> Result<(), AnalyticError> {
-    if v == f64::INFINITY || (v.is_finite() && v > 0.0 && v <= hi) {
-        Ok(())
-    } else {
-        Err(invalid(
-            option,
-            format!("expected a limit in (0, {hi}] (or --unsaturated for none), got {v}"),
-        ))
-    }
+fn limit(key: &str, v: f64, hi: f64) -> Check {
+    need(
+        v == f64::INFINITY || (v.is_finite() && v > 0.0 && v <= hi),
+        key,
+        format!("expected a limit in (0, {hi}] (or inf for none), got {v}"),
+    )
 }
 
-/// A validated analytic run: the options and what the loop is built from.
-#[derive(Debug, Clone)]
-pub struct AnalyticSetup {
-    /// The options (echoed in `summary.json`).
-    pub config: AnalyticConfig,
-    /// Number of control steps.
-    pub steps: usize,
-    /// The target's motion (world offset applied).
-    pub motion: TargetMotion,
-    /// The UAV's absolute start state [p_x, p_y, v_x, v_y].
-    pub uav_start: Vector4<f64>,
-    /// The UAV's LQ design.
-    pub design: LqrDesign,
-    /// The trackers' parameters.
-    pub params: TrackerParams,
-    /// The team of `dg2-team` (all the UAVs), when it flies.
-    pub team: Option<Team>,
-}
-
-impl AnalyticConfig {
-    /// Number of control steps, round(duration / Ts).
-    pub fn steps(&self) -> usize {
-        (self.duration_s / self.ts_s + 1e-9).round() as usize
-    }
-
+impl AnalyticSpec {
     /// σ² of each UAV: the team's, or the one UAV's.
     pub fn uav_noise_vars(&self) -> Vec<f64> {
         if self.team_noise_var_m2.is_empty() {
@@ -329,200 +324,273 @@ impl AnalyticConfig {
         }
     }
 
-    /// c(h) = h tan θ (2.5).
-    pub fn footprint_radius_m(&self) -> f64 {
-        self.altitude_m * self.fov_half_angle_deg.to_radians().tan()
-    }
-
-    /// The tracker tuning these options stand for.
-    pub fn tracking(&self) -> TrackingSpec {
-        TrackingSpec {
-            snapshots: self.snapshots,
-            rho: self.rho,
-            stable: self.stable,
-            affine: self.affine,
-            noise_correction: self.noise_correction,
-            beta: self.beta,
-            q_diag: self.q_diag,
-            r_diag: self.r_diag,
-            kf_process_noise: self.kf_process_noise,
-            imm_process_noise: self.imm_process_noise,
-            imm_turn_rate_rad_s: self.imm_turn_rate_rad_s,
-            imm_switch_probability: self.imm_switch_probability,
-            qlearning_samples: self.qlearning_samples,
-            qlearning_allow_underdetermined: self.qlearning_allow_underdetermined,
-            qlearning_estimator: self.qlearning_estimator,
-            qlearning_rls_scale: self.qlearning_rls_scale,
-            qlearning_exploration_std: self.qlearning_exploration_std,
-            qlearning_discount: self.qlearning_discount,
-            qlearning_settle_steps: self.qlearning_settle_steps,
-            qlearning_reference_noise: self.qlearning_reference_noise,
-        }
-    }
-
-    /// Checks every option against its range and builds the run's domain types.
-    pub fn setup(self) -> Result<AnalyticSetup, AnalyticError> {
-        check_range("ts", self.ts_s, 0.01, 600.0, "a control period (s)")?;
-        check_range(
-            "duration",
-            self.duration_s,
-            2.0 * self.ts_s,
-            MAX_DURATION_S,
-            "a simulated time of at least two periods (s)",
-        )?;
-        check_range(
-            "altitude",
-            self.altitude_m,
-            1.0,
-            10_000.0,
-            "an altitude (m)",
-        )?;
-        check_range(
-            "fov-half-angle-deg",
+    /// The UAV's and the target's values.
+    fn check_flight(&self) -> Check {
+        check_period_and_duration(self.ts_s, self.duration_s)?;
+        range("altitude_m", self.altitude_m, [1.0, 10_000.0], "an altitude (m)")?;
+        range(
+            "fov_half_angle_deg",
             self.fov_half_angle_deg,
-            0.1,
-            89.9,
+            [0.1, 89.9],
             "an angle (deg)",
         )?;
-        check_range(
-            "noise-var",
-            self.noise_var_m2,
-            0.0,
-            1e4,
-            "a variance σ² (m²)",
-        )?;
-        check_limit("max-accel", self.max_accel_mps2, 100.0)?;
-        check_limit(
-            "max-speed",
-            self.max_speed_mps,
-            super::validate::MAX_SPEED_MPS,
-        )?;
-        check_range(
-            "target-max-speed",
+        range("noise_var_m2", self.noise_var_m2, [0.0, 1e4], "a variance σ² (m²)")?;
+        limit("max_accel_mps2", self.max_accel_mps2, 100.0)?;
+        limit("max_speed_mps", self.max_speed_mps, MAX_SPEED_MPS)?;
+        range(
+            "target_max_speed_mps",
             self.target_max_speed_mps,
-            0.01,
-            100.0,
+            [0.01, 100.0],
             "a speed (m/s)",
         )?;
-        // The tracker tuning: the scenario file's ranges, named as the options are.
-        let tracking = self.tracking();
-        super::validate::tracking(&tracking, &self.trackers, |k| k.replace('_', "-")).map_err(
-            |e| AnalyticError::Invalid {
-                option: e.key,
-                expected: e.expected,
-            },
-        )?;
-        let steps = self.steps();
-        if self.gaps.len() > 10_000 {
-            return Err(invalid("gaps", "expected at most 10000 ranges".into()));
-        }
-        for &(a, b) in &self.gaps {
-            if a > b || b >= steps {
-                return Err(invalid(
-                    "gaps",
-                    format!("gap {a}-{b} is not within steps 0-{}", steps - 1),
-                ));
-            }
-        }
         let v = Vector2::new(self.uav_start[2], self.uav_start[3]).norm();
-        if self.uav_start.iter().any(|c| !c.is_finite()) || v > self.max_speed_mps {
-            return Err(invalid(
-                "uav-start",
-                "the start state must be finite and within the speed limit".into(),
-            ));
-        }
-        if !self
-            .world_offset_m
-            .iter()
-            .all(|c| c.is_finite() && c.abs() <= 1e6)
-        {
-            return Err(invalid(
-                "world-offset",
-                format!(
-                    "expected a translation within ±1e6 m per axis, got {:?}",
-                    self.world_offset_m
-                ),
-            ));
-        }
-        if self.team_noise_var_m2.len() > 64
-            || !self
-                .team_noise_var_m2
-                .iter()
-                .all(|v| super::validate::within(*v, [0.0, 1e4]))
-        {
-            return Err(invalid(
-                "team-noise-var",
-                format!(
-                    "expected at most 64 variances σ² in [0, 10000] m², got {:?}",
-                    self.team_noise_var_m2
-                ),
-            ));
-        }
-        check_range(
-            "team-gap-share",
-            self.team_gap_share,
-            0.0,
-            0.95,
-            "a share of steps",
+        need(
+            self.uav_start.iter().all(|c| c.is_finite()) && v <= self.max_speed_mps,
+            "uav_start",
+            "the start state must be finite and within the speed limit",
         )?;
-        let members = self.uav_noise_vars().len();
-        if let Some([uav, _]) = self.consensus.leave.iter().find(|l| l[0] >= members) {
-            return Err(invalid(
-                "consensus.leave",
-                format!("UAV {uav} is not in the team of {members}"),
-            ));
-        }
-        let vars = self.uav_noise_vars();
-        let team = self
-            .trackers
-            .contains(&TrackerKind::Dg2Team)
-            .then(|| {
-                super::convert::team_protocol(
-                    0,
-                    (0..members).collect(),
-                    &self.consensus,
-                    &vars,
-                    self.affine,
-                )
-                .map_err(|e| AnalyticError::Invalid {
-                    option: format!("consensus.{}", e.key),
-                    expected: e.expected,
-                })
-            })
-            .transpose()?;
-        if !(1..=TrackerKind::ALL.len()).contains(&self.trackers.len()) {
-            return Err(invalid(
-                "trackers",
-                format!("name one to {} trackers", TrackerKind::ALL.len()),
-            ));
-        }
-        if (1..self.trackers.len()).any(|i| self.trackers[..i].contains(&self.trackers[i])) {
-            return Err(invalid("trackers", "each tracker may appear once".into()));
-        }
-        let design = UavModel::new(self.ts_s, self.max_accel_mps2, self.max_speed_mps)
-            .and_then(|model| lqr_design(model, self.q_diag, self.r_diag))
-            .map_err(AnalyticError::Design)?;
+        need(
+            self.world_offset_m
+                .iter()
+                .all(|c| c.is_finite() && c.abs() <= 1e6),
+            "world_offset_m",
+            format!(
+                "expected a translation within ±1e6 m per axis, got {:?}",
+                self.world_offset_m
+            ),
+        )
+    }
 
-        let params = TrackerParams::new(
-            &tracking,
-            self.noise_var_m2,
-            self.footprint_radius_m(),
-            self.target_max_speed_mps,
-        );
-        let motion = self
+    /// The gap mask and the team's noise and gaps.
+    fn check_measurements(&self, steps: usize) -> Check {
+        count("gaps", self.gaps.len(), [0, 10_000], "a count of gap ranges")?;
+        for (i, &(a, b)) in self.gaps.iter().enumerate() {
+            need(
+                a <= b && b < steps,
+                &format!("gaps[{i}]"),
+                format!("gap {a}-{b} is not within steps 0-{}", steps - 1),
+            )?;
+        }
+        need(
+            self.team_noise_var_m2.len() <= 64
+                && self.team_noise_var_m2.iter().all(|v| within(*v, [0.0, 1e4])),
+            "team_noise_var_m2",
+            format!(
+                "expected at most 64 variances σ² in [0, 10000] m², got {:?}",
+                self.team_noise_var_m2
+            ),
+        )?;
+        range(
+            "team_gap_share",
+            self.team_gap_share,
+            [0.0, 0.95],
+            "a share of steps",
+        )
+    }
+}
+
+impl TryFrom<AnalyticSpec> for AnalyticSetup {
+    type Error = Invalid;
+
+    fn try_from(spec: AnalyticSpec) -> Result<Self, Invalid> {
+        let tracking = KeyPath::root().key("tracking");
+        let consensus_key = KeyPath::root().key("consensus");
+        spec.check_flight()?;
+        let steps = (spec.duration_s / spec.ts_s + 1e-9).round() as usize;
+        spec.check_measurements(steps)?;
+        check_trackers(&spec.trackers)?;
+        let tuning = Tuning::try_from(&spec.tracking).map_err(|e| e.within(&tracking))?;
+        tuning
+            .check_samples(&spec.trackers)
+            .map_err(|e| e.within(&tracking))?;
+        let consensus =
+            Consensus::try_from(&spec.consensus).map_err(|e| e.within(&consensus_key))?;
+        let vars = spec.uav_noise_vars();
+        consensus
+            .check_leave(vars.len())
+            .map_err(|e| e.within(&consensus_key))?;
+        let team = if spec.trackers.contains(&TrackerKind::Dg2Team) {
+            let members = (0..vars.len()).collect();
+            let team = consensus.team(0, members, &vars, tuning.affine());
+            Some(team.map_err(|e| e.within(&consensus_key))?)
+        } else {
+            None
+        };
+        let design = UavModel::new(spec.ts_s, spec.max_accel_mps2, spec.max_speed_mps)
+            .and_then(|model| tuning.design(model))
+            .map_err(|e| {
+                Invalid::at(
+                    "ts_s",
+                    "the LQ design (ts_s, max_accel_mps2, max_speed_mps, tracking.q_diag, \
+                     tracking.r_diag) has no solution",
+                )
+                .caused_by(e)
+            })?;
+        // c(h) of (2.5); the analytic UAV flies at a fixed altitude inside any band.
+        let fov = FovModel {
+            half_angle_rad: spec.fov_half_angle_deg.to_radians(),
+            min_altitude_m: 0.0,
+            max_altitude_m: f64::INFINITY,
+        };
+        let footprint_radius_m = fov.footprint_radius_m(spec.altitude_m);
+        let uavs = vars
+            .iter()
+            .map(|&v| {
+                let params = tuning.for_uav(v, footprint_radius_m, spec.target_max_speed_mps);
+                (v, params)
+            })
+            .collect();
+        let motion = spec
             .class
-            .motion(self.target_max_speed_mps)
-            .translated(Vector2::from(self.world_offset_m));
-        let uav_start = Vector4::from(self.uav_start)
+            .motion(spec.target_max_speed_mps)
+            .translated(Vector2::from(spec.world_offset_m));
+        let uav_start = Vector4::from(spec.uav_start)
             + Vector4::new(motion.start[0], motion.start[1], 0.0, 0.0);
         Ok(AnalyticSetup {
+            ts_s: spec.ts_s,
+            steps,
+            streams: Streams::new(spec.seed),
             motion,
             uav_start,
-            steps,
             design,
-            params,
+            uavs,
+            trackers: spec.trackers.clone(),
+            gaps: spec.gaps.clone(),
+            fov_gating: spec.fov_gating,
+            footprint_radius_m,
+            gap_share: spec.team_gap_share,
+            transient_steps: tuning.snapshots(),
+            consensus,
             team,
-            config: self,
+            spec,
         })
+    }
+}
+
+/// The analytic spec as `summary.json` and a study's `plan.json` echo it: the layout the
+/// analytic options have always had, with the tuning's keys at the top level (which a spec may
+/// be written in too), so that files written before `[tracking]` existed still compare equal.
+#[derive(Debug, Clone, Copy)]
+pub struct AnalyticEcho<'a>(pub &'a AnalyticSpec);
+
+impl Serialize for AnalyticEcho<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let (a, t) = (self.0, &self.0.tracking);
+        let mut m = s.serialize_struct("AnalyticSpec", 39)?;
+        m.serialize_field("class", &a.class)?;
+        m.serialize_field("ts_s", &a.ts_s)?;
+        m.serialize_field("duration_s", &a.duration_s)?;
+        m.serialize_field("altitude_m", &a.altitude_m)?;
+        m.serialize_field("fov_half_angle_deg", &a.fov_half_angle_deg)?;
+        m.serialize_field("noise_var_m2", &a.noise_var_m2)?;
+        m.serialize_field("gaps", &a.gaps)?;
+        m.serialize_field("fov_gating", &a.fov_gating)?;
+        m.serialize_field("seed", &a.seed)?;
+        m.serialize_field("snapshots", &t.snapshots)?;
+        m.serialize_field("rho", &t.rho)?;
+        m.serialize_field("stable", &t.stable)?;
+        m.serialize_field("noise_correction", &t.noise_correction)?;
+        m.serialize_field("affine", &t.affine)?;
+        m.serialize_field("beta", &t.beta)?;
+        m.serialize_field("max_accel_mps2", &a.max_accel_mps2)?;
+        m.serialize_field("max_speed_mps", &a.max_speed_mps)?;
+        m.serialize_field("target_max_speed_mps", &a.target_max_speed_mps)?;
+        m.serialize_field("q_diag", &t.q_diag)?;
+        m.serialize_field("r_diag", &t.r_diag)?;
+        m.serialize_field("kf_process_noise", &t.kf_process_noise)?;
+        m.serialize_field("imm_process_noise", &t.imm_process_noise)?;
+        m.serialize_field("imm_turn_rate_rad_s", &t.imm_turn_rate_rad_s)?;
+        m.serialize_field("imm_switch_probability", &t.imm_switch_probability)?;
+        m.serialize_field("qlearning_samples", &t.qlearning_samples)?;
+        m.serialize_field(
+            "qlearning_allow_underdetermined",
+            &t.qlearning_allow_underdetermined,
+        )?;
+        m.serialize_field("qlearning_estimator", &t.qlearning_estimator)?;
+        m.serialize_field("qlearning_rls_scale", &t.qlearning_rls_scale)?;
+        m.serialize_field("qlearning_exploration_std", &t.qlearning_exploration_std)?;
+        m.serialize_field("qlearning_discount", &t.qlearning_discount)?;
+        m.serialize_field("qlearning_settle_steps", &t.qlearning_settle_steps)?;
+        m.serialize_field("qlearning_reference_noise", &t.qlearning_reference_noise)?;
+        m.serialize_field("uav_start", &a.uav_start)?;
+        m.serialize_field("world_offset_m", &a.world_offset_m)?;
+        m.serialize_field("trackers", &a.trackers)?;
+        m.serialize_field("team_noise_var_m2", &a.team_noise_var_m2)?;
+        m.serialize_field("team_gap_share", &a.team_gap_share)?;
+        m.serialize_field("consensus", &a.consensus)?;
+        m.end()
+    }
+}
+
+/// Where the echo ([`AnalyticEcho`]) holds the value of `key`: a key of `tracking` at the top
+/// level, any other key where it is.
+pub fn echo_key(key: &KeyPath) -> KeyPath {
+    let tracking = KeyPath::root().key("tracking");
+    match key.strip_prefix(&tracking) {
+        Some(rest) if !rest.is_root() => rest,
+        _ => key.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_echo_holds_every_field_once_and_reads_back_as_the_spec() {
+        let spec = AnalyticSpec {
+            tracking: TrackingSpec {
+                rho: 0.7,
+                ..TrackingSpec::default()
+            },
+            noise_var_m2: 4.0,
+            ..AnalyticSpec::default()
+        };
+        let echo = serde_json::to_value(AnalyticEcho(&spec)).unwrap();
+        let nested = serde_json::to_value(&spec).unwrap();
+        let (echo, nested) = (echo.as_object().unwrap(), nested.as_object().unwrap());
+        let tracking = nested["tracking"].as_object().unwrap();
+        assert_eq!(echo.len(), nested.len() - 1 + tracking.len());
+        for (k, v) in tracking {
+            assert_eq!(&echo[k], v, "{k}");
+        }
+        // The echo is an analytic spec in the flat spelling: it reads back as the same spec.
+        let text = toml::to_string(&AnalyticEcho(&spec)).unwrap();
+        let doc = Document::parse("echo.toml", &text).unwrap();
+        let setup = from_document(doc, &[]).unwrap();
+        assert_eq!(setup.spec, spec);
+        assert_eq!(echo_key(&"tracking.rho".parse().unwrap()).to_string(), "rho");
+        assert_eq!(canonical_key(&"rho".parse().unwrap()).to_string(), "tracking.rho");
+        assert_eq!(canonical_key(&"class".parse().unwrap()).to_string(), "class");
+    }
+
+    #[test]
+    fn values_are_refused_by_key_path() {
+        let refuse = |spec: AnalyticSpec| AnalyticSetup::try_from(spec).unwrap_err().to_string();
+        let e = refuse(AnalyticSpec {
+            noise_var_m2: -1.0,
+            ..AnalyticSpec::default()
+        });
+        assert!(e.starts_with("noise_var_m2: expected a variance"), "{e}");
+        let e = refuse(AnalyticSpec {
+            gaps: vec![(100, 200)],
+            ..AnalyticSpec::default()
+        });
+        assert!(e.starts_with("gaps[0]: gap 100-200 is not within steps 0-29"), "{e}");
+        let e = refuse(AnalyticSpec {
+            tracking: TrackingSpec {
+                rho: 0.0,
+                ..TrackingSpec::default()
+            },
+            ..AnalyticSpec::default()
+        });
+        assert!(e.starts_with("tracking.rho: expected a forgetting factor"), "{e}");
+        assert!(AnalyticSetup::try_from(AnalyticSpec {
+            max_accel_mps2: f64::INFINITY,
+            max_speed_mps: f64::INFINITY,
+            ..AnalyticSpec::default()
+        })
+        .is_ok());
     }
 }

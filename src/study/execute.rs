@@ -38,7 +38,7 @@ impl std::str::FromStr for Shard {
         let bad = || {
             format!(
                 "`{}`: expected I/N with 1 ≤ I ≤ N, e.g. 2/8",
-                crate::scenario::source::clip(s)
+                crate::config::source::clip(s)
             )
         };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;

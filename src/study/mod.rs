@@ -171,7 +171,7 @@ pub(crate) fn plan_json(echo: &PlanEcho) -> Result<String, StudyError> {
 }
 
 fn read_small(path: &Path) -> Result<String, StudyError> {
-    crate::scenario::source::read_text(path, MAX_JOURNAL_BYTES).map_err(|e| StudyError::Io {
+    crate::config::source::read_text(path, MAX_JOURNAL_BYTES).map_err(|e| StudyError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     })

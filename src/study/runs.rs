@@ -6,6 +6,7 @@
 use std::fmt::Write as _;
 
 use super::spec::PlanEcho;
+use crate::run::record::LearnerOutcome;
 use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
@@ -112,8 +113,8 @@ impl RunRow {
             agreement("ideal_fov", "rendered"),
             ql.map(|q| q.improvements as f64),
             ql.and_then(|q| q.gain_error_after(usize::MAX)),
-            ql.map(|q| f64::from(u8::from(q.status == "converged"))),
-            ql.map(|q| f64::from(u8::from(q.status == "diverged"))),
+            ql.map(|q| f64::from(u8::from(q.status == LearnerOutcome::Converged))),
+            ql.map(|q| f64::from(u8::from(q.status == LearnerOutcome::Diverged))),
             ql.and_then(|q| q.gain_error_after(usize::MAX))
                 .map(|e| f64::from(u8::from(e < 0.1))),
             ql.and_then(|q| {
@@ -313,7 +314,7 @@ pub fn parse(file: &str, text: &str, echo: &PlanEcho) -> Result<ReadRuns, RunsCs
                     n,
                     format!(
                         "{what}: expected a whole number, got `{}`",
-                        crate::scenario::source::clip(&f[j])
+                        crate::config::source::clip(&f[j])
                     ),
                 )
             })
@@ -353,7 +354,7 @@ pub fn parse(file: &str, text: &str, echo: &PlanEcho) -> Result<ReadRuns, RunsCs
                             n,
                             format!(
                                 "{name}: expected a number or nothing, got `{}`",
-                                crate::scenario::source::clip(v)
+                                crate::config::source::clip(v)
                             ),
                         )
                     })

@@ -18,10 +18,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::document::{SetError, resolved_table};
+use crate::config::{self, ConfigError, Document, Invalid, KeyPath, Origin, Override, clip};
 use crate::run::{Budget, Cost};
-use crate::scenario::analytic::{AnalyticConfig, AnalyticSetup};
-use crate::scenario::source::clip;
-use crate::scenario::{self, Scenario, ScenarioError};
+use crate::scenario::analytic::{self, AnalyticEcho};
+use crate::scenario::{self, AnalyticSetup, AnalyticSpec, Scenario, ScenarioSpec};
 
 /// Most runs (points × seeds) one study may plan.
 pub const MAX_STUDY_RUNS: usize = 1_000_000;
@@ -120,10 +121,10 @@ struct AxisSpec {
 pub enum SpecError {
     /// The study file: unreadable, or a value, a syntax error or a point refused at a position.
     #[error(transparent)]
-    Study(ScenarioError),
+    Study(ConfigError),
     /// The base scenario is refused as it stands (before any axis is applied).
     #[error("the study's base scenario")]
-    Scenario(#[source] ScenarioError),
+    Scenario(#[source] ConfigError),
 }
 
 /// One axis of the sweep.
@@ -215,9 +216,7 @@ impl PointInput {
                 PointInput::Scenario(Box::new((**s).clone().with_seed(seed)))
             }
             PointInput::Analytic(a) => {
-                let mut a = (**a).clone();
-                a.config.seed = seed;
-                PointInput::Analytic(Box::new(a))
+                PointInput::Analytic(Box::new((**a).clone().with_seed(seed)))
             }
         }
     }
@@ -234,7 +233,7 @@ pub struct Plan {
 
 /// Reads and plans the study file at `path`; `budget` is checked for every point's run.
 pub fn load_file(path: &Path, budget: &Budget) -> Result<Plan, SpecError> {
-    let text = scenario::read_input(path).map_err(SpecError::Study)?;
+    let text = config::read_file(path, config::MAX_CONFIG_BYTES).map_err(SpecError::Study)?;
     let name = clip(&path.display().to_string());
     load(
         &name,
@@ -246,114 +245,24 @@ pub fn load_file(path: &Path, budget: &Budget) -> Result<Plan, SpecError> {
 
 /// Plans a study from its text; `dir` resolves the scenario path.
 pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan, SpecError> {
-    let at = |key: &str, message: String| {
-        SpecError::Study(ScenarioError::at_key(name, text, key, message))
-    };
-    let spec: StudyFile = scenario::parse_toml(name, text).map_err(SpecError::Study)?;
-    let base = match (&spec.scenario, &spec.analytic) {
-        (Some(path), None) => {
-            let path = dir.join(path);
-            let s = scenario::load_file(&path).map_err(SpecError::Scenario)?;
-            Base::Scenario {
-                value: to_toml(&s.file).map_err(|m| at("scenario", m))?,
-                name: s.source_name.clone(),
-                dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            }
-        }
-        (None, Some(table)) => {
-            let mut value = to_toml(&AnalyticConfig::default()).map_err(|m| at("analytic", m))?;
-            for (key, v) in table {
-                if key == "seed" {
-                    return Err(at(
-                        &format!("analytic.{key}"),
-                        "analytic.seed: a study's seeds come from `seeds`".into(),
-                    ));
-                }
-                set_path(
-                    &mut value,
-                    &parse_key(key).map_err(|m| at("analytic", m))?,
-                    v,
-                )
-                .map_err(|m| at(&format!("analytic.{key}"), format!("analytic.{key}: {m}")))?;
-            }
-            Base::Analytic { value }
-        }
-        _ => {
-            return Err(at(
-                "",
-                "name the base: either `scenario = \"file.toml\"` or an `[analytic]` table, not both"
-                    .into(),
-            ));
-        }
-    };
+    let study = Document::parse(name, text).map_err(SpecError::Study)?;
+    let at = |key: &str, problem: String| SpecError::Study(study.invalid(Invalid::at(key, problem)));
+    let spec: StudyFile = study.typed().map_err(SpecError::Study)?;
+    let base = Base::new(&study, &spec, dir)?;
     if spec.seeds.0.is_empty() {
-        return Err(at("seeds", "seeds: expected at least one seed".into()));
+        return Err(at("seeds", "expected at least one seed".into()));
     }
     let mut unique = spec.seeds.0.clone();
     unique.sort_unstable();
     unique.dedup();
     if unique.len() != spec.seeds.0.len() {
-        return Err(at("seeds", "seeds: a seed is listed twice".into()));
+        return Err(at("seeds", "a seed is listed twice".into()));
     }
-
-    // Axes: keys parse and exist, values have the base's type, zipped axes have equal lengths.
-    let mut axes = Vec::new();
-    let mut keys = Vec::new();
-    for (i, a) in spec.axes.iter().enumerate() {
-        let here = |m: String| at(&format!("axes[{i}].key"), format!("axes[{i}].key: {m}"));
-        let path = parse_key(&a.key).map_err(here)?;
-        if matches!(path.first(), Some(Seg::Key(k)) if k == "seed") {
-            return Err(here(
-                "the seed is not an axis: a study's seeds come from `seeds`".into(),
-            ));
-        }
-        if a.values.is_empty() {
-            return Err(at(
-                &format!("axes[{i}].values"),
-                format!("axes[{i}].values: expected at least one value"),
-            ));
-        }
-        if a.zip {
-            match spec.axes.get(i.wrapping_sub(1)) {
-                None => {
-                    return Err(here(
-                        "`zip = true` pairs an axis with the one before; axes[0] has none".into(),
-                    ));
-                }
-                Some(prev) if prev.values.len() != a.values.len() => {
-                    return Err(at(
-                        &format!("axes[{i}].values"),
-                        format!(
-                            "axes[{i}].values: a zipped axis needs as many values as the axis before ({}), got {}",
-                            prev.values.len(),
-                            a.values.len()
-                        ),
-                    ));
-                }
-                Some(_) => {}
-            }
-        }
-        let mut probe = base.value().clone();
-        walk(&mut probe, &path).map_err(here)?;
-        if keys.contains(&a.key) {
-            return Err(here(format!("`{}` is already an axis", clip(&a.key))));
-        }
-        for (j, v) in a.values.iter().enumerate() {
-            // Each value replaces the last in the same slot; all must have the base's type.
-            set_path(&mut probe, &path, v).map_err(|m| {
-                at(
-                    &format!("axes[{i}].values[{j}]"),
-                    format!("axes[{i}].values[{j}] for `{}`: {m}", clip(&a.key)),
-                )
-            })?;
-        }
-        keys.push(a.key.clone());
-        axes.push((path, a));
-    }
-
-    let echo_axes: Vec<Axis> = axes
+    let axes = check_axes(&study, &spec.axes, &base)?;
+    let echo_axes: Vec<Axis> = spec
+        .axes
         .iter()
-        .map(|(_, a)| Axis {
+        .map(|a| Axis {
             key: a.key.clone(),
             values: a.values.iter().map(toml_to_json).collect(),
             zip: a.zip,
@@ -361,8 +270,8 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
         .collect();
     let mut echo = PlanEcho {
         description: spec.description.clone(),
-        kind: base.kind().into(),
-        base: toml_to_json(base.value()),
+        kind: base.kind_name().into(),
+        base: base.echo.clone(),
         seeds: spec.seeds.0.clone(),
         axes: echo_axes,
         points: Vec::new(),
@@ -378,119 +287,272 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
             ),
         ));
     }
-
     // Every point is built and validated now, so nothing fails for its input later.
     let mut inputs = Vec::with_capacity(echo.points.len());
     for (p, idx) in echo.points.iter().enumerate() {
-        let mut value = base.value().clone();
-        for ((path, a), &j) in axes.iter().zip(idx) {
-            // Checked above for every value.
-            set_path(&mut value, path, &a.values[j]).map_err(|m| at("axes", m))?;
-        }
-        let refuse = |message: String| {
-            // Blame the axis whose key the message names, else the point's first axis.
-            let i = axes
-                .iter()
-                .position(|(_, a)| message.contains(&a.key))
-                .unwrap_or(0);
-            let values: Vec<String> = axes
-                .iter()
-                .zip(idx)
-                .map(|((_, a), &j)| format!("{} = {}", a.key, a.values[j]))
-                .collect();
-            at(
-                &format!("axes[{i}].values[{}]", idx.get(i).copied().unwrap_or(0)),
-                // The reason is never cut; only the list of values is.
-                format!(
-                    "point {p} ({}) is refused: {message}",
-                    clip(&values.join(", "))
-                ),
-            )
-        };
-        let input = base.point(value).map_err(refuse)?;
-        let cost = match &input {
-            PointInput::Scenario(s) => {
-                Cost::of_scenario(s, None).map_err(|e| refuse(e.to_string()))?
-            }
-            PointInput::Analytic(a) => Cost::of_analytic(a),
-        };
-        budget.check(&cost).map_err(|e| refuse(e.to_string()))?;
+        let overrides: Vec<Override> = axes
+            .iter()
+            .zip(idx)
+            .enumerate()
+            .map(|(i, (key, &j))| Override {
+                key: key.clone(),
+                value: spec.axes[i].values[j].clone(),
+                origin: study.locate(&value_key(i, j)),
+            })
+            .collect();
+        let input = base
+            .point(&overrides)
+            .and_then(|input| check_budget(&input, budget))
+            .map_err(|e| point_refused(&study, &echo, &axes, p, e))?;
         inputs.push(input);
     }
     Ok(Plan { echo, inputs })
 }
 
-/// The base of a study as a TOML value with every default filled in.
-enum Base {
-    Scenario {
-        value: toml::Value,
-        name: String,
-        dir: PathBuf,
-    },
-    Analytic {
-        value: toml::Value,
-    },
+/// `axes[i].values[j]`.
+fn value_key(i: usize, j: usize) -> KeyPath {
+    KeyPath::root()
+        .key("axes")
+        .index(i)
+        .key("values")
+        .index(j)
+}
+
+/// A point's input within the run budget.
+fn check_budget(input: &PointInput, budget: &Budget) -> Result<PointInput, ConfigError> {
+    let refused = |cause: crate::config::Cause| {
+        ConfigError::at(
+            Origin::Default("the run budget".into()),
+            Invalid::new(KeyPath::root(), "over the run budget").caused_by(cause),
+        )
+    };
+    let cost = match input {
+        PointInput::Scenario(s) => Cost::of_scenario(s, None).map_err(|e| refused(e.into()))?,
+        PointInput::Analytic(a) => Cost::of_analytic(a),
+    };
+    budget.check(&cost).map_err(|e| refused(e.into()))?;
+    Ok(input.clone())
+}
+
+/// A point the checks refuse: blamed on the axis value that wrote the refused key, else on the
+/// point's first axis value (the base alone was accepted), with the point's values.
+fn point_refused(
+    study: &Document,
+    echo: &PlanEcho,
+    axes: &[KeyPath],
+    p: usize,
+    e: ConfigError,
+) -> SpecError {
+    let idx = &echo.points[p];
+    let key = e.key();
+    let at = match axes.iter().position(|a| key.starts_with(a)) {
+        Some(_) => e.origin().cloned(),
+        None => None,
+    }
+    .unwrap_or_else(|| study.locate(&value_key(0, idx.first().copied().unwrap_or(0))));
+    let values: Vec<String> = echo
+        .axes
+        .iter()
+        .zip(idx)
+        .map(|(a, &j)| format!("{} = {}", a.key, a.values[j]))
+        .collect();
+    let reason = e.into_invalid();
+    SpecError::Study(ConfigError::At {
+        at,
+        key: KeyPath::root(),
+        // The reason is never cut; only the list of values is.
+        problem: format!(
+            "point {p} ({}) is refused: {}",
+            clip(&values.join(", ")),
+            reason
+        ),
+        cause: reason.cause,
+    })
+}
+
+/// The axes' keys (canonical), each checked: it parses, it is not the seed, it is not an axis
+/// twice, its values are there (as many as the axis it is zipped to) and each one on its own
+/// is a value of the key's type in the base.
+fn check_axes(study: &Document, axes: &[AxisSpec], base: &Base) -> Result<Vec<KeyPath>, SpecError> {
+    let located = |key: KeyPath, problem: String| {
+        SpecError::Study(study.invalid(Invalid::new(key, problem)))
+    };
+    let mut keys: Vec<KeyPath> = Vec::new();
+    for (i, a) in axes.iter().enumerate() {
+        let key_at = KeyPath::root().key("axes").index(i).key("key");
+        let here = |m: String| located(key_at.clone(), m);
+        let path: KeyPath = a.key.parse().map_err(|e| here(format!("{e}")))?;
+        let path = base.canonical(&path);
+        if path.first_key() == Some("seed") {
+            return Err(here(
+                "the seed is not an axis: a study's seeds come from `seeds`".into(),
+            ));
+        }
+        let values_at = KeyPath::root().key("axes").index(i).key("values");
+        if a.values.is_empty() {
+            return Err(located(values_at, "expected at least one value".into()));
+        }
+        if a.zip {
+            match axes.get(i.wrapping_sub(1)) {
+                None => {
+                    return Err(here(
+                        "`zip = true` pairs an axis with the one before; axes[0] has none".into(),
+                    ));
+                }
+                Some(prev) if prev.values.len() != a.values.len() => {
+                    return Err(located(
+                        values_at,
+                        format!(
+                            "a zipped axis needs as many values as the axis before ({}), got {}",
+                            prev.values.len(),
+                            a.values.len()
+                        ),
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        if keys.contains(&path) {
+            return Err(here(format!("`{}` is already an axis", clip(&a.key))));
+        }
+        for (j, v) in a.values.iter().enumerate() {
+            let o = Override {
+                key: path.clone(),
+                value: v.clone(),
+                origin: study.locate(&value_key(i, j)),
+            };
+            base.check_value(&o).map_err(|e| match e {
+                // The key itself does not fit the base: blame the key.
+                KeyError::Key(e) => located(key_at.clone(), e.into_invalid().problem),
+                KeyError::Value(e) => SpecError::Study(e),
+            })?;
+        }
+        keys.push(path);
+    }
+    Ok(keys)
+}
+
+/// What a lone axis value is refused for.
+enum KeyError {
+    /// The key does not exist in the base (or cannot be reached).
+    Key(ConfigError),
+    /// The value does not fit the key.
+    Value(ConfigError),
+}
+
+/// The base of a study: its document, that document resolved (every default written), and the
+/// echo `plan.json` keeps.
+struct Base {
+    kind: BaseKind,
+    doc: Document,
+    resolved: toml::Table,
+    echo: serde_json::Value,
+}
+
+enum BaseKind {
+    /// A scenario file, whose relative scene path resolves against `dir`.
+    Scenario { dir: PathBuf },
+    /// A study's `[analytic]` table.
+    Analytic,
 }
 
 impl Base {
-    fn value(&self) -> &toml::Value {
-        match self {
-            Base::Scenario { value, .. } | Base::Analytic { value } => value,
-        }
-    }
-
-    fn kind(&self) -> &'static str {
-        match self {
-            Base::Scenario { .. } => "scenario",
-            Base::Analytic { .. } => "analytic",
-        }
-    }
-
-    /// The validated input for a point whose values were written into `value`; the message
-    /// says what the scenario or analytic checks refused.
-    fn point(&self, value: toml::Value) -> Result<PointInput, String> {
-        match self {
-            Base::Scenario { name, dir, .. } => {
-                let text = toml::to_string(&value).map_err(|e| e.to_string())?;
-                scenario::load(name, &text, dir)
-                    .map(|s| PointInput::Scenario(Box::new(s)))
-                    .map_err(|e| unlocated(&e))
+    /// The base the study file names, refused as it stands if it does not load.
+    fn new(study: &Document, spec: &StudyFile, dir: &Path) -> Result<Self, SpecError> {
+        let located = |key: &str, problem: &str| {
+            SpecError::Study(study.invalid(Invalid::at(key, problem)))
+        };
+        let represent = |e: Invalid| SpecError::Study(study.invalid(e));
+        match (&spec.scenario, &spec.analytic) {
+            (Some(path), None) => {
+                let path = dir.join(path);
+                let doc = config::read_document(&path).map_err(SpecError::Scenario)?;
+                let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                let s = scenario::from_document(doc.clone(), &dir, &[])
+                    .map_err(SpecError::Scenario)?;
+                let resolved = resolved_table(s.echo()).map_err(represent)?;
+                Ok(Self {
+                    kind: BaseKind::Scenario { dir },
+                    doc,
+                    echo: toml_to_json(&toml::Value::Table(resolved.clone())),
+                    resolved,
+                })
             }
-            Base::Analytic { .. } => {
-                let config: AnalyticConfig = value
-                    .try_into()
-                    .map_err(|e: toml::de::Error| e.message().to_string())?;
-                config
-                    .setup()
-                    .map(|a| PointInput::Analytic(Box::new(a)))
-                    .map_err(|e| e.to_string())
+            (None, Some(table)) => {
+                if table.contains_key("seed") {
+                    return Err(located(
+                        "analytic.seed",
+                        "a study's seeds come from `seeds`",
+                    ));
+                }
+                let prefix = KeyPath::root().key("analytic");
+                let mut doc = Document::within(study.name(), study.text(), prefix, table.clone());
+                analytic::normalise(&mut doc).map_err(SpecError::Study)?;
+                // Checked point by point: the base alone may lack what every axis supplies.
+                let spec: AnalyticSpec = doc.typed().map_err(SpecError::Study)?;
+                let echo = resolved_table(&AnalyticEcho(&spec)).map_err(represent)?;
+                Ok(Self {
+                    kind: BaseKind::Analytic,
+                    resolved: resolved_table(&spec).map_err(represent)?,
+                    doc,
+                    echo: toml_to_json(&toml::Value::Table(echo)),
+                })
+            }
+            _ => Err(located(
+                "",
+                "name the base: either `scenario = \"file.toml\"` or an `[analytic]` table, not both",
+            )),
+        }
+    }
+
+    fn kind_name(&self) -> &'static str {
+        match self.kind {
+            BaseKind::Scenario { .. } => "scenario",
+            BaseKind::Analytic => "analytic",
+        }
+    }
+
+    /// The key path `key` stands for in this base.
+    fn canonical(&self, key: &KeyPath) -> KeyPath {
+        match self.kind {
+            BaseKind::Scenario { .. } => key.clone(),
+            BaseKind::Analytic => analytic::canonical_key(key),
+        }
+    }
+
+    /// Whether `o` alone writes a value of the key's type into the base.
+    fn check_value(&self, o: &Override) -> Result<(), KeyError> {
+        let mut doc = self.doc.clone();
+        doc.set(o, &self.resolved).map_err(|e| match e {
+            SetError::Key(e) => KeyError::Key(e),
+            SetError::Value(e) => KeyError::Value(e),
+        })?;
+        let parsed = match self.kind {
+            BaseKind::Scenario { .. } => doc.typed::<ScenarioSpec>().map(drop),
+            BaseKind::Analytic => doc.typed::<AnalyticSpec>().map(drop),
+        };
+        parsed.map_err(|e| {
+            let unknown = e.key() == o.key && e.to_string().contains("unknown field");
+            if unknown { KeyError::Key(e) } else { KeyError::Value(e) }
+        })
+    }
+
+    /// The validated input for a point: the base with the point's axis values written in.
+    fn point(&self, overrides: &[Override]) -> Result<PointInput, ConfigError> {
+        let mut doc = self.doc.clone();
+        match &self.kind {
+            BaseKind::Scenario { dir } => {
+                let spec: ScenarioSpec = doc.apply_resolved(&self.resolved, overrides)?;
+                let s = scenario::from_spec(&doc, spec, dir)?;
+                Ok(PointInput::Scenario(Box::new(s)))
+            }
+            BaseKind::Analytic => {
+                let spec: AnalyticSpec = doc.apply_resolved(&self.resolved, overrides)?;
+                let setup = AnalyticSetup::try_from(spec).map_err(|e| doc.invalid(e))?;
+                Ok(PointInput::Analytic(Box::new(setup)))
             }
         }
     }
-}
-
-/// A scenario error's message without its `file:line:column` (which would point into the text
-/// generated for the point, not into anything the user wrote).
-fn unlocated(e: &ScenarioError) -> String {
-    use std::error::Error as _;
-    let message = match e {
-        ScenarioError::At { message, .. } => message.clone(),
-        other => {
-            let s = other.to_string();
-            match s.splitn(4, ':').collect::<Vec<_>>().as_slice() {
-                [_, _, _, rest] => rest.trim().to_string(),
-                _ => s,
-            }
-        }
-    };
-    match e.source() {
-        Some(cause) => format!("{message}: {}", super::error_chain(cause)),
-        None => message,
-    }
-}
-
-fn to_toml(v: &impl Serialize) -> Result<toml::Value, String> {
-    toml::Value::try_from(v).map_err(|e| format!("cannot represent the base: {e}"))
 }
 
 /// A TOML value as JSON (datetimes as their text).
@@ -533,135 +595,6 @@ fn product(echo: &PlanEcho) -> Vec<Vec<usize>> {
     points
 }
 
-/// One step of a key path.
-#[derive(Debug, Clone, PartialEq)]
-enum Seg {
-    Key(String),
-    Index(usize),
-}
-
-/// `uavs[0].camera.width_px` → segments; anything else is refused with what was expected.
-fn parse_key(key: &str) -> Result<Vec<Seg>, String> {
-    let bad = || {
-        format!(
-            "`{}`: expected a key path like `uavs[0].altitude_m` (keys joined by `.`, array \
-             indices in brackets)",
-            clip(key)
-        )
-    };
-    let mut out = Vec::new();
-    for part in key.split('.') {
-        let (name, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(bad());
-        }
-        out.push(Seg::Key(name.to_string()));
-        while !rest.is_empty() {
-            let end = rest.find(']').ok_or_else(bad)?;
-            let index = rest[1..end].parse().map_err(|_| bad())?;
-            out.push(Seg::Index(index));
-            rest = &rest[end + 1..];
-            if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(bad());
-            }
-        }
-    }
-    Ok(out)
-}
-
-fn type_name(v: &toml::Value) -> &'static str {
-    match v {
-        toml::Value::String(_) => "a string",
-        toml::Value::Integer(_) => "an integer",
-        toml::Value::Float(_) => "a number",
-        toml::Value::Boolean(_) => "a boolean",
-        toml::Value::Datetime(_) => "a datetime",
-        toml::Value::Array(_) => "an array",
-        toml::Value::Table(_) => "a table",
-    }
-}
-
-/// The element at `path` in `root`; the key must exist in the base (defaults included).
-fn walk<'v>(
-    root: &'v mut toml::Value,
-    path: &[Seg],
-) -> Result<(&'v mut toml::Value, String), String> {
-    let mut here = root;
-    let mut walked = String::new();
-    for seg in path {
-        here = match (seg, here) {
-            (Seg::Key(k), toml::Value::Table(t)) => {
-                let known: Vec<String> = t.keys().cloned().collect();
-                let Some(next) = t.get_mut(k) else {
-                    return Err(format!(
-                        "`{}` is not a field{}; the fields here are: {}",
-                        clip(k),
-                        if walked.is_empty() {
-                            String::new()
-                        } else {
-                            format!(" of {walked}")
-                        },
-                        known.join(", ")
-                    ));
-                };
-                walked = if walked.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{walked}.{k}")
-                };
-                next
-            }
-            (Seg::Index(i), toml::Value::Array(a)) => {
-                let len = a.len();
-                let Some(next) = a.get_mut(*i) else {
-                    return Err(format!(
-                        "{walked} has {len} entries; index {i} is out of range"
-                    ));
-                };
-                walked = format!("{walked}[{i}]");
-                next
-            }
-            (Seg::Key(k), other) => {
-                return Err(format!(
-                    "{walked} is {}, it has no field `{}`",
-                    type_name(other),
-                    clip(k)
-                ));
-            }
-            (Seg::Index(i), other) => {
-                return Err(format!(
-                    "{walked} is {}, not an array to index with [{i}]",
-                    type_name(other)
-                ));
-            }
-        };
-    }
-    Ok((here, walked))
-}
-
-/// Writes `value` at `path` in `root`: the key must exist and the value must have its type
-/// (an integer is accepted where a number is).
-fn set_path(root: &mut toml::Value, path: &[Seg], value: &toml::Value) -> Result<(), String> {
-    let (here, walked) = walk(root, path)?;
-    let new = match (&*here, value) {
-        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
-        (old, new) if std::mem::discriminant(old) == std::mem::discriminant(new) => new.clone(),
-        (old, new) => {
-            return Err(format!(
-                "expected {} (as {walked} is), got {}",
-                type_name(old),
-                type_name(new)
-            ));
-        }
-    };
-    *here = new;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -671,14 +604,13 @@ mod tests {
         load("s.toml", text, &dir, &Budget::default())
     }
 
+    /// Line, column and the whole message of an error located in the study file.
     fn at(e: SpecError) -> (usize, usize, String) {
         match e {
-            SpecError::Study(ScenarioError::At {
-                line,
-                column,
-                message,
-                ..
-            }) => (line, column, message),
+            SpecError::Study(e) => match e.origin() {
+                Some(Origin::File { line, column, .. }) => (*line, *column, e.to_string()),
+                _ => panic!("not located in a file: {e}"),
+            },
             other => panic!("not located: {other}"),
         }
     }
@@ -699,13 +631,10 @@ mod tests {
         assert_eq!(p.echo.run(4), (1, 2));
         match &p.inputs[3] {
             PointInput::Analytic(a) => {
-                assert_eq!(a.config.altitude_m, 60.0);
-                assert_eq!(a.config.noise_var_m2, 4.0);
-                assert_eq!(a.config.rho, 1.0);
-                assert_eq!(
-                    a.config.class,
-                    crate::scenario::analytic::TargetClass::Linear
-                );
+                assert_eq!(a.spec.altitude_m, 60.0);
+                assert_eq!(a.spec.noise_var_m2, 4.0);
+                assert_eq!(a.spec.tracking.rho, 1.0);
+                assert_eq!(a.spec.class, crate::scenario::TargetClass::Linear);
             }
             PointInput::Scenario(_) => panic!("analytic base"),
         }
@@ -721,7 +650,7 @@ mod tests {
         .unwrap();
         assert_eq!(p.echo.runs(), 4);
         match &p.inputs[0] {
-            PointInput::Scenario(s) => assert_eq!(s.file.uavs[0].camera.width_px, 320),
+            PointInput::Scenario(s) => assert_eq!(s.echo().uavs[0].camera.width_px, 320),
             PointInput::Analytic(_) => panic!("scenario base"),
         }
     }
@@ -754,7 +683,7 @@ mod tests {
             at(plan(&format!("{base}key = \"altitude\"\nvalues = [1.0]\n")).unwrap_err());
         assert_eq!((l, c), (4, 7), "{m}");
         assert!(
-            m.contains("`altitude` is not a field") && m.contains("altitude_m"),
+            m.contains("unknown field `altitude`") && m.contains("did you mean `altitude_m`"),
             "{m}"
         );
         let (l, c, m) = at(plan(&format!(
@@ -775,7 +704,7 @@ mod tests {
         ))
         .unwrap_err());
         assert_eq!((l, c), (5, 17), "{m}");
-        assert!(m.contains("point 1") && m.contains("--altitude"), "{m}");
+        assert!(m.contains("point 1") && m.contains("altitude_m: expected"), "{m}");
         let (l, _, m) = at(plan(&format!("{base}key = \"uavs..x\"\nvalues = [1]\n")).unwrap_err());
         assert_eq!(l, 4, "{m}");
         let (l, _, m) = at(plan("seeds = 0\n[analytic]\n").unwrap_err());

@@ -1,13 +1,9 @@
-//! Input files and positions in them: reading a scenario, scene or track safely (a regular file,
-//! under a size limit, UTF-8, with the position of the first bad byte), and turning a TOML key
-//! path such as `uavs[1].camera.width_px` into the line and column where its value is written.
+//! Input files and positions in them: reading a scenario, scene, study or track safely (a
+//! regular file, under a size limit, UTF-8, with the position of the first bad byte), quoting
+//! user input in bounded length, and byte offsets as lines and columns.
 
 use std::io::Read;
-use std::ops::Range;
 use std::path::Path;
-
-/// Largest scenario or scene file read (bytes).
-pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 /// Messages quote user input (keys, names, paths) only up to this many characters.
 pub const MAX_QUOTE_CHARS: usize = 120;
@@ -121,63 +117,6 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// One step of a key path into a TOML document.
-#[derive(Debug, Clone, PartialEq)]
-enum Seg {
-    Key(String),
-    Index(usize),
-}
-
-/// `uavs[1].camera.width_px` → segments.
-fn parse_path(path: &str) -> Vec<Seg> {
-    let mut out = Vec::new();
-    for part in path.split('.') {
-        let mut rest = part;
-        if let Some(i) = rest.find('[') {
-            out.push(Seg::Key(rest[..i].to_string()));
-            rest = &rest[i..];
-            while let Some(end) = rest.find(']') {
-                if let Ok(n) = rest[1..end].parse() {
-                    out.push(Seg::Index(n));
-                }
-                rest = &rest[end + 1..];
-            }
-        } else {
-            out.push(Seg::Key(rest.to_string()));
-        }
-    }
-    out
-}
-
-/// The byte span of the deepest existing element on `path` (the start of the file if none).
-pub fn locate(text: &str, path: &str) -> Range<usize> {
-    use toml::de::{DeTable, DeValue};
-    let Ok(root) = DeTable::parse(text) else {
-        return 0..0;
-    };
-    let mut span = 0..0;
-    let mut value: Option<&DeValue> = None;
-    let mut table: Option<&DeTable> = Some(root.get_ref());
-    for seg in parse_path(path) {
-        let next = match (&seg, table, value) {
-            (Seg::Key(k), Some(t), _) => t
-                .iter()
-                .find(|(key, _)| key.get_ref().as_ref() as &str == k.as_str())
-                .map(|(_, v)| v),
-            (Seg::Index(i), _, Some(DeValue::Array(a))) => a.get(*i),
-            _ => None,
-        };
-        let Some(next) = next else { break };
-        span = next.span();
-        value = Some(next.get_ref());
-        table = match next.get_ref() {
-            DeValue::Table(t) => Some(t),
-            _ => None,
-        };
-    }
-    span
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -190,18 +129,6 @@ mod tests {
         // "bé = [": the bracket is the 6th character of line 2, byte 13 of the text.
         assert_eq!(line_column(text, text.find('[').unwrap()), (2, 6));
         assert_eq!(line_column(text, 9999), (3, 1));
-    }
-
-    #[test]
-    fn key_paths_find_their_values() {
-        let text = "x = 1\n[[uavs]]\nalt = 5\n[[uavs]]\ncamera = { w = 3 }\n";
-        let at = |p: &str| line_column(text, locate(text, p).start);
-        assert_eq!(at("x"), (1, 5));
-        assert_eq!(at("uavs[0].alt"), (3, 7));
-        assert_eq!(at("uavs[1].camera.w"), (5, 16));
-        // A key that is not written: the deepest element that is.
-        assert_eq!(at("uavs[1].camera.h"), (5, 10));
-        assert_eq!(at("nowhere"), (1, 1));
     }
 
     #[test]
