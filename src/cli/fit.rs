@@ -6,7 +6,7 @@ use clap::Args;
 use skytrack::config::clip;
 use skytrack::fit::{FitOptions, Track, fit_track};
 
-use super::{Failure, refused};
+use super::failure::{Failure, refused};
 
 /// Learn a target's linear operator from a recorded track (CSV `t,x,y`).
 #[derive(Args)]

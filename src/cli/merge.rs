@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use skytrack::study::{self, StudyError};
 
-use super::Failure;
+use super::failure::Failure;
 
 /// Combine the folders of a sharded study into the folder one machine would have written.
 #[derive(Args)]

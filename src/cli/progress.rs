@@ -55,9 +55,9 @@ pub fn study() -> Box<dyn Fn(Progress) + Sync> {
 
 fn study_bar() -> Box<dyn Fn(Progress) + Sync> {
     let bar = indicatif::ProgressBar::new(0);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs · {per_sec} · ETA {eta} {msg}")
-    {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} runs · {per_sec} · ETA {eta} {msg}",
+    ) {
         bar.set_style(style);
     }
     Box::new(move |p: Progress| {

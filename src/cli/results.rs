@@ -8,8 +8,10 @@ use skytrack::run::Budget;
 use skytrack::study::{self, StudyOptions};
 use skytrack_render::AdapterChoice;
 
+use super::failure::{Failure, refused};
+use super::limits::worker_threads;
+use super::progress;
 use super::signals::Signals;
-use super::{Failure, progress, refused, worker_threads};
 
 /// Generate a results page (Markdown) from finished study folders: tuning ranking, tables and
 /// one verdict per claim, every number read from the studies' runs.csv.
@@ -58,8 +60,7 @@ fn run_studies(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
             cancel: &signals.cancel,
             progress: &*progress,
         };
-        study::run_study(&plan, &out, &options)
-            .map_err(|e| super::study::failure(e, signals))?;
+        study::run_study(&plan, &out, &options).map_err(|e| super::study::failure(e, signals))?;
     }
     Ok(())
 }

@@ -17,8 +17,10 @@ use skytrack::scenario::analytic::{self, ANALYTIC_DEFAULTS_NAME};
 use skytrack::scenario::{self, TargetClass, TrackerKind};
 use skytrack_render::AdapterChoice;
 
+use super::failure::{Failure, refused};
+use super::limits::BudgetArgs;
+use super::progress;
 use super::signals::Signals;
-use super::{BudgetArgs, Failure, progress, refused};
 
 /// Run a closed-loop tracking experiment (a scenario, or `--analytic`) and write steps.csv,
 /// summary.json and plots.
@@ -81,11 +83,20 @@ pub const REMOVED_FLAGS: [(&str, &str); 34] = [
     ("--rho", "--set tracking.rho=…"),
     ("--beta", "--set tracking.beta=…"),
     ("--stable", "--set tracking.stable=true"),
-    ("--no-noise-correction", "--set tracking.noise_correction=false"),
-    ("--affine", "--set tracking.affine=true (with tracking.snapshots ≥ 4)"),
+    (
+        "--no-noise-correction",
+        "--set tracking.noise_correction=false",
+    ),
+    (
+        "--affine",
+        "--set tracking.affine=true (with tracking.snapshots ≥ 4)",
+    ),
     ("--max-accel", "--set max_accel_mps2=…"),
     ("--max-speed", "--set max_speed_mps=…"),
-    ("--unsaturated", "--set max_accel_mps2=inf --set max_speed_mps=inf"),
+    (
+        "--unsaturated",
+        "--set max_accel_mps2=inf --set max_speed_mps=inf",
+    ),
     ("--target-max-speed", "--set target_max_speed_mps=…"),
     ("--kf-process-noise", "--set tracking.kf_process_noise=…"),
     ("--qlearning-samples", "--set tracking.qlearning_samples=…"),
@@ -93,17 +104,44 @@ pub const REMOVED_FLAGS: [(&str, &str); 34] = [
         "--qlearning-allow-underdetermined",
         "--set tracking.qlearning_allow_underdetermined=true",
     ),
-    ("--qlearning-estimator", "--set tracking.qlearning_estimator=rls|lstd"),
-    ("--qlearning-rls-scale", "--set tracking.qlearning_rls_scale=…"),
-    ("--qlearning-exploration-std", "--set tracking.qlearning_exploration_std=…"),
-    ("--qlearning-discount", "--set tracking.qlearning_discount=…"),
-    ("--qlearning-settle-steps", "--set tracking.qlearning_settle_steps=…"),
-    ("--qlearning-reference-noise", "--set tracking.qlearning_reference_noise=…"),
+    (
+        "--qlearning-estimator",
+        "--set tracking.qlearning_estimator=rls|lstd",
+    ),
+    (
+        "--qlearning-rls-scale",
+        "--set tracking.qlearning_rls_scale=…",
+    ),
+    (
+        "--qlearning-exploration-std",
+        "--set tracking.qlearning_exploration_std=…",
+    ),
+    (
+        "--qlearning-discount",
+        "--set tracking.qlearning_discount=…",
+    ),
+    (
+        "--qlearning-settle-steps",
+        "--set tracking.qlearning_settle_steps=…",
+    ),
+    (
+        "--qlearning-reference-noise",
+        "--set tracking.qlearning_reference_noise=…",
+    ),
     ("--team-noise-var", "--set team_noise_var_m2=[1, 4, 9]"),
     ("--team-gap-share", "--set team_gap_share=…"),
-    ("--consensus-method", "--set consensus.method=average|static|dynamic|edge"),
-    ("--consensus-fusion", "--set consensus.fusion=operators|data"),
-    ("--consensus-graph", "--set consensus.graph=path|ring|complete|star"),
+    (
+        "--consensus-method",
+        "--set consensus.method=average|static|dynamic|edge",
+    ),
+    (
+        "--consensus-fusion",
+        "--set consensus.fusion=operators|data",
+    ),
+    (
+        "--consensus-graph",
+        "--set consensus.graph=path|ring|complete|star",
+    ),
     ("--consensus-horizon", "--set consensus.horizon_steps=…"),
     ("--consensus-hold", "--set consensus.hold=true"),
     ("--uav-start", "--set uav_start=[DX, DY, VX, VY]"),
@@ -267,7 +305,11 @@ fn run_analytic(args: &RunArgs, file: Option<&Path>, signals: &Signals) -> Resul
     let budget = args.budget();
     budget.check(&Cost::of_analytic(&setup)).map_err(refused)?;
     let spec = &setup.spec;
-    let stem = format!("analytic-{}-seed{}", spec.class.name(), setup.streams.seed());
+    let stem = format!(
+        "analytic-{}-seed{}",
+        spec.class.name(),
+        setup.streams.seed()
+    );
     let (dir, (trackers, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
         let options = RunOptions {
             budget,
@@ -308,9 +350,8 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
     }
     let budget = args.budget();
     let frames = args.frames.map(|kinds| (kinds, args.frame_rate));
-    Cost::of_scenario(&s, frames)
-        .and_then(|cost| Ok(budget.check(&cost)?))
-        .map_err(refused)?;
+    let cost = Cost::of_scenario(&s, frames).map_err(refused)?;
+    budget.check(&cost).map_err(refused)?;
     let stem = match path.and_then(|p| p.file_stem()) {
         Some(stem) => clip(&stem.to_string_lossy()),
         None => "default".into(),

@@ -8,8 +8,10 @@ use skytrack::config::clip;
 use skytrack::study::{self, Shard, StudyError, StudyOptions, StudyOutcome};
 use skytrack_render::AdapterChoice;
 
+use super::failure::Failure;
+use super::limits::{BudgetArgs, worker_threads};
+use super::progress;
 use super::signals::Signals;
-use super::{BudgetArgs, Failure, progress, worker_threads};
 
 /// Run a study: a scenario or the analytic loop swept over axes × seeds, in parallel, into a
 /// study folder (runs.csv, study.json with 95 % intervals, plots, report.html).

@@ -77,7 +77,10 @@ mod tests {
     fn checks_name_the_key_the_range_and_the_value() {
         assert!(range("ts_s", 2.0, [0.01, 600.0], "a period (s)").is_ok());
         let e = range("ts_s", f64::NAN, [0.01, 600.0], "a period (s)").unwrap_err();
-        assert_eq!(e.to_string(), "ts_s: expected a period (s) in [0.01, 600], got NaN");
+        assert_eq!(
+            e.to_string(),
+            "ts_s: expected a period (s) in [0.01, 600], got NaN"
+        );
         let e = above("rho", 0.0, 0.0, 1.0, "ρ").unwrap_err();
         assert_eq!(e.to_string(), "rho: expected ρ in (0, 1], got 0");
         assert!(above("rho", 1.0, 0.0, 1.0, "ρ").is_ok());

@@ -561,9 +561,7 @@ fn spans_of(text: &str, path: &KeyPath) -> Spans {
                 .iter()
                 .find(|(key, _)| key.get_ref().as_ref() as &str == k.as_str())
                 .map(|(key, v)| (key.span(), v)),
-            (Segment::Index(i), _, Some(DeValue::Array(a))) => {
-                a.get(*i).map(|v| (v.span(), v))
-            }
+            (Segment::Index(i), _, Some(DeValue::Array(a))) => a.get(*i).map(|v| (v.span(), v)),
             _ => None,
         };
         let Some((name, next)) = next else { break };
@@ -674,8 +672,14 @@ mod tests {
         assert_eq!(at("nowhere"), "f.toml:1:1");
         let (key, in_name) = key_at(TEXT, Some(40..41));
         assert_eq!((key.to_string(), in_name), ("uavs[1]".into(), false));
-        let (key, in_name) = key_at(TEXT, Some(TEXT.rfind("altitude").map(|i| i..i + 1).unwrap()));
-        assert_eq!((key.to_string(), in_name), ("uavs[1].altitude_m".into(), true));
+        let (key, in_name) = key_at(
+            TEXT,
+            Some(TEXT.rfind("altitude").map(|i| i..i + 1).unwrap()),
+        );
+        assert_eq!(
+            (key.to_string(), in_name),
+            ("uavs[1].altitude_m".into(), true)
+        );
     }
 
     #[test]
@@ -707,7 +711,10 @@ mod tests {
             d.apply::<Spec>(&[set(a)]).unwrap_err().to_string()
         };
         let e = run("uavs[5].altitude_m=1");
-        assert!(e.contains("2 entries ([0]–[1]); index 5 is out of range"), "{e}");
+        assert!(
+            e.contains("2 entries ([0]–[1]); index 5 is out of range"),
+            "{e}"
+        );
         let e = run("uavs[0].altitude=1");
         assert!(
             e.contains("uavs[0].altitude: unknown field `altitude`; did you mean `altitude_m`?")
@@ -720,7 +727,10 @@ mod tests {
             "{e}"
         );
         let e = run("name.x=1");
-        assert!(e.contains("a string, it has no key `x`") || e.contains("not a table"), "{e}");
+        assert!(
+            e.contains("a string, it has no key `x`") || e.contains("not a table"),
+            "{e}"
+        );
         assert!(Override::parse_assignment("noequals").is_err());
         assert!(Override::parse_assignment("a..b=1").is_err());
         assert!(Override::parse_assignment("a=[1, 2").is_err());

@@ -75,9 +75,7 @@ impl Invalid {
     /// A refusal of the value at the key path `key` written out (`"camera.width_px"`); a
     /// malformed path is kept whole as one key.
     pub fn at(key: &str, problem: impl Into<String>) -> Self {
-        let key = key
-            .parse()
-            .unwrap_or_else(|_| KeyPath::root().key(key));
+        let key = key.parse().unwrap_or_else(|_| KeyPath::root().key(key));
         Self::new(key, problem)
     }
 

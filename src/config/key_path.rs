@@ -220,7 +220,9 @@ mod tests {
         assert!(p.starts_with(&"uavs[1]".parse().unwrap()));
         assert!(!p.starts_with(&"uavs[0]".parse().unwrap()));
         assert_eq!(
-            p.strip_prefix(&"uavs".parse().unwrap()).unwrap().to_string(),
+            p.strip_prefix(&"uavs".parse().unwrap())
+                .unwrap()
+                .to_string(),
             "[1].camera.width_px"
         );
     }

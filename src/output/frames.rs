@@ -16,7 +16,8 @@ use skytrack_render::Frame;
 use std::collections::BTreeMap;
 
 use super::coco::CocoSequence;
-use super::{OutputError, encode_png, write_atomic};
+use super::error::OutputError;
+use super::files::{encode_png, write_atomic};
 use crate::run::{FrameKinds, FrameMeta, FrameSink, SinkError};
 
 enum Job {

@@ -8,35 +8,13 @@ use std::sync::Once;
 
 use nalgebra::Vector2;
 use plotters::coord::Shift;
-use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
-use super::{OutputError, encode_rgb_png, write_atomic};
+use super::error::{MAX_EXTENT, err};
+use super::error::{OutputError, PlotError};
+use super::files::{encode_rgb_png, write_atomic};
 use crate::run::RunRecord;
-
-/// Largest extent a plot axis shows (m, or s): far beyond any world a scenario can describe.
-pub(crate) const MAX_EXTENT: f64 = 1e9;
-
-/// Why a plot could not be drawn.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotError {
-    /// plotters failed.
-    #[error("plotting")]
-    Draw(#[source] DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>),
-    /// The data span more than an axis can show.
-    #[error("the data span {extent:e} m, more than a plot shows ({MAX_EXTENT:e} m)")]
-    Extent {
-        /// The extent.
-        extent: f64,
-    },
-}
-
-pub(crate) fn err(
-    e: DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>,
-) -> PlotError {
-    PlotError::Draw(e)
-}
 
 pub(crate) const FONT_FAMILY: &str = "sans-serif";
 const FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

@@ -12,9 +12,12 @@ use nalgebra::Vector2;
 use rand::RngExt;
 use skytrack_control::Measurement;
 
+use super::budget::Cost;
 use super::copy::{CopyOf, UavCopy};
+use super::error::RunError;
+use super::noise::{draw_drops, gaussian};
+use super::options::RunOptions;
 use super::record::{GapReason, RunRecord, TeamReport};
-use super::{Cost, RunError, RunOptions, gaussian};
 use crate::scenario::TrackerKind;
 use crate::scenario::analytic::AnalyticSetup;
 
@@ -112,7 +115,7 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
                     team.leave(uav);
                 }
             }
-            let dropped = super::draw_drops(&mut drops, n, &setup.consensus);
+            let dropped = draw_drops(&mut drops, n, &setup.consensus);
             let delivered = |from: usize, to: usize| !dropped[from * n + to];
             let mut members: Vec<_> = copies
                 .iter_mut()
@@ -430,7 +433,11 @@ mod tests {
         assert_eq!(rec.copies, again.copies, "reruns are identical");
         let copy = &rec.copies[0];
         let q = copy.qlearning.clone().unwrap();
-        assert_eq!((q.parameters, q.status), (36, LearnerOutcome::Converged), "{q:?}");
+        assert_eq!(
+            (q.parameters, q.status),
+            (36, LearnerOutcome::Converged),
+            "{q:?}"
+        );
         assert!(q.iteration <= 6, "{q:?}");
         assert!(q.gain_error_after(4).unwrap() < 1e-3, "{q:?}");
         let d = copy.steps.last().unwrap().error_m;
@@ -443,7 +450,9 @@ mod tests {
             },
             ..base.clone()
         };
-        let err = AnalyticSetup::try_from(short.clone()).unwrap_err().to_string();
+        let err = AnalyticSetup::try_from(short.clone())
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("tracking.qlearning_samples") && err.contains("36 Q-function parameters"),
             "{err}"
@@ -457,7 +466,11 @@ mod tests {
         };
         let rec = analytic(&setup(&allowed), &RunOptions::default()).unwrap();
         let q = rec.copies[0].qlearning.clone().unwrap();
-        assert_eq!((q.status, q.iteration), (LearnerOutcome::Diverged, 1), "{q:?}");
+        assert_eq!(
+            (q.status, q.iteration),
+            (LearnerOutcome::Diverged, 1),
+            "{q:?}"
+        );
         assert!(q.underdetermined, "{q:?}");
         assert_eq!(
             q.gain_error_after(usize::MAX),

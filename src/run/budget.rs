@@ -5,7 +5,7 @@
 use crate::scenario::analytic::AnalyticSetup;
 use crate::scenario::{MeasurementModel, Scenario};
 
-use super::{FrameKinds, MAX_FRAME_RATE_HZ, RunError};
+use super::frames::{FrameKinds, MAX_FRAME_RATE_HZ};
 
 /// The limits of one run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,6 +99,11 @@ impl Budget {
     }
 }
 
+/// `--frame-rate` outside (0, [`MAX_FRAME_RATE_HZ`]].
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--frame-rate: expected frames per second in (0, {MAX_FRAME_RATE_HZ}], got {0}")]
+pub struct FrameRateError(pub f64);
+
 /// Frames saved per UAV over `duration_s` at `rate_hz` (default one per period `ts_s`).
 pub(crate) fn frames_per_uav(duration_s: f64, ts_s: f64, rate_hz: Option<f64>) -> u64 {
     let period = 1.0 / rate_hz.unwrap_or(1.0 / ts_s);
@@ -111,7 +116,7 @@ impl Cost {
     pub fn of_scenario(
         s: &Scenario,
         frames: Option<(FrameKinds, Option<f64>)>,
-    ) -> Result<Self, RunError> {
+    ) -> Result<Self, FrameRateError> {
         let steps = s.steps() as u64;
         let copies = (s.models().len() * s.uavs.len() * s.trackers().len()) as u64;
         let rendered_copies = if s.models().contains(&MeasurementModel::Rendered) {
@@ -129,7 +134,7 @@ impl Cost {
             if let Some(r) = rate
                 && !(r.is_finite() && r > 0.0 && r <= MAX_FRAME_RATE_HZ)
             {
-                return Err(RunError::FrameRate(r));
+                return Err(FrameRateError(r));
             }
             let per_uav = frames_per_uav(s.duration_s(), s.ts_s(), rate);
             let images = per_uav.saturating_mul(s.uavs.len() as u64);

@@ -366,7 +366,8 @@ mod tests {
     };
 
     fn params() -> TrackerParams {
-        let t = crate::scenario::Tuning::try_from(&crate::scenario::TrackingSpec::default()).unwrap();
+        let t =
+            crate::scenario::Tuning::try_from(&crate::scenario::TrackingSpec::default()).unwrap();
         t.for_uav(1.0, 28.0, 8.0)
     }
 
@@ -389,7 +390,16 @@ mod tests {
         let (kp, kv) = (0.293_924_785_209_386_64, 0.772_326_840_369_290_7);
         let d = design(f64::INFINITY, f64::INFINITY);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 2, Streams::new(1)).unwrap();
+        let mut c = UavCopy::new(
+            TrackerKind::Lqr,
+            OF,
+            &d,
+            &params(),
+            start,
+            2,
+            Streams::new(1),
+        )
+        .unwrap();
         let truth = target(10.0, 0.0, 1.0);
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &truth).unwrap();
@@ -436,7 +446,16 @@ mod tests {
         // ū = 0.5 m/s²: the first command (≈ 9.3 m/s² on y) is clipped per axis.
         let d = design(0.5, 10.0);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(TrackerKind::Lqr, OF, &d, &params(), start, 1, Streams::new(1)).unwrap();
+        let mut c = UavCopy::new(
+            TrackerKind::Lqr,
+            OF,
+            &d,
+            &params(),
+            start,
+            1,
+            Streams::new(1),
+        )
+        .unwrap();
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &target(10.0, 0.0, 0.0)).unwrap();
         assert!(r.accel_saturated);

@@ -33,17 +33,19 @@ use skytrack_vision::camera::GimbalAngles;
 use skytrack_vision::detect::{ColourBlob, ColourTest, Detection, colour_blobs, detect_id};
 use skytrack_vision::geolocate::geolocate_with_covariance;
 
+use super::budget::Cost;
 use super::contact_sheet::ContactSheet;
 use super::copy::{CopyOf, UavCopy};
+use super::error::RunError;
+use super::frames::{FrameKinds, FrameMeta, FrameRequest, TargetInFrame};
+use super::noise::{draw_drops, gaussian};
+use super::options::RunOptions;
 use super::record::{
     Associated, ColourOutcome, DetectionRecord, GapReason, RunRecord, TeamReport, Visibility,
 };
 use super::scene_render::{
     DISTRACTOR_ID_BASE, DISTRACTOR_ID_SPAN, TARGET_ID_BASE, camera_view, static_boxes,
     vehicle_boxes,
-};
-use super::{
-    Cost, FrameKinds, FrameMeta, FrameRequest, RunError, RunOptions, TargetInFrame, gaussian,
 };
 use crate::scenario::{DetectorKind, MeasurementModel, Scenario, Team, TrackerKind, UavSetup};
 
@@ -188,8 +190,8 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         .map_err(RunError::World)?;
     let mut fleet = Fleet::new(s)?;
     let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
-        let mut renderer = Renderer::with_look(&options.adapter, s.look())
-            .map_err(RunError::Render)?;
+        let mut renderer =
+            Renderer::with_look(&options.adapter, s.look()).map_err(RunError::Render)?;
         for (j, u) in s.uavs.iter().enumerate() {
             let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
             let view = camera_view(&Vector3::zeros(), &GimbalAngles::default(), &u.intrinsics);
@@ -741,7 +743,7 @@ fn exchange(
                 protocol.leave(i);
             }
         }
-        let dropped = super::draw_drops(drops, n, &s.consensus);
+        let dropped = draw_drops(drops, n, &s.consensus);
         let delivered = |from: usize, to: usize| !dropped[from * n + to];
         let Some(copies) = fleet.models.iter_mut().find(|m| m.model == *model) else {
             continue;

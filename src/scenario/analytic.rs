@@ -327,14 +327,24 @@ impl AnalyticSpec {
     /// The UAV's and the target's values.
     fn check_flight(&self) -> Check {
         check_period_and_duration(self.ts_s, self.duration_s)?;
-        range("altitude_m", self.altitude_m, [1.0, 10_000.0], "an altitude (m)")?;
+        range(
+            "altitude_m",
+            self.altitude_m,
+            [1.0, 10_000.0],
+            "an altitude (m)",
+        )?;
         range(
             "fov_half_angle_deg",
             self.fov_half_angle_deg,
             [0.1, 89.9],
             "an angle (deg)",
         )?;
-        range("noise_var_m2", self.noise_var_m2, [0.0, 1e4], "a variance σ² (m²)")?;
+        range(
+            "noise_var_m2",
+            self.noise_var_m2,
+            [0.0, 1e4],
+            "a variance σ² (m²)",
+        )?;
         limit("max_accel_mps2", self.max_accel_mps2, 100.0)?;
         limit("max_speed_mps", self.max_speed_mps, MAX_SPEED_MPS)?;
         range(
@@ -363,7 +373,12 @@ impl AnalyticSpec {
 
     /// The gap mask and the team's noise and gaps.
     fn check_measurements(&self, steps: usize) -> Check {
-        count("gaps", self.gaps.len(), [0, 10_000], "a count of gap ranges")?;
+        count(
+            "gaps",
+            self.gaps.len(),
+            [0, 10_000],
+            "a count of gap ranges",
+        )?;
         for (i, &(a, b)) in self.gaps.iter().enumerate() {
             need(
                 a <= b && b < steps,
@@ -373,7 +388,10 @@ impl AnalyticSpec {
         }
         need(
             self.team_noise_var_m2.len() <= 64
-                && self.team_noise_var_m2.iter().all(|v| within(*v, [0.0, 1e4])),
+                && self
+                    .team_noise_var_m2
+                    .iter()
+                    .all(|v| within(*v, [0.0, 1e4])),
             "team_noise_var_m2",
             format!(
                 "expected at most 64 variances σ² in [0, 10000] m², got {:?}",
@@ -560,9 +578,18 @@ mod tests {
         let doc = Document::parse("echo.toml", &text).unwrap();
         let setup = from_document(doc, &[]).unwrap();
         assert_eq!(setup.spec, spec);
-        assert_eq!(echo_key(&"tracking.rho".parse().unwrap()).to_string(), "rho");
-        assert_eq!(canonical_key(&"rho".parse().unwrap()).to_string(), "tracking.rho");
-        assert_eq!(canonical_key(&"class".parse().unwrap()).to_string(), "class");
+        assert_eq!(
+            echo_key(&"tracking.rho".parse().unwrap()).to_string(),
+            "rho"
+        );
+        assert_eq!(
+            canonical_key(&"rho".parse().unwrap()).to_string(),
+            "tracking.rho"
+        );
+        assert_eq!(
+            canonical_key(&"class".parse().unwrap()).to_string(),
+            "class"
+        );
     }
 
     #[test]
@@ -577,7 +604,10 @@ mod tests {
             gaps: vec![(100, 200)],
             ..AnalyticSpec::default()
         });
-        assert!(e.starts_with("gaps[0]: gap 100-200 is not within steps 0-29"), "{e}");
+        assert!(
+            e.starts_with("gaps[0]: gap 100-200 is not within steps 0-29"),
+            "{e}"
+        );
         let e = refuse(AnalyticSpec {
             tracking: TrackingSpec {
                 rho: 0.0,
@@ -585,12 +615,17 @@ mod tests {
             },
             ..AnalyticSpec::default()
         });
-        assert!(e.starts_with("tracking.rho: expected a forgetting factor"), "{e}");
-        assert!(AnalyticSetup::try_from(AnalyticSpec {
-            max_accel_mps2: f64::INFINITY,
-            max_speed_mps: f64::INFINITY,
-            ..AnalyticSpec::default()
-        })
-        .is_ok());
+        assert!(
+            e.starts_with("tracking.rho: expected a forgetting factor"),
+            "{e}"
+        );
+        assert!(
+            AnalyticSetup::try_from(AnalyticSpec {
+                max_accel_mps2: f64::INFINITY,
+                max_speed_mps: f64::INFINITY,
+                ..AnalyticSpec::default()
+            })
+            .is_ok()
+        );
     }
 }

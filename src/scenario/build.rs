@@ -9,12 +9,12 @@ use skytrack_sim::world::VEHICLE_SIZE_M;
 
 use super::consensus::{Consensus, Team};
 use super::kinds::TrackerKind;
+use super::setup::{Scenario, Timing};
 use super::spec::ScenarioSpec;
 use super::target::{start_footprint, target_motion};
-use super::traffic::Traffic;
 use super::tracking::Tuning;
+use super::traffic::Traffic;
 use super::uav::{UavInput, UavSetup};
-use super::{Scenario, Timing};
 use crate::config::check::need;
 use crate::config::{Invalid, KeyPath};
 use crate::streams::Streams;

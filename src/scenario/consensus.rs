@@ -120,7 +120,6 @@ pub enum WeightsSpec {
     Equal,
 }
 
-
 impl std::str::FromStr for MethodSpec {
     type Err = String;
     /// `average`, `static`, `dynamic` or `edge`.
@@ -158,7 +157,12 @@ impl TryFrom<&ConsensusSpec> for Consensus {
                 spec.drop_probability
             ),
         )?;
-        count("delay_exchanges", spec.delay_exchanges, [0, 100], "exchanges")?;
+        count(
+            "delay_exchanges",
+            spec.delay_exchanges,
+            [0, 100],
+            "exchanges",
+        )?;
         count("rounds", spec.rounds, [1, 1000], "rounds per exchange")?;
         count("horizon_steps", spec.horizon_steps, [1, 100_000], "steps")?;
         Ok(Self {

@@ -129,10 +129,16 @@ mod tests {
 
     #[test]
     fn names_parse_as_files_spell_them() {
-        assert_eq!("dg2-line8".parse::<TrackerKind>(), Ok(TrackerKind::Dg2Line8));
+        assert_eq!(
+            "dg2-line8".parse::<TrackerKind>(),
+            Ok(TrackerKind::Dg2Line8)
+        );
         assert_eq!(" kf ".parse::<TrackerKind>(), Ok(TrackerKind::Kf));
         let e = "kff".parse::<TrackerKind>().unwrap_err();
-        assert!(e.contains("did you mean `kf`?") && e.contains("dg2-team"), "{e}");
+        assert!(
+            e.contains("did you mean `kf`?") && e.contains("dg2-team"),
+            "{e}"
+        );
         assert_eq!(
             "rendered".parse::<MeasurementModel>(),
             Ok(MeasurementModel::Rendered)

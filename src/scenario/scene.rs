@@ -18,10 +18,7 @@ const EMBEDDED_SCENES: [(&str, &str); 2] = [
 pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Scene, ConfigError> {
     let key = KeyPath::root().key("scene");
     if scene_ref.trim().is_empty() {
-        return Err(scenario.invalid(Invalid::new(
-            key,
-            "name `open` or `city`, or a scene file",
-        )));
+        return Err(scenario.invalid(Invalid::new(key, "name `open` or `city`, or a scene file")));
     }
     let doc = match EMBEDDED_SCENES.iter().find(|(n, _)| *n == scene_ref) {
         Some((n, text)) => Document::parse(&format!("<embedded scene {n}>"), text)?,

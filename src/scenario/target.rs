@@ -119,7 +119,6 @@ pub enum MotionSpec {
     },
 }
 
-
 fn default_max_speed() -> f64 {
     8.0
 }
@@ -197,7 +196,12 @@ impl TryFrom<&MotionSpec> for MotionRequest {
                 period_s,
             } => {
                 velocity("velocity_mps", velocity_mps)?;
-                range("accel_mps2", *accel_mps2, [0.0, 20.0], "an acceleration (m/s²)")?;
+                range(
+                    "accel_mps2",
+                    *accel_mps2,
+                    [0.0, 20.0],
+                    "an acceleration (m/s²)",
+                )?;
                 period("period_s", *period_s)?;
                 let linear = MotionClass::ControlledLinear {
                     initial_velocity: xy(velocity_mps),
@@ -241,7 +245,11 @@ impl TryFrom<&MotionSpec> for MotionRequest {
 }
 
 /// ṗ = (−λ I + ω J)(p − c).
-fn spiral(centre_m: &[f64; 2], decay_per_s: f64, turn_rate_rad_s: f64) -> Result<MotionClass, Invalid> {
+fn spiral(
+    centre_m: &[f64; 2],
+    decay_per_s: f64,
+    turn_rate_rad_s: f64,
+) -> Result<MotionClass, Invalid> {
     coordinates("centre_m", centre_m)?;
     range("decay_per_s", decay_per_s, [-1.0, 1.0], "a rate (1/s)")?;
     range(
@@ -273,7 +281,12 @@ fn unicycle(spec: &MotionSpec) -> Result<MotionClass, Invalid> {
     heading("heading_deg", heading_deg)?;
     let speed = "a speed (m/s)";
     range("speed_mps", speed_mps, [0.0, 100.0], speed)?;
-    range("speed_amplitude_mps", speed_amplitude_mps, [0.0, 100.0], speed)?;
+    range(
+        "speed_amplitude_mps",
+        speed_amplitude_mps,
+        [0.0, 100.0],
+        speed,
+    )?;
     range(
         "turn_rate_amplitude_rad_s",
         turn_rate_amplitude_rad_s,

@@ -14,9 +14,9 @@ use skytrack_control::tracker::{ImmConfig, KalmanConfig, LqrDesign};
 use skytrack_control::uav::UavModel;
 use skytrack_sim::fixed_array::exact;
 
-use super::TrackerKind;
-use crate::config::check::{Check, above, count, each, need, range};
+use super::kinds::TrackerKind;
 use crate::config::Invalid;
+use crate::config::check::{Check, above, count, each, need, range};
 
 /// Tracker tuning, shared by scenarios and the analytic loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -151,7 +151,12 @@ impl TryFrom<&TrackingSpec> for Tuning {
         each("r_diag", &t.r_diag, [1e-6, 1e6], "weights")?;
         let density = "a spectral density (m²/s³)";
         range("kf_process_noise", t.kf_process_noise, [1e-8, 1e4], density)?;
-        range("imm_process_noise", t.imm_process_noise, [1e-6, 1e4], density)?;
+        range(
+            "imm_process_noise",
+            t.imm_process_noise,
+            [1e-6, 1e4],
+            density,
+        )?;
         range(
             "imm_turn_rate_rad_s",
             t.imm_turn_rate_rad_s,
@@ -176,7 +181,12 @@ impl Tuning {
             "qlearning_samples",
             format!("expected N in [1, 100000], got {}", t.qlearning_samples),
         )?;
-        range("qlearning_rls_scale", t.qlearning_rls_scale, [1.0, 1e14], "β")?;
+        range(
+            "qlearning_rls_scale",
+            t.qlearning_rls_scale,
+            [1.0, 1e14],
+            "β",
+        )?;
         range(
             "qlearning_exploration_std",
             t.qlearning_exploration_std,

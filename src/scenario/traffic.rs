@@ -198,7 +198,10 @@ impl Traffic {
         need(
             !routes.is_empty(),
             "routes",
-            format!("scene `{}` has no routes for traffic to drive", clip(&scene.name)),
+            format!(
+                "scene `{}` has no routes for traffic to drive",
+                clip(&scene.name)
+            ),
         )?;
         Ok(routes)
     }

@@ -269,7 +269,12 @@ pub struct UavInput<'a> {
 
 /// The limits of the UAV's model (2.1) and its start, whose speed they bound.
 fn check_flight(u: &UavSpec) -> Check {
-    range("altitude_m", u.altitude_m, [1.0, 10_000.0], "an altitude (m)")?;
+    range(
+        "altitude_m",
+        u.altitude_m,
+        [1.0, 10_000.0],
+        "an altitude (m)",
+    )?;
     range(
         "max_accel_mps2",
         u.max_accel_mps2,
@@ -334,7 +339,12 @@ fn check_visibility(u: &UavSpec) -> Result<FovModel, Invalid> {
 
 /// The measurement noise and the detector's settings.
 fn check_sensing(u: &UavSpec) -> Check {
-    range("noise_var_m2", u.noise_var_m2, [0.0, 1e4], "a variance σ² (m²)")?;
+    range(
+        "noise_var_m2",
+        u.noise_var_m2,
+        [0.0, 1e4],
+        "a variance σ² (m²)",
+    )?;
     range(
         "pixel_noise_std_px",
         u.pixel_noise_std_px,

@@ -12,12 +12,12 @@ use std::time::Instant;
 use rayon::prelude::*;
 use skytrack_render::AdapterChoice;
 
+use super::error::{StudyError, error_chain, io_err};
+use super::folder;
+use super::folder::{FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, StudyOutcome, finalize};
 use super::runs::{self, RunRow};
 use super::spec::{Plan, PointInput};
 use super::stats::FailedRun;
-use super::{
-    FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, StudyError, StudyOutcome, finalize, io_err,
-};
 use crate::output::write_atomic;
 use crate::run::summary::summaries;
 use crate::run::{Budget, RunError, RunOptions};
@@ -117,7 +117,7 @@ pub fn run_study(
 ) -> Result<StudyOutcome, StudyError> {
     let started = Instant::now();
     let echo = &plan.echo;
-    let plan_json = super::plan_json(echo)?;
+    let plan_json = folder::plan_json(echo)?;
     let shard_text = options.shard.map(|s| s.to_string());
     let (done_rows, done_failed) =
         prepare_folder(dir, &plan_json, shard_text.as_deref(), options.resume, plan)?;
@@ -202,10 +202,10 @@ pub fn run_study(
                 Err(e) => {
                     journal.failed_runs += 1;
                     journal.done += 1;
-                    let line = super::failed_line(&FailedRun {
+                    let line = folder::failed_line(&FailedRun {
                         point,
                         seed,
-                        error: super::error_chain(&e),
+                        error: error_chain(&e),
                     });
                     append(&mut journal.failed, &dir.join(FAILED_CSV), &line)
                 }
@@ -238,7 +238,7 @@ pub fn run_study(
         });
     }
     drop(journal);
-    let (rows, failed) = super::read_folder(dir, echo)?;
+    let (rows, failed) = folder::read_folder(dir, echo)?;
     let ran = todo.len();
     finalize(
         dir,
@@ -246,7 +246,7 @@ pub fn run_study(
         rows,
         failed,
         shard_text,
-        Some(super::Timing {
+        Some(folder::Timing {
             threads: options.jobs.max(1),
             runs: ran,
             wall_s: started.elapsed().as_secs_f64(),
@@ -298,13 +298,13 @@ fn prepare_folder(
             &dir.join(RUNS_CSV),
             format!("{}\n", runs::header(&plan.echo)).as_bytes(),
         )?;
-        write_atomic(&dir.join(FAILED_CSV), super::FAILED_HEADER.as_bytes())?;
+        write_atomic(&dir.join(FAILED_CSV), folder::FAILED_HEADER.as_bytes())?;
         return Ok((Vec::new(), Vec::new()));
     }
     if !resume {
         return Err(StudyError::NotEmpty(dir.to_path_buf()));
     }
-    let existing = super::read_small(&dir.join(PLAN_JSON))?;
+    let existing = folder::read_small(&dir.join(PLAN_JSON))?;
     if existing != plan_json {
         return Err(StudyError::DifferentStudy {
             dir: dir.to_path_buf(),
@@ -327,14 +327,14 @@ fn prepare_folder(
             ),
         });
     }
-    let (rows, failed) = super::read_folder(dir, &plan.echo)?;
+    let (rows, failed) = folder::read_folder(dir, &plan.echo)?;
     // Rewrite the journals with whole runs only, so appending continues after a clean line.
     let mut text = format!("{}\n", runs::header(&plan.echo));
     text.push_str(&runs::format_rows(&plan.echo, &rows));
     write_atomic(&dir.join(RUNS_CSV), text.as_bytes())?;
-    let mut text = super::FAILED_HEADER.to_string();
+    let mut text = folder::FAILED_HEADER.to_string();
     for f in &failed {
-        text.push_str(&super::failed_line(f));
+        text.push_str(&folder::failed_line(f));
     }
     write_atomic(&dir.join(FAILED_CSV), text.as_bytes())?;
     Ok((rows, failed))

@@ -246,7 +246,8 @@ pub fn load_file(path: &Path, budget: &Budget) -> Result<Plan, SpecError> {
 /// Plans a study from its text; `dir` resolves the scenario path.
 pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan, SpecError> {
     let study = Document::parse(name, text).map_err(SpecError::Study)?;
-    let at = |key: &str, problem: String| SpecError::Study(study.invalid(Invalid::at(key, problem)));
+    let at =
+        |key: &str, problem: String| SpecError::Study(study.invalid(Invalid::at(key, problem)));
     let spec: StudyFile = study.typed().map_err(SpecError::Study)?;
     let base = Base::new(&study, &spec, dir)?;
     if spec.seeds.0.is_empty() {
@@ -311,11 +312,7 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
 
 /// `axes[i].values[j]`.
 fn value_key(i: usize, j: usize) -> KeyPath {
-    KeyPath::root()
-        .key("axes")
-        .index(i)
-        .key("values")
-        .index(j)
+    KeyPath::root().key("axes").index(i).key("values").index(j)
 }
 
 /// A point's input within the run budget.
@@ -374,9 +371,8 @@ fn point_refused(
 /// twice, its values are there (as many as the axis it is zipped to) and each one on its own
 /// is a value of the key's type in the base.
 fn check_axes(study: &Document, axes: &[AxisSpec], base: &Base) -> Result<Vec<KeyPath>, SpecError> {
-    let located = |key: KeyPath, problem: String| {
-        SpecError::Study(study.invalid(Invalid::new(key, problem)))
-    };
+    let located =
+        |key: KeyPath, problem: String| SpecError::Study(study.invalid(Invalid::new(key, problem)));
     let mut keys: Vec<KeyPath> = Vec::new();
     for (i, a) in axes.iter().enumerate() {
         let key_at = KeyPath::root().key("axes").index(i).key("key");
@@ -459,17 +455,16 @@ enum BaseKind {
 impl Base {
     /// The base the study file names, refused as it stands if it does not load.
     fn new(study: &Document, spec: &StudyFile, dir: &Path) -> Result<Self, SpecError> {
-        let located = |key: &str, problem: &str| {
-            SpecError::Study(study.invalid(Invalid::at(key, problem)))
-        };
+        let located =
+            |key: &str, problem: &str| SpecError::Study(study.invalid(Invalid::at(key, problem)));
         let represent = |e: Invalid| SpecError::Study(study.invalid(e));
         match (&spec.scenario, &spec.analytic) {
             (Some(path), None) => {
                 let path = dir.join(path);
                 let doc = config::read_document(&path).map_err(SpecError::Scenario)?;
                 let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-                let s = scenario::from_document(doc.clone(), &dir, &[])
-                    .map_err(SpecError::Scenario)?;
+                let s =
+                    scenario::from_document(doc.clone(), &dir, &[]).map_err(SpecError::Scenario)?;
                 let resolved = resolved_table(s.echo()).map_err(represent)?;
                 Ok(Self {
                     kind: BaseKind::Scenario { dir },
@@ -533,7 +528,11 @@ impl Base {
         };
         parsed.map_err(|e| {
             let unknown = e.key() == o.key && e.to_string().contains("unknown field");
-            if unknown { KeyError::Key(e) } else { KeyError::Value(e) }
+            if unknown {
+                KeyError::Key(e)
+            } else {
+                KeyError::Value(e)
+            }
         })
     }
 
@@ -704,7 +703,10 @@ mod tests {
         ))
         .unwrap_err());
         assert_eq!((l, c), (5, 17), "{m}");
-        assert!(m.contains("point 1") && m.contains("altitude_m: expected"), "{m}");
+        assert!(
+            m.contains("point 1") && m.contains("altitude_m: expected"),
+            "{m}"
+        );
         let (l, _, m) = at(plan(&format!("{base}key = \"uavs..x\"\nvalues = [1]\n")).unwrap_err());
         assert_eq!(l, 4, "{m}");
         let (l, _, m) = at(plan("seeds = 0\n[analytic]\n").unwrap_err());

@@ -9,11 +9,12 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::OutputError;
-use super::plot::{FONT_FAMILY, MAX_EXTENT, PlotError, colour, draw_png, err, register};
-use crate::study::runs::GAIN_ERROR_INTERVALS;
-use crate::study::spec::{PlanEcho, value_text};
-use crate::study::stats::StudyStats;
+use super::runs::GAIN_ERROR_INTERVALS;
+use super::spec::{PlanEcho, value_text};
+use super::stats::StudyStats;
+use crate::output::OutputError;
+use crate::output::error::{MAX_EXTENT, PlotError, err};
+use crate::output::plot::{FONT_FAMILY, colour, draw_png, register};
 
 /// The metrics drawn, with their axis labels.
 pub const PLOTTED: [(&str, &str); 5] = [
@@ -256,7 +257,7 @@ fn gain_error_panels(
 fn beyond_a_plot(e: OutputError) -> Result<bool, OutputError> {
     match e {
         OutputError::Plot {
-            source: crate::output::plot::PlotError::Extent { .. },
+            source: PlotError::Extent { .. },
             ..
         } => Ok(false),
         e => Err(e),
