@@ -27,7 +27,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::config::ConfigError;
+use crate::config::key_path::Segment;
+use crate::config::{ConfigError, KeyPath};
+use crate::scenario::analytic;
 use crate::study::runs::{METRICS, RunRow};
 use crate::study::spec::PlanEcho;
 use crate::study::stats::Interval;
@@ -257,14 +259,41 @@ struct Loaded {
 }
 
 impl Loaded {
+    /// The key path `key` stands for in this study's base (an analytic base's `rho` is
+    /// `tracking.rho`); `None` when it is not a key path.
+    fn canonical(&self, key: &str) -> Option<KeyPath> {
+        let path: KeyPath = key.parse().ok()?;
+        Some(if self.echo.kind == "analytic" {
+            analytic::canonical_key(&path)
+        } else {
+            path
+        })
+    }
+
+    /// The index of the axis `key` names, however it is spelled.
+    fn axis(&self, key: &str) -> Option<usize> {
+        let want = self.canonical(key)?;
+        self.echo
+            .axes
+            .iter()
+            .position(|a| self.canonical(&a.key).as_ref() == Some(&want))
+    }
+
     /// The value of `key` at `point`: the axis value, or the base's when `key` is not swept.
     fn value(&self, point: usize, key: &str) -> Option<serde_json::Value> {
-        if let Some(a) = self.echo.axes.iter().position(|a| a.key == key) {
+        if let Some(a) = self.axis(key) {
             return Some(self.echo.axes[a].values[self.echo.points[point][a]].clone());
         }
+        let mut path = self.canonical(key)?;
+        if self.echo.kind == "analytic" {
+            path = analytic::echo_key(&path);
+        }
         let mut v = &self.echo.base;
-        for part in key.split('.') {
-            v = v.get(part)?;
+        for seg in path.segments() {
+            v = match seg {
+                Segment::Key(k) => v.get(k)?,
+                Segment::Index(i) => v.get(*i)?,
+            };
         }
         Some(v.clone())
     }
@@ -487,11 +516,8 @@ fn seed_text(seeds: &[u64]) -> String {
 
 /// The values of the axis `key`.
 fn axis_values<'a>(l: &'a Loaded, key: &str) -> Result<&'a [serde_json::Value], String> {
-    l.echo
-        .axes
-        .iter()
-        .find(|a| a.key == key)
-        .map(|a| a.values.as_slice())
+    l.axis(key)
+        .map(|a| l.echo.axes[a].values.as_slice())
         .ok_or_else(|| format!("`{key}` is not an axis of the study"))
 }
 
@@ -563,7 +589,7 @@ fn tuning<'a>(
             }
         }
         let cell_axes: Vec<usize> = (0..l.echo.axes.len())
-            .filter(|&a| !t.configuration.contains(&l.echo.axes[a].key))
+            .filter(|&a| !t.configuration.iter().any(|k| l.axis(k) == Some(a)))
             .collect();
         // Each point's configuration and cell, named once (not once per row).
         let names: Vec<(String, String)> = (0..l.echo.points.len())
@@ -798,18 +824,20 @@ fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, String> {
 fn paired(c: &ClaimSpec, l: &Loaded, points: &[usize], m: usize) -> Result<Vec<f64>, String> {
     let versus = c.versus.as_deref().unwrap_or(&c.tracker);
     let axes = &l.echo.axes;
-    for k in c.versus_where.keys() {
-        if !axes.iter().any(|a| &a.key == k) {
-            return Err(format!("versus_where: `{k}` is not an axis"));
-        }
+    let mut overridden = vec![None; axes.len()];
+    for (k, v) in &c.versus_where {
+        let a = l
+            .axis(k)
+            .ok_or_else(|| format!("versus_where: `{k}` is not an axis"))?;
+        overridden[a] = Some(to_json(v));
     }
     // The compared point of each point: the same values but those versus_where overrides.
     let partner = |p: usize| -> Option<usize> {
         (0..l.echo.points.len()).find(|&q| {
             axes.iter()
                 .enumerate()
-                .all(|(a, axis)| match c.versus_where.get(&axis.key) {
-                    Some(v) => same(&axis.values[l.echo.points[q][a]], &to_json(v)),
+                .all(|(a, axis)| match &overridden[a] {
+                    Some(v) => same(&axis.values[l.echo.points[q][a]], v),
                     None => l.echo.points[q][a] == l.echo.points[p][a],
                 })
         })

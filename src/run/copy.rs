@@ -6,187 +6,14 @@
 //! from.
 
 use nalgebra::{Vector2, Vector4};
-use skytrack_control::qlearning::{
-    LearnerState, QEstimator, QLearningStatus, QLearningTracker, QLearningTrackerConfig,
-};
-use skytrack_control::tracker::ImmTracker;
-use skytrack_control::tracker::{
-    DataGuidedConfig, DataGuidedStats, DataGuidedTracker, FeedforwardLaw, FeedforwardUpdate,
-    KalmanTracker, LqrDesign, LqrTracker, Tracker,
-};
+use skytrack_control::tracker::{DataGuidedTracker, LqrDesign, Tracker};
 use skytrack_control::{ControlError, Measurement};
 use skytrack_sim::motion::TargetState;
 
-use super::record::{
-    CopyRecord, DataGuidedReport, GapReason, LearnerOutcome, QLearningReport, StepRecord,
-};
-use crate::scenario::{MeasurementModel, QEstimatorSpec, TrackerKind, TrackerParams};
+use super::any_tracker::AnyTracker;
+use super::record::{CopyRecord, GapReason, StepRecord};
+use crate::scenario::{MeasurementModel, TrackerKind, TrackerParams};
 use crate::streams::Streams;
-
-/// A tracker of any kind, with access to its diagnostics.
-#[derive(Debug, Clone)]
-pub enum AnyTracker {
-    /// LQR baseline.
-    Lqr(Box<LqrTracker>),
-    /// Kalman filter baseline.
-    Kf(Box<KalmanTracker>),
-    /// IMM filter baseline.
-    Imm(Box<ImmTracker>),
-    /// Model-free Q-learning.
-    Qlearning(Box<QLearningTracker>),
-    /// Data-guided tracker.
-    Dg(Box<DataGuidedTracker>),
-}
-
-impl AnyTracker {
-    /// Builds a tracker of `kind`; `exploration_seed` seeds a learner's exploration stream.
-    pub fn new(
-        kind: TrackerKind,
-        design: &LqrDesign,
-        p: &TrackerParams,
-        exploration_seed: u64,
-    ) -> Result<Self, ControlError> {
-        let data_guided = |kind| DataGuidedConfig {
-            snapshots: p.snapshots,
-            dmd: p.dmd,
-            update: if kind == TrackerKind::Dg1 {
-                FeedforwardUpdate::OnResidual {
-                    threshold_m: p.residual_threshold_m,
-                }
-            } else {
-                FeedforwardUpdate::EveryStep
-            },
-            law: if kind == TrackerKind::Dg2Line8 {
-                FeedforwardLaw::OneStepServo
-            } else {
-                FeedforwardLaw::Stein
-            },
-        };
-        Ok(match kind {
-            TrackerKind::Qlearning | TrackerKind::QlearningEz => {
-                let state = if kind == TrackerKind::Qlearning {
-                    LearnerState::Relative
-                } else {
-                    LearnerState::ErrorAndTarget {
-                        model: data_guided(TrackerKind::Dg2),
-                    }
-                };
-                AnyTracker::Qlearning(Box::new(QLearningTracker::new(
-                    design.clone(),
-                    QLearningTrackerConfig {
-                        exploration_seed,
-                        state,
-                        ..p.qlearning
-                    },
-                )?))
-            }
-            TrackerKind::Lqr => AnyTracker::Lqr(Box::new(LqrTracker::new(design.clone()))),
-            TrackerKind::Kf => AnyTracker::Kf(Box::new(KalmanTracker::new(design.clone(), p.kf)?)),
-            TrackerKind::Imm => AnyTracker::Imm(Box::new(ImmTracker::new(design.clone(), p.imm)?)),
-            TrackerKind::Dg1 | TrackerKind::Dg2 | TrackerKind::Dg2Line8 | TrackerKind::Dg2Team => {
-                AnyTracker::Dg(Box::new(DataGuidedTracker::new(
-                    kind.name(),
-                    design.clone(),
-                    data_guided(kind),
-                )?))
-            }
-        })
-    }
-
-    /// The tracker behind the common trait.
-    pub fn as_tracker(&mut self) -> &mut dyn Tracker {
-        match self {
-            AnyTracker::Lqr(t) => t.as_mut(),
-            AnyTracker::Kf(t) => t.as_mut(),
-            AnyTracker::Imm(t) => t.as_mut(),
-            AnyTracker::Qlearning(t) => t.as_mut(),
-            AnyTracker::Dg(t) => t.as_mut(),
-        }
-    }
-
-    /// Where the tracker believes the target is.
-    pub fn target_estimate(&self) -> Option<Vector2<f64>> {
-        match self {
-            AnyTracker::Lqr(t) => t.target_estimate(),
-            AnyTracker::Kf(t) => t.target_estimate(),
-            AnyTracker::Imm(t) => t.target_estimate(),
-            AnyTracker::Qlearning(t) => t.target_estimate(),
-            AnyTracker::Dg(t) => t.target_estimate(),
-        }
-    }
-
-    /// Diagnostics of the Q-learning tracker; `None` for the others.
-    pub fn qlearning_report(&self) -> Option<QLearningReport> {
-        let AnyTracker::Qlearning(t) = self else {
-            return None;
-        };
-        let l = t.learner();
-        // K* where the model gives one (always for the relative state; on [e; z] once a
-        // target operator is in the loop and its Stein equation is solvable).
-        let k_star = t.optimal_gain().ok().flatten();
-        let (status, iteration, reason) = match l.status() {
-            QLearningStatus::Learning { iteration } => (LearnerOutcome::Learning, iteration, None),
-            QLearningStatus::Converged { iteration } => {
-                (LearnerOutcome::Converged, iteration, None)
-            }
-            QLearningStatus::IterationLimit { iteration } => {
-                (LearnerOutcome::IterationLimit, iteration, None)
-            }
-            QLearningStatus::Diverged { iteration, reason } => {
-                (LearnerOutcome::Diverged, iteration, Some(reason.into()))
-            }
-        };
-        Some(QLearningReport {
-            parameters: l.parameters(),
-            samples_per_interval: l.samples_per_interval(),
-            few_samples: l.few_samples(),
-            underdetermined: l.underdetermined(),
-            unknowns: l.unknowns(),
-            estimator: match l.config().estimator {
-                QEstimator::RecursiveLeastSquares => QEstimatorSpec::Rls,
-                QEstimator::Lstd => QEstimatorSpec::Lstd,
-            },
-            status,
-            iteration,
-            divergence: reason,
-            gain_errors: k_star
-                .map(|k_star| {
-                    l.gains()
-                        .iter()
-                        .map(|k| (k - &k_star).norm() / k_star.norm())
-                        .collect()
-                })
-                .unwrap_or_default(),
-            samples_used: l.samples_used(),
-            dropped_saturated: l.dropped_saturated(),
-            improvements: l.gains().len() - 1,
-        })
-    }
-
-    /// Diagnostics of a data-guided tracker; `None` for the baselines.
-    pub fn report(&self) -> Option<DataGuidedReport> {
-        let AnyTracker::Dg(t) = self else { return None };
-        let DataGuidedStats {
-            feedforward_updates,
-            failures,
-            augmented_steps,
-        } = t.stats();
-        let op = t.augmented().map(|a| &a.operator);
-        Some(DataGuidedReport {
-            feedforward_updates,
-            failures,
-            augmented_steps,
-            operator: op.map(|o| {
-                o.matrix
-                    .row_iter()
-                    .map(|r| r.iter().copied().collect())
-                    .collect()
-            }),
-            eigenvalues: op.map(|o| o.eigenvalues.iter().map(|l| [l.re, l.im]).collect()),
-            spectral_radius: op.map(|o| o.spectral_radius),
-        })
-    }
-}
 
 /// One step's realised LQ cost eᵀQe + uᵀRu with e = x − [p_t; v_t] against the truth.
 pub fn stage_cost(
@@ -242,10 +69,7 @@ pub struct UavCopy {
 impl UavCopy {
     /// The data-guided tracker this copy flies, if it flies one (for a team's exchange).
     pub fn data_guided_mut(&mut self) -> Option<&mut DataGuidedTracker> {
-        match &mut self.tracker {
-            AnyTracker::Dg(t) => Some(t.as_mut()),
-            _ => None,
-        }
+        self.tracker.data_guided_mut()
     }
 
     /// The tracker kind.
@@ -307,7 +131,7 @@ impl UavCopy {
     ) -> Result<&mut StepRecord, Diverged> {
         let x = self.state;
         let m = measurement.ok();
-        let commanded = self.tracker.as_tracker().step(&x, m);
+        let commanded = self.tracker.step(&x, m);
         if !commanded.iter().all(|v| v.is_finite()) {
             return Err(Diverged {
                 tracker: self.kind.name(),
@@ -317,7 +141,6 @@ impl UavCopy {
         }
         let st = self.design.model.step(&x, &commanded);
         self.tracker
-            .as_tracker()
             .applied(&st.applied_accel, st.accel_saturated || st.speed_saturated);
         self.cost += stage_cost(&self.design, &x, truth, &st.applied_accel);
         self.steps.push(StepRecord {

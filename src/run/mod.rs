@@ -4,6 +4,7 @@
 //! cancel flag stops a run between steps.
 //!
 //! - [`copy`]: [`UavCopy`], one UAV flown by one tracker, advanced one step at a time;
+//! - [`any_tracker`]: [`AnyTracker`](any_tracker::AnyTracker), every kind behind the trait;
 //! - [`scenario`]: the physics-backed loop as a sequence of named stages;
 //! - [`analytic`]: the loop without a world;
 //! - [`record`], [`summary`]: what a run records and what that says;
@@ -13,6 +14,7 @@
 //! - [`scene_render`], [`contact_sheet`]: the world as render input, and frames for a person.
 
 pub mod analytic;
+pub mod any_tracker;
 pub mod budget;
 pub mod contact_sheet;
 pub mod copy;
