@@ -93,7 +93,7 @@ fn render_and_label(c: &mut Criterion) {
         p2: -0.0005,
     });
     let s = load_default().unwrap_or_else(|e| panic!("{e}"));
-    let world = World::new(&s.scene, &s.targets, s.file.physics_dt_s).unwrap();
+    let world = World::new(&s.scene, &s.targets, s.timing.physics_dt_s).unwrap();
     let buildings = static_boxes(&s.scene, &world);
     let mut group = c.benchmark_group("render_and_label");
     group.throughput(Throughput::Elements(1));

@@ -7,16 +7,15 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use skytrack::run::{RunOptions, analytic, summary::summaries};
-use skytrack::scenario::analytic::{AnalyticConfig, TargetClass};
+use skytrack::scenario::{AnalyticSetup, AnalyticSpec, TargetClass};
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("analytic_run_table_3_1");
     for class in [TargetClass::Cv, TargetClass::Aggressive] {
-        let setup = AnalyticConfig {
+        let setup = AnalyticSetup::try_from(AnalyticSpec {
             class,
-            ..AnalyticConfig::default()
-        }
-        .setup()
+            ..AnalyticSpec::default()
+        })
         .unwrap();
         group.bench_function(class.name(), |b| {
             b.iter(|| {

@@ -560,7 +560,7 @@ fn bad_scenario_values_are_refused_and_located() {
             "empty_trackers",
             ("trackers = [\"lqr\"]", "trackers = []"),
             "trackers",
-            &["trackers", "one to eight"],
+            &["trackers", "name one to 9 trackers"],
         ),
         (
             "duplicate_trackers",
@@ -1177,48 +1177,109 @@ fn bad_tracks_and_fit_options_name_the_line_or_option() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Bad analytic options: each refused at once (exit 2), naming the option or `--set` that gave
+/// the value and its key path.
+const BAD_ANALYTIC: &[(&str, &[&str], &[&str])] = &[
+    (
+        "noise_nan",
+        &["--noise-var", "NaN"],
+        &["--noise-var", "noise_var_m2"],
+    ),
+    (
+        "noise_negative",
+        &["--noise-var", "-1"],
+        &["--noise-var", "got -1"],
+    ),
+    (
+        "duration_huge",
+        &["--duration", "1e12"],
+        &["--duration", "duration_s"],
+    ),
+    (
+        "duration_over_budget",
+        &["--duration", "1e7"],
+        &["--max-copy-steps"],
+    ),
+    (
+        "ts_zero",
+        &["--set", "ts_s=0"],
+        &["--set ts_s=0", "ts_s: expected"],
+    ),
+    (
+        "gaps_beyond",
+        &["--gaps", "100-200"],
+        &["--gaps", "gaps[0]", "not within steps 0-29"],
+    ),
+    ("gaps_junk", &["--gaps", "abc"], &["--gaps", "step index"]),
+    (
+        "rho_zero",
+        &["--set", "tracking.rho=0"],
+        &[
+            "--set tracking.rho=0",
+            "tracking.rho: expected a forgetting factor",
+        ],
+    ),
+    (
+        "rho_flat",
+        &["--set", "rho=0"],
+        &["--set rho=0", "tracking.rho"],
+    ),
+    (
+        "snapshots_two",
+        &["--set", "tracking.snapshots=2"],
+        &["tracking.snapshots", "got 2"],
+    ),
+    (
+        "altitude_inf",
+        &["--set", "altitude_m=inf"],
+        &["altitude_m", "got inf"],
+    ),
+    (
+        "accel_negative",
+        &["--set", "max_accel_mps2=-1"],
+        &["max_accel_mps2", "or inf for none"],
+    ),
+    (
+        "trackers_twice",
+        &["--trackers", "lqr,lqr"],
+        &["--trackers", "once"],
+    ),
+    (
+        "unknown_key",
+        &["--set", "altitud_m=50"],
+        &["unknown field `altitud_m`", "did you mean `altitude_m`"],
+    ),
+    (
+        "wrong_kind",
+        &["--set", "tracking.stable=yes"],
+        &["tracking.stable", "expected a boolean", "got a string"],
+    ),
+    (
+        "removed_flag",
+        &["--rho", "0.9"],
+        &["--rho", "--set tracking.rho="],
+    ),
+    (
+        "missing_file",
+        &["no-such-spec.toml"],
+        &["no-such-spec.toml"],
+    ),
+];
+
 #[test]
 fn bad_analytic_options_name_the_option() {
     let dir = temp_dir("bad-analytic");
-    let cases: &[(&str, &[&str], &[&str])] = &[
-        ("noise_nan", &["--noise-var", "NaN"], &["--noise-var"]),
-        ("noise_negative", &["--noise-var", "-1"], &["--noise-var"]),
-        ("duration_huge", &["--duration", "1e12"], &["--duration"]),
-        (
-            "duration_over_budget",
-            &["--duration", "1e7"],
-            &["--max-copy-steps"],
-        ),
-        ("ts_zero", &["--ts", "0"], &["--ts"]),
-        (
-            "gaps_beyond",
-            &["--gaps", "100-200"],
-            &["--gaps", "not within steps 0-29"],
-        ),
-        ("gaps_junk", &["--gaps", "abc"], &["--gaps", "step index"]),
-        ("rho_zero", &["--rho", "0"], &["--rho"]),
-        ("snapshots_two", &["--snapshots", "2"], &["--snapshots"]),
-        ("altitude_inf", &["--altitude", "inf"], &["--altitude"]),
-        ("accel_negative", &["--max-accel", "-1"], &["--max-accel"]),
-        (
-            "trackers_twice",
-            &["--trackers", "lqr,lqr"],
-            &["--trackers", "once"],
-        ),
-        (
-            "scenario_with_analytic_option",
-            &[],
-            &["--rho", "--analytic"],
-        ),
-    ];
-    for (case, extra, needles) in cases {
-        let mut args = if *case == "scenario_with_analytic_option" {
-            vec!["run", "--rho", "0.9"]
-        } else {
-            vec!["run", "--analytic"]
-        };
+    for (case, extra, needles) in BAD_ANALYTIC {
+        let mut args = vec!["run", "--analytic"];
         args.extend_from_slice(extra);
         check(&dir, case, &args, &expect(2, needles));
     }
+    // Analytic-only options with a scenario.
+    check(
+        &dir,
+        "scenario_with_analytic_option",
+        &["run", "--noise-var", "2"],
+        &expect(2, &["--noise-var", "--analytic"]),
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -279,7 +279,7 @@ fn bad_study_files_are_refused_with_their_place() {
         (
             "seeds = 3\n[analytic]\n[[axes]]\nkey = \"altitud_m\"\nvalues = [1.0]\n",
             "s.toml:4:",
-            "not a field",
+            "did you mean `altitude_m`",
         ),
         (
             "seeds = 3\n[analytic]\n[[axes]]\nkey = \"altitude_m\"\nvalues = [\"high\"]\n",

@@ -92,6 +92,9 @@ enum Runner {
     Edge(Box<[EdgeConsensus; 2]>),
 }
 
+/// Each member's fused payload and fused weight, when it has one.
+type Fused = Vec<Option<(DMatrix<f64>, f64)>>;
+
 /// The team's agreement protocol.
 pub struct TeamConsensus {
     config: TeamConfig,
@@ -285,20 +288,8 @@ impl TeamConsensus {
             .zip(&ready)
             .map(|(w, r)| DMatrix::from_element(1, 1, if *r { *w } else { 0.0 }))
             .collect();
-        let fused: Vec<Option<(DMatrix<f64>, f64)>> = match self.config.method {
-            Method::Average => {
-                let (with, w): (Vec<_>, Vec<_>) = (0..n)
-                    .filter(|&i| ready[i])
-                    .map(|i| (scaled[i].clone(), self.weights[i]))
-                    .unzip();
-                if with.is_empty() {
-                    vec![None; n]
-                } else {
-                    let avg = weighted_average(&with, &vec![1.0; with.len()])?;
-                    let w = w.iter().sum::<f64>() / w.len() as f64;
-                    vec![Some((avg, w)); n]
-                }
-            }
+        let fused = match self.config.method {
+            Method::Average => self.fuse_average(&scaled, &ready)?,
             Method::Static { rounds } => {
                 let (g, p) = (&self.graph, &ready);
                 let x = static_consensus_among(g, self.step, &scaled, rounds, p)?;
@@ -308,89 +299,104 @@ impl TeamConsensus {
                     .map(|(x, w)| Some((x, w[(0, 0)])))
                     .collect()
             }
-            Method::Dynamic | Method::Edge => {
-                let shape = scaled[0].shape();
-                if matches!(self.runner, Runner::None) {
-                    self.runner = match self.config.method {
-                        Method::Dynamic => Runner::Dynamic(Box::new([
-                            DynamicConsensus::new(
-                                self.graph.clone(),
-                                self.step,
-                                shape,
-                                self.config.delay_exchanges,
-                            )?,
-                            DynamicConsensus::new(
-                                self.graph.clone(),
-                                self.step,
-                                (1, 1),
-                                self.config.delay_exchanges,
-                            )?,
-                        ])),
-                        _ => Runner::Edge(Box::new([
-                            EdgeConsensus::new(
-                                &self.graph,
-                                self.step,
-                                shape,
-                                self.config.delay_exchanges,
-                            )?,
-                            EdgeConsensus::new(
-                                &self.graph,
-                                self.step,
-                                (1, 1),
-                                self.config.delay_exchanges,
-                            )?,
-                        ])),
-                    };
-                    // Members that left before the first exchange take their edges with them.
-                    if let Runner::Edge(r) = &mut self.runner {
-                        for i in (0..n).filter(|&i| !self.present[i]) {
-                            r[0].leave(i);
-                            r[1].leave(i);
-                        }
-                    }
-                }
-                // One draw per directed message, shared by the payload and its weight.
-                let edges: Vec<(usize, usize)> = self
-                    .graph
-                    .edges()
-                    .iter()
-                    .flat_map(|&(a, b)| [(a, b), (b, a)])
-                    .collect();
-                // A member that left sends and receives nothing.
-                let arrived: Vec<bool> = edges
-                    .iter()
-                    .map(|&(a, b)| self.present[a] && self.present[b] && delivered(a, b))
-                    .collect();
-                self.stats.messages_sent += edges.len();
-                self.stats.messages_dropped += arrived.iter().filter(|a| !**a).count();
-                let lookup = |from: usize, to: usize| {
-                    edges
-                        .iter()
-                        .position(|&e| e == (from, to))
-                        .is_some_and(|i| arrived[i])
-                };
-                match &mut self.runner {
-                    Runner::Dynamic(r) => {
-                        let x = r[0].step(&scaled, &lookup)?;
-                        let w = r[1].step(&weights, &lookup)?;
-                        x.into_iter()
-                            .zip(w)
-                            .map(|(x, w)| Some((x, w[(0, 0)])))
-                            .collect()
-                    }
-                    Runner::Edge(r) => {
-                        let x = r[0].step(&scaled, &lookup)?;
-                        let w = r[1].step(&weights, &lookup)?;
-                        x.into_iter()
-                            .zip(w)
-                            .map(|(x, w)| x.zip(w).map(|(x, w)| (x, w[(0, 0)])))
-                            .collect()
-                    }
-                    Runner::None => vec![None; n],
-                }
-            }
+            Method::Dynamic | Method::Edge => self.fuse_running(&scaled, &weights, delivered)?,
         };
         self.stats.exchanges += 1;
+        self.adopt_all(members, fused, &ready);
+        Ok(())
+    }
+
+    /// (5.4): every member gets the weighted average of the ready members' payloads.
+    fn fuse_average(&self, scaled: &[DMatrix<f64>], ready: &[bool]) -> Result<Fused, ControlError> {
+        let n = scaled.len();
+        let (with, w): (Vec<_>, Vec<_>) = (0..n)
+            .filter(|&i| ready[i])
+            .map(|i| (scaled[i].clone(), self.weights[i]))
+            .unzip();
+        if with.is_empty() {
+            return Ok(vec![None; n]);
+        }
+        let avg = weighted_average(&with, &vec![1.0; with.len()])?;
+        let w = w.iter().sum::<f64>() / w.len() as f64;
+        Ok(vec![Some((avg, w)); n])
+    }
+
+    /// The running consensus of the dynamic (5.9) or per-edge method, started at the first
+    /// exchange (members that left before it take their edges with them).
+    fn start_runner(&mut self, shape: (usize, usize)) -> Result<(), ControlError> {
+        let (g, step, delay) = (&self.graph, self.step, self.config.delay_exchanges);
+        self.runner = match self.config.method {
+            Method::Dynamic => Runner::Dynamic(Box::new([
+                DynamicConsensus::new(g.clone(), step, shape, delay)?,
+                DynamicConsensus::new(g.clone(), step, (1, 1), delay)?,
+            ])),
+            _ => Runner::Edge(Box::new([
+                EdgeConsensus::new(g, step, shape, delay)?,
+                EdgeConsensus::new(g, step, (1, 1), delay)?,
+            ])),
+        };
+        if let Runner::Edge(r) = &mut self.runner {
+            for i in (0..self.present.len()).filter(|&i| !self.present[i]) {
+                r[0].leave(i);
+                r[1].leave(i);
+            }
+        }
+        Ok(())
+    }
+
+    /// One exchange of the dynamic or per-edge consensus over the messages that arrive.
+    fn fuse_running(
+        &mut self,
+        scaled: &[DMatrix<f64>],
+        weights: &[DMatrix<f64>],
+        delivered: Delivery,
+    ) -> Result<Fused, ControlError> {
+        if matches!(self.runner, Runner::None) {
+            self.start_runner(scaled[0].shape())?;
+        }
+        // One draw per directed message, shared by the payload and its weight.
+        let edges: Vec<(usize, usize)> = self
+            .graph
+            .edges()
+            .iter()
+            .flat_map(|&(a, b)| [(a, b), (b, a)])
+            .collect();
+        // A member that left sends and receives nothing.
+        let arrived: Vec<bool> = edges
+            .iter()
+            .map(|&(a, b)| self.present[a] && self.present[b] && delivered(a, b))
+            .collect();
+        self.stats.messages_sent += edges.len();
+        self.stats.messages_dropped += arrived.iter().filter(|a| !**a).count();
+        let lookup = |from: usize, to: usize| {
+            edges
+                .iter()
+                .position(|&e| e == (from, to))
+                .is_some_and(|i| arrived[i])
+        };
+        Ok(match &mut self.runner {
+            Runner::Dynamic(r) => {
+                let x = r[0].step(scaled, &lookup)?;
+                let w = r[1].step(weights, &lookup)?;
+                x.into_iter()
+                    .zip(w)
+                    .map(|(x, w)| Some((x, w[(0, 0)])))
+                    .collect()
+            }
+            Runner::Edge(r) => {
+                let x = r[0].step(scaled, &lookup)?;
+                let w = r[1].step(weights, &lookup)?;
+                x.into_iter()
+                    .zip(w)
+                    .map(|(x, w)| x.zip(w).map(|(x, w)| (x, w[(0, 0)])))
+                    .collect()
+            }
+            Runner::None => vec![None; scaled.len()],
+        })
+    }
+
+    /// Each ready member adopts its fused payload divided by its fused weight.
+    fn adopt_all(&mut self, members: &mut [&mut DataGuidedTracker], fused: Fused, ready: &[bool]) {
         for (i, (member, f)) in members.iter_mut().zip(fused).enumerate() {
             let Some((x, w)) = f else { continue };
             if !ready[i] {
@@ -413,7 +419,6 @@ impl TeamConsensus {
                 self.stats.adoption_failures += 1;
             }
         }
-        Ok(())
     }
 }
 

@@ -542,6 +542,9 @@ impl Renderer {
     }
 
     /// Chooses an adapter and creates the device and the pipelines `look` needs.
+    // Exception to the 120-line rule: this file is split into passes by its own issue (the
+    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
+    #[allow(clippy::too_many_lines)]
     pub fn with_look(choice: &AdapterChoice, look: Look) -> Result<Self, RenderError> {
         look.validate()?;
         let (_instance, adapter) = select(choice)?;
@@ -983,6 +986,9 @@ impl Renderer {
         );
     }
 
+    // Exception to the 120-line rule: this file is split into passes by its own issue (the
+    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
+    #[allow(clippy::too_many_lines)]
     fn slot(&self, key: SlotKey) -> CameraSlot {
         let d = &self.device;
         let padded_row_bytes = (key.width * 4).div_ceil(256) * 256;
@@ -1245,6 +1251,9 @@ impl Renderer {
     /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
     /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
     /// their buffers are reused). Cameras may have different image sizes and lenses.
+    // Exception to the 120-line rule: this file is split into passes by its own issue (the
+    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
+    #[allow(clippy::too_many_lines)]
     pub fn render(
         &mut self,
         cameras: &[CameraView],

@@ -38,12 +38,12 @@ impl fmt::Display for Origin {
     }
 }
 
-/// `key: ` for a key path, nothing for the document itself.
+/// `key: ` for a key path (clipped: a key is user input), nothing for the document itself.
 fn key_colon(key: &KeyPath) -> String {
     if key.is_root() {
         String::new()
     } else {
-        format!("{key}: ")
+        format!("{}: ", super::source::clip(&key.to_string()))
     }
 }
 
@@ -168,7 +168,7 @@ impl ConfigError {
                 cause,
             },
             ConfigError::Read { file, source } => {
-                Invalid::new(KeyPath::root(), format!("{file}")).caused_by(source)
+                Invalid::new(KeyPath::root(), file).caused_by(source)
             }
         }
     }

@@ -157,6 +157,9 @@ impl FromStr for KeyPath {
 /// The names in `candidates` nearest to `name` (edit distance at most a third of its length, at
 /// least 2), nearest first: what a person probably meant.
 pub fn nearest<'a>(name: &str, candidates: &[&'a str]) -> Vec<&'a str> {
+    if name.len() > 200 {
+        return Vec::new();
+    }
     let limit = (name.chars().count() / 3).max(2);
     let mut scored: Vec<(usize, &str)> = candidates
         .iter()

@@ -124,41 +124,90 @@ fn hull_area(points: &mut [(f64, f64)]) -> f64 {
         / 2.0
 }
 
+/// The `images[]` entry of `frame`: size, time, intrinsics, lens, pose and UAV state.
+fn image_json(
+    image_id: u64,
+    file_name: &str,
+    frame: &Frame,
+    meta: &FrameMeta,
+) -> serde_json::Value {
+    let cam = &meta.camera;
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let r = cam.attitude.world_from_camera();
+    let m = r.matrix();
+    let t = cam.position;
+    let c = cam.intrinsics.centre();
+    let f = cam.intrinsics.focal_px;
+    json!({
+        "id": image_id,
+        "file_name": file_name,
+        "width": w,
+        "height": h,
+        "t_s": meta.t_s,
+        "K": [[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]],
+        "distortion": cam.intrinsics.distortion.coefficients(),
+        "world_from_camera": [
+            [m[(0, 0)], m[(0, 1)], m[(0, 2)], t[0]],
+            [m[(1, 0)], m[(1, 1)], m[(1, 2)], t[1]],
+            [m[(2, 0)], m[(2, 1)], m[(2, 2)], t[2]],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
+        "gimbal_rad": {
+            "yaw": cam.attitude.yaw_rad,
+            "pitch": cam.attitude.pitch_rad,
+            "roll": cam.attitude.roll_rad,
+        },
+        "uav_state": {
+            "position_m": [t[0], t[1], t[2]],
+            "velocity_mps": [meta.uav_velocity_mps[0], meta.uav_velocity_mps[1]],
+        },
+    })
+}
+
+/// Each vehicle's visible pixel count and pixel bounds (count, col₀, row₀, col₁, row₁), from
+/// one pass over the id image.
+fn visible_boxes(
+    frame: &Frame,
+    vehicles: &[(&TargetInFrame, bool)],
+) -> Vec<(usize, usize, usize, usize, usize)> {
+    let w = frame.width as usize;
+    let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); vehicles.len()];
+    // Which vehicle an id is, by table: vehicle ids are small, and this runs per pixel.
+    let top = vehicles
+        .iter()
+        .map(|(t, _)| t.id as usize)
+        .max()
+        .unwrap_or(0);
+    let mut vehicle_of = vec![None; top + 1];
+    for (k, (t, _)) in vehicles.iter().enumerate() {
+        vehicle_of[t.id as usize] = Some(k);
+    }
+    for (i, id) in frame.ids.iter().enumerate() {
+        if let Some(&Some(k)) = vehicle_of.get(*id as usize) {
+            let (col, row) = (i % w, i / w);
+            let s = &mut seen[k];
+            *s = (
+                s.0 + 1,
+                s.1.min(col),
+                s.2.min(row),
+                s.3.max(col),
+                s.4.max(row),
+            );
+        }
+    }
+    seen
+}
+
 impl CocoSequence {
     /// Adds image `file_name` (`frame`, as `meta` describes it) and one annotation per target.
     pub fn add(&mut self, file_name: &str, frame: &Frame, meta: &FrameMeta) {
         let image_id = self.images.len() as u64 + 1;
+        self.images
+            .push(image_json(image_id, file_name, frame, meta));
         let cam = &meta.camera;
         let (w, h) = (frame.width as usize, frame.height as usize);
         let r = cam.attitude.world_from_camera();
-        let m = r.matrix();
         let t = cam.position;
-        let c = cam.intrinsics.centre();
-        let f = cam.intrinsics.focal_px;
-        self.images.push(json!({
-            "id": image_id,
-            "file_name": file_name,
-            "width": w,
-            "height": h,
-            "t_s": meta.t_s,
-            "K": [[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]],
-            "distortion": cam.intrinsics.distortion.coefficients(),
-            "world_from_camera": [
-                [m[(0, 0)], m[(0, 1)], m[(0, 2)], t[0]],
-                [m[(1, 0)], m[(1, 1)], m[(1, 2)], t[1]],
-                [m[(2, 0)], m[(2, 1)], m[(2, 2)], t[2]],
-                [0.0, 0.0, 0.0, 1.0],
-            ],
-            "gimbal_rad": {
-                "yaw": cam.attitude.yaw_rad,
-                "pitch": cam.attitude.pitch_rad,
-                "roll": cam.attitude.roll_rad,
-            },
-            "uav_state": {
-                "position_m": [t[0], t[1], t[2]],
-                "velocity_mps": [meta.uav_velocity_mps[0], meta.uav_velocity_mps[1]],
-            },
-        }));
         let camera_from_world = r.inverse();
         // One pass over the id image: each vehicle's visible pixel count and bounds.
         let vehicles: Vec<(&TargetInFrame, bool)> = meta
@@ -167,30 +216,7 @@ impl CocoSequence {
             .map(|t| (t, false))
             .chain(meta.distractors.iter().map(|d| (d, true)))
             .collect();
-        let mut seen = vec![(0usize, usize::MAX, usize::MAX, 0usize, 0usize); vehicles.len()];
-        // Which vehicle an id is, by table: vehicle ids are small, and this runs per pixel.
-        let top = vehicles
-            .iter()
-            .map(|(t, _)| t.id as usize)
-            .max()
-            .unwrap_or(0);
-        let mut vehicle_of = vec![None; top + 1];
-        for (k, (t, _)) in vehicles.iter().enumerate() {
-            vehicle_of[t.id as usize] = Some(k);
-        }
-        for (i, id) in frame.ids.iter().enumerate() {
-            if let Some(&Some(k)) = vehicle_of.get(*id as usize) {
-                let (col, row) = (i % w, i / w);
-                let s = &mut seen[k];
-                *s = (
-                    s.0 + 1,
-                    s.1.min(col),
-                    s.2.min(row),
-                    s.3.max(col),
-                    s.4.max(row),
-                );
-            }
-        }
+        let seen = visible_boxes(frame, &vehicles);
         for (&(target, distractor), &(area, c0, r0, c1, r1)) in vehicles.iter().zip(&seen) {
             let mut projected: Vec<(f64, f64)> =
                 corners(&target.centre_m, target.size_m, target.yaw_rad)

@@ -8,6 +8,7 @@ use std::sync::Once;
 
 use nalgebra::Vector2;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
@@ -125,6 +126,96 @@ pub fn trajectories(path: &Path, title: &str, record: &RunRecord) -> Result<(), 
     })
 }
 
+/// The view of every finite point of the target's path and the copies' paths and measurements:
+/// equal scale on both axes, a 5 % margin.
+fn square_bounds(
+    target: &[Vector2<f64>],
+    series: &[UavSeries],
+) -> Result<(std::ops::Range<f64>, std::ops::Range<f64>), PlotError> {
+    let all = target.iter().chain(
+        series
+            .iter()
+            .flat_map(|s| s.path.iter().chain(&s.measurements)),
+    );
+    let (mut lo, mut hi) = (Vector2::repeat(0.0), Vector2::repeat(0.0));
+    for (n, p) in all.filter(|p| finite(p)).enumerate() {
+        (lo, hi) = if n == 0 {
+            (*p, *p)
+        } else {
+            (lo.inf(p), hi.sup(p))
+        };
+    }
+    let extent = (hi - lo).amax();
+    if extent > MAX_EXTENT {
+        return Err(PlotError::Extent { extent });
+    }
+    let centre = (lo + hi) / 2.0;
+    let half = (extent / 2.0 * 1.05).max(1.0);
+    Ok((
+        centre[0] - half..centre[0] + half,
+        centre[1] - half..centre[1] + half,
+    ))
+}
+
+/// The chart of a top-down view.
+type TopDown<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Each copy's path and start, and — once per distinct gap mask — where it had no measurement.
+fn draw_copies(
+    chart: &mut TopDown,
+    series: &[UavSeries],
+    target: &[Vector2<f64>],
+) -> Result<(), PlotError> {
+    for (i, s) in series.iter().enumerate() {
+        let c = colour(i);
+        chart
+            .draw_series(LineSeries::new(
+                s.path.iter().filter(|q| finite(q)).map(|q| (q[0], q[1])),
+                c.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!("UAV · {}", s.label))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        if let Some(p) = s.path.first() {
+            chart
+                .draw_series(std::iter::once(TriangleMarker::new(
+                    (p[0], p[1]),
+                    7,
+                    c.filled(),
+                )))
+                .map_err(err)?;
+        }
+        // A mask already drawn by an earlier copy would only repeat its marks.
+        if series[..i].iter().any(|o| o.measured == s.measured) {
+            continue;
+        }
+        let missing: Vec<_> = target
+            .iter()
+            .zip(&s.measured)
+            .filter(|(_, m)| !**m)
+            .map(|(p, _)| (p[0], p[1]))
+            .collect();
+        if !missing.is_empty() {
+            let label = if series.iter().all(|o| o.measured == s.measured) {
+                "no measurement".to_string()
+            } else {
+                format!("no measurement · {}", s.label)
+            };
+            chart
+                .draw_series(
+                    missing
+                        .iter()
+                        .map(|&p| Cross::new(p, 5 + i as i32, c.stroke_width(2))),
+                )
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(2)));
+        }
+    }
+    Ok(())
+}
+
 fn draw_trajectories(
     root: &DrawingArea<BitMapBackend, Shift>,
     title: &str,
@@ -139,30 +230,7 @@ fn draw_trajectories(
     let buildings = &record.buildings;
     {
         root.fill(&WHITE).map_err(err)?;
-        let all = target.iter().chain(
-            series
-                .iter()
-                .flat_map(|s| s.path.iter().chain(&s.measurements)),
-        );
-        let (mut lo, mut hi) = (Vector2::repeat(0.0), Vector2::repeat(0.0));
-        for (n, p) in all.filter(|p| finite(p)).enumerate() {
-            (lo, hi) = if n == 0 {
-                (*p, *p)
-            } else {
-                (lo.inf(p), hi.sup(p))
-            };
-        }
-        let extent = (hi - lo).amax();
-        if extent > MAX_EXTENT {
-            return Err(PlotError::Extent { extent });
-        }
-        // Equal scale on both axes, 5 % margin.
-        let centre = (lo + hi) / 2.0;
-        let half = (extent / 2.0 * 1.05).max(1.0);
-        let (xr, yr) = (
-            centre[0] - half..centre[0] + half,
-            centre[1] - half..centre[1] + half,
-        );
+        let (xr, yr) = square_bounds(&target, &series)?;
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_FAMILY, 22))
             .margin(12)
@@ -215,54 +283,7 @@ fn draw_trajectories(
                 .label("measurement")
                 .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(110, 110, 110).filled()));
         }
-        for (i, s) in series.iter().enumerate() {
-            let c = colour(i);
-            chart
-                .draw_series(LineSeries::new(
-                    s.path.iter().filter(|q| finite(q)).map(|q| (q[0], q[1])),
-                    c.stroke_width(2),
-                ))
-                .map_err(err)?
-                .label(format!("UAV · {}", s.label))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
-            if let Some(p) = s.path.first() {
-                chart
-                    .draw_series(std::iter::once(TriangleMarker::new(
-                        (p[0], p[1]),
-                        7,
-                        c.filled(),
-                    )))
-                    .map_err(err)?;
-            }
-            // A mask already drawn by an earlier copy would only repeat its marks.
-            if series[..i].iter().any(|o| o.measured == s.measured) {
-                continue;
-            }
-            let missing: Vec<_> = target
-                .iter()
-                .zip(&s.measured)
-                .filter(|(_, m)| !**m)
-                .map(|(p, _)| (p[0], p[1]))
-                .collect();
-            if !missing.is_empty() {
-                let label = if series.iter().all(|o| o.measured == s.measured) {
-                    "no measurement".to_string()
-                } else {
-                    format!("no measurement · {}", s.label)
-                };
-                chart
-                    .draw_series(
-                        missing
-                            .iter()
-                            .map(|&p| Cross::new(p, 5 + i as i32, c.stroke_width(2))),
-                    )
-                    .map_err(err)?
-                    .label(label)
-                    .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(2)));
-            }
-        }
+        draw_copies(&mut chart, &series, &target)?;
         chart
             .configure_series_labels()
             .label_font((FONT_FAMILY, 13))

@@ -15,7 +15,7 @@ use super::target::TargetSpec;
 use super::tracking::TrackingSpec;
 use super::traffic::DistractorSpec;
 use super::uav::UavSpec;
-use crate::config::check::{Check, count, distinct, need, range};
+use crate::config::check::{Check, distinct, need, range};
 
 /// Control period range (s).
 pub const TS_RANGE_S: [f64; 2] = [0.01, 600.0];
@@ -170,8 +170,15 @@ impl ScenarioSpec {
         )?;
         distinct("measurement", &self.measurement, "measurement model")?;
         check_trackers(&self.trackers)?;
-        let bodies = [1, MAX_BODIES];
-        count("targets", self.targets.len(), bodies, "a count of targets")?;
-        count("uavs", self.uavs.len(), bodies, "a count of UAVs")
+        need(
+            (1..=MAX_BODIES).contains(&self.targets.len()),
+            "targets",
+            format!("a scenario needs 1 to {MAX_BODIES} targets"),
+        )?;
+        need(
+            (1..=MAX_BODIES).contains(&self.uavs.len()),
+            "uavs",
+            format!("a scenario needs 1 to {MAX_BODIES} UAVs"),
+        )
     }
 }

@@ -16,10 +16,10 @@ use super::error::{StudyError, error_chain, io_err};
 use super::folder;
 use super::folder::{FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, StudyOutcome, finalize};
 use super::runs::{self, RunRow};
-use super::spec::{Plan, PointInput};
+use super::spec::{Plan, PlanEcho, PointInput};
 use super::stats::FailedRun;
 use crate::output::write_atomic;
-use crate::run::summary::summaries;
+use crate::run::summary::{TrackerSummary, summaries};
 use crate::run::{Budget, RunError, RunOptions};
 
 /// The I-th of N disjoint slices of a study (1 ≤ I ≤ N, as Slurm's `--array=1-N` numbers them):
@@ -105,6 +105,58 @@ struct Journal {
     error: Option<StudyError>,
 }
 
+impl Journal {
+    /// Records a finished run — its rows, or its failure — and reports the progress; a journal
+    /// that cannot be written stops every worker.
+    fn record(
+        &mut self,
+        dir: &Path,
+        echo: &PlanEcho,
+        (point, seed): (usize, u64),
+        result: Result<Vec<TrackerSummary>, RunError>,
+        total: usize,
+        options: &StudyOptions,
+    ) {
+        if self.error.is_some() {
+            return;
+        }
+        self.done += 1;
+        let written = match result {
+            Ok(summaries) => {
+                let n = summaries.len();
+                let rows: Vec<RunRow> = summaries
+                    .iter()
+                    .enumerate()
+                    .map(|(c, t)| RunRow::new(point, seed, n, c, t))
+                    .collect();
+                let text = runs::format_rows(echo, &rows);
+                append(&mut self.runs, &dir.join(RUNS_CSV), &text)
+            }
+            Err(e) => {
+                self.failed_runs += 1;
+                let line = folder::failed_line(&FailedRun {
+                    point,
+                    seed,
+                    error: error_chain(&e),
+                });
+                append(&mut self.failed, &dir.join(FAILED_CSV), &line)
+            }
+        };
+        match written {
+            Ok(()) => (options.progress)(Progress {
+                done: self.done,
+                total,
+                failed: self.failed_runs,
+            }),
+            Err(e) => {
+                self.error = Some(e);
+                // Stop the other workers: nothing more can be recorded.
+                options.cancel.store(true, Ordering::Relaxed);
+            }
+        }
+    }
+}
+
 /// Runs `plan` into the study folder `dir`: made if missing; a folder with anything in it is
 /// refused unless `resume`, which requires it to hold the same study (and shard) and skips the
 /// runs already in its `runs.csv`. On success `dir` holds `plan.json`, `runs.csv` (rewritten in
@@ -181,47 +233,7 @@ pub fn run_study(
             let Ok(mut journal) = journal.lock() else {
                 return;
             };
-            if journal.error.is_some() {
-                return;
-            }
-            let written = match result {
-                Ok(summaries) => {
-                    let n = summaries.len();
-                    let rows: Vec<RunRow> = summaries
-                        .iter()
-                        .enumerate()
-                        .map(|(c, t)| RunRow::new(point, seed, n, c, t))
-                        .collect();
-                    journal.done += 1;
-                    append(
-                        &mut journal.runs,
-                        &dir.join(RUNS_CSV),
-                        &runs::format_rows(echo, &rows),
-                    )
-                }
-                Err(e) => {
-                    journal.failed_runs += 1;
-                    journal.done += 1;
-                    let line = folder::failed_line(&FailedRun {
-                        point,
-                        seed,
-                        error: error_chain(&e),
-                    });
-                    append(&mut journal.failed, &dir.join(FAILED_CSV), &line)
-                }
-            };
-            match written {
-                Ok(()) => (options.progress)(Progress {
-                    done: journal.done,
-                    total: mine.len(),
-                    failed: journal.failed_runs,
-                }),
-                Err(e) => {
-                    journal.error = Some(e);
-                    // Stop the other workers: nothing more can be recorded.
-                    options.cancel.store(true, Ordering::Relaxed);
-                }
-            }
+            journal.record(dir, echo, (point, seed), result, mine.len(), options);
         });
     });
     let journal = journal
@@ -265,7 +277,7 @@ fn run_one(
     input: &PointInput,
     seed: u64,
     options: &RunOptions,
-) -> Result<Vec<crate::run::summary::TrackerSummary>, RunError> {
+) -> Result<Vec<TrackerSummary>, RunError> {
     let record = match input.with_seed(seed) {
         PointInput::Scenario(s) => crate::run::scenario(&s, options)?,
         PointInput::Analytic(a) => crate::run::analytic(&a, options)?,

@@ -8,7 +8,7 @@
 //! - [`stats`]: Student-t intervals and paired differences (`study.json`);
 //! - [`folder`]: a study folder's files, read back, finalised, and merged from shards;
 //! - [`figures`], [`report`]: a study's plots and `report.html`;
-//! - [`error`]: [`StudyError`].
+//! - [`error`]: why a study cannot go on ([`StudyError`]).
 //!
 //! A study folder holds `plan.json` (what the study is), `runs.csv` and `failed.csv` (the
 //! journals), `shard.txt` for a shard, and once finished `study.json`, `timing.json`,

@@ -1,0 +1,130 @@
+//! A loaded study and the selections the entries make of it: a key's value at a point (an axis
+//! value or the base's), the points matching a filter, the rows of one tracker.
+
+use crate::config::KeyPath;
+use crate::config::key_path::Segment;
+use crate::scenario::analytic;
+use crate::study::runs::RunRow;
+use crate::study::spec::PlanEcho;
+
+/// One loaded study.
+pub(super) struct Loaded {
+    pub(super) echo: PlanEcho,
+    pub(super) rows: Vec<RunRow>,
+}
+
+impl Loaded {
+    /// The key path `key` stands for in this study's base (an analytic base's `rho` is
+    /// `tracking.rho`); `None` when it is not a key path.
+    pub(super) fn canonical(&self, key: &str) -> Option<KeyPath> {
+        let path: KeyPath = key.parse().ok()?;
+        Some(if self.echo.kind == "analytic" {
+            analytic::canonical_key(&path)
+        } else {
+            path
+        })
+    }
+
+    /// The index of the axis `key` names, however it is spelled.
+    pub(super) fn axis(&self, key: &str) -> Option<usize> {
+        let want = self.canonical(key)?;
+        self.echo
+            .axes
+            .iter()
+            .position(|a| self.canonical(&a.key).as_ref() == Some(&want))
+    }
+
+    /// The value of `key` at `point`: the axis value, or the base's when `key` is not swept.
+    pub(super) fn value(&self, point: usize, key: &str) -> Option<serde_json::Value> {
+        if let Some(a) = self.axis(key) {
+            return Some(self.echo.axes[a].values[self.echo.points[point][a]].clone());
+        }
+        let mut path = self.canonical(key)?;
+        if self.echo.kind == "analytic" {
+            path = analytic::echo_key(&path);
+        }
+        let mut v = &self.echo.base;
+        for seg in path.segments() {
+            v = match seg {
+                Segment::Key(k) => v.get(k)?,
+                Segment::Index(i) => v.get(*i)?,
+            };
+        }
+        Some(v.clone())
+    }
+
+    /// Every key that has a value (axes and the base's top level).
+    pub(super) fn knows(&self, key: &str) -> bool {
+        !self.echo.points.is_empty() && self.value(0, key).is_some()
+    }
+}
+
+/// Two JSON values equal, numbers compared as f64.
+pub(super) fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x == y,
+        _ => match (a.as_array(), b.as_array()) {
+            (Some(x), Some(y)) => x.len() == y.len() && x.iter().zip(y).all(|(a, b)| same(a, b)),
+            _ => a == b,
+        },
+    }
+}
+
+pub(super) fn to_json(v: &toml::Value) -> serde_json::Value {
+    serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
+}
+
+/// The values of the axis `key`.
+pub(super) fn axis_values<'a>(l: &'a Loaded, key: &str) -> Result<&'a [serde_json::Value], String> {
+    l.axis(key)
+        .map(|a| l.echo.axes[a].values.as_slice())
+        .ok_or_else(|| format!("`{key}` is not an axis of the study"))
+}
+
+/// Points whose values match every entry of `filter`.
+pub(super) fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, String> {
+    for key in filter.keys() {
+        if !l.knows(key) {
+            return Err(format!(
+                "`{key}` is neither an axis nor a field of the study's base"
+            ));
+        }
+    }
+    Ok((0..l.echo.points.len())
+        .filter(|&p| {
+            filter
+                .iter()
+                .all(|(k, v)| l.value(p, k).is_some_and(|x| same(&x, &to_json(v))))
+        })
+        .collect())
+}
+
+/// The metric of every row of `tracker` at the points.
+/// Which copies' rows count: one UAV's, one measurement model's, or all.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Rows<'a> {
+    pub(super) uav: Option<usize>,
+    pub(super) measurement: Option<&'a str>,
+}
+
+impl Rows<'_> {
+    pub(super) fn take(&self, r: &RunRow) -> bool {
+        self.uav.is_none_or(|u| r.uav == u) && self.measurement.is_none_or(|m| r.measurement == m)
+    }
+}
+
+pub(super) fn values(
+    l: &Loaded,
+    points: &[usize],
+    tracker: &str,
+    m: usize,
+    rows: Rows,
+) -> Vec<f64> {
+    let points: std::collections::HashSet<usize> = points.iter().copied().collect();
+    l.rows
+        .iter()
+        .filter(|r| points.contains(&r.point) && r.tracker == tracker)
+        .filter(|r| rows.take(r))
+        .filter_map(|r| r.metrics[m])
+        .collect()
+}

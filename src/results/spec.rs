@@ -1,0 +1,181 @@
+//! The results file (TOML, e.g. `assets/results/ch3.toml`): the studies it names, and its
+//! `[[tuning]]`, `[[tables]]` and `[[claims]]` entries.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::error::ResultsError;
+use super::select::Rows;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ResultsFile {
+    pub(super) title: String,
+    /// Paragraphs printed under the title (Markdown).
+    #[serde(default)]
+    pub(super) intro: String,
+    /// Study name → its study file, relative to the results file (the folder is
+    /// `<studies dir>/<name>`).
+    pub(super) studies: BTreeMap<String, PathBuf>,
+    #[serde(default)]
+    pub(super) tuning: Vec<TuningSpec>,
+    #[serde(default)]
+    pub(super) tables: Vec<TableSpec>,
+    #[serde(default)]
+    pub(super) claims: Vec<ClaimSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct TuningSpec {
+    /// Studies ranked together.
+    pub(super) studies: Vec<String>,
+    pub(super) tracker: String,
+    /// Divide by this tracker's metric in the same cell; without one, the metric itself.
+    #[serde(default)]
+    pub(super) baseline: Option<String>,
+    pub(super) metric: String,
+    /// Rank only configurations whose mean of this metric is at least this in every cell.
+    #[serde(default)]
+    pub(super) feasible: Option<Feasible>,
+    /// The keys whose combination is a configuration; every other axis makes the cells.
+    pub(super) configuration: Vec<String>,
+    /// The shipped defaults of the configuration keys, to check against the winner.
+    pub(super) defaults: toml::Table,
+    /// How many of the best configurations to list.
+    #[serde(default = "default_top")]
+    pub(super) top: usize,
+}
+
+pub(super) fn default_top() -> usize {
+    10
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct Feasible {
+    pub(super) metric: String,
+    pub(super) at_least: f64,
+}
+
+/// What a table shows per cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum Statistic {
+    /// Mean [95 % CI].
+    #[default]
+    Mean,
+    /// k / n: how many rows have the (0/1) metric at 1.
+    Count,
+    /// The median.
+    Median,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct TableSpec {
+    pub(super) study: String,
+    pub(super) title: String,
+    pub(super) metric: String,
+    pub(super) rows: String,
+    #[serde(default)]
+    pub(super) split: Option<String>,
+    pub(super) trackers: Vec<String>,
+    /// Only the points with these values.
+    #[serde(default, rename = "where")]
+    pub(super) filter: toml::Table,
+    #[serde(default)]
+    pub(super) statistic: Statistic,
+    /// Only this UAV's rows.
+    #[serde(default)]
+    pub(super) uav: Option<usize>,
+    /// Only this measurement model's rows.
+    #[serde(default)]
+    pub(super) measurement: Option<String>,
+}
+
+impl TableSpec {
+    pub(super) fn rows(&self) -> Rows<'_> {
+        Rows {
+            uav: self.uav,
+            measurement: self.measurement.as_deref(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum Expect {
+    /// tracker − versus < threshold (default 0).
+    Lower,
+    /// tracker − versus > threshold (default 0).
+    Higher,
+    /// metric ≥ 0.
+    Nonnegative,
+    /// metric < threshold.
+    Below,
+    /// metric > threshold.
+    Above,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ClaimSpec {
+    pub(super) section: String,
+    pub(super) claim: String,
+    pub(super) dissertation: String,
+    pub(super) study: String,
+    #[serde(default, rename = "where")]
+    pub(super) filter: toml::Table,
+    /// One row per value of this axis.
+    #[serde(default)]
+    pub(super) each: Option<String>,
+    pub(super) metric: String,
+    pub(super) tracker: String,
+    #[serde(default)]
+    pub(super) versus: Option<String>,
+    /// Settings of the compared point that differ from the claim's own (paired by seed).
+    #[serde(default)]
+    pub(super) versus_where: toml::Table,
+    pub(super) expect: Expect,
+    #[serde(default)]
+    pub(super) threshold: Option<f64>,
+    /// Compare (tracker − versus) / versus per pair instead of the difference.
+    #[serde(default)]
+    pub(super) relative: bool,
+    /// Only this UAV's rows.
+    #[serde(default)]
+    pub(super) uav: Option<usize>,
+    /// Only this measurement model's rows.
+    #[serde(default)]
+    pub(super) measurement: Option<String>,
+}
+
+impl ClaimSpec {
+    pub(super) fn rows(&self) -> Rows<'_> {
+        Rows {
+            uav: self.uav,
+            measurement: self.measurement.as_deref(),
+        }
+    }
+}
+
+pub(super) fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {
+    let doc = crate::config::read_document(spec_path)?;
+    let spec = doc.typed()?;
+    Ok((doc.name().to_string(), spec))
+}
+
+/// The studies a results file names: (name, study file), the file resolved against the results
+/// file's folder.
+pub fn study_files(spec_path: &Path) -> Result<Vec<(String, PathBuf)>, ResultsError> {
+    let (_, spec) = read_spec(spec_path)?;
+    let dir = spec_path.parent().unwrap_or(Path::new("."));
+    Ok(spec
+        .studies
+        .into_iter()
+        .map(|(name, file)| (name, dir.join(file)))
+        .collect())
+}
