@@ -225,511 +225,513 @@ fn scenario_case(
     check(dir, case, &args, &e);
 }
 
+/// Edits of `BASE` that must be refused, each located at its line.
+const BAD_VALUES: &[EditCase<'static>] = &[
+    // NaN and infinity wherever a number goes.
+    (
+        "nan_altitude",
+        ("altitude_m = 50.0", "altitude_m = nan"),
+        "altitude_m",
+        &["uavs[0].altitude_m", "got NaN"],
+    ),
+    (
+        "inf_altitude",
+        ("altitude_m = 50.0", "altitude_m = inf"),
+        "altitude_m",
+        &["uavs[0].altitude_m"],
+    ),
+    (
+        "nan_uav_speed",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nmax_speed_mps = nan",
+        ),
+        "max_speed_mps",
+        &["uavs[0].max_speed_mps"],
+    ),
+    (
+        "nan_accel",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nmax_accel_mps2 = nan",
+        ),
+        "max_accel_mps2",
+        &["uavs[0].max_accel_mps2"],
+    ),
+    (
+        "nan_gimbal_rate",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\ngimbal_max_rate_deg_s = nan",
+        ),
+        "gimbal_max_rate",
+        &["uavs[0].gimbal_max_rate_deg_s"],
+    ),
+    (
+        "nan_pixel_noise",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\npixel_noise_std_px = nan",
+        ),
+        "pixel_noise",
+        &["uavs[0].pixel_noise_std_px"],
+    ),
+    (
+        "inf_attitude_noise",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nattitude_noise_std_deg = inf",
+        ),
+        "attitude_noise",
+        &["uavs[0].attitude_noise_std_deg"],
+    ),
+    (
+        "nan_target_height",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\ntarget_height_m = nan",
+        ),
+        "target_height_m",
+        &["uavs[0].target_height_m"],
+    ),
+    (
+        "nan_los_fraction",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nlos_min_visible_fraction = nan",
+        ),
+        "los_min",
+        &["uavs[0].los_min_visible_fraction"],
+    ),
+    (
+        "nan_aim",
+        (
+            "initial_aim_m = [100.0, 40.0]",
+            "initial_aim_m = [nan, 40.0]",
+        ),
+        "initial_aim_m",
+        &["uavs[0].initial_aim_m"],
+    ),
+    (
+        "nan_start",
+        (
+            "start = [0.0, -30.0, 0.0, 0.0]",
+            "start = [nan, -30.0, 0.0, 0.0]",
+        ),
+        "start = [",
+        &["uavs[0].start"],
+    ),
+    (
+        "nan_fov",
+        ("fov_half_angle_deg = 45.0", "fov_half_angle_deg = nan"),
+        "fov_half_angle",
+        &["uavs[0].fov_half_angle_deg"],
+    ),
+    (
+        "nan_rho",
+        ("rho = 1.0", "rho = nan"),
+        "rho =",
+        &["tracking.rho"],
+    ),
+    (
+        "inf_beta",
+        ("rho = 1.0", "rho = 1.0\nbeta = inf"),
+        "beta =",
+        &["tracking.beta"],
+    ),
+    (
+        "nan_q",
+        ("rho = 1.0", "rho = 1.0\nq_diag = [nan, 1.0, 0.1, 0.1]"),
+        "q_diag",
+        &["tracking.q_diag"],
+    ),
+    (
+        "nan_target_speed",
+        ("motion = {", "max_speed_mps = nan\nmotion = {"),
+        "max_speed_mps = nan",
+        &["targets[0].max_speed_mps"],
+    ),
+    (
+        "nan_velocity",
+        ("velocity_mps = [6.0, 3.0]", "velocity_mps = [nan, 3.0]"),
+        "velocity_mps",
+        &["targets[0].motion.velocity_mps"],
+    ),
+    ("nan_ts", ("ts_s = 2.0", "ts_s = nan"), "ts_s", &["ts_s"]),
+    (
+        "nan_duration",
+        ("duration_s = 20.0", "duration_s = nan"),
+        "duration_s",
+        &["duration_s"],
+    ),
+    // Ranges.
+    (
+        "negative_noise",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nnoise_var_m2 = -1.0",
+        ),
+        "noise_var_m2",
+        &["uavs[0].noise_var_m2", "variance"],
+    ),
+    (
+        "zero_accel",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nmax_accel_mps2 = 0.0",
+        ),
+        "max_accel_mps2",
+        &["uavs[0].max_accel_mps2"],
+    ),
+    (
+        "fov_90",
+        ("fov_half_angle_deg = 45.0", "fov_half_angle_deg = 90.0"),
+        "fov_half_angle",
+        &["uavs[0].fov_half_angle_deg"],
+    ),
+    (
+        "zero_pixel_camera",
+        ("width_px = 64", "width_px = 0"),
+        "camera =",
+        &["uavs[0].camera.width_px"],
+    ),
+    (
+        "huge_camera",
+        ("width_px = 64", "width_px = 100000"),
+        "camera =",
+        &["uavs[0].camera.width_px", "8192"],
+    ),
+    (
+        "vfov_180",
+        ("vertical_fov_deg = 90.0", "vertical_fov_deg = 180.0"),
+        "camera =",
+        &["uavs[0].camera.vertical_fov_deg"],
+    ),
+    (
+        "zero_min_pixels",
+        ("min_target_pixels = 2", "min_target_pixels = 0"),
+        "min_target_pixels",
+        &["uavs[0].min_target_pixels"],
+    ),
+    (
+        "rho_zero",
+        ("rho = 1.0", "rho = 0.0"),
+        "rho =",
+        &["tracking.rho"],
+    ),
+    (
+        "qlearning_underdetermined",
+        (
+            "trackers = [\"lqr\"]\n\n[tracking]",
+            "trackers = [\"lqr\", \"qlearning\"]\n\n[tracking]\nqlearning_samples = 15",
+        ),
+        "qlearning_samples",
+        &[
+            "tracking.qlearning_samples",
+            "22 unknowns",
+            "21 Q-function parameters",
+            "allow_underdetermined",
+        ],
+    ),
+    (
+        "team_disconnected",
+        (
+            "trackers = [\"lqr\"]\n",
+            "trackers = [\"lqr\", \"dg2-team\"]\nconsensus = { edges = [[0, 0]] }\n",
+        ),
+        "consensus",
+        &["consensus.edges", "joins an agent to itself"],
+    ),
+    (
+        "snapshots_two",
+        ("rho = 1.0", "rho = 1.0\nsnapshots = 2"),
+        "snapshots",
+        &["tracking.snapshots"],
+    ),
+    (
+        "start_too_fast",
+        (
+            "start = [0.0, -30.0, 0.0, 0.0]",
+            "start = [0.0, -30.0, 50.0, 0.0]",
+        ),
+        "start = [",
+        &["uavs[0].start", "speed"],
+    ),
+    (
+        "render_msaa_number",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[render]\nmsaa = 4",
+        ),
+        "msaa = 4",
+        &["msaa", "bool"],
+    ),
+    (
+        "render_unknown_option",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[render]\nshadows = true",
+        ),
+        "shadows = true",
+        &["shadows", "msaa"],
+    ),
+    (
+        "render_sun_on_the_horizon",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[render]\nsun = true\nsun_elevation_deg = 0.0",
+        ),
+        "sun_elevation_deg",
+        &["render.sun_elevation_deg", "(0, 90]"],
+    ),
+    (
+        "render_negative_read_noise",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[render]\nsensor_noise = true\nread_noise_dn = -1.0",
+        ),
+        "read_noise_dn",
+        &["render.read_noise_dn"],
+    ),
+    (
+        "lens_folds_over",
+        (
+            "vertical_fov_deg = 90.0 }",
+            "vertical_fov_deg = 90.0, distortion = [-0.3, 0.0, 0.0, 0.0] }",
+        ),
+        "camera =",
+        &["uavs[0].camera.distortion", "folds over"],
+    ),
+    (
+        "lens_three_coefficients",
+        (
+            "vertical_fov_deg = 90.0 }",
+            "vertical_fov_deg = 90.0, distortion = [-0.1, 0.0, 0.0] }",
+        ),
+        "camera =",
+        &["exactly 4 numbers", "found 3"],
+    ),
+    (
+        "distractor_unknown_route",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[distractors]\ncount = 3\nroutes = [\"ring\"]",
+        ),
+        "routes = [",
+        &["distractors.routes[0]", "ring", "open"],
+    ),
+    (
+        "distractor_colour_out_of_range",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[distractors]\ncount = 3\ncolours = [[2.0, 0.0, 0.0]]",
+        ),
+        "colours = [",
+        &["distractors.colours[0]", "[0, 1]"],
+    ),
+    (
+        "distractor_speeds_reversed",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[distractors]\ncount = 3\nspeed_mps = [9.0, 4.0]",
+        ),
+        "speed_mps = [",
+        &["distractors.speed_mps", "min ≤ max"],
+    ),
+    (
+        "bad_target_index",
+        ("min_target_pixels = 2", "min_target_pixels = 2\ntarget = 5"),
+        "target = 5",
+        &["uavs[0].target", "below 1"],
+    ),
+    (
+        "band_reversed",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\naltitude_band_m = [100.0, 10.0]",
+        ),
+        "altitude_band",
+        &["uavs[0].altitude_band_m"],
+    ),
+    // Lists and their lengths.
+    (
+        "empty_trackers",
+        ("trackers = [\"lqr\"]", "trackers = []"),
+        "trackers",
+        &["trackers", "name one to 9 trackers"],
+    ),
+    (
+        "duplicate_trackers",
+        ("trackers = [\"lqr\"]", "trackers = [\"lqr\", \"lqr\"]"),
+        "trackers",
+        &["once"],
+    ),
+    (
+        "duplicate_models",
+        (
+            "measurement = \"line_of_sight\"",
+            "measurement = [\"always\", \"always\"]",
+        ),
+        "measurement",
+        &["once"],
+    ),
+    (
+        "empty_measurement_with_frames",
+        ("measurement = \"line_of_sight\"", "measurement = []"),
+        "measurement",
+        &["measurement", "one to four"],
+    ),
+    (
+        "long_start",
+        (
+            "start = [0.0, -30.0, 0.0, 0.0]",
+            "start = [0.0, -30.0, 0.0, 0.0, 9.0]",
+        ),
+        "start = [",
+        &["exactly 4", "found more"],
+    ),
+    (
+        "short_start",
+        (
+            "start = [0.0, -30.0, 0.0, 0.0]",
+            "start = [0.0, -30.0, 0.0]",
+        ),
+        "start = [",
+        &["exactly 4"],
+    ),
+    (
+        "long_q",
+        ("rho = 1.0", "rho = 1.0\nq_diag = [1.0, 1.0, 0.1, 0.1, 7.0]"),
+        "q_diag",
+        &["exactly 4"],
+    ),
+    (
+        "long_start_m",
+        ("start_m = [100.0, 40.0]", "start_m = [100.0, 40.0, 1.0]"),
+        "start_m",
+        &["exactly 2"],
+    ),
+    (
+        "long_band",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\naltitude_band_m = [1.0, 2.0, 3.0]",
+        ),
+        "altitude_band",
+        &["exactly 2"],
+    ),
+    // Geometry and time that cannot run as meant.
+    (
+        "start_overflows_f32",
+        (
+            "start = [0.0, -30.0, 0.0, 0.0]",
+            "start = [1e39, -30.0, 0.0, 0.0]",
+        ),
+        "start = [",
+        &["uavs[0].start", "coordinates"],
+    ),
+    (
+        "target_overflows_f32",
+        ("start_m = [100.0, 40.0]", "start_m = [1e39, 40.0]"),
+        "start_m",
+        &["targets[0].motion.start_m"],
+    ),
+    (
+        "target_off_the_ground",
+        ("start_m = [100.0, 40.0]", "start_m = [5000.0, 40.0]"),
+        "start_m",
+        &["on the ground"],
+    ),
+    (
+        "tiny_ts",
+        ("ts_s = 2.0", "ts_s = 1e-9"),
+        "ts_s",
+        &["ts_s", "control period"],
+    ),
+    (
+        "ts_rounds_to_no_physics",
+        ("ts_s = 2.0", "ts_s = 0.01"),
+        "ts_s",
+        &["ts_s", "physics steps"],
+    ),
+    (
+        "ts_not_whole",
+        ("ts_s = 2.0", "ts_s = 2.005"),
+        "ts_s",
+        &["ts_s", "physics steps"],
+    ),
+    (
+        "tiny_physics_dt",
+        ("ts_s = 2.0", "ts_s = 2.0\nphysics_dt_s = 1e-9"),
+        "physics_dt",
+        &["physics_dt_s"],
+    ),
+    (
+        "duration_one_period",
+        ("duration_s = 20.0", "duration_s = 2.0"),
+        "duration_s",
+        &["duration_s", "two periods"],
+    ),
+    (
+        "huge_duration",
+        ("duration_s = 20.0", "duration_s = 1e12"),
+        "duration_s",
+        &["duration_s"],
+    ),
+    // Parser-level errors.
+    (
+        "unknown_field",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\nwingspan_m = 2.0",
+        ),
+        "wingspan",
+        &["unknown field", "wingspan_m"],
+    ),
+    (
+        "wrong_type",
+        ("altitude_m = 50.0", "altitude_m = \"fifty\""),
+        "altitude_m",
+        &["invalid type"],
+    ),
+    (
+        "negative_seed",
+        ("seed = 1", "seed = -1"),
+        "seed",
+        &["seed"],
+    ),
+    (
+        "unknown_tracker",
+        ("trackers = [\"lqr\"]", "trackers = [\"pid\"]"),
+        "trackers",
+        &["pid"],
+    ),
+    (
+        "unknown_scene",
+        ("scene = \"open\"", "scene = \"nowhere.toml\""),
+        "scene =",
+        &["cannot read scene file", "No such file"],
+    ),
+    (
+        "empty_scene",
+        ("scene = \"open\"", "scene = \"\""),
+        "scene =",
+        &["scene"],
+    ),
+    (
+        "unknown_route",
+        (
+            "motion = { class = \"cv\", start_m = [100.0, 40.0], velocity_mps = [6.0, 3.0] }",
+            "motion = { class = \"route\", route = \"nowhere\", speed_mps = 5.0 }",
+        ),
+        "nowhere",
+        &["no route `nowhere`", "square"],
+    ),
+];
+
 #[test]
 fn bad_scenario_values_are_refused_and_located() {
     let dir = temp_dir("bad-values");
-    let cases: &[EditCase] = &[
-        // NaN and infinity wherever a number goes.
-        (
-            "nan_altitude",
-            ("altitude_m = 50.0", "altitude_m = nan"),
-            "altitude_m",
-            &["uavs[0].altitude_m", "got NaN"],
-        ),
-        (
-            "inf_altitude",
-            ("altitude_m = 50.0", "altitude_m = inf"),
-            "altitude_m",
-            &["uavs[0].altitude_m"],
-        ),
-        (
-            "nan_uav_speed",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nmax_speed_mps = nan",
-            ),
-            "max_speed_mps",
-            &["uavs[0].max_speed_mps"],
-        ),
-        (
-            "nan_accel",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nmax_accel_mps2 = nan",
-            ),
-            "max_accel_mps2",
-            &["uavs[0].max_accel_mps2"],
-        ),
-        (
-            "nan_gimbal_rate",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\ngimbal_max_rate_deg_s = nan",
-            ),
-            "gimbal_max_rate",
-            &["uavs[0].gimbal_max_rate_deg_s"],
-        ),
-        (
-            "nan_pixel_noise",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\npixel_noise_std_px = nan",
-            ),
-            "pixel_noise",
-            &["uavs[0].pixel_noise_std_px"],
-        ),
-        (
-            "inf_attitude_noise",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nattitude_noise_std_deg = inf",
-            ),
-            "attitude_noise",
-            &["uavs[0].attitude_noise_std_deg"],
-        ),
-        (
-            "nan_target_height",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\ntarget_height_m = nan",
-            ),
-            "target_height_m",
-            &["uavs[0].target_height_m"],
-        ),
-        (
-            "nan_los_fraction",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nlos_min_visible_fraction = nan",
-            ),
-            "los_min",
-            &["uavs[0].los_min_visible_fraction"],
-        ),
-        (
-            "nan_aim",
-            (
-                "initial_aim_m = [100.0, 40.0]",
-                "initial_aim_m = [nan, 40.0]",
-            ),
-            "initial_aim_m",
-            &["uavs[0].initial_aim_m"],
-        ),
-        (
-            "nan_start",
-            (
-                "start = [0.0, -30.0, 0.0, 0.0]",
-                "start = [nan, -30.0, 0.0, 0.0]",
-            ),
-            "start = [",
-            &["uavs[0].start"],
-        ),
-        (
-            "nan_fov",
-            ("fov_half_angle_deg = 45.0", "fov_half_angle_deg = nan"),
-            "fov_half_angle",
-            &["uavs[0].fov_half_angle_deg"],
-        ),
-        (
-            "nan_rho",
-            ("rho = 1.0", "rho = nan"),
-            "rho =",
-            &["tracking.rho"],
-        ),
-        (
-            "inf_beta",
-            ("rho = 1.0", "rho = 1.0\nbeta = inf"),
-            "beta =",
-            &["tracking.beta"],
-        ),
-        (
-            "nan_q",
-            ("rho = 1.0", "rho = 1.0\nq_diag = [nan, 1.0, 0.1, 0.1]"),
-            "q_diag",
-            &["tracking.q_diag"],
-        ),
-        (
-            "nan_target_speed",
-            ("motion = {", "max_speed_mps = nan\nmotion = {"),
-            "max_speed_mps = nan",
-            &["targets[0].max_speed_mps"],
-        ),
-        (
-            "nan_velocity",
-            ("velocity_mps = [6.0, 3.0]", "velocity_mps = [nan, 3.0]"),
-            "velocity_mps",
-            &["targets[0].motion.velocity_mps"],
-        ),
-        ("nan_ts", ("ts_s = 2.0", "ts_s = nan"), "ts_s", &["ts_s"]),
-        (
-            "nan_duration",
-            ("duration_s = 20.0", "duration_s = nan"),
-            "duration_s",
-            &["duration_s"],
-        ),
-        // Ranges.
-        (
-            "negative_noise",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nnoise_var_m2 = -1.0",
-            ),
-            "noise_var_m2",
-            &["uavs[0].noise_var_m2", "variance"],
-        ),
-        (
-            "zero_accel",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nmax_accel_mps2 = 0.0",
-            ),
-            "max_accel_mps2",
-            &["uavs[0].max_accel_mps2"],
-        ),
-        (
-            "fov_90",
-            ("fov_half_angle_deg = 45.0", "fov_half_angle_deg = 90.0"),
-            "fov_half_angle",
-            &["uavs[0].fov_half_angle_deg"],
-        ),
-        (
-            "zero_pixel_camera",
-            ("width_px = 64", "width_px = 0"),
-            "camera =",
-            &["uavs[0].camera.width_px"],
-        ),
-        (
-            "huge_camera",
-            ("width_px = 64", "width_px = 100000"),
-            "camera =",
-            &["uavs[0].camera.width_px", "8192"],
-        ),
-        (
-            "vfov_180",
-            ("vertical_fov_deg = 90.0", "vertical_fov_deg = 180.0"),
-            "camera =",
-            &["uavs[0].camera.vertical_fov_deg"],
-        ),
-        (
-            "zero_min_pixels",
-            ("min_target_pixels = 2", "min_target_pixels = 0"),
-            "min_target_pixels",
-            &["uavs[0].min_target_pixels"],
-        ),
-        (
-            "rho_zero",
-            ("rho = 1.0", "rho = 0.0"),
-            "rho =",
-            &["tracking.rho"],
-        ),
-        (
-            "qlearning_underdetermined",
-            (
-                "trackers = [\"lqr\"]\n\n[tracking]",
-                "trackers = [\"lqr\", \"qlearning\"]\n\n[tracking]\nqlearning_samples = 15",
-            ),
-            "qlearning_samples",
-            &[
-                "tracking.qlearning_samples",
-                "22 unknowns",
-                "21 Q-function parameters",
-                "allow_underdetermined",
-            ],
-        ),
-        (
-            "team_disconnected",
-            (
-                "trackers = [\"lqr\"]\n",
-                "trackers = [\"lqr\", \"dg2-team\"]\nconsensus = { edges = [[0, 0]] }\n",
-            ),
-            "consensus",
-            &["consensus.edges", "joins an agent to itself"],
-        ),
-        (
-            "snapshots_two",
-            ("rho = 1.0", "rho = 1.0\nsnapshots = 2"),
-            "snapshots",
-            &["tracking.snapshots"],
-        ),
-        (
-            "start_too_fast",
-            (
-                "start = [0.0, -30.0, 0.0, 0.0]",
-                "start = [0.0, -30.0, 50.0, 0.0]",
-            ),
-            "start = [",
-            &["uavs[0].start", "speed"],
-        ),
-        (
-            "render_msaa_number",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[render]\nmsaa = 4",
-            ),
-            "msaa = 4",
-            &["msaa", "bool"],
-        ),
-        (
-            "render_unknown_option",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[render]\nshadows = true",
-            ),
-            "shadows = true",
-            &["shadows", "msaa"],
-        ),
-        (
-            "render_sun_on_the_horizon",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[render]\nsun = true\nsun_elevation_deg = 0.0",
-            ),
-            "sun_elevation_deg",
-            &["render.sun_elevation_deg", "(0, 90]"],
-        ),
-        (
-            "render_negative_read_noise",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[render]\nsensor_noise = true\nread_noise_dn = -1.0",
-            ),
-            "read_noise_dn",
-            &["render.read_noise_dn"],
-        ),
-        (
-            "lens_folds_over",
-            (
-                "vertical_fov_deg = 90.0 }",
-                "vertical_fov_deg = 90.0, distortion = [-0.3, 0.0, 0.0, 0.0] }",
-            ),
-            "camera =",
-            &["uavs[0].camera.distortion", "folds over"],
-        ),
-        (
-            "lens_three_coefficients",
-            (
-                "vertical_fov_deg = 90.0 }",
-                "vertical_fov_deg = 90.0, distortion = [-0.1, 0.0, 0.0] }",
-            ),
-            "camera =",
-            &["exactly 4 numbers", "found 3"],
-        ),
-        (
-            "distractor_unknown_route",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[distractors]\ncount = 3\nroutes = [\"ring\"]",
-            ),
-            "routes = [",
-            &["distractors.routes[0]", "ring", "open"],
-        ),
-        (
-            "distractor_colour_out_of_range",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[distractors]\ncount = 3\ncolours = [[2.0, 0.0, 0.0]]",
-            ),
-            "colours = [",
-            &["distractors.colours[0]", "[0, 1]"],
-        ),
-        (
-            "distractor_speeds_reversed",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\n\n[distractors]\ncount = 3\nspeed_mps = [9.0, 4.0]",
-            ),
-            "speed_mps = [",
-            &["distractors.speed_mps", "min ≤ max"],
-        ),
-        (
-            "bad_target_index",
-            ("min_target_pixels = 2", "min_target_pixels = 2\ntarget = 5"),
-            "target = 5",
-            &["uavs[0].target", "below 1"],
-        ),
-        (
-            "band_reversed",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\naltitude_band_m = [100.0, 10.0]",
-            ),
-            "altitude_band",
-            &["uavs[0].altitude_band_m"],
-        ),
-        // Lists and their lengths.
-        (
-            "empty_trackers",
-            ("trackers = [\"lqr\"]", "trackers = []"),
-            "trackers",
-            &["trackers", "name one to 9 trackers"],
-        ),
-        (
-            "duplicate_trackers",
-            ("trackers = [\"lqr\"]", "trackers = [\"lqr\", \"lqr\"]"),
-            "trackers",
-            &["once"],
-        ),
-        (
-            "duplicate_models",
-            (
-                "measurement = \"line_of_sight\"",
-                "measurement = [\"always\", \"always\"]",
-            ),
-            "measurement",
-            &["once"],
-        ),
-        (
-            "empty_measurement_with_frames",
-            ("measurement = \"line_of_sight\"", "measurement = []"),
-            "measurement",
-            &["measurement", "one to four"],
-        ),
-        (
-            "long_start",
-            (
-                "start = [0.0, -30.0, 0.0, 0.0]",
-                "start = [0.0, -30.0, 0.0, 0.0, 9.0]",
-            ),
-            "start = [",
-            &["exactly 4", "found more"],
-        ),
-        (
-            "short_start",
-            (
-                "start = [0.0, -30.0, 0.0, 0.0]",
-                "start = [0.0, -30.0, 0.0]",
-            ),
-            "start = [",
-            &["exactly 4"],
-        ),
-        (
-            "long_q",
-            ("rho = 1.0", "rho = 1.0\nq_diag = [1.0, 1.0, 0.1, 0.1, 7.0]"),
-            "q_diag",
-            &["exactly 4"],
-        ),
-        (
-            "long_start_m",
-            ("start_m = [100.0, 40.0]", "start_m = [100.0, 40.0, 1.0]"),
-            "start_m",
-            &["exactly 2"],
-        ),
-        (
-            "long_band",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\naltitude_band_m = [1.0, 2.0, 3.0]",
-            ),
-            "altitude_band",
-            &["exactly 2"],
-        ),
-        // Geometry and time that cannot run as meant.
-        (
-            "start_overflows_f32",
-            (
-                "start = [0.0, -30.0, 0.0, 0.0]",
-                "start = [1e39, -30.0, 0.0, 0.0]",
-            ),
-            "start = [",
-            &["uavs[0].start", "coordinates"],
-        ),
-        (
-            "target_overflows_f32",
-            ("start_m = [100.0, 40.0]", "start_m = [1e39, 40.0]"),
-            "start_m",
-            &["targets[0].motion.start_m"],
-        ),
-        (
-            "target_off_the_ground",
-            ("start_m = [100.0, 40.0]", "start_m = [5000.0, 40.0]"),
-            "start_m",
-            &["on the ground"],
-        ),
-        (
-            "tiny_ts",
-            ("ts_s = 2.0", "ts_s = 1e-9"),
-            "ts_s",
-            &["ts_s", "control period"],
-        ),
-        (
-            "ts_rounds_to_no_physics",
-            ("ts_s = 2.0", "ts_s = 0.01"),
-            "ts_s",
-            &["ts_s", "physics steps"],
-        ),
-        (
-            "ts_not_whole",
-            ("ts_s = 2.0", "ts_s = 2.005"),
-            "ts_s",
-            &["ts_s", "physics steps"],
-        ),
-        (
-            "tiny_physics_dt",
-            ("ts_s = 2.0", "ts_s = 2.0\nphysics_dt_s = 1e-9"),
-            "physics_dt",
-            &["physics_dt_s"],
-        ),
-        (
-            "duration_one_period",
-            ("duration_s = 20.0", "duration_s = 2.0"),
-            "duration_s",
-            &["duration_s", "two periods"],
-        ),
-        (
-            "huge_duration",
-            ("duration_s = 20.0", "duration_s = 1e12"),
-            "duration_s",
-            &["duration_s"],
-        ),
-        // Parser-level errors.
-        (
-            "unknown_field",
-            (
-                "min_target_pixels = 2",
-                "min_target_pixels = 2\nwingspan_m = 2.0",
-            ),
-            "wingspan",
-            &["unknown field", "wingspan_m"],
-        ),
-        (
-            "wrong_type",
-            ("altitude_m = 50.0", "altitude_m = \"fifty\""),
-            "altitude_m",
-            &["invalid type"],
-        ),
-        (
-            "negative_seed",
-            ("seed = 1", "seed = -1"),
-            "seed",
-            &["seed"],
-        ),
-        (
-            "unknown_tracker",
-            ("trackers = [\"lqr\"]", "trackers = [\"pid\"]"),
-            "trackers",
-            &["pid"],
-        ),
-        (
-            "unknown_scene",
-            ("scene = \"open\"", "scene = \"nowhere.toml\""),
-            "scene =",
-            &["cannot read scene file", "No such file"],
-        ),
-        (
-            "empty_scene",
-            ("scene = \"open\"", "scene = \"\""),
-            "scene =",
-            &["scene"],
-        ),
-        (
-            "unknown_route",
-            (
-                "motion = { class = \"cv\", start_m = [100.0, 40.0], velocity_mps = [6.0, 3.0] }",
-                "motion = { class = \"route\", route = \"nowhere\", speed_mps = 5.0 }",
-            ),
-            "nowhere",
-            &["no route `nowhere`", "square"],
-        ),
-    ];
     // No target at all.
     let text = BASE
         .replace("[[targets]]\nmotion = { class = \"cv\", start_m = [100.0, 40.0], velocity_mps = [6.0, 3.0] }\n", "")
@@ -742,7 +744,7 @@ fn bad_scenario_values_are_refused_and_located() {
         line_of(&text, "targets = []"),
     );
     check(&dir, "no_targets", &["run", path.to_str().unwrap()], &e);
-    for (case, edit, at, needles) in cases {
+    for (case, edit, at, needles) in BAD_VALUES {
         let extra: &[&str] = if *case == "empty_measurement_with_frames" {
             &["--frames"]
         } else {
@@ -831,81 +833,83 @@ fn runs_over_budget_are_refused_with_the_option_that_raises_the_limit() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Edits of `SCENE` that must be refused, each located in the scene file.
+const BAD_SCENES: &[EditCase<'static>] = &[
+    (
+        "huge_grid",
+        (
+            "[[routes]]",
+            "[city_grid]\norigin_m = [-100.0, -100.0]\nblocks = [100000, 100000]\nblock_size_m = [40.0, 40.0]\nstreet_width_m = 15.0\nheight_range_m = [10.0, 60.0]\nseed = 7\n\n[[routes]]",
+        ),
+        "blocks",
+        &["city_grid.blocks", "10000"],
+    ),
+    (
+        "zero_size_building",
+        ("size_m = [20.0, 20.0]", "size_m = [0.0001, 20.0]"),
+        "[0.0001",
+        &["buildings[0].size_m"],
+    ),
+    (
+        "nan_height",
+        ("height_m = 30.0", "height_m = nan"),
+        "height_m",
+        &["buildings[0].height_m"],
+    ),
+    (
+        "zero_ground",
+        (
+            "ground_size_m = [400.0, 400.0]",
+            "ground_size_m = [0.0, 0.0]",
+        ),
+        "ground_size_m",
+        &["ground_size_m"],
+    ),
+    (
+        "long_ground",
+        (
+            "ground_size_m = [400.0, 400.0]",
+            "ground_size_m = [400.0, 400.0, 1.0]",
+        ),
+        "ground_size_m",
+        &["exactly 2"],
+    ),
+    (
+        "long_waypoint",
+        ("[50.0, 50.0]]", "[50.0, 50.0, 9.0]]"),
+        "waypoints_m",
+        &["exactly 2"],
+    ),
+    (
+        "repeated_waypoint",
+        (
+            "[50.0, -50.0], [50.0, 50.0]]",
+            "[50.0, -50.0], [50.0, -50.0]]",
+        ),
+        "waypoints_m",
+        &["routes[0].waypoints_m", "differ"],
+    ),
+    (
+        "route_name_twice",
+        (
+            "[[routes]]\nname = \"loop\"",
+            "[[routes]]\nname = \"loop\"\nwaypoints_m = [[0.0, 0.0], [1.0, 1.0]]\n\n[[routes]]\nname = \"loop\"",
+        ),
+        "name = \"loop\"",
+        &["used twice"],
+    ),
+    (
+        "unknown_scene_field",
+        ("height_m = 30.0", "height_m = 30.0\nroof = \"flat\""),
+        "roof",
+        &["unknown field", "roof"],
+    ),
+];
+
 #[test]
 fn bad_scenes_are_refused_and_located_in_the_scene_file() {
     let dir = temp_dir("bad-scenes");
-    let cases: &[EditCase] = &[
-        (
-            "huge_grid",
-            (
-                "[[routes]]",
-                "[city_grid]\norigin_m = [-100.0, -100.0]\nblocks = [100000, 100000]\nblock_size_m = [40.0, 40.0]\nstreet_width_m = 15.0\nheight_range_m = [10.0, 60.0]\nseed = 7\n\n[[routes]]",
-            ),
-            "blocks",
-            &["city_grid.blocks", "10000"],
-        ),
-        (
-            "zero_size_building",
-            ("size_m = [20.0, 20.0]", "size_m = [0.0001, 20.0]"),
-            "[0.0001",
-            &["buildings[0].size_m"],
-        ),
-        (
-            "nan_height",
-            ("height_m = 30.0", "height_m = nan"),
-            "height_m",
-            &["buildings[0].height_m"],
-        ),
-        (
-            "zero_ground",
-            (
-                "ground_size_m = [400.0, 400.0]",
-                "ground_size_m = [0.0, 0.0]",
-            ),
-            "ground_size_m",
-            &["ground_size_m"],
-        ),
-        (
-            "long_ground",
-            (
-                "ground_size_m = [400.0, 400.0]",
-                "ground_size_m = [400.0, 400.0, 1.0]",
-            ),
-            "ground_size_m",
-            &["exactly 2"],
-        ),
-        (
-            "long_waypoint",
-            ("[50.0, 50.0]]", "[50.0, 50.0, 9.0]]"),
-            "waypoints_m",
-            &["exactly 2"],
-        ),
-        (
-            "repeated_waypoint",
-            (
-                "[50.0, -50.0], [50.0, 50.0]]",
-                "[50.0, -50.0], [50.0, -50.0]]",
-            ),
-            "waypoints_m",
-            &["routes[0].waypoints_m", "differ"],
-        ),
-        (
-            "route_name_twice",
-            (
-                "[[routes]]\nname = \"loop\"",
-                "[[routes]]\nname = \"loop\"\nwaypoints_m = [[0.0, 0.0], [1.0, 1.0]]\n\n[[routes]]\nname = \"loop\"",
-            ),
-            "name = \"loop\"",
-            &["used twice"],
-        ),
-        (
-            "unknown_scene_field",
-            ("height_m = 30.0", "height_m = 30.0\nroof = \"flat\""),
-            "roof",
-            &["unknown field", "roof"],
-        ),
-    ];
-    for (case, (from, to), at, needles) in cases {
+    for (case, (from, to), at, needles) in BAD_SCENES {
         assert!(SCENE.contains(from), "{case}");
         let scene = SCENE.replacen(from, to, 1);
         std::fs::write(dir.join(format!("{case}-scene.toml")), &scene).unwrap();

@@ -6,6 +6,7 @@
 mod common;
 
 use std::collections::HashMap;
+use std::path::Path;
 
 use common::{skytrack_in, temp_dir};
 
@@ -112,31 +113,7 @@ fn errors(csv: &str) -> HashMap<(String, String, String, String), f64> {
 #[test]
 fn verdicts_follow_from_the_paired_intervals() {
     let dir = temp_dir("results");
-    std::fs::write(dir.join("s.toml"), STUDY).unwrap();
-    std::fs::write(dir.join("r.toml"), RESULTS).unwrap();
-    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "studies/s"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = skytrack_in(
-        &dir,
-        &[
-            "results",
-            "r.toml",
-            "--studies",
-            "studies",
-            "--out",
-            "page.md",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let page = std::fs::read_to_string(dir.join("page.md")).unwrap();
+    let page = study_and_page(&dir);
     let row = |section: &str| {
         page.lines()
             .filter(|l| l.starts_with(&format!("| {section} |")) && l.contains("(claimed"))
@@ -207,54 +184,7 @@ fn verdicts_follow_from_the_paired_intervals() {
         "{page}"
     );
 
-    // A claim naming no metric: exit code 2, the file, the entry and the metrics there are.
-    std::fs::write(
-        dir.join("bad.toml"),
-        RESULTS.replace("metric = \"eta_vs_lqr\"", "metric = \"eta\""),
-    )
-    .unwrap();
-    let out = skytrack_in(&dir, &["results", "bad.toml", "--studies", "studies"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("bad.toml")
-            && err.contains("claims[3]")
-            && err.contains("no metric `eta`")
-            && err.contains("mean_error_m"),
-        "{err}"
-    );
-    // A study file changed after its folder was made: the folder is stale and refused.
-    std::fs::write(dir.join("s.toml"), STUDY.replace("seeds = 8", "seeds = 9")).unwrap();
-    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "studies"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("study `s`") && err.contains("not the plan"),
-        "{err}"
-    );
-    // --run into a folder of its own runs the changed study, and the page follows it (9 seeds).
-    let out = skytrack_in(
-        &dir,
-        &[
-            "results",
-            "r.toml",
-            "--studies",
-            "fresh",
-            "--run",
-            "--jobs",
-            "1",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("| 9 | reproduced |"));
-    // A study folder that is not there: named.
-    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "nowhere"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("study `s`"));
+    bad_entries_and_stale_studies_are_refused(&dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -512,4 +442,86 @@ fn relative_claims_for_one_uav_are_the_mean_ratio_of_its_pairs() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("`relative` compares"));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Runs the study of `STUDY` in `dir` and the results page of `RESULTS` from it.
+fn study_and_page(dir: &Path) -> String {
+    std::fs::write(dir.join("s.toml"), STUDY).unwrap();
+    std::fs::write(dir.join("r.toml"), RESULTS).unwrap();
+    let out = skytrack_in(dir, &["study", "s.toml", "--out", "studies/s"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = skytrack_in(
+        dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "studies",
+            "--out",
+            "page.md",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(dir.join("page.md")).unwrap()
+}
+
+/// A claim naming no metric, a study file changed after its folder was made, and `--run` into
+/// a folder of its own: refused, refused, run.
+fn bad_entries_and_stale_studies_are_refused(dir: &Path) {
+    // A claim naming no metric: exit code 2, the file, the entry and the metrics there are.
+    std::fs::write(
+        dir.join("bad.toml"),
+        RESULTS.replace("metric = \"eta_vs_lqr\"", "metric = \"eta\""),
+    )
+    .unwrap();
+    let out = skytrack_in(dir, &["results", "bad.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("claims[3]")
+            && err.contains("no metric `eta`")
+            && err.contains("mean_error_m"),
+        "{err}"
+    );
+    // A study file changed after its folder was made: the folder is stale and refused.
+    std::fs::write(dir.join("s.toml"), STUDY.replace("seeds = 8", "seeds = 9")).unwrap();
+    let out = skytrack_in(dir, &["results", "r.toml", "--studies", "studies"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("study `s`") && err.contains("not the plan"),
+        "{err}"
+    );
+    // --run into a folder of its own runs the changed study, and the page follows it (9 seeds).
+    let out = skytrack_in(
+        dir,
+        &[
+            "results",
+            "r.toml",
+            "--studies",
+            "fresh",
+            "--run",
+            "--jobs",
+            "1",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("| 9 | reproduced |"));
+    // A study folder that is not there: named.
+    let out = skytrack_in(dir, &["results", "r.toml", "--studies", "nowhere"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("study `s`"));
 }

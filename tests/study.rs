@@ -71,60 +71,7 @@ fn threads_and_shards_do_not_change_a_byte() {
     assert_eq!(lqr["metrics"]["mean_error_m"]["n"], 6);
     assert_eq!(lqr["metrics"]["eta_vs_lqr"]["mean"], 0.0);
     assert!(lqr.get("vs_baseline").is_none());
-    // The statistics against a computation of our own from runs.csv: point 0's six seeds of
-    // mean_error_m for lqr and kf, their mean, the 95 % interval with t(0.975, 5) = 2.5706 from
-    // a statistics table, and the mean of the per-seed differences kf − lqr.
-    let csv = read(&one, "runs.csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (c_point, c_seed, c_tracker, c_err) = (
-        col("point"),
-        col("seed"),
-        col("tracker"),
-        col("mean_error_m"),
-    );
-    let mut by_tracker: std::collections::BTreeMap<(String, u64), f64> = Default::default();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        if f[c_point] == "0" {
-            by_tracker.insert(
-                (f[c_tracker].to_string(), f[c_seed].parse().unwrap()),
-                f[c_err].parse().unwrap(),
-            );
-        }
-    }
-    let sample = |tracker: &str| -> Vec<f64> {
-        (1..=6)
-            .map(|s| by_tracker[&(tracker.to_string(), s)])
-            .collect()
-    };
-    let (lqr_e, kf_e) = (sample("lqr"), sample("kf"));
-    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
-    let half = |x: &[f64]| {
-        let m = mean(x);
-        2.5706 * (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 5.0).sqrt() / 6f64.sqrt()
-    };
-    assert!(half(&lqr_e) > 0.0, "the seeds differ");
-    let lqr_mean = lqr["metrics"]["mean_error_m"]["mean"].as_f64().unwrap();
-    assert!(
-        (lqr_mean - mean(&lqr_e)).abs() < 1e-9,
-        "{lqr_mean} vs {}",
-        mean(&lqr_e)
-    );
-    let ci = &lqr["metrics"]["mean_error_m"]["ci95"];
-    let got_half = (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap()) / 2.0;
-    assert!(
-        (got_half - half(&lqr_e)).abs() <= 1e-4 * half(&lqr_e) + 1e-12,
-        "{got_half} vs {}",
-        half(&lqr_e)
-    );
-    let kf = &v["points"][0]["copies"][1];
-    assert_eq!(kf["tracker"], "kf");
-    let d = kf["vs_baseline"]["mean_error_m"]["mean"].as_f64().unwrap();
-    let diffs: Vec<f64> = kf_e.iter().zip(&lqr_e).map(|(k, l)| k - l).collect();
-    let diff = mean(&diffs);
-    assert!((d - diff).abs() < 1e-9, "{d} vs {diff}");
+    statistics_are_those_of_runs_csv(&one, &v);
     assert!(!json.contains("wall") && !json.contains(dir.to_str().unwrap()));
 
     for i in 1..=3 {
@@ -325,4 +272,62 @@ fn bad_study_files_are_refused_with_their_place() {
     let out = skytrack_in(&dir, &["study", "s.toml", "--jobs", "0"]);
     assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The statistics against a computation of our own from runs.csv: point 0's six seeds of
+/// mean_error_m for lqr and kf, their mean, the 95 % interval with t(0.975, 5) = 2.5706 from a
+/// statistics table, and the mean of the per-seed differences kf − lqr.
+fn statistics_are_those_of_runs_csv(one: &Path, v: &serde_json::Value) {
+    let lqr = &v["points"][0]["copies"][0];
+    let csv = read(one, "runs.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (c_point, c_seed, c_tracker, c_err) = (
+        col("point"),
+        col("seed"),
+        col("tracker"),
+        col("mean_error_m"),
+    );
+    let mut by_tracker: std::collections::BTreeMap<(String, u64), f64> = Default::default();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[c_point] == "0" {
+            by_tracker.insert(
+                (f[c_tracker].to_string(), f[c_seed].parse().unwrap()),
+                f[c_err].parse().unwrap(),
+            );
+        }
+    }
+    let sample = |tracker: &str| -> Vec<f64> {
+        (1..=6)
+            .map(|s| by_tracker[&(tracker.to_string(), s)])
+            .collect()
+    };
+    let (lqr_e, kf_e) = (sample("lqr"), sample("kf"));
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let half = |x: &[f64]| {
+        let m = mean(x);
+        2.5706 * (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 5.0).sqrt() / 6f64.sqrt()
+    };
+    assert!(half(&lqr_e) > 0.0, "the seeds differ");
+    let lqr_mean = lqr["metrics"]["mean_error_m"]["mean"].as_f64().unwrap();
+    assert!(
+        (lqr_mean - mean(&lqr_e)).abs() < 1e-9,
+        "{lqr_mean} vs {}",
+        mean(&lqr_e)
+    );
+    let ci = &lqr["metrics"]["mean_error_m"]["ci95"];
+    let got_half = (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap()) / 2.0;
+    assert!(
+        (got_half - half(&lqr_e)).abs() <= 1e-4 * half(&lqr_e) + 1e-12,
+        "{got_half} vs {}",
+        half(&lqr_e)
+    );
+    let kf = &v["points"][0]["copies"][1];
+    assert_eq!(kf["tracker"], "kf");
+    let d = kf["vs_baseline"]["mean_error_m"]["mean"].as_f64().unwrap();
+    let diffs: Vec<f64> = kf_e.iter().zip(&lqr_e).map(|(k, l)| k - l).collect();
+    let diff = mean(&diffs);
+    assert!((d - diff).abs() < 1e-9, "{d} vs {diff}");
 }
