@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
         camera: Camera {
             position: Vector3::new(0.0, 0.0, 50.0),
             attitude: GimbalAngles {
-                yaw_rad: 0.0,
+                yaw_cw_from_north_rad: 0.0,
                 pitch_rad: -std::f64::consts::FRAC_PI_2,
                 roll_rad: 0.0,
             },
@@ -56,7 +56,7 @@ fn bench(c: &mut Criterion) {
             id: 2,
             centre_m: Vector3::new(0.0, 0.0, 0.75),
             size_m: [4.5, 1.8, 1.5],
-            yaw_rad: 0.0,
+            yaw_ccw_from_east_rad: 0.0,
             los_fraction: Some(1.0),
         }],
         distractors: Vec::new(),
@@ -78,7 +78,7 @@ fn render_and_label(c: &mut Criterion) {
     let car = BoxInstance {
         centre: Vec3::new(-27.5, 0.0, 0.75),
         half_extents: Vec3::new(2.25, 0.9, 0.75),
-        yaw_rad: 1.57,
+        yaw_ccw_from_east_rad: 1.57,
         colour: [0.92, 0.12, 0.10],
         id: 2,
         surface: Surface::Plain,
@@ -117,7 +117,7 @@ fn render_and_label(c: &mut Criterion) {
                 id: 2,
                 centre_m: Vector3::new(-27.5, 0.0, 0.75),
                 size_m: [4.5, 1.8, 1.5],
-                yaw_rad: 1.57,
+                yaw_ccw_from_east_rad: 1.57,
                 los_fraction: Some(1.0),
             }],
             distractors: Vec::new(),

@@ -24,7 +24,7 @@ fn skytrack(args: &[&str]) -> Output {
 fn oblique() -> (Vector3<f64>, GimbalAngles, Intrinsics, DMat4) {
     let a = Vector3::new(-20.0, 15.0, 60.0);
     let att = GimbalAngles {
-        yaw_rad: 2.2,
+        yaw_cw_from_north_rad: 2.2,
         pitch_rad: -0.9,
         roll_rad: 0.0,
     };
@@ -81,7 +81,7 @@ fn a_rendered_car_sits_where_the_camera_model_projects_it() {
     r.set_static(&[BoxInstance {
         centre: Vec3::new(0.0, 0.0, -0.5),
         half_extents: Vec3::new(500.0, 500.0, 0.5),
-        yaw_rad: 0.0,
+        yaw_ccw_from_east_rad: 0.0,
         colour: [0.5, 0.5, 0.5],
         id: 1,
         surface: Surface::Grid,
@@ -90,7 +90,7 @@ fn a_rendered_car_sits_where_the_camera_model_projects_it() {
     let plate = BoxInstance {
         centre: Vec3::new(ground_hit[0] as f32, ground_hit[1] as f32, 0.02),
         half_extents: Vec3::new(2.0, 2.0, 0.02),
-        yaw_rad: 0.0,
+        yaw_ccw_from_east_rad: 0.0,
         colour: [0.9, 0.1, 0.1],
         id: TARGET_ID_BASE,
         surface: Surface::Plain,

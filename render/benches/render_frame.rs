@@ -16,7 +16,7 @@ fn city() -> Vec<BoxInstance> {
     let mut boxes = vec![BoxInstance {
         centre: Vec3::new(0.0, 0.0, -0.5),
         half_extents: Vec3::new(200.0, 200.0, 0.5),
-        yaw_rad: 0.0,
+        yaw_ccw_from_east_rad: 0.0,
         colour: [0.5, 0.55, 0.5],
         id: 1,
         surface: Surface::Grid,
@@ -27,7 +27,7 @@ fn city() -> Vec<BoxInstance> {
             boxes.push(BoxInstance {
                 centre: Vec3::new(-55.0 + 55.0 * i as f32, -55.0 + 55.0 * j as f32, h / 2.0),
                 half_extents: Vec3::new(20.0, 20.0, h / 2.0),
-                yaw_rad: 0.0,
+                yaw_ccw_from_east_rad: 0.0,
                 colour: [0.8, 0.75, 0.7],
                 id: 1000 + (i * 3 + j) as u32,
                 surface: Surface::Facade,
@@ -64,7 +64,7 @@ fn car() -> BoxInstance {
     BoxInstance {
         centre: Vec3::new(-27.5, 0.0, 0.75),
         half_extents: Vec3::new(2.25, 0.9, 0.75),
-        yaw_rad: 1.57,
+        yaw_ccw_from_east_rad: 1.57,
         colour: [0.9, 0.1, 0.1],
         id: 2,
         surface: Surface::Plain,

@@ -38,7 +38,7 @@ pub struct Look {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sun {
     /// Azimuth of the sun, clockwise from north (deg).
-    pub azimuth_deg: f64,
+    pub azimuth_cw_from_north_deg: f64,
     /// Elevation above the horizon (deg), in (0, 90].
     pub elevation_deg: f64,
     /// Side of the square shadow map (px), 256…8192.
@@ -49,7 +49,7 @@ impl Default for Sun {
     /// A mid-morning sun in the south-east.
     fn default() -> Self {
         Self {
-            azimuth_deg: 135.0,
+            azimuth_cw_from_north_deg: 135.0,
             elevation_deg: 50.0,
             shadow_map_px: 1024,
         }
@@ -60,7 +60,7 @@ impl Sun {
     /// Unit vector towards the sun in ENU.
     pub fn direction(&self) -> DVec3 {
         let (az, el) = (
-            self.azimuth_deg.to_radians(),
+            self.azimuth_cw_from_north_deg.to_radians(),
             self.elevation_deg.to_radians(),
         );
         DVec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin())
@@ -120,10 +120,13 @@ impl Look {
             );
         }
         if let Some(sun) = &self.sun {
-            if !(sun.azimuth_deg.is_finite()) {
+            if !(sun.azimuth_cw_from_north_deg.is_finite()) {
                 return bad(
-                    "sun.azimuth_deg",
-                    format!("expected a finite angle, got {}", sun.azimuth_deg),
+                    "sun.azimuth_cw_from_north_deg",
+                    format!(
+                        "expected a finite angle, got {}",
+                        sun.azimuth_cw_from_north_deg
+                    ),
                 );
             }
             if !(sun.elevation_deg > 0.0 && sun.elevation_deg <= 90.0) {

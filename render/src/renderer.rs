@@ -39,7 +39,7 @@ pub struct BoxInstance {
     /// Half extents along the box's own x, y, z (m).
     pub half_extents: Vec3,
     /// Rotation about z, counter-clockwise from east (rad).
-    pub yaw_rad: f32,
+    pub yaw_ccw_from_east_rad: f32,
     /// Linear RGB colour in [0, 1].
     pub colour: [f32; 3],
     /// Object id written to the id image (0 is reserved for "nothing").
@@ -103,7 +103,7 @@ impl From<&BoxInstance> for GpuInstance {
         Self {
             centre: b.centre.to_array(),
             half_extents: b.half_extents.to_array(),
-            yaw: b.yaw_rad,
+            yaw: b.yaw_ccw_from_east_rad,
             colour: b.colour,
             id: b.id,
             surface: match b.surface {
@@ -1631,7 +1631,7 @@ mod tests {
         BoxInstance {
             centre: Vec3::new(0.0, 0.0, -0.5),
             half_extents: Vec3::new(500.0, 500.0, 0.5),
-            yaw_rad: 0.0,
+            yaw_ccw_from_east_rad: 0.0,
             colour: [0.5, 0.55, 0.5],
             id: 1,
             surface: Surface::Grid,
@@ -1642,7 +1642,7 @@ mod tests {
         BoxInstance {
             centre,
             half_extents: Vec3::new(2.25, 0.9, 0.75),
-            yaw_rad: yaw,
+            yaw_ccw_from_east_rad: yaw,
             colour: [0.9, 0.1, 0.1],
             id: 7,
             surface: Surface::Plain,
@@ -1760,7 +1760,7 @@ mod tests {
         let building = BoxInstance {
             centre: Vec3::new(20.0, 0.0, 20.0),
             half_extents: Vec3::new(10.0, 20.0, 20.0),
-            yaw_rad: 0.0,
+            yaw_ccw_from_east_rad: 0.0,
             colour: [0.8, 0.75, 0.7],
             id: 1000,
             surface: Surface::Plain,
@@ -1883,7 +1883,7 @@ mod tests {
             boxes.push(BoxInstance {
                 centre: Vec3::new(x, y, h / 2.0),
                 half_extents: Vec3::new(18.0, 18.0, h / 2.0),
-                yaw_rad: 0.0,
+                yaw_ccw_from_east_rad: 0.0,
                 colour: [0.8, 0.76, 0.7],
                 id: 1000 + k as u32,
                 surface: Surface::Facade,
@@ -1966,14 +1966,14 @@ mod tests {
         let tower = BoxInstance {
             centre: Vec3::new(0.0, 0.0, 10.0),
             half_extents: Vec3::new(5.0, 5.0, 10.0),
-            yaw_rad: 0.0,
+            yaw_ccw_from_east_rad: 0.0,
             colour: [0.8, 0.76, 0.7],
             id: 1000,
             surface: Surface::Facade,
         };
         let look = Look {
             sun: Some(crate::look::Sun {
-                azimuth_deg: 90.0,
+                azimuth_cw_from_north_deg: 90.0,
                 elevation_deg: 45.0,
                 shadow_map_px: 1024,
             }),

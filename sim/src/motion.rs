@@ -49,7 +49,7 @@ pub enum MotionClass {
     /// √(ṡ² + (s ω)²) is (s₀ + s₁) ω₀ at t = T/4 (Fig. 3.7's target reaches 2 m/s²).
     Unicycle {
         /// Heading θ₀ at t = 0, counter-clockwise from east (rad).
-        heading_rad: f64,
+        heading_ccw_from_east_rad: f64,
         /// Mean speed s₀ (m/s).
         speed_mps: f64,
         /// Speed amplitude s₁ (m/s).
@@ -72,7 +72,7 @@ pub enum MotionClass {
     /// Along a fixed heading, speed follows piecewise-constant accelerations, then cruises.
     Aggressive {
         /// Heading, counter-clockwise from east (rad).
-        heading_rad: f64,
+        heading_ccw_from_east_rad: f64,
         /// Speed at t = 0 (m/s).
         initial_speed_mps: f64,
         /// (duration s, acceleration m/s²) phases, in order; after the last, constant speed.
@@ -209,7 +209,7 @@ impl TargetMotion {
                 initial_velocity + Vector2::new(s, 1.0 - c) * (accel_mps2 / w)
             }
             MotionClass::Unicycle {
-                heading_rad,
+                heading_ccw_from_east_rad,
                 speed_mps,
                 speed_amplitude_mps,
                 turn_rate_amplitude_rad_s,
@@ -217,7 +217,7 @@ impl TargetMotion {
             } => {
                 let w = std::f64::consts::TAU / period_s;
                 let (s, c) = (w * t_s).sin_cos();
-                let heading = heading_rad + turn_rate_amplitude_rad_s / w * (1.0 - c);
+                let heading = heading_ccw_from_east_rad + turn_rate_amplitude_rad_s / w * (1.0 - c);
                 Vector2::new(heading.cos(), heading.sin()) * (speed_mps + speed_amplitude_mps * s)
             }
             MotionClass::FigureEight {
@@ -232,7 +232,7 @@ impl TargetMotion {
                 )
             }
             MotionClass::Aggressive {
-                heading_rad,
+                heading_ccw_from_east_rad,
                 initial_speed_mps,
                 phases,
             } => {
@@ -244,7 +244,10 @@ impl TargetMotion {
                     t0 += duration;
                 }
                 let speed = speed.max(0.0);
-                Vector2::new(heading_rad.cos(), heading_rad.sin()) * speed
+                Vector2::new(
+                    heading_ccw_from_east_rad.cos(),
+                    heading_ccw_from_east_rad.sin(),
+                ) * speed
             }
             MotionClass::Route {
                 waypoints,
@@ -417,7 +420,7 @@ mod tests {
         let (s0, s1, w0) = (6.0, 1.5, 4.0 / 15.0);
         let m = TargetMotion {
             class: MotionClass::Unicycle {
-                heading_rad: 0.3,
+                heading_ccw_from_east_rad: 0.3,
                 speed_mps: s0,
                 speed_amplitude_mps: s1,
                 turn_rate_amplitude_rad_s: w0,
@@ -462,7 +465,7 @@ mod tests {
     fn aggressive_profile_reaches_the_scheduled_speeds_and_never_exceeds_the_limit() {
         let m = TargetMotion {
             class: MotionClass::Aggressive {
-                heading_rad: 0.0,
+                heading_ccw_from_east_rad: 0.0,
                 initial_speed_mps: 2.0,
                 phases: vec![(3.0, 2.0), (4.0, 0.0), (2.0, -3.0)],
             },

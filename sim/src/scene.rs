@@ -42,9 +42,9 @@ pub struct Building {
     pub size_m: [f64; 2],
     /// Height (m).
     pub height_m: f64,
-    /// Rotation of the footprint, counter-clockwise from east (deg).
-    #[serde(default)]
-    pub yaw_deg: f64,
+    /// Rotation of the footprint, counter-clockwise from east (deg); `yaw_deg` in scene files.
+    #[serde(default, rename = "yaw_deg")]
+    pub yaw_ccw_from_east_deg: f64,
 }
 
 /// A generated grid of city blocks, one building per block.
@@ -166,7 +166,7 @@ impl Scene {
                 format!("expected a height in [{}, {}] m", height[0], height[1]),
             )?;
             check(
-                within(b.yaw_deg, [-360.0, 360.0]),
+                within(b.yaw_ccw_from_east_deg, [-360.0, 360.0]),
                 f("yaw_deg"),
                 "expected an angle in [-360, 360] degrees",
             )?;
@@ -277,7 +277,7 @@ impl Scene {
                         ],
                         size_m: g.block_size_m,
                         height_m: h,
-                        yaw_deg: 0.0,
+                        yaw_ccw_from_east_deg: 0.0,
                     });
                 }
             }
@@ -299,10 +299,10 @@ impl Building {
         &self,
         centre_m: Vector2<f64>,
         half_extents_m: [f64; 2],
-        yaw_rad: f64,
+        yaw_ccw_from_east_rad: f64,
     ) -> bool {
-        let (s, c) = yaw_rad.sin_cos();
-        let (sb, cb) = self.yaw_deg.to_radians().sin_cos();
+        let (s, c) = yaw_ccw_from_east_rad.sin_cos();
+        let (sb, cb) = self.yaw_ccw_from_east_deg.to_radians().sin_cos();
         let axes_a = [Vector2::new(cb, sb), Vector2::new(-sb, cb)];
         let axes_b = [Vector2::new(c, s), Vector2::new(-s, c)];
         let half_a = [self.size_m[0] / 2.0, self.size_m[1] / 2.0];
@@ -317,7 +317,7 @@ impl Building {
 
     /// The footprint's corners [east, north] (m), counter-clockwise.
     pub fn corners(&self) -> [Vector2<f64>; 4] {
-        let (s, c) = self.yaw_deg.to_radians().sin_cos();
+        let (s, c) = self.yaw_ccw_from_east_deg.to_radians().sin_cos();
         let (hx, hy) = (self.size_m[0] / 2.0, self.size_m[1] / 2.0);
         let centre = Vector2::new(self.centre_m[0], self.centre_m[1]);
         [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
@@ -365,7 +365,7 @@ mod tests {
             centre_m: [10.0, 0.0],
             size_m: [4.0, 2.0],
             height_m: 5.0,
-            yaw_deg: 90.0,
+            yaw_ccw_from_east_deg: 90.0,
         };
         let c = b.corners();
         assert!((c[0] - Vector2::new(11.0, -2.0)).norm() < 1e-12);
@@ -379,7 +379,7 @@ mod tests {
             centre_m: [0.0, 0.0],
             size_m: [10.0, 10.0],
             height_m: 5.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         };
         let car = [2.25, 0.9];
         assert!(
@@ -394,7 +394,10 @@ mod tests {
         assert!(b.overlaps_rectangle(Vector2::new(5.8, 0.0), car, std::f64::consts::FRAC_PI_2));
         // Diagonal: a block turned 45° has its corner at x = 5√2 ≈ 7.071 on the axis; a car
         // facing east reaches 2.25 m west of its centre.
-        let d = Building { yaw_deg: 45.0, ..b };
+        let d = Building {
+            yaw_ccw_from_east_deg: 45.0,
+            ..b
+        };
         assert!(d.overlaps_rectangle(Vector2::new(9.3, 0.0), car, 0.0));
         assert!(!d.overlaps_rectangle(Vector2::new(9.4, 0.0), car, 0.0));
         // Separated only along the car's own axis (the SAT needs all four normals): a car turned
@@ -411,7 +414,7 @@ mod tests {
             centre_m: [0.0, 0.0],
             size_m: [1.0, 1.0],
             height_m: -3.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         });
         assert_eq!(s.validate().unwrap_err().field, "buildings[0].height_m");
         let mut s = grid_scene();
@@ -426,7 +429,7 @@ mod tests {
             centre_m: [0.0, 0.0],
             size_m: [1.0, 0.0],
             height_m: 3.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         });
         assert_eq!(s.validate().unwrap_err().field, "buildings[0].size_m");
         let mut s = grid_scene();

@@ -113,7 +113,7 @@ impl Gimbal {
     pub fn nadir(max_rate_rad_s: f64) -> Self {
         Self {
             angles: GimbalAngles {
-                yaw_rad: 0.0,
+                yaw_cw_from_north_rad: 0.0,
                 pitch_rad: -std::f64::consts::FRAC_PI_2,
                 roll_rad: 0.0,
             },
@@ -135,14 +135,18 @@ impl Gimbal {
         // Straight down, yaw is arbitrary: keep the current one.
         let horizontal = (aim - camera_position).xy().norm();
         let yaw_err = if horizontal > 1e-6 {
-            (want.yaw_rad - self.angles.yaw_rad + pi).rem_euclid(2.0 * pi) - pi
+            (want.yaw_cw_from_north_rad - self.angles.yaw_cw_from_north_rad + pi)
+                .rem_euclid(2.0 * pi)
+                - pi
         } else {
             0.0
         };
         let pitch_err = want.pitch_rad - self.angles.pitch_rad;
         let limited = yaw_err.abs() > step || pitch_err.abs() > step;
-        self.angles.yaw_rad =
-            (self.angles.yaw_rad + yaw_err.clamp(-step, step) + pi).rem_euclid(2.0 * pi) - pi;
+        self.angles.yaw_cw_from_north_rad =
+            (self.angles.yaw_cw_from_north_rad + yaw_err.clamp(-step, step) + pi)
+                .rem_euclid(2.0 * pi)
+                - pi;
         self.angles.pitch_rad += pitch_err.clamp(-step, step);
         limited
     }

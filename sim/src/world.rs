@@ -65,7 +65,7 @@ impl Occluders {
             (1.0, 0.0),
         )];
         for b in buildings {
-            let (s, c) = b.yaw_deg.to_radians().sin_cos();
+            let (s, c) = b.yaw_ccw_from_east_deg.to_radians().sin_cos();
             boxes.push((
                 [b.centre_m[0], b.centre_m[1], b.height_m / 2.0],
                 [b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.height_m / 2.0],
@@ -182,7 +182,11 @@ impl World {
                         b.centre_m[1] as f32,
                         b.height_m as f32 / 2.0,
                     ))
-                    .rotation(Vector::new(0.0, 0.0, b.yaw_deg.to_radians() as f32)),
+                    .rotation(Vector::new(
+                        0.0,
+                        0.0,
+                        b.yaw_ccw_from_east_deg.to_radians() as f32,
+                    )),
                 ColliderBuilder::cuboid(
                     b.size_m[0] as f32 / 2.0,
                     b.size_m[1] as f32 / 2.0,
@@ -297,7 +301,7 @@ impl World {
     }
 
     /// Heading of target `i`'s box, counter-clockwise from east (rad).
-    pub fn target_yaw_rad(&self, i: usize) -> Option<f64> {
+    pub fn target_yaw_ccw_from_east_rad(&self, i: usize) -> Option<f64> {
         let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
         let fwd = body.rotation() * Vector::X;
         Some((fwd.y as f64).atan2(fwd.x as f64))
@@ -430,26 +434,26 @@ mod tests {
                 centre_m: [0.0, 0.0],
                 size_m: [40.0, 20.0],
                 height_m: 30.0,
-                yaw_deg: 0.0,
+                yaw_ccw_from_east_deg: 0.0,
             },
             Building {
                 centre_m: [50.0, 10.0],
                 size_m: [15.0, 35.0],
                 height_m: 55.0,
-                yaw_deg: 33.0,
+                yaw_ccw_from_east_deg: 33.0,
             },
             Building {
                 centre_m: [-45.0, -30.0],
                 size_m: [10.0, 10.0],
                 height_m: 12.0,
-                yaw_deg: -70.0,
+                yaw_ccw_from_east_deg: -70.0,
             },
         ];
         buildings.push(Building {
             centre_m: [10.0, 60.0],
             size_m: [25.0, 8.0],
             height_m: 80.0,
-            yaw_deg: 90.0,
+            yaw_ccw_from_east_deg: 90.0,
         });
         let w = World::new(&scene(buildings), &[], 1.0 / 60.0).unwrap();
         let mut state: u64 = 12345;
@@ -535,7 +539,7 @@ mod tests {
             ),
             motion(
                 MotionClass::Aggressive {
-                    heading_rad: 0.5,
+                    heading_ccw_from_east_rad: 0.5,
                     initial_speed_mps: 2.0,
                     phases: vec![(6.0, 0.0), (3.0, 2.0), (10.0, 0.0), (3.0, -2.0)],
                 },
@@ -566,7 +570,7 @@ mod tests {
             centre_m: [30.0, 0.0],
             size_m: [2.0, 40.0],
             height_m: 10.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         };
         // 8 m/s straight at the wall from 20 m away.
         let t = vec![motion(
@@ -588,7 +592,7 @@ mod tests {
             centre_m: [-60.0, 0.0],
             size_m: [2.0, 40.0],
             height_m: 10.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         };
         // The target drives east along y = 0; a distractor comes head-on along the same line,
         // and another follows the same line towards the wall.
@@ -670,7 +674,7 @@ mod tests {
             centre_m: [20.0, 0.0],
             size_m: [20.0, 40.0],
             height_m: 40.0,
-            yaw_deg: 0.0,
+            yaw_ccw_from_east_deg: 0.0,
         };
         let world = World::new(
             &scene(vec![tower]),
@@ -728,12 +732,12 @@ mod tests {
         let limited = g.point_at(&from, &Vector3::new(50.0, 0.0, 0.0), 1.0);
         assert!(limited);
         // Desired: yaw 90° (east), pitch −45°; moved 0.5 rad on each axis.
-        assert!((g.angles.yaw_rad - 0.5).abs() < 1e-12);
+        assert!((g.angles.yaw_cw_from_north_rad - 0.5).abs() < 1e-12);
         assert!((g.angles.pitch_rad - (-std::f64::consts::FRAC_PI_2 + 0.5)).abs() < 1e-12);
         for _ in 0..10 {
             g.point_at(&from, &Vector3::new(50.0, 0.0, 0.0), 1.0);
         }
-        assert!((g.angles.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((g.angles.yaw_cw_from_north_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((g.angles.pitch_rad + std::f64::consts::FRAC_PI_4).abs() < 1e-12);
     }
 }

@@ -153,7 +153,7 @@ fn image_json(
             [0.0, 0.0, 0.0, 1.0],
         ],
         "gimbal_rad": {
-            "yaw": cam.attitude.yaw_rad,
+            "yaw": cam.attitude.yaw_cw_from_north_rad,
             "pitch": cam.attitude.pitch_rad,
             "roll": cam.attitude.roll_rad,
         },
@@ -218,12 +218,15 @@ impl CocoSequence {
             .collect();
         let seen = visible_boxes(frame, &vehicles);
         for (&(target, distractor), &(area, c0, r0, c1, r1)) in vehicles.iter().zip(&seen) {
-            let mut projected: Vec<(f64, f64)> =
-                corners(&target.centre_m, target.size_m, target.yaw_rad)
-                    .iter()
-                    .filter_map(|q| cam.intrinsics.project(&(camera_from_world * (q - t))))
-                    .map(|p| (p[0], p[1]))
-                    .collect();
+            let mut projected: Vec<(f64, f64)> = corners(
+                &target.centre_m,
+                target.size_m,
+                target.yaw_ccw_from_east_rad,
+            )
+            .iter()
+            .filter_map(|q| cam.intrinsics.project(&(camera_from_world * (q - t))))
+            .map(|p| (p[0], p[1]))
+            .collect();
             let amodal = (projected.len() == 8).then(|| {
                 let (u0, u1) = projected
                     .iter()
@@ -269,7 +272,7 @@ impl CocoSequence {
                 if distractor { "distractor_id" } else { "target_id" }: target.target,
                 "position_m": [target.centre_m[0], target.centre_m[1], target.centre_m[2]],
                 "size_m": target.size_m,
-                "yaw_rad": target.yaw_rad,
+                "yaw_rad": target.yaw_ccw_from_east_rad,
                 "bbox_amodal": amodal,
                 "visible_fraction": visible_fraction,
                 "los_fraction": target.los_fraction,

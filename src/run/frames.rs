@@ -68,7 +68,7 @@ pub struct TargetInFrame {
     /// Length, width, height (m).
     pub size_m: [f64; 3],
     /// Heading of its length axis, counter-clockwise from east (rad).
-    pub yaw_rad: f64,
+    pub yaw_ccw_from_east_rad: f64,
     /// Share of its sample points the ray-traced line of sight sees (`None`: outside the
     /// camera's frustum entirely).
     pub los_fraction: Option<f64>,

@@ -509,7 +509,7 @@ fn measure(
 fn noisy_attitude(attitude: GimbalAngles, u: &UavSetup, noise: &NoiseDraw) -> GimbalAngles {
     let sd = u.sensor.attitude_std_rad;
     GimbalAngles {
-        yaw_rad: attitude.yaw_rad + noise.attitude[0] * sd,
+        yaw_cw_from_north_rad: attitude.yaw_cw_from_north_rad + noise.attitude[0] * sd,
         pitch_rad: attitude.pitch_rad + noise.attitude[1] * sd,
         roll_rad: attitude.roll_rad + noise.attitude[2] * sd,
     }
@@ -783,7 +783,7 @@ fn frame_meta(
                 id: TARGET_ID_BASE + i as u32,
                 centre_m: world.target_centre(i)?,
                 size_m: VEHICLE_SIZE_M,
-                yaw_rad: world.target_yaw_rad(i)?,
+                yaw_ccw_from_east_rad: world.target_yaw_ccw_from_east_rad(i)?,
                 los_fraction: line_of_sight(world, &camera, i, u.los_min_visible_fraction)
                     .map(|l| l.visible_fraction),
             })
@@ -791,13 +791,13 @@ fn frame_meta(
         .collect();
     let distractors = (0..world.distractor_count())
         .filter_map(|i| {
-            let (centre_m, yaw_rad) = world.distractor_pose(i)?;
+            let (centre_m, yaw_ccw_from_east_rad) = world.distractor_pose(i)?;
             Some(TargetInFrame {
                 target: i,
                 id: DISTRACTOR_ID_BASE + i as u32,
                 centre_m,
                 size_m: VEHICLE_SIZE_M,
-                yaw_rad,
+                yaw_ccw_from_east_rad,
                 los_fraction: None,
             })
         })

@@ -30,7 +30,7 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
     let mut out = vec![BoxInstance {
         centre: Vec3::new(0.0, 0.0, -0.5),
         half_extents: Vec3::new(gx as f32 / 2.0, gy as f32 / 2.0, 0.5),
-        yaw_rad: 0.0,
+        yaw_ccw_from_east_rad: 0.0,
         colour: [0.50, 0.55, 0.50],
         id: GROUND_ID,
         surface: Surface::Grid,
@@ -47,7 +47,7 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
                 b.size_m[1] as f32 / 2.0,
                 b.height_m as f32 / 2.0,
             ),
-            yaw_rad: b.yaw_deg.to_radians() as f32,
+            yaw_ccw_from_east_rad: b.yaw_ccw_from_east_deg.to_radians() as f32,
             colour: [0.80, 0.76, 0.70],
             id: BUILDING_ID_BASE + i as u32,
             surface: Surface::Facade,
@@ -66,7 +66,7 @@ pub fn vehicle_boxes(world: &World, s: &Scenario) -> Vec<BoxInstance> {
         Some(BoxInstance {
             centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
             half_extents: half,
-            yaw_rad: world.target_yaw_rad(i)? as f32,
+            yaw_ccw_from_east_rad: world.target_yaw_ccw_from_east_rad(i)? as f32,
             colour: f32s(TARGET_COLOUR),
             id: TARGET_ID_BASE + i as u32,
             surface: Surface::Plain,
@@ -77,7 +77,7 @@ pub fn vehicle_boxes(world: &World, s: &Scenario) -> Vec<BoxInstance> {
         Some(BoxInstance {
             centre: Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
             half_extents: half,
-            yaw_rad: yaw as f32,
+            yaw_ccw_from_east_rad: yaw as f32,
             colour: f32s(d.colour),
             id: DISTRACTOR_ID_BASE + i as u32,
             surface: Surface::Plain,

@@ -96,14 +96,14 @@ impl TargetClass {
                 period_s: 40.0,
             },
             TargetClass::Nonlinear => MotionClass::Unicycle {
-                heading_rad: 0.0,
+                heading_ccw_from_east_rad: 0.0,
                 speed_mps: 6.0,
                 speed_amplitude_mps: 1.5,
                 turn_rate_amplitude_rad_s: 4.0 / 15.0,
                 period_s: 40.0,
             },
             TargetClass::Aggressive => MotionClass::Aggressive {
-                heading_rad: 30f64.to_radians(),
+                heading_ccw_from_east_rad: 30f64.to_radians(),
                 initial_speed_mps: 2.0,
                 phases: vec![
                     (6.0, 0.0),

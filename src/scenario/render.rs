@@ -89,7 +89,7 @@ impl RenderSpec {
 
     fn sun_parameters(&self) -> Sun {
         Sun {
-            azimuth_deg: self.sun_azimuth_deg,
+            azimuth_cw_from_north_deg: self.sun_azimuth_deg,
             elevation_deg: self.sun_elevation_deg,
             shadow_map_px: self.shadow_map_px,
         }
@@ -108,7 +108,7 @@ impl RenderSpec {
     fn key_of(look_field: &str) -> &'static str {
         match look_field {
             "msaa_samples" => "msaa",
-            "sun.azimuth_deg" => "sun_azimuth_deg",
+            "sun.azimuth_cw_from_north_deg" => "sun_azimuth_deg",
             "sun.elevation_deg" => "sun_elevation_deg",
             "sun.shadow_map_px" => "shadow_map_px",
             "sensor.exposure" => "exposure",

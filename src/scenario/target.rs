@@ -295,7 +295,7 @@ fn unicycle(spec: &MotionSpec) -> Result<MotionClass, Invalid> {
     )?;
     period("period_s", period_s)?;
     Ok(MotionClass::Unicycle {
-        heading_rad: heading_deg.to_radians(),
+        heading_ccw_from_east_rad: heading_deg.to_radians(),
         speed_mps,
         speed_amplitude_mps,
         turn_rate_amplitude_rad_s,
@@ -334,7 +334,7 @@ fn aggressive(spec: &MotionSpec) -> Result<MotionClass, Invalid> {
         "expected [duration s in [0.001, 1e7], acceleration m/s² in [-20, 20]] pairs",
     )?;
     Ok(MotionClass::Aggressive {
-        heading_rad: heading_deg.to_radians(),
+        heading_ccw_from_east_rad: heading_deg.to_radians(),
         initial_speed_mps: *initial_speed_mps,
         phases: phases.iter().map(|[d, a]| (*d, *a)).collect(),
     })
@@ -415,7 +415,7 @@ pub fn start_footprint(m: &TargetMotion) -> Building {
         centre_m: [m.start[0], m.start[1]],
         size_m: [VEHICLE_SIZE_M[0], VEHICLE_SIZE_M[1]],
         height_m: VEHICLE_SIZE_M[2],
-        yaw_deg: yaw.to_degrees(),
+        yaw_ccw_from_east_deg: yaw.to_degrees(),
     }
 }
 

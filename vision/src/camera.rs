@@ -22,7 +22,7 @@ use nalgebra::{Matrix3, Point2, Rotation3, Vector3};
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GimbalAngles {
     /// Yaw ψ: heading of the boresight, clockwise from north (rad).
-    pub yaw_rad: f64,
+    pub yaw_cw_from_north_rad: f64,
     /// Pitch θ: elevation of the boresight, positive up (rad); −π/2 looks straight down.
     pub pitch_rad: f64,
     /// Roll φ about the boresight (rad).
@@ -35,9 +35,9 @@ impl GimbalAngles {
     pub fn looking_along(direction_world: &Vector3<f64>) -> Self {
         let (e, n, u) = (direction_world[0], direction_world[1], direction_world[2]);
         let horizontal = e.hypot(n);
-        let yaw_rad = if horizontal > 1e-12 { e.atan2(n) } else { 0.0 };
+        let yaw_cw_from_north_rad = if horizontal > 1e-12 { e.atan2(n) } else { 0.0 };
         Self {
-            yaw_rad,
+            yaw_cw_from_north_rad,
             pitch_rad: u.atan2(horizontal),
             roll_rad: 0.0,
         }
@@ -46,9 +46,10 @@ impl GimbalAngles {
     /// The rotation from the camera optical frame to ENU:
     /// world_from_camera = ENU_from_NED · R_z(ψ) R_y(θ) R_x(φ) · body_from_camera.
     pub fn world_from_camera(&self) -> Rotation3<f64> {
-        let ned_from_body = Rotation3::from_axis_angle(&Vector3::z_axis(), self.yaw_rad)
-            * Rotation3::from_axis_angle(&Vector3::y_axis(), self.pitch_rad)
-            * Rotation3::from_axis_angle(&Vector3::x_axis(), self.roll_rad);
+        let ned_from_body =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), self.yaw_cw_from_north_rad)
+                * Rotation3::from_axis_angle(&Vector3::y_axis(), self.pitch_rad)
+                * Rotation3::from_axis_angle(&Vector3::x_axis(), self.roll_rad);
         #[rustfmt::skip]
         let enu_from_ned = Rotation3::from_matrix_unchecked(Matrix3::new(
             0.0, 1.0, 0.0,
@@ -260,7 +261,7 @@ mod tests {
     fn nadir_view_by_hand() {
         // Yaw 0 (north), pitch −90°: forward = down, right = east, image-down = south.
         let r = GimbalAngles {
-            yaw_rad: 0.0,
+            yaw_cw_from_north_rad: 0.0,
             pitch_rad: -std::f64::consts::FRAC_PI_2,
             roll_rad: 0.0,
         }
@@ -275,7 +276,7 @@ mod tests {
         // Yaw 90° (east), pitch −45°: forward = (1, 0, −1)/√2, right = south,
         // image-down = (−1, 0, −1)/√2... down in the image points forward-down.
         let r = GimbalAngles {
-            yaw_rad: std::f64::consts::FRAC_PI_2,
+            yaw_cw_from_north_rad: std::f64::consts::FRAC_PI_2,
             pitch_rad: -std::f64::consts::FRAC_PI_4,
             roll_rad: 0.0,
         }

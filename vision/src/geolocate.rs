@@ -61,7 +61,7 @@ pub fn geolocate_with_covariance(
     let centre = geolocate(uav, attitude, intrinsics, pixel, ground_height_m)?;
     let at = |du: f64, dv: f64, dpsi: f64, dtheta: f64, dphi: f64| {
         let att = GimbalAngles {
-            yaw_rad: attitude.yaw_rad + dpsi,
+            yaw_cw_from_north_rad: attitude.yaw_cw_from_north_rad + dpsi,
             pitch_rad: attitude.pitch_rad + dtheta,
             roll_rad: attitude.roll_rad + dphi,
         };
@@ -111,7 +111,7 @@ mod tests {
     #[test]
     fn nadir_centre_pixel_is_straight_below() {
         let att = GimbalAngles {
-            yaw_rad: 0.3,
+            yaw_cw_from_north_rad: 0.3,
             pitch_rad: -FRAC_PI_2,
             roll_rad: 0.0,
         };
@@ -130,7 +130,7 @@ mod tests {
     fn oblique_45_degrees_by_hand() {
         // Looking east 45° down from 50 m: the boresight meets z = 0.75 at 49.25 m east.
         let att = GimbalAngles {
-            yaw_rad: FRAC_PI_2,
+            yaw_cw_from_north_rad: FRAC_PI_2,
             pitch_rad: -FRAC_PI_4,
             roll_rad: 0.0,
         };
@@ -149,7 +149,7 @@ mod tests {
     fn geolocation_inverts_the_projection() {
         let a = Vector3::new(-5.0, 12.0, 60.0);
         let att = GimbalAngles {
-            yaw_rad: 2.0,
+            yaw_cw_from_north_rad: 2.0,
             pitch_rad: -0.8,
             roll_rad: 0.05,
         };
@@ -175,7 +175,7 @@ mod tests {
         let distorted = k().with_distortion(lens);
         let a = Vector3::new(0.0, 0.0, 60.0);
         let att = GimbalAngles {
-            yaw_rad: 0.4,
+            yaw_cw_from_north_rad: 0.4,
             pitch_rad: -1.1,
             roll_rad: 0.0,
         };
@@ -207,7 +207,7 @@ mod tests {
     #[test]
     fn rays_above_the_horizon_give_no_measurement() {
         let att = GimbalAngles {
-            yaw_rad: 0.0,
+            yaw_cw_from_north_rad: 0.0,
             pitch_rad: 0.1,
             roll_rad: 0.0,
         };
