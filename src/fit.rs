@@ -2,7 +2,8 @@
 //!
 //! The track is CSV with header `t,x,y` (seconds; metres east and north); a row whose `x` and
 //! `y` are both empty is a missing measurement. The sampling period is the smallest time step of
-//! the track unless given. Pairs and weights follow DESIGN.md §4 (see `skytrack_control::dmd`).
+//! the track unless given. Pairs and weights follow docs/design.md, "Learning the operator"
+//! (see `skytrack_control::dmd`).
 
 use std::path::Path;
 

@@ -15,7 +15,8 @@
 //!   an agent that leaves takes its edges' shares with it.
 //!
 //! Step sizes must satisfy 0 < ε < 2/λ_N; the optimum 2/(λ₂ + λ_N) gives the rate
-//! (λ_N − λ₂)/(λ_N + λ₂) (DESIGN.md §13). Unit weights, as (5.5) prints them, diverge on the path
+//! (λ_N − λ₂)/(λ_N + λ₂) (docs/design.md, "Consensus"). Unit weights, as (5.5) prints them,
+//! diverge on the path
 //! of three (rate 2). Messages are delivered or not by the caller (a seeded fault model lives with
 //! the run, not here).
 

@@ -1,6 +1,7 @@
 //! Learning the target's linear operator from its own measurements (Sections 3.2–3.5).
 //!
-//! Conventions (DESIGN.md §4): a snapshot pair (x_j, y_j) is two valid measurements exactly one
+//! Conventions (docs/design.md, "Learning the operator"): a snapshot pair (x_j, y_j) is two
+//! valid measurements exactly one
 //! period Ts apart — a gap breaks the chain. With n pairs (oldest j = 0) and forgetting factor
 //! 0 < ρ ≤ 1, pair j gets squared-residual weight w_j = ρ^(n−1−j), and
 //!
@@ -617,7 +618,7 @@ mod tests {
     use rand::{SeedableRng, rngs::StdRng};
     use rand_distr::{Distribution, Normal};
 
-    /// A stable spiral p_{k+1} = 0.99 R(0.08) p_k from (150, 20) (DESIGN.md §10).
+    /// A stable spiral p_{k+1} = 0.99 R(0.08) p_k from (150, 20) (docs/design.md, "Reference numbers").
     fn spiral(steps: usize) -> Vec<Vector2<f64>> {
         let (s, c) = 0.08f64.sin_cos();
         let a = nalgebra::Matrix2::new(c, -s, s, c) * 0.99;
@@ -727,7 +728,8 @@ mod tests {
     #[test]
     fn noise_correction_removes_most_of_the_bias() {
         // Monte Carlo: σ² = 4 m² on the spiral; bias of the mean fitted operator with and without
-        // (3.8), against the true operator, for both observables. DESIGN.md §10 found the
+        // (3.8), against the true operator, for both observables. The reference check (docs/design.md,
+        // "Reference numbers") found the
         // correction cuts it ~20×.
         let (s, c) = 0.08f64.sin_cos();
         let clean = spiral(30);

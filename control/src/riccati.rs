@@ -17,7 +17,7 @@ pub struct DareSolution {
     pub p: DMatrix<f64>,
     /// The LQR gain K = S BᵀPA, for u = −K x.
     pub k: DMatrix<f64>,
-    /// S = (R + BᵀPB)⁻¹, reused by the feed-forward gain (DESIGN.md §5).
+    /// S = (R + BᵀPB)⁻¹, reused by the feed-forward gain (docs/design.md, "Trackers").
     pub s: DMatrix<f64>,
     /// Spectral radius of A − BK (< 1).
     pub closed_loop_radius: f64,
@@ -283,7 +283,7 @@ mod tests {
         let r = DMatrix::identity(2, 2) * 0.5;
         let sol = solve_dare(&uav.a(), &uav.b(), &q, &r).unwrap();
         assert!(sol.relative_residual <= 1e-10, "{}", sol.relative_residual);
-        // ρ(A − BK) from scipy's gain (DESIGN.md §10 rounds it to 0.21).
+        // ρ(A − BK) from scipy's gain (docs/design.md, "Reference numbers", rounds it to 0.21).
         assert!(
             (sol.closed_loop_radius - 0.207_836_208_780_356_63).abs() < 1e-9,
             "{}",

@@ -1,7 +1,7 @@
 //! The Stein equation X = M X N + C (a discrete Sylvester equation).
 //!
 //! The data-guided tracker's feed-forward block solves P12 = A_clᵀ (P F + P12 𝒜), i.e.
-//! M = A_clᵀ, N = 𝒜, C = A_clᵀ P F (DESIGN.md §5). In vec form
+//! M = A_clᵀ, N = 𝒜, C = A_clᵀ P F (docs/design.md, "Trackers"). In vec form
 //! (I − Nᵀ ⊗ M) vec X = vec C, uniquely solvable iff λ_i(M) λ_j(N) ≠ 1 for all i, j — in
 //! particular whenever ρ(M) ρ(N) < 1.
 

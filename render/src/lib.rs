@@ -11,7 +11,8 @@
 //! - [`look`]: the realism options (MSAA, sun and shadows, sky, textures, sensor noise; lens
 //!   distortion per camera), all off by default;
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
-//!   y down, z forward (DESIGN.md §2), so that pixel centres match the camera model's;
+//!   y down, z forward (docs/design.md, "Frames and units"), so that pixel centres match the
+//!   camera model's;
 //! - [`renderer`]: one device and pipeline, camera slots keyed by image size (targets and
 //!   readback buffers reused), all cameras of a call in one submission.
 

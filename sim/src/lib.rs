@@ -1,7 +1,7 @@
 //! `skytrack-sim`: the simulated world the UAVs fly over. It knows nothing of wgpu.
 //!
 //! - [`motion`]: the target motion classes — the commanded planar velocity of a ground vehicle
-//!   (DESIGN.md §3), which the analytic closed loop integrates directly;
+//!   (docs/design.md, "Motion classes"), which the analytic closed loop integrates directly;
 //! - [`scene`]: city scenes (ground, buildings, routes) and their validation;
 //! - [`world`]: the Rapier world — buildings as static colliders, vehicles servoed to their
 //!   motion class;

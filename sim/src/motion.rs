@@ -1,4 +1,5 @@
-//! Target motion classes (Section 3.7, DESIGN.md §3): the planar velocity a ground vehicle is
+//! Target motion classes (Section 3.7; docs/design.md, "Motion classes"): the planar velocity a
+//! ground vehicle is
 //! commanded to drive, as a function of time and position, limited to the target's top speed v̄_t.
 //!
 //! - constant velocity;

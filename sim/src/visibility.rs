@@ -1,4 +1,5 @@
-//! Visibility of a target from a UAV's camera, two of the three models (DESIGN.md §1 step 3):
+//! Visibility of a target from a UAV's camera, two of the three models (ARCHITECTURE.md, "One
+//! step"):
 //!
 //! - [`ideal_fov`]: the dissertation's disc test d_k < c(h), eqs. (2.5)–(2.6), with the altitude
 //!   band (h₀, h_max) outside of which c(h) = 0;

@@ -35,7 +35,8 @@ pub fn encode_rgb_png(
     encode_png(path, width, height, rgb, image::ExtendedColorType::Rgb8)
 }
 
-/// Encodes an image as PNG with the fast setting (DESIGN.md §7: ~0.8 ms at 640×480).
+/// Encodes an image as PNG with the fast setting (~0.8 ms at 640×480; docs/design.md, "Rendering
+/// on a CPU").
 pub fn encode_png(
     path: &Path,
     width: u32,

@@ -367,7 +367,8 @@ mod tests {
                 "axis {axis}: variance {var} vs closed form {want_var} (SE {se_var})"
             );
         }
-        // The closed-form mean is the noise-free lag of DESIGN.md §10 (17.6 m).
+        // The closed-form mean is the noise-free lag of the reference check (17.6 m; docs/design.md,
+        // "Reference numbers").
         assert!((mean.rows(0, 2).norm() - 17.626_706_587_705_05).abs() < 1e-9);
     }
 

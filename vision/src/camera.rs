@@ -1,4 +1,4 @@
-//! Camera model: gimbal attitude and pinhole intrinsics (DESIGN.md §2).
+//! Camera model: gimbal attitude and pinhole intrinsics (docs/design.md, "Frames and units").
 //!
 //! Frames:
 //! - world: ENU (x east, y north, z up);

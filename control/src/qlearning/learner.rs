@@ -58,7 +58,8 @@ impl QEstimator {
 }
 
 impl Default for QLearningConfig {
-    /// The values under which Algorithm 3 converges in DESIGN.md §12's check: γ = 0.99,
+    /// The values under which Algorithm 3 converges in the reference check (docs/design.md,
+    /// "Reference numbers"): γ = 0.99,
     /// β = 1e6, σ_e = 1 m/s², ε = 1e-6.
     fn default() -> Self {
         Self {

@@ -19,7 +19,7 @@ pub fn discounted_lqr(
     solve_dare(&(a * g), &(b * g), q, r)
 }
 
-/// K* = −[K, K_ff] on s = [e; z] (u = K* s) for the augmented system of DESIGN.md §5
+/// K* = −[K, K_ff] on s = [e; z] (u = K* s) for the augmented system (docs/design.md, "Trackers")
 /// discounted by γ: K and P from the discounted DARE, P12 = γ A_clᵀ (P F + P12 𝒜) with
 /// A_cl = A − B K, K_ff = γ S Bᵀ (P F + P12 𝒜), S = (R + γ BᵀPB)⁻¹ — the §5 formulas for
 /// (√γ A, √γ B, √γ F, √γ 𝒜).

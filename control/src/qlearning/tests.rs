@@ -227,7 +227,8 @@ fn reruns_are_identical() {
     assert_eq!(run(), run());
 }
 
-/// The constant-velocity target of DESIGN.md §12 in [e; z] coordinates: its exact (Jordan)
+/// The constant-velocity target of the reference check (docs/design.md, "Reference numbers") in
+/// [e; z] coordinates: its exact (Jordan)
 /// position operator 𝒜 (𝒜 d = d, 𝒜 p0 = p0 + d for d = v Ts) and L = [I; (𝒜 − I)/Ts].
 fn cv_target() -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
     let ts = 1.0;

@@ -12,7 +12,7 @@ use crate::tracker::{
     DataGuidedConfig, DataGuidedTracker, KalmanConfig, KalmanTracker, LqrDesign, Tracker,
 };
 
-/// What the Q-learner sees as its state (DESIGN.md §12).
+/// What the Q-learner sees as its state (docs/design.md, "Q-learning").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LearnerState {
     /// The 4-D relative state x̂ = x − [p̂; v̂] to a constant-velocity Kalman filter's estimate

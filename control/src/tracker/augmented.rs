@@ -9,7 +9,8 @@ use crate::ControlError;
 use crate::dmd::LearnedOperator;
 use crate::stein::solve_stein;
 
-/// The augmented-LQR quantities for one learned operator (DESIGN.md §5, eqs. (3.21)–(3.23)).
+/// The augmented-LQR quantities for one learned operator (docs/design.md, "Trackers"; eqs.
+/// (3.21)–(3.23)).
 #[derive(Debug, Clone)]
 pub struct AugmentedDesign {
     /// The operator 𝒜 the design was built for.
@@ -84,7 +85,7 @@ impl AugmentedDesign {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FeedforwardLaw {
     /// The exact augmented-LQR optimum (3.23): u = −K (x − L z) − K_ff z, K_ff from the Stein
-    /// equation (DESIGN.md §5).
+    /// equation (docs/design.md, "Trackers").
     #[default]
     Stein,
     /// Algorithm 2's line 8: the constant-reference servo law on the model's one-step

@@ -101,7 +101,8 @@ fn lqr_baseline_lags_by_the_closed_form_amount() {
     let errors = closed_loop(&mut lqr, &d.model, &constant_velocity(200), |_| true);
     let settled = *errors.last().unwrap();
     assert!((settled - lag).abs() < 1e-9, "{settled} vs {lag}");
-    // The same closed form from scipy's DARE (DESIGN.md §10 rounds it to 17.6 m).
+    // The same closed form from scipy's DARE (docs/design.md, "Reference numbers", rounds it to
+    // 17.6 m).
     assert!((lag - 17.626_706_587_705_05).abs() < 1e-9, "{lag}");
 }
 
@@ -136,7 +137,8 @@ fn exact_spiral_operator_beats_the_baseline_as_computed_in_design() {
     let mean = |e: Vec<f64>| e.iter().sum::<f64>() / e.len() as f64;
     let dg = mean(closed_loop(&mut known, &d.model, &spiral(STEPS), |_| true));
     let base = mean(closed_loop(&mut lqr, &d.model, &spiral(STEPS), |_| true));
-    // An independent numpy/scipy replica of the same closed loops (DESIGN.md §10 rounds these
+    // An independent numpy/scipy replica of the same closed loops (docs/design.md, "Reference
+    // numbers", rounds these
     // to 8.0 m and 20.7 m); the two agree to solver precision.
     assert!(
         (dg - 8.022_393_732_910_265).abs() < 1e-8,
