@@ -491,52 +491,69 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
 #[derive(Debug, Clone, Copy)]
 pub struct AnalyticEcho<'a>(pub &'a AnalyticSpec);
 
+/// The tuning's keys in the order the flat layout has always written them: the learning's
+/// before the UAV limits, the rest after them. A key added to `[tracking]` later is echoed
+/// after these, without being listed here.
+const ECHO_LEARNING: [&str; 6] = [
+    "snapshots",
+    "rho",
+    "stable",
+    "noise_correction",
+    "affine",
+    "beta",
+];
+const ECHO_TUNING: [&str; 14] = [
+    "q_diag",
+    "r_diag",
+    "kf_process_noise",
+    "imm_process_noise",
+    "imm_turn_rate_rad_s",
+    "imm_switch_probability",
+    "qlearning_samples",
+    "qlearning_allow_underdetermined",
+    "qlearning_estimator",
+    "qlearning_rls_scale",
+    "qlearning_exploration_std",
+    "qlearning_discount",
+    "qlearning_settle_steps",
+    "qlearning_reference_noise",
+];
+
 impl Serialize for AnalyticEcho<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeStruct;
-        let (a, t) = (self.0, &self.0.tracking);
-        let mut m = s.serialize_struct("AnalyticSpec", 39)?;
-        m.serialize_field("class", &a.class)?;
-        m.serialize_field("ts_s", &a.ts_s)?;
-        m.serialize_field("duration_s", &a.duration_s)?;
-        m.serialize_field("altitude_m", &a.altitude_m)?;
-        m.serialize_field("fov_half_angle_deg", &a.fov_half_angle_deg)?;
-        m.serialize_field("noise_var_m2", &a.noise_var_m2)?;
-        m.serialize_field("gaps", &a.gaps)?;
-        m.serialize_field("fov_gating", &a.fov_gating)?;
-        m.serialize_field("seed", &a.seed)?;
-        m.serialize_field("snapshots", &t.snapshots)?;
-        m.serialize_field("rho", &t.rho)?;
-        m.serialize_field("stable", &t.stable)?;
-        m.serialize_field("noise_correction", &t.noise_correction)?;
-        m.serialize_field("affine", &t.affine)?;
-        m.serialize_field("beta", &t.beta)?;
-        m.serialize_field("max_accel_mps2", &a.max_accel_mps2)?;
-        m.serialize_field("max_speed_mps", &a.max_speed_mps)?;
-        m.serialize_field("target_max_speed_mps", &a.target_max_speed_mps)?;
-        m.serialize_field("q_diag", &t.q_diag)?;
-        m.serialize_field("r_diag", &t.r_diag)?;
-        m.serialize_field("kf_process_noise", &t.kf_process_noise)?;
-        m.serialize_field("imm_process_noise", &t.imm_process_noise)?;
-        m.serialize_field("imm_turn_rate_rad_s", &t.imm_turn_rate_rad_s)?;
-        m.serialize_field("imm_switch_probability", &t.imm_switch_probability)?;
-        m.serialize_field("qlearning_samples", &t.qlearning_samples)?;
-        m.serialize_field(
-            "qlearning_allow_underdetermined",
-            &t.qlearning_allow_underdetermined,
-        )?;
-        m.serialize_field("qlearning_estimator", &t.qlearning_estimator)?;
-        m.serialize_field("qlearning_rls_scale", &t.qlearning_rls_scale)?;
-        m.serialize_field("qlearning_exploration_std", &t.qlearning_exploration_std)?;
-        m.serialize_field("qlearning_discount", &t.qlearning_discount)?;
-        m.serialize_field("qlearning_settle_steps", &t.qlearning_settle_steps)?;
-        m.serialize_field("qlearning_reference_noise", &t.qlearning_reference_noise)?;
-        m.serialize_field("uav_start", &a.uav_start)?;
-        m.serialize_field("world_offset_m", &a.world_offset_m)?;
-        m.serialize_field("trackers", &a.trackers)?;
-        m.serialize_field("team_noise_var_m2", &a.team_noise_var_m2)?;
-        m.serialize_field("team_gap_share", &a.team_gap_share)?;
-        m.serialize_field("consensus", &a.consensus)?;
+        use serde::ser::{Error, SerializeMap};
+        let a = self.0;
+        let tracking = toml::Table::try_from(&a.tracking).map_err(S::Error::custom)?;
+        let mut m = s.serialize_map(None)?;
+        let tuning = |m: &mut S::SerializeMap, keys: &[&str]| -> Result<(), S::Error> {
+            keys.iter()
+                .filter_map(|k| tracking.get(*k).map(|v| (k, v)))
+                .try_for_each(|(k, v)| m.serialize_entry(k, v))
+        };
+        m.serialize_entry("class", &a.class)?;
+        m.serialize_entry("ts_s", &a.ts_s)?;
+        m.serialize_entry("duration_s", &a.duration_s)?;
+        m.serialize_entry("altitude_m", &a.altitude_m)?;
+        m.serialize_entry("fov_half_angle_deg", &a.fov_half_angle_deg)?;
+        m.serialize_entry("noise_var_m2", &a.noise_var_m2)?;
+        m.serialize_entry("gaps", &a.gaps)?;
+        m.serialize_entry("fov_gating", &a.fov_gating)?;
+        m.serialize_entry("seed", &a.seed)?;
+        tuning(&mut m, &ECHO_LEARNING)?;
+        m.serialize_entry("max_accel_mps2", &a.max_accel_mps2)?;
+        m.serialize_entry("max_speed_mps", &a.max_speed_mps)?;
+        m.serialize_entry("target_max_speed_mps", &a.target_max_speed_mps)?;
+        tuning(&mut m, &ECHO_TUNING)?;
+        let listed = |k: &str| ECHO_LEARNING.contains(&k) || ECHO_TUNING.contains(&k);
+        for (k, v) in tracking.iter().filter(|(k, _)| !listed(k)) {
+            m.serialize_entry(k, v)?;
+        }
+        m.serialize_entry("uav_start", &a.uav_start)?;
+        m.serialize_entry("world_offset_m", &a.world_offset_m)?;
+        m.serialize_entry("trackers", &a.trackers)?;
+        m.serialize_entry("team_noise_var_m2", &a.team_noise_var_m2)?;
+        m.serialize_entry("team_gap_share", &a.team_gap_share)?;
+        m.serialize_entry("consensus", &a.consensus)?;
         m.end()
     }
 }
