@@ -42,6 +42,11 @@ pub struct TrackingSpec {
     pub r_diag: [f64; 2],
     /// Kalman filter's acceleration noise spectral density (m²/s³).
     pub kf_process_noise: f64,
+    /// The Kalman filters' prior standard deviation of the target's speed before its first
+    /// measurement (m/s), for the tracking filter, the IMM's modes and the Q-learner's
+    /// reference; unset: the target's top speed v̄_t.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kf_initial_speed_std_mps: Option<f64>,
     /// IMM filter's acceleration noise spectral density, every mode (m²/s³).
     pub imm_process_noise: f64,
     /// |ω| of the IMM's two coordinated-turn modes (rad/s).
@@ -89,6 +94,7 @@ impl Default for TrackingSpec {
             q_diag: [1.0, 1.0, 0.1, 0.1],
             r_diag: [0.5, 0.5],
             kf_process_noise: 2.0,
+            kf_initial_speed_std_mps: None,
             imm_process_noise: 0.5,
             imm_turn_rate_rad_s: 0.25,
             imm_switch_probability: 0.1,
@@ -151,6 +157,10 @@ impl TryFrom<&TrackingSpec> for Tuning {
         each("r_diag", &t.r_diag, [1e-6, 1e6], "weights")?;
         let density = "a spectral density (m²/s³)";
         range("kf_process_noise", t.kf_process_noise, [1e-8, 1e4], density)?;
+        if let Some(v) = t.kf_initial_speed_std_mps {
+            let speed = "a standard deviation of the speed (m/s)";
+            above("kf_initial_speed_std_mps", v, 0.0, 100.0, speed)?;
+        }
         range(
             "imm_process_noise",
             t.imm_process_noise,
@@ -262,7 +272,7 @@ impl Tuning {
 
     /// The parameters of one UAV's trackers: its noise variance σ² (for the correction (3.8)),
     /// its footprint radius c(h) (for Algorithm 1's threshold) and the top speed of its target
-    /// (the Kalman filters' prior on the target's velocity).
+    /// (the Kalman filters' prior on the target's velocity unless `kf_initial_speed_std_mps`).
     pub fn for_uav(
         &self,
         noise_var_m2: f64,
@@ -270,6 +280,7 @@ impl Tuning {
         target_max_speed_mps: f64,
     ) -> TrackerParams {
         let t = &self.spec;
+        let prior = t.kf_initial_speed_std_mps.unwrap_or(target_max_speed_mps);
         TrackerParams {
             snapshots: t.snapshots,
             dmd: DmdOptions {
@@ -285,19 +296,19 @@ impl Tuning {
             residual_threshold_m: t.beta * footprint_radius_m,
             kf: KalmanConfig {
                 process_noise_psd: t.kf_process_noise,
-                initial_speed_std: target_max_speed_mps,
+                initial_speed_std: prior,
             },
             imm: ImmConfig {
                 process_noise_psd: t.imm_process_noise,
                 turn_rate_rad_s: t.imm_turn_rate_rad_s,
                 switch_probability: t.imm_switch_probability,
-                initial_speed_std: target_max_speed_mps,
+                initial_speed_std: prior,
             },
-            qlearning: self.qlearning(target_max_speed_mps),
+            qlearning: self.qlearning(prior),
         }
     }
 
-    fn qlearning(&self, target_max_speed_mps: f64) -> QLearningTrackerConfig {
+    fn qlearning(&self, initial_speed_std_mps: f64) -> QLearningTrackerConfig {
         let t = &self.spec;
         QLearningTrackerConfig {
             learning: QLearningConfig {
@@ -318,7 +329,7 @@ impl Tuning {
             state: LearnerState::Relative,
             reference: KalmanConfig {
                 process_noise_psd: t.qlearning_reference_noise,
-                initial_speed_std: target_max_speed_mps,
+                initial_speed_std: initial_speed_std_mps,
             },
             // Each copy's own stream is set when the copy is made (`Streams`).
             exploration_seed: 0,
@@ -369,4 +380,31 @@ pub fn lqr_design(
         nalgebra::Matrix4::from_diagonal(&Vector4::from(q_diag)),
         nalgebra::Matrix2::from_diagonal(&Vector2::from(r_diag)),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_filters_prior_speed_is_the_targets_top_speed_unless_given() {
+        let tuning = |prior: Option<f64>| {
+            Tuning::try_from(&TrackingSpec {
+                kf_initial_speed_std_mps: prior,
+                ..TrackingSpec::default()
+            })
+        };
+        let p = tuning(None).unwrap().for_uav(1.0, 28.9, 8.0);
+        assert_eq!(p.kf.initial_speed_std, 8.0);
+        let p = tuning(Some(2.5)).unwrap().for_uav(1.0, 28.9, 8.0);
+        let priors = [
+            p.kf.initial_speed_std,
+            p.imm.initial_speed_std,
+            p.qlearning.reference.initial_speed_std,
+        ];
+        assert_eq!(priors, [2.5; 3]);
+        let e = tuning(Some(0.0)).unwrap_err();
+        assert_eq!(e.key.to_string(), "kf_initial_speed_std_mps");
+        assert!(tuning(Some(f64::NAN)).is_err());
+    }
 }
