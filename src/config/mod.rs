@@ -54,3 +54,58 @@ pub fn parse_name<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Strin
         text.trim().into_deserializer();
     T::deserialize(de).map_err(|e| document::explain(&e.to_string()))
 }
+
+/// The keys a struct spec `T` accepts, as its derived `Deserialize` lists them (every field,
+/// whether or not it is ever written out): asked of the derive itself, so it cannot drift from
+/// the struct.
+pub fn fields_of<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+    let probe = FieldProbe::default();
+    let _ = T::deserialize(&probe);
+    probe.fields.get()
+}
+
+/// A deserializer that records the field list a struct asks for and refuses everything.
+#[derive(Default)]
+struct FieldProbe {
+    fields: std::cell::Cell<&'static [&'static str]>,
+}
+
+impl<'de> serde::Deserializer<'de> for &FieldProbe {
+    type Error = serde::de::value::Error;
+
+    fn deserialize_any<V: serde::de::Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+        Err(serde::de::Error::custom("a field probe holds no value"))
+    }
+
+    fn deserialize_struct<V: serde::de::Visitor<'de>>(
+        self,
+        _name: &'static str,
+        fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, Self::Error> {
+        self.fields.set(fields);
+        self.deserialize_any(visitor)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+        ignored_any
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[derive(serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Spec {
+        a: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        b: Option<u32>,
+    }
+
+    #[test]
+    fn the_fields_of_a_spec_come_from_its_derive() {
+        assert_eq!(super::fields_of::<Spec>(), ["a", "b"]);
+    }
+}

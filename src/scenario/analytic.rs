@@ -22,7 +22,6 @@ use super::spec::{check_period_and_duration, check_trackers};
 use super::tracking::{TrackerParams, TrackingSpec, Tuning};
 use super::uav::MAX_SPEED_MPS;
 use crate::config::check::{Check, count, need, range, within};
-use crate::config::document::resolved_table;
 use crate::config::{ConfigError, Document, Invalid, KeyPath, Override};
 use crate::streams::Streams;
 
@@ -205,19 +204,15 @@ impl Default for AnalyticSpec {
 }
 
 /// The keys of `[tracking]`, which an analytic spec may also write at its top level.
-fn tracking_keys() -> Vec<String> {
-    resolved_table(&TrackingSpec::default())
-        .map(|t| t.keys().cloned().collect())
-        .unwrap_or_default()
+fn tracking_keys() -> &'static [&'static str] {
+    crate::config::fields_of::<TrackingSpec>()
 }
 
 /// The key path an analytic key stands for: a key of `[tracking]` written at the top level
 /// (`rho`, `kf_process_noise`) is that key in `tracking`; any other key is itself.
 pub fn canonical_key(key: &KeyPath) -> KeyPath {
     match key.first_key() {
-        Some(k) if tracking_keys().iter().any(|t| t == k) => {
-            KeyPath::root().key("tracking").join(key)
-        }
+        Some(k) if tracking_keys().contains(&k) => KeyPath::root().key("tracking").join(key),
         _ => key.clone(),
     }
 }
@@ -236,9 +231,7 @@ pub fn from_document(
 
 /// Moves the tuning's keys written at the top level of `doc` into its `tracking` table.
 pub fn normalise(doc: &mut Document) -> Result<(), ConfigError> {
-    let keys = tracking_keys();
-    let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
-    doc.move_into("tracking", &keys)
+    doc.move_into("tracking", tracking_keys())
 }
 
 /// The overrides with their keys canonical ([`canonical_key`]).
