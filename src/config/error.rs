@@ -154,6 +154,11 @@ impl ConfigError {
         }
     }
 
+    /// Whether the spec's parser refused a key it does not have (an unknown field).
+    pub fn is_unknown_key(&self) -> bool {
+        matches!(self, ConfigError::At { problem, .. } if problem.starts_with("unknown field `"))
+    }
+
     /// The refusal without its place: the key, what is wrong, the cause.
     pub fn into_invalid(self) -> Invalid {
         match self {

@@ -57,9 +57,12 @@ pub enum StudyError {
     /// An output file.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// The thread pool.
-    #[error("starting the worker threads: {0}")]
-    Threads(String),
+    /// The thread pool could not start.
+    #[error("starting the worker threads")]
+    Threads(#[source] rayon::ThreadPoolBuildError),
+    /// A worker thread panicked while it held the journal.
+    #[error("a worker thread panicked while recording a run; the journal may lack its last run")]
+    WorkerPanicked,
     /// The cancel flag was raised; what finished is in the journal.
     #[error(
         "interrupted with {done} of {total} runs done; they are in {}/runs.csv — continue with --resume",

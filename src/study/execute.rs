@@ -213,7 +213,7 @@ pub fn run_study(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs.max(1))
         .build()
-        .map_err(|e| StudyError::Threads(e.to_string()))?;
+        .map_err(StudyError::Threads)?;
     pool.install(|| {
         todo.par_iter().for_each(|&j| {
             if options.cancel.load(Ordering::Relaxed) {
@@ -238,7 +238,7 @@ pub fn run_study(
     });
     let journal = journal
         .into_inner()
-        .map_err(|_| StudyError::Threads("a worker panicked".into()))?;
+        .map_err(|_| StudyError::WorkerPanicked)?;
     if let Some(e) = journal.error {
         return Err(e);
     }

@@ -527,7 +527,7 @@ impl Base {
             BaseKind::Analytic => doc.typed::<AnalyticSpec>().map(drop),
         };
         parsed.map_err(|e| {
-            let unknown = e.key() == o.key && e.to_string().contains("unknown field");
+            let unknown = e.key() == o.key && e.is_unknown_key();
             if unknown {
                 KeyError::Key(e)
             } else {
