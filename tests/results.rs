@@ -448,29 +448,7 @@ fn relative_claims_for_one_uav_are_the_mean_ratio_of_its_pairs() {
 fn study_and_page(dir: &Path) -> String {
     std::fs::write(dir.join("s.toml"), STUDY).unwrap();
     std::fs::write(dir.join("r.toml"), RESULTS).unwrap();
-    let out = skytrack_in(dir, &["study", "s.toml", "--out", "studies/s"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = skytrack_in(
-        dir,
-        &[
-            "results",
-            "r.toml",
-            "--studies",
-            "studies",
-            "--out",
-            "page.md",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    std::fs::read_to_string(dir.join("page.md")).unwrap()
+    run_page(dir)
 }
 
 /// A claim naming no metric, a study file changed after its folder was made, and `--run` into

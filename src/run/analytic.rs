@@ -3,10 +3,10 @@
 //! A target from a motion class is integrated directly; each step it is measured as truth plus
 //! Gaussian noise of variance σ² per axis (covariance σ² I), except on the steps of the gap
 //! mask and, with FOV gating, while the target is outside the UAV's footprint d_k ≥ c(h). Every
-//! tracker flies its own [`UavCopy`] from the same start and sees the *same* measurement stream,
+//! tracker flies its own `UavCopy` from the same start and sees the *same* measurement stream,
 //! so differences between trackers are the trackers' alone. A team (`team_noise_var_m2`) is one
 //! UAV per σ², each with its own noise and gap streams; after every step its `dg2-team` copies
-//! exchange through [`TeamConsensus`].
+//! exchange through `TeamConsensus`.
 
 use nalgebra::Vector2;
 use rand::RngExt;

@@ -199,6 +199,20 @@ mod tests {
         crate::scenario::lqr_design(model, [1.0, 1.0, 0.1, 0.1], [0.5, 0.5]).unwrap()
     }
 
+    /// An LQR copy of UAV 0 at `start` under design `d`.
+    fn lqr_copy(d: &LqrDesign, start: Vector4<f64>) -> UavCopy {
+        UavCopy::new(
+            TrackerKind::Lqr,
+            OF,
+            d,
+            &params(),
+            start,
+            2,
+            Streams::new(1),
+        )
+        .unwrap()
+    }
+
     fn target(x: f64, y: f64, vx: f64) -> TargetState {
         TargetState {
             t_s: 0.0,
@@ -213,16 +227,7 @@ mod tests {
         let (kp, kv) = (0.293_924_785_209_386_64, 0.772_326_840_369_290_7);
         let d = design(f64::INFINITY, f64::INFINITY);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(
-            TrackerKind::Lqr,
-            OF,
-            &d,
-            &params(),
-            start,
-            2,
-            Streams::new(1),
-        )
-        .unwrap();
+        let mut c = lqr_copy(&d, start);
         let truth = target(10.0, 0.0, 1.0);
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &truth).unwrap();
@@ -269,16 +274,7 @@ mod tests {
         // ū = 0.5 m/s²: the first command (≈ 9.3 m/s² on y) is clipped per axis.
         let d = design(0.5, 10.0);
         let start = Vector4::new(0.0, -30.0, 0.0, 0.0);
-        let mut c = UavCopy::new(
-            TrackerKind::Lqr,
-            OF,
-            &d,
-            &params(),
-            start,
-            1,
-            Streams::new(1),
-        )
-        .unwrap();
+        let mut c = lqr_copy(&d, start);
         let y = Measurement::with_variance(Vector2::new(10.0, 0.0), 1.0).unwrap();
         let r = *c.advance(Ok(y), &target(10.0, 0.0, 0.0)).unwrap();
         assert!(r.accel_saturated);

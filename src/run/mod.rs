@@ -5,7 +5,8 @@
 //!
 //! - [`copy`]: [`UavCopy`], one UAV flown by one tracker, advanced one step at a time;
 //! - [`any_tracker`]: [`AnyTracker`](any_tracker::AnyTracker), every kind behind the trait;
-//! - [`scenario`]: the physics-backed loop as a sequence of named stages;
+//! - [`scenario`]: the physics-backed loop as a sequence of named stages, over the copies of
+//!   [`fleet`]; its measuring stage in [`measure`], its filming stage in [`film`];
 //! - [`analytic`]: the loop without a world;
 //! - [`record`], [`summary`]: what a run records and what that says;
 //! - [`budget`]: the resource budget checked before a run starts;
@@ -19,7 +20,10 @@ pub mod budget;
 pub mod contact_sheet;
 pub mod copy;
 pub mod error;
+pub mod film;
+pub mod fleet;
 pub mod frames;
+pub mod measure;
 pub mod noise;
 pub mod options;
 pub mod record;

@@ -1,6 +1,6 @@
 //! A study folder and its files: `plan.json`, the journals `runs.csv` and `failed.csv`, and
 //! once finished `study.json`, the plots, `report.html` and `timing.json` — read back
-//! ([`load`]), written from the rows ([`finalize`]) and merged from shards ([`merge`]).
+//! (`load`), written from the rows (`finalize`) and merged from shards (`merge`).
 
 use std::fs;
 use std::path::{Path, PathBuf};
