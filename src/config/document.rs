@@ -252,7 +252,7 @@ impl Document {
     /// from `resolved` (the spec with every default, as TOML) or made empty; an index must be
     /// inside its array; a scalar must keep the kind of the value it replaces (an integer may
     /// replace a number). Unknown keys are left for [`Document::typed`] to refuse.
-    pub fn set(&mut self, o: &Override, resolved: &toml::Table) -> Result<(), SetError> {
+    pub fn set(&mut self, o: &Override, resolved: &toml::Value) -> Result<(), SetError> {
         let refuse = |problem: SetProblem| {
             let (problem, wrong_kind) = match problem {
                 SetProblem::Path(p) => (p, false),
@@ -274,13 +274,7 @@ impl Document {
             return Err(refuse(SetProblem::Path("name a key to set".into())));
         };
         let mut root = toml::Value::Table(std::mem::take(&mut self.table));
-        let written = write_at(
-            &mut root,
-            Some(&toml::Value::Table(resolved.clone())),
-            path,
-            last,
-            &o.value,
-        );
+        let written = write_at(&mut root, Some(resolved), path, last, &o.value);
         if let toml::Value::Table(t) = root {
             self.table = t;
         }
@@ -327,14 +321,15 @@ impl Document {
             return self.typed();
         }
         let resolved = resolved_table(&self.typed::<T>()?).map_err(|e| self.invalid(e))?;
-        self.apply_resolved(&resolved, overrides)
+        self.apply_resolved(&toml::Value::Table(resolved), overrides)
     }
 
     /// Applies `overrides` in order against `resolved` (the spec `T` of this document with
-    /// every default, as TOML, computed once by the caller) and parses the result into `T`.
+    /// every default, as a TOML table, computed once by the caller) and parses the result into
+    /// `T`.
     pub fn apply_resolved<T: DeserializeOwned>(
         &mut self,
-        resolved: &toml::Table,
+        resolved: &toml::Value,
         overrides: &[Override],
     ) -> Result<T, ConfigError> {
         for o in overrides {

@@ -288,22 +288,30 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
             ),
         ));
     }
+    // Each axis value as the override it is, located once.
+    let values: Vec<Vec<Override>> = axes
+        .iter()
+        .zip(&spec.axes)
+        .enumerate()
+        .map(|(i, (key, a))| {
+            (a.values.iter().enumerate())
+                .map(|(j, v)| Override {
+                    key: key.clone(),
+                    value: v.clone(),
+                    origin: study.locate(&value_key(i, j)),
+                })
+                .collect()
+        })
+        .collect();
     // Every point is built and validated now, so nothing fails for its input later.
     let mut inputs = Vec::with_capacity(echo.points.len());
     for (p, idx) in echo.points.iter().enumerate() {
-        let overrides: Vec<Override> = axes
-            .iter()
-            .zip(idx)
-            .enumerate()
-            .map(|(i, (key, &j))| Override {
-                key: key.clone(),
-                value: spec.axes[i].values[j].clone(),
-                origin: study.locate(&value_key(i, j)),
-            })
+        let overrides: Vec<Override> = (values.iter().zip(idx))
+            .map(|(v, &j)| v[j].clone())
             .collect();
         let input = base
             .point(&overrides)
-            .and_then(|input| check_budget(&input, budget))
+            .and_then(|input| check_budget(&input, budget).map(|()| input))
             .map_err(|e| point_refused(&study, &echo, &axes, p, e))?;
         inputs.push(input);
     }
@@ -316,7 +324,7 @@ fn value_key(i: usize, j: usize) -> KeyPath {
 }
 
 /// A point's input within the run budget.
-fn check_budget(input: &PointInput, budget: &Budget) -> Result<PointInput, ConfigError> {
+fn check_budget(input: &PointInput, budget: &Budget) -> Result<(), ConfigError> {
     let refused = |cause: crate::config::Cause| {
         ConfigError::at(
             Origin::Default("the run budget".into()),
@@ -327,8 +335,7 @@ fn check_budget(input: &PointInput, budget: &Budget) -> Result<PointInput, Confi
         PointInput::Scenario(s) => Cost::of_scenario(s, None).map_err(|e| refused(e.into()))?,
         PointInput::Analytic(a) => Cost::of_analytic(a),
     };
-    budget.check(&cost).map_err(|e| refused(e.into()))?;
-    Ok(input.clone())
+    budget.check(&cost).map_err(|e| refused(e.into()))
 }
 
 /// A point the checks refuse: blamed on the axis value that wrote the refused key, else on the
@@ -441,7 +448,7 @@ enum KeyError {
 struct Base {
     kind: BaseKind,
     doc: Document,
-    resolved: toml::Table,
+    resolved: toml::Value,
     echo: serde_json::Value,
 }
 
@@ -465,11 +472,11 @@ impl Base {
                 let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
                 let s =
                     scenario::from_document(doc.clone(), &dir, &[]).map_err(SpecError::Scenario)?;
-                let resolved = resolved_table(s.echo()).map_err(represent)?;
+                let resolved = toml::Value::Table(resolved_table(s.echo()).map_err(represent)?);
                 Ok(Self {
                     kind: BaseKind::Scenario { dir },
                     doc,
-                    echo: toml_to_json(&toml::Value::Table(resolved.clone())),
+                    echo: toml_to_json(&resolved),
                     resolved,
                 })
             }
@@ -488,7 +495,7 @@ impl Base {
                 let echo = resolved_table(&AnalyticEcho(&spec)).map_err(represent)?;
                 Ok(Self {
                     kind: BaseKind::Analytic,
-                    resolved: resolved_table(&spec).map_err(represent)?,
+                    resolved: toml::Value::Table(resolved_table(&spec).map_err(represent)?),
                     doc,
                     echo: toml_to_json(&toml::Value::Table(echo)),
                 })
