@@ -1,21 +1,20 @@
 //! Progress on stderr: a line per tenth of a run; for a study, a bar with rate and ETA on a
 //! terminal, else a line per 5 %.
 
-use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use skytrack::study::Progress;
 
 /// A line per tenth of the run.
-pub fn run_lines() -> impl Fn(usize, usize) {
-    let last_tenth = Cell::new(0);
-    move |k: usize, n: usize| {
+pub fn run_lines() -> skytrack::run::options::ProgressFn {
+    let last_tenth = AtomicUsize::new(0);
+    std::sync::Arc::new(move |k: usize, n: usize| {
         let tenth = k * 10 / n.max(1);
-        if tenth > last_tenth.get() {
-            last_tenth.set(tenth);
+        if tenth > last_tenth.load(Ordering::Relaxed) {
+            last_tenth.store(tenth, Ordering::Relaxed);
             eprintln!("  step {k}/{n}");
         }
-    }
+    })
 }
 
 /// A bar on a terminal, else a line per 5 % with the rate and the time left.

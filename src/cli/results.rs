@@ -57,7 +57,7 @@ fn run_studies(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
             resume,
             adapter: AdapterChoice::Auto,
             budget,
-            cancel: &signals.cancel,
+            cancel: std::sync::Arc::clone(&signals.cancel),
             progress: &*progress,
         };
         study::run_study(&plan, &out, &options).map_err(|e| super::study::failure(e, signals))?;

@@ -313,7 +313,7 @@ fn run_analytic(args: &RunArgs, file: Option<&Path>, signals: &Signals) -> Resul
     let (dir, (trackers, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
         let options = RunOptions {
             budget,
-            cancel: Some(&signals.cancel),
+            cancel: Some(std::sync::Arc::clone(&signals.cancel)),
             ..RunOptions::default()
         };
         let record = skytrack::run::analytic(&setup, &options)?;
@@ -367,12 +367,13 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
     let started = std::time::Instant::now();
     let stem = format!("{stem}-seed{}", s.seed());
     let (dir, (trackers, files)) = in_run_folder(&args.out, &stem, signals, |dir| {
-        let writer = args.frames.map(|_| FrameWriter::new(&dir.join("frames")));
-        let progress = progress::run_lines();
+        let writer = args
+            .frames
+            .map(|_| std::sync::Arc::new(FrameWriter::new(&dir.join("frames"))));
         let options = RunOptions {
             adapter: args.adapter.clone(),
             frames: writer
-                .as_ref()
+                .clone()
                 .zip(args.frames)
                 .map(|(w, kinds)| FrameRequest {
                     kinds,
@@ -380,12 +381,12 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
                     sink: w,
                 }),
             budget,
-            progress: Some(&progress),
-            cancel: Some(&signals.cancel),
+            progress: Some(progress::run_lines()),
+            cancel: Some(std::sync::Arc::clone(&signals.cancel)),
         };
         let result = skytrack::run::scenario(&s, &options);
         // Every queued frame is written (or the writer's failure known) before going on.
-        let written = writer.map(FrameWriter::finish).transpose();
+        let written = writer.as_deref().map(FrameWriter::finish).transpose();
         let record = result?;
         let written = written.context("saving frames")?.unwrap_or(0);
         if written != record.frame_images {

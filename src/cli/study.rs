@@ -85,7 +85,7 @@ pub fn run(args: &StudyArgs, signals: &Signals) -> Result<(), Failure> {
         resume: args.resume,
         adapter: args.adapter.clone(),
         budget,
-        cancel: &signals.cancel,
+        cancel: std::sync::Arc::clone(&signals.cancel),
         progress: &*progress,
     };
     let outcome = study::run_study(&plan, &out, &options).map_err(|e| failure(e, signals))?;

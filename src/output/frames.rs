@@ -155,7 +155,7 @@ impl FrameWriter {
 
     /// Waits for every queued frame and writes the labels; returns how many image files were
     /// written.
-    pub fn finish(self) -> Result<usize, FrameWriteError> {
+    pub fn finish(&self) -> Result<usize, FrameWriteError> {
         let written = self.join()?;
         let labels =
             std::mem::take(&mut *self.labels.lock().map_err(|_| FrameWriteError::Panicked)?);

@@ -63,15 +63,15 @@ pub(super) fn frame_meta(
 }
 
 /// The image sequences being saved: where they go and how far they got.
-pub(super) struct FilmRoll<'a> {
-    pub(super) request: &'a FrameRequest<'a>,
+pub(super) struct FilmRoll {
+    pub(super) request: FrameRequest,
     /// The number of the next frame (frames are numbered over the whole run).
     pub(super) next_frame: usize,
     /// Images handed to the sink (colour and id images count one each).
     pub(super) images: usize,
 }
 
-impl FilmRoll<'_> {
+impl FilmRoll {
     /// Stage 8: the frames due in period k, rendered from each UAV's filmed copy (its state and
     /// input of this step, its gimbal held through the period) and handed to the sink.
     pub(super) fn film(
@@ -83,7 +83,7 @@ impl FilmRoll<'_> {
         k: usize,
         options: &RunOptions,
     ) -> Result<(), RunError> {
-        let request = self.request;
+        let request = self.request.clone();
         let ts = s.ts_s();
         let period = 1.0 / request.rate_hz.unwrap_or(1.0 / ts);
         let t0 = k as f64 * ts;

@@ -75,12 +75,12 @@ pub struct TargetInFrame {
 }
 
 /// Image sequences to save while running.
-#[derive(Clone, Copy)]
-pub struct FrameRequest<'a> {
+#[derive(Clone)]
+pub struct FrameRequest {
     /// Colour only, or colour and ids.
     pub kinds: FrameKinds,
     /// Frames per second of simulated time; `None`: one per control period.
     pub rate_hz: Option<f64>,
     /// Where they go.
-    pub sink: &'a dyn FrameSink,
+    pub sink: std::sync::Arc<dyn FrameSink + Send + Sync>,
 }

@@ -45,8 +45,8 @@ use crate::scenario::{MeasurementModel, Scenario, Team, TrackerKind};
 
 /// Runs the scenario. Checks the budget first; renders only if a model or the frames need it.
 pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunError> {
-    let frames = options.frames;
-    let cost = Cost::of_scenario(s, frames.map(|f| (f.kinds, f.rate_hz)))?;
+    let frames = options.frames.clone();
+    let cost = Cost::of_scenario(s, frames.as_ref().map(|f| (f.kinds, f.rate_hz)))?;
     options.budget.check(&cost)?;
     let steps = s.steps();
     let traffic: Vec<_> = s.distractors.iter().map(|d| d.motion.clone()).collect();
@@ -96,7 +96,7 @@ pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunErro
         }
     }
     let mut drops = s.streams().message_drops();
-    let mut film_roll = frames.as_ref().map(|request| FilmRoll {
+    let mut film_roll = frames.clone().map(|request| FilmRoll {
         request,
         next_frame: 0,
         images: 0,

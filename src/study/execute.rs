@@ -5,8 +5,8 @@
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::Path;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -91,7 +91,7 @@ pub struct StudyOptions<'a> {
     pub budget: Budget,
     /// Raised: no new run starts, runs in flight stop, the study returns
     /// [`StudyError::Interrupted`] with everything finished kept.
-    pub cancel: &'a AtomicBool,
+    pub cancel: Arc<AtomicBool>,
     /// Called after each run finishes (from the worker threads).
     pub progress: &'a (dyn Fn(Progress) + Sync),
 }
@@ -223,7 +223,7 @@ pub fn run_study(
             let run_options = RunOptions {
                 adapter: options.adapter.clone(),
                 budget: options.budget,
-                cancel: Some(options.cancel),
+                cancel: Some(Arc::clone(&options.cancel)),
                 ..RunOptions::default()
             };
             let result = run_one(&plan.inputs[point], seed, &run_options);
