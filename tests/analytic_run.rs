@@ -224,7 +224,7 @@ fn team_cuts(config: &AnalyticSpec, seeds: std::ops::RangeInclusive<u64>) -> Vec
         .map(|seed| {
             let rec = run_seed(config, seed);
             let team_mean = |kind: TrackerKind| {
-                let copies: Vec<_> = rec.copies.iter().filter(|c| c.tracker == kind).collect();
+                let copies: Vec<_> = rec.copies.iter().filter(|c| c.tracker.is(kind)).collect();
                 copies
                     .iter()
                     .map(|c| c.steps.iter().map(|s| s.error_m).sum::<f64>() / c.steps.len() as f64)

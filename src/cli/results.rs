@@ -59,6 +59,7 @@ fn run_studies(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
             budget,
             cancel: std::sync::Arc::clone(&signals.cancel),
             progress: &*progress,
+            external: Vec::new(),
         };
         study::run_study(&plan, &out, &options).map_err(|e| super::study::failure(e, signals))?;
     }

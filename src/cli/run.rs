@@ -8,10 +8,9 @@ use anyhow::Context;
 use clap::Args;
 use skytrack::config::{self, ConfigError, Document, KeyPath, Origin, Override, clip};
 use skytrack::output::frames::FrameWriter;
-use skytrack::output::summary::{AnalyticSummary, ScenarioSummary};
-use skytrack::output::{RunFolder, table::table, write_run};
+use skytrack::output::{RunFolder, RunOf, table::table};
 use skytrack::run::record::LearnerOutcome;
-use skytrack::run::summary::{TrackerSummary, summaries};
+use skytrack::run::summary::TrackerSummary;
 use skytrack::run::{Budget, Cost, FrameKinds, FrameRequest, RunError, RunOptions, RunRecord};
 use skytrack::scenario::analytic::{self, ANALYTIC_DEFAULTS_NAME};
 use skytrack::scenario::{self, TargetClass, TrackerKind};
@@ -317,16 +316,7 @@ fn run_analytic(args: &RunArgs, file: Option<&Path>, signals: &Signals) -> Resul
             ..RunOptions::default()
         };
         let record = skytrack::run::analytic(&setup, &options)?;
-        let title = format!(
-            "{} target, σ² = {} m², seed {}",
-            spec.class.name(),
-            spec.noise_var_m2,
-            spec.seed
-        );
-        let trackers = summaries(&record);
-        let summary = AnalyticSummary::new(&setup, &record, &trackers);
-        let files = write_run(dir, &record, &summary, &trackers, &title)?;
-        Ok((trackers, files))
+        Ok(RunOf::Analytic(&setup).write(dir, &record)?)
     })?;
     print_outputs(&trackers, &dir, &files);
     Ok(())
@@ -383,6 +373,7 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
             budget,
             progress: Some(progress::run_lines()),
             cancel: Some(std::sync::Arc::clone(&signals.cancel)),
+            ..RunOptions::default()
         };
         let result = skytrack::run::scenario(&s, &options);
         // Every queued frame is written (or the writer's failure known) before going on.
@@ -397,17 +388,7 @@ fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Resul
             .into());
         }
         report_rendering(&record, started.elapsed().as_secs_f64());
-        let gating: Vec<&str> = s.models().iter().map(|m| m.name()).collect();
-        let title = format!(
-            "{} scene, {} measurements, seed {}",
-            s.scene.name,
-            gating.join(" / "),
-            s.seed()
-        );
-        let trackers = summaries(&record);
-        let summary = ScenarioSummary::new(&s, &record, &trackers);
-        let files = write_run(dir, &record, &summary, &trackers, &title)?;
-        Ok((trackers, files))
+        Ok(RunOf::Scenario(&s).write(dir, &record)?)
     })?;
     print_outputs(&trackers, &dir, &files);
     Ok(())

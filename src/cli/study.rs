@@ -87,6 +87,7 @@ pub fn run(args: &StudyArgs, signals: &Signals) -> Result<(), Failure> {
         budget,
         cancel: std::sync::Arc::clone(&signals.cancel),
         progress: &*progress,
+        external: Vec::new(),
     };
     let outcome = study::run_study(&plan, &out, &options).map_err(|e| failure(e, signals))?;
     print(&outcome);

@@ -133,17 +133,38 @@ fn image_json(
 ) -> serde_json::Value {
     let cam = &meta.camera;
     let (w, h) = (frame.width as usize, frame.height as usize);
+    let t = cam.position;
+    let mut image = json!({
+        "id": image_id,
+        "file_name": file_name,
+        "width": w,
+        "height": h,
+        "t_s": meta.t_s,
+    });
+    if let (Some(image), Value::Object(camera)) = (image.as_object_mut(), camera_json(cam)) {
+        image.extend(camera);
+    }
+    if let Some(image) = image.as_object_mut() {
+        image.insert(
+            "uav_state".into(),
+            json!({
+                "position_m": [t[0], t[1], t[2]],
+                "velocity_mps": [meta.uav_velocity_mps[0], meta.uav_velocity_mps[1]],
+            }),
+        );
+    }
+    image
+}
+
+/// A camera as the labels give it: `K`, `distortion` [k1, k2, p1, p2], `world_from_camera`
+/// [R t; 0 1] and the gimbal angles.
+pub fn camera_json(cam: &skytrack_sim::visibility::Camera) -> Value {
     let r = cam.attitude.world_from_camera();
     let m = r.matrix();
     let t = cam.position;
     let c = cam.intrinsics.centre();
     let f = cam.intrinsics.focal_px;
     json!({
-        "id": image_id,
-        "file_name": file_name,
-        "width": w,
-        "height": h,
-        "t_s": meta.t_s,
         "K": [[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]],
         "distortion": cam.intrinsics.distortion.coefficients(),
         "world_from_camera": [
@@ -156,10 +177,6 @@ fn image_json(
             "yaw": cam.attitude.yaw_cw_from_north_rad,
             "pitch": cam.attitude.pitch_rad,
             "roll": cam.attitude.roll_rad,
-        },
-        "uav_state": {
-            "position_m": [t[0], t[1], t[2]],
-            "velocity_mps": [meta.uav_velocity_mps[0], meta.uav_velocity_mps[1]],
         },
     })
 }

@@ -7,13 +7,15 @@
 //! - [`write_atomic`]: every file through a temporary file and a rename, the temporary removed on
 //!   failure;
 //! - [`steps_csv`], [`summary`], [`plot`], [`table`], [`frames`]: the files and the printed table;
-//! - [`report`]: `report.html`, the self-contained page of a run.
+//! - [`report`]: `report.html`, the self-contained page of a run;
+//! - [`outputs`]: [`RunOf`], a finished run's title, summary and files for either loop.
 
 pub mod coco;
 pub mod error;
 pub mod files;
 pub mod folder;
 pub mod frames;
+pub mod outputs;
 pub mod plot;
 pub mod report;
 pub mod steps_csv;
@@ -23,3 +25,4 @@ pub mod table;
 pub use error::{OutputError, PlotError};
 pub use files::{encode_png, encode_rgb_png, write_atomic};
 pub use folder::{INCOMPLETE_MARKER, INCOMPLETE_SUFFIX, RunFolder, write_run};
+pub use outputs::RunOf;

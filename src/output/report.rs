@@ -93,7 +93,7 @@ pub fn run(
              <td>{:.2}</td><td>{}</td><td>{}</td><td>{:.0}%</td><td>{}</td></tr>",
             t.uav,
             escape(t.gating.unwrap_or("analytic")),
-            escape(t.name),
+            escape(&t.name),
             t.error.mean_m,
             t.error.rms_m,
             t.error.max_m,

@@ -8,13 +8,19 @@
 //! UAV per σ², each with its own noise and gap streams; after every step its `dg2-team` copies
 //! exchange through `TeamConsensus`.
 
+use std::borrow::Borrow;
+
 use nalgebra::Vector2;
 use rand::RngExt;
+use rand::rngs::StdRng;
 use skytrack_control::Measurement;
+use skytrack_control::team::TeamConsensus;
+use skytrack_sim::motion::TargetState;
 
 use super::budget::Cost;
 use super::copy::{CopyOf, UavCopy};
 use super::error::RunError;
+use super::external::TrackerChoice;
 use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
 use super::record::{GapReason, RunRecord, TeamReport};
@@ -52,25 +58,24 @@ fn measurement_stream(
 }
 
 /// Every UAV flies every tracker; copies in record order, UAV then tracker.
-fn fleet(setup: &AnalyticSetup) -> Result<Vec<UavCopy>, RunError> {
+fn fleet(setup: &AnalyticSetup, trackers: &[TrackerChoice]) -> Result<Vec<UavCopy>, RunError> {
     let mut copies = Vec::new();
     for (j, (_, params)) in setup.uavs.iter().enumerate() {
-        for &kind in &setup.trackers {
+        for choice in trackers {
             let of = CopyOf {
                 uav: j,
                 target: 0,
                 gating: None,
             };
-            let copy = UavCopy::new(
-                kind,
+            copies.push(UavCopy::new(
+                choice,
                 of,
                 &setup.design,
                 params,
                 setup.uav_start,
                 setup.steps,
                 setup.streams,
-            );
-            copies.push(copy.map_err(RunError::Tracker)?);
+            )?);
         }
     }
     Ok(copies)
@@ -78,69 +83,153 @@ fn fleet(setup: &AnalyticSetup) -> Result<Vec<UavCopy>, RunError> {
 
 /// Runs the analytic closed loop.
 pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord, RunError> {
-    options.budget.check(&Cost::of_analytic(setup))?;
-    let steps = setup.steps;
-    let truth = setup.motion.sample(setup.ts_s, steps);
-    let streams: Vec<_> = setup
-        .uavs
-        .iter()
-        .enumerate()
-        .map(|(j, (v, _))| measurement_stream(setup, &truth, j, *v))
-        .collect();
-    let mut copies = fleet(setup)?;
-    let mut team = setup
-        .team
-        .as_ref()
-        .map(|t| t.protocol())
-        .transpose()
-        .map_err(RunError::Tracker)?;
-    let mut drops = setup.streams.message_drops();
-    let per_uav = setup.trackers.len();
-    let n = setup.uavs.len();
-    for (k, s) in truth.iter().enumerate() {
-        options.check_cancel(k, steps)?;
-        for (i, c) in copies.iter_mut().enumerate() {
+    let mut run = AnalyticRun::new(setup, options.clone())?;
+    while !run.is_finished() {
+        run.step()?;
+    }
+    Ok(run.finish())
+}
+
+/// An analytic run in progress, stepped one control period at a time ([`AnalyticRun::step`]);
+/// [`analytic`] is this to the end. `S` is how the setup is held (borrowed, or shared).
+pub struct AnalyticRun<S: Borrow<AnalyticSetup>> {
+    setup: S,
+    options: RunOptions,
+    truth: Vec<TargetState>,
+    /// Each UAV's measurement stream, drawn up front.
+    streams: Vec<Vec<Result<Measurement, GapReason>>>,
+    copies: Vec<UavCopy>,
+    per_uav: usize,
+    team: Option<TeamConsensus>,
+    drops: StdRng,
+    k: usize,
+}
+
+impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
+    /// Samples the target, draws every UAV's measurements and builds the copies; checks the
+    /// budget first.
+    pub fn new(setup: S, options: RunOptions) -> Result<Self, RunError> {
+        let st = setup.borrow();
+        let trackers = options.trackers(&st.trackers)?;
+        options
+            .budget
+            .check(&Cost::of_analytic_flying(st, trackers.len()))?;
+        let truth = st.motion.sample(st.ts_s, st.steps);
+        let streams = st
+            .uavs
+            .iter()
+            .enumerate()
+            .map(|(j, (v, _))| measurement_stream(st, &truth, j, *v))
+            .collect();
+        let copies = fleet(st, &trackers)?;
+        let team = st
+            .team
+            .as_ref()
+            .map(|t| t.protocol())
+            .transpose()
+            .map_err(RunError::Tracker)?;
+        Ok(Self {
+            drops: st.streams.message_drops(),
+            per_uav: trackers.len(),
+            truth,
+            streams,
+            copies,
+            team,
+            k: 0,
+            options,
+            setup,
+        })
+    }
+
+    /// The setup.
+    pub fn setup(&self) -> &AnalyticSetup {
+        self.setup.borrow()
+    }
+
+    /// Steps done.
+    pub fn steps_done(&self) -> usize {
+        self.k
+    }
+
+    /// Whether every step is done.
+    pub fn is_finished(&self) -> bool {
+        self.k >= self.setup().steps
+    }
+
+    /// The copies, in record order (UAV, then tracker).
+    pub fn copies(&self) -> &[UavCopy] {
+        &self.copies
+    }
+
+    /// The target's true state at step `k`.
+    pub fn truth(&self, k: usize) -> Option<&TargetState> {
+        self.truth.get(k)
+    }
+
+    /// One control step k.
+    pub fn step(&mut self) -> Result<(), RunError> {
+        let setup = self.setup.borrow();
+        let (k, steps) = (self.k, setup.steps);
+        let Some(s) = self.truth.get(k) else {
+            return Err(RunError::Finished { steps });
+        };
+        self.options.check_cancel(k, steps)?;
+        for (i, c) in self.copies.iter_mut().enumerate() {
             let x = c.state();
             let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < setup.footprint_radius_m;
-            let m = match streams[i / per_uav][k] {
+            let m = match self.streams[i / self.per_uav][k] {
                 Ok(_) if setup.fov_gating && !in_view => Err(GapReason::NotVisible),
                 other => other,
             };
             c.advance(m, s)?;
         }
-        if let Some(team) = &mut team {
+        if let Some(team) = &mut self.team {
             // One draw per directed edge, whether or not this step exchanges.
             for &(uav, at) in &setup.consensus.leave {
                 if at == k {
                     team.leave(uav);
                 }
             }
-            let dropped = draw_drops(&mut drops, n, &setup.consensus);
+            let n = setup.uavs.len();
+            let dropped = draw_drops(&mut self.drops, n, &setup.consensus);
             let delivered = |from: usize, to: usize| !dropped[from * n + to];
-            let mut members: Vec<_> = copies
+            let mut members: Vec<_> = self
+                .copies
                 .iter_mut()
-                .filter(|c| c.kind() == TrackerKind::Dg2Team)
+                .filter(|c| c.tracker().is(TrackerKind::Dg2Team))
                 .filter_map(UavCopy::data_guided_mut)
                 .collect();
             team.after_step(k, &mut members, &delivered)
                 .map_err(RunError::Tracker)?;
         }
-        options.report(k + 1, steps);
+        self.k += 1;
+        self.options.report(k + 1, steps);
+        Ok(())
     }
-    Ok(RunRecord {
-        truth: vec![truth],
-        copies: copies.into_iter().map(UavCopy::finish).collect(),
-        buildings: Vec::new(),
-        adapter: None,
-        images_rendered: 0,
-        frame_images: 0,
-        contact_sheet: None,
-        transient_steps: setup.transient_steps,
-        teams: team
-            .map(|t| TeamReport::of(&t, 0, (0..n).collect(), None))
-            .into_iter()
-            .collect(),
-    })
+
+    /// The record of the steps done.
+    pub fn finish(self) -> RunRecord {
+        let setup = self.setup.borrow();
+        let n = setup.uavs.len();
+        let mut truth = self.truth;
+        truth.truncate(self.k);
+        RunRecord {
+            truth: vec![truth],
+            copies: self.copies.into_iter().map(UavCopy::finish).collect(),
+            buildings: Vec::new(),
+            adapter: None,
+            images_rendered: 0,
+            frame_images: 0,
+            contact_sheet: None,
+            transient_steps: setup.transient_steps,
+            teams: self
+                .team
+                .map(|t| TeamReport::of(&t, 0, (0..n).collect(), None))
+                .into_iter()
+                .collect(),
+            external_detector: None,
+        }
+    }
 }
 
 #[cfg(test)]

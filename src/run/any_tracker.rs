@@ -1,5 +1,6 @@
 //! [`AnyTracker`]: a tracker of any kind behind the common [`Tracker`] trait, built from its
-//! [`TrackerKind`] and the UAV's parameters, with access to each kind's diagnostics.
+//! [`TrackerKind`] and the UAV's parameters (or by an external factory), with access to each
+//! kind's diagnostics.
 
 use nalgebra::{Vector2, Vector4};
 use skytrack_control::qlearning::{
@@ -11,11 +12,12 @@ use skytrack_control::tracker::{
 };
 use skytrack_control::{ControlError, Measurement};
 
+use super::external::ExternalCopy;
 use super::record::{DataGuidedReport, LearnerOutcome, QLearningReport};
 use crate::scenario::{QEstimatorSpec, TrackerKind, TrackerParams};
 
 /// A tracker of any kind, with access to its diagnostics.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub enum AnyTracker {
     /// LQR baseline.
     Lqr(Box<LqrTracker>),
@@ -27,6 +29,8 @@ pub enum AnyTracker {
     Qlearning(Box<QLearningTracker>),
     /// Data-guided tracker.
     Dg(Box<DataGuidedTracker>),
+    /// A tracker written outside skytrack.
+    External(Box<ExternalCopy>),
 }
 
 impl AnyTracker {
@@ -84,24 +88,60 @@ impl AnyTracker {
         })
     }
 
-    /// The tracker behind the common trait (the one place that dispatches on the kind).
-    fn inner(&self) -> &dyn Tracker {
-        match self {
+    /// The built-in tracker behind the common trait (the one place that dispatches on the
+    /// kind); `None` for an external one.
+    fn inner(&self) -> Option<&dyn Tracker> {
+        Some(match self {
             AnyTracker::Lqr(t) => t.as_ref(),
             AnyTracker::Kf(t) => t.as_ref(),
             AnyTracker::Imm(t) => t.as_ref(),
             AnyTracker::Qlearning(t) => t.as_ref(),
             AnyTracker::Dg(t) => t.as_ref(),
-        }
+            AnyTracker::External(_) => return None,
+        })
     }
 
-    fn inner_mut(&mut self) -> &mut dyn Tracker {
-        match self {
+    fn inner_mut(&mut self) -> Option<&mut dyn Tracker> {
+        Some(match self {
             AnyTracker::Lqr(t) => t.as_mut(),
             AnyTracker::Kf(t) => t.as_mut(),
             AnyTracker::Imm(t) => t.as_mut(),
             AnyTracker::Qlearning(t) => t.as_mut(),
             AnyTracker::Dg(t) => t.as_mut(),
+            AnyTracker::External(_) => return None,
+        })
+    }
+
+    /// One control step: u_k from x_k and the measurement (see [`Tracker::step`]).
+    pub fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
+        match self {
+            AnyTracker::External(t) => t.step(uav, measurement),
+            _ => self
+                .inner_mut()
+                .map_or(Vector2::zeros(), |t| t.step(uav, measurement)),
+        }
+    }
+
+    /// Where it believes the target is.
+    pub fn target_estimate(&self) -> Option<Vector2<f64>> {
+        match self {
+            AnyTracker::External(t) => t.target_estimate(),
+            _ => self.inner().and_then(|t| t.target_estimate()),
+        }
+    }
+
+    /// The input flown after the last step and whether a limit cut it.
+    pub fn applied(&mut self, input: &Vector2<f64>, saturated: bool) {
+        if let Some(t) = self.inner_mut() {
+            t.applied(input, saturated);
+        }
+    }
+
+    /// The failure of an external tracker's last step.
+    pub fn take_fault(&mut self) -> Option<super::external::ExternalFault> {
+        match self {
+            AnyTracker::External(t) => t.take_fault(),
+            _ => None,
         }
     }
 
@@ -183,23 +223,5 @@ impl AnyTracker {
             eigenvalues: op.map(|o| o.eigenvalues.iter().map(|l| [l.re, l.im]).collect()),
             spectral_radius: op.map(|o| o.spectral_radius),
         })
-    }
-}
-
-impl Tracker for AnyTracker {
-    fn name(&self) -> &str {
-        self.inner().name()
-    }
-
-    fn step(&mut self, uav: &Vector4<f64>, measurement: Option<Measurement>) -> Vector2<f64> {
-        self.inner_mut().step(uav, measurement)
-    }
-
-    fn target_estimate(&self) -> Option<Vector2<f64>> {
-        self.inner().target_estimate()
-    }
-
-    fn applied(&mut self, input: &Vector2<f64>, saturated: bool) {
-        self.inner_mut().applied(input, saturated);
     }
 }

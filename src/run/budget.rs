@@ -117,10 +117,19 @@ impl Cost {
         s: &Scenario,
         frames: Option<(FrameKinds, Option<f64>)>,
     ) -> Result<Self, FrameRateError> {
+        Self::of_scenario_flying(s, s.trackers().len(), frames)
+    }
+
+    /// [`Cost::of_scenario`] with `trackers` trackers flown (the input's and any external).
+    pub fn of_scenario_flying(
+        s: &Scenario,
+        trackers: usize,
+        frames: Option<(FrameKinds, Option<f64>)>,
+    ) -> Result<Self, FrameRateError> {
         let steps = s.steps() as u64;
-        let copies = (s.models().len() * s.uavs.len() * s.trackers().len()) as u64;
+        let copies = (s.models().len() * s.uavs.len() * trackers) as u64;
         let rendered_copies = if s.models().contains(&MeasurementModel::Rendered) {
-            (s.uavs.len() * s.trackers().len()) as u64
+            (s.uavs.len() * trackers) as u64
         } else {
             0
         };
@@ -147,9 +156,13 @@ impl Cost {
 
     /// The cost of an analytic run.
     pub fn of_analytic(setup: &AnalyticSetup) -> Self {
+        Self::of_analytic_flying(setup, setup.trackers.len())
+    }
+
+    /// [`Cost::of_analytic`] with `trackers` trackers flown.
+    pub fn of_analytic_flying(setup: &AnalyticSetup, trackers: usize) -> Self {
         Cost {
-            copy_steps: (setup.steps as u64)
-                .saturating_mul((setup.uavs.len() * setup.trackers.len()) as u64),
+            copy_steps: (setup.steps as u64).saturating_mul((setup.uavs.len() * trackers) as u64),
             ..Cost::default()
         }
     }

@@ -6,13 +6,15 @@
 //! from.
 
 use nalgebra::{Vector2, Vector4};
-use skytrack_control::tracker::{DataGuidedTracker, LqrDesign, Tracker};
-use skytrack_control::{ControlError, Measurement};
+use skytrack_control::Measurement;
+use skytrack_control::tracker::{DataGuidedTracker, LqrDesign};
 use skytrack_sim::motion::TargetState;
 
 use super::any_tracker::AnyTracker;
+use super::error::{Diverged, RunError};
+use super::external::{CopyInfo, ExternalCopy, TrackerChoice, TrackerId};
 use super::record::{CopyRecord, GapReason, StepRecord};
-use crate::scenario::{MeasurementModel, TrackerKind, TrackerParams};
+use crate::scenario::{MeasurementModel, TrackerParams};
 use crate::streams::Streams;
 
 /// One step's realised LQ cost eᵀQe + uᵀRu with e = x − [p_t; v_t] against the truth.
@@ -31,18 +33,6 @@ pub fn stage_cost(
     (e.transpose() * &design.q * e)[0] + (applied.transpose() * &design.r * applied)[0]
 }
 
-/// A tracker commanded something that is not a finite acceleration.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("{tracker} on UAV {uav} commanded a non-finite acceleration at step {step}")]
-pub struct Diverged {
-    /// The tracker.
-    pub tracker: &'static str,
-    /// The UAV.
-    pub uav: usize,
-    /// The step.
-    pub step: usize,
-}
-
 /// Which UAV a copy is of, what it tracks and under which measurement model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CopyOf {
@@ -55,9 +45,9 @@ pub struct CopyOf {
 }
 
 /// One UAV flown by one tracker, with its log.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct UavCopy {
-    kind: TrackerKind,
+    id: TrackerId,
     of: CopyOf,
     tracker: AnyTracker,
     design: LqrDesign,
@@ -72,27 +62,53 @@ impl UavCopy {
         self.tracker.data_guided_mut()
     }
 
-    /// The tracker kind.
-    pub fn kind(&self) -> TrackerKind {
-        self.kind
+    /// The tracker it flies.
+    pub fn tracker(&self) -> &TrackerId {
+        &self.id
     }
 
-    /// A copy of the UAV `of` names at `start`, flown by a new `kind` tracker, with room for
+    /// A copy of the UAV `of` names at `start`, flown by a new `choice` tracker, with room for
     /// `steps` records; a learner's exploration stream is the UAV's of the run's `streams`.
     pub fn new(
-        kind: TrackerKind,
+        choice: &TrackerChoice,
         of: CopyOf,
         design: &LqrDesign,
         params: &TrackerParams,
         start: Vector4<f64>,
         steps: usize,
         streams: Streams,
-    ) -> Result<Self, ControlError> {
-        let exploration_seed = streams.exploration_seed(of.uav);
+    ) -> Result<Self, RunError> {
+        let tracker = match choice {
+            TrackerChoice::Builtin(kind) => {
+                let exploration_seed = streams.exploration_seed(of.uav);
+                AnyTracker::new(*kind, design, params, exploration_seed)
+                    .map_err(RunError::Tracker)?
+            }
+            TrackerChoice::External(factory) => {
+                let info = CopyInfo {
+                    uav: of.uav,
+                    target: of.target,
+                    measurement_model: of.gating,
+                    ts_s: design.model.ts_s,
+                    start,
+                    max_accel_mps2: design.model.max_accel_mps2,
+                    max_speed_mps: design.model.max_speed_mps,
+                };
+                let copy = ExternalCopy::new(factory.as_ref(), &info).map_err(|source| {
+                    RunError::External {
+                        tracker: factory.name().to_string(),
+                        uav: of.uav,
+                        step: None,
+                        source,
+                    }
+                })?;
+                AnyTracker::External(Box::new(copy))
+            }
+        };
         Ok(Self {
-            kind,
+            id: choice.id(),
             of,
-            tracker: AnyTracker::new(kind, design, params, exploration_seed)?,
+            tracker,
             design: design.clone(),
             state: start,
             steps: Vec::with_capacity(steps),
@@ -128,16 +144,25 @@ impl UavCopy {
         &mut self,
         measurement: Result<Measurement, GapReason>,
         truth: &TargetState,
-    ) -> Result<&mut StepRecord, Diverged> {
+    ) -> Result<&mut StepRecord, RunError> {
         let x = self.state;
         let m = measurement.ok();
         let commanded = self.tracker.step(&x, m);
+        if let Some(source) = self.tracker.take_fault() {
+            return Err(RunError::External {
+                tracker: self.id.name().to_string(),
+                uav: self.of.uav,
+                step: Some(self.steps.len()),
+                source,
+            });
+        }
         if !commanded.iter().all(|v| v.is_finite()) {
             return Err(Diverged {
-                tracker: self.kind.name(),
+                tracker: self.id.name().to_string(),
                 uav: self.of.uav,
                 step: self.steps.len(),
-            });
+            }
+            .into());
         }
         let st = self.design.model.step(&x, &commanded);
         self.tracker
@@ -146,6 +171,7 @@ impl UavCopy {
         self.steps.push(StepRecord {
             uav: x,
             measurement: m.map(|m| m.position_m()),
+            measurement_covariance: m.map(|m| m.covariance_m2()),
             gap: measurement.err(),
             visibility: None,
             detection: None,
@@ -165,7 +191,7 @@ impl UavCopy {
     /// The copy's record at the end of the run.
     pub fn finish(self) -> CopyRecord {
         CopyRecord {
-            tracker: self.kind,
+            tracker: self.id,
             uav: self.of.uav,
             target: self.of.target,
             gating: self.of.gating,
@@ -202,7 +228,7 @@ mod tests {
     /// An LQR copy of UAV 0 at `start` under design `d`.
     fn lqr_copy(d: &LqrDesign, start: Vector4<f64>) -> UavCopy {
         UavCopy::new(
-            TrackerKind::Lqr,
+            &TrackerChoice::Builtin(crate::scenario::TrackerKind::Lqr),
             OF,
             d,
             &params(),
@@ -266,7 +292,7 @@ mod tests {
             j0 + j1
         );
         assert_eq!(rec.steps.len(), 2);
-        assert_eq!(rec.tracker, TrackerKind::Lqr);
+        assert!(rec.tracker.is(crate::scenario::TrackerKind::Lqr));
     }
 
     #[test]

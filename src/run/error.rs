@@ -5,7 +5,7 @@ use skytrack_render::RenderError;
 use skytrack_sim::scene::SceneError;
 
 use super::budget::{BudgetError, FrameRateError};
-use super::copy::Diverged;
+use super::external::ExternalFault;
 use super::frames::SinkError;
 
 /// Why a run stopped without a record.
@@ -57,6 +57,59 @@ pub enum RunError {
     /// A tracker's command was not finite.
     #[error(transparent)]
     Diverged(#[from] Diverged),
+    /// An external tracker failed (at `step`; `None`: while being built).
+    #[error("{tracker} on UAV {uav} {}", match step {
+        Some(k) => format!("at step {k}"),
+        None => "while being built".to_string(),
+    })]
+    External {
+        /// The tracker's name.
+        tracker: String,
+        /// The UAV.
+        uav: usize,
+        /// The step.
+        step: Option<usize>,
+        /// What it raised.
+        #[source]
+        source: ExternalFault,
+    },
+    /// An external detector failed.
+    #[error("detector {detector} on UAV {uav} at step {step}")]
+    Detector {
+        /// The detector's name.
+        detector: String,
+        /// The UAV.
+        uav: usize,
+        /// The step.
+        step: usize,
+        /// What it raised.
+        #[source]
+        source: ExternalFault,
+    },
+    /// A built-in tracker asked for that the validated input does not fly.
+    #[error("trackers: `{name}` is not among the input's trackers (set `trackers` in it first)")]
+    NotInInput {
+        /// The tracker.
+        name: String,
+    },
+    /// Two trackers asked for share a name.
+    #[error("trackers: `{name}` names two trackers (an external tracker needs a name of its own)")]
+    NameTaken {
+        /// The name.
+        name: String,
+    },
+    /// There is no copy of that index.
+    #[error("there is no copy {index}")]
+    NoCopy {
+        /// The index asked for.
+        index: usize,
+    },
+    /// A finished run was stepped.
+    #[error("the run is finished: all {steps} steps are done")]
+    Finished {
+        /// Steps in all.
+        steps: usize,
+    },
     /// The frame sink failed (disk full, …).
     #[error("saving frames")]
     Frames(#[source] SinkError),
@@ -68,4 +121,16 @@ pub enum RunError {
         /// Steps in all.
         steps: usize,
     },
+}
+
+/// A tracker commanded something that is not a finite acceleration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{tracker} on UAV {uav} commanded a non-finite acceleration at step {step}")]
+pub struct Diverged {
+    /// The tracker.
+    pub tracker: String,
+    /// The UAV.
+    pub uav: usize,
+    /// The step.
+    pub step: usize,
 }

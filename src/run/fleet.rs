@@ -11,6 +11,7 @@ use skytrack_vision::associate::{GATE_CHI2_99, TrackGate};
 
 use super::copy::{CopyOf, UavCopy};
 use super::error::RunError;
+use super::external::TrackerChoice;
 use crate::scenario::{MeasurementModel, Scenario, UavSetup};
 
 /// One UAV copy with its gimbal and what it sensed this step.
@@ -58,7 +59,8 @@ pub(super) struct Fleet {
 }
 
 impl Fleet {
-    pub(super) fn new(s: &Scenario) -> Result<Self, RunError> {
+    /// Every copy of `s` for the `trackers` it flies.
+    pub(super) fn new(s: &Scenario, trackers: &[TrackerChoice]) -> Result<Self, RunError> {
         let steps = s.steps();
         let copy = |model, j: usize, u: &UavSetup, tracker| -> Result<CameraCopy, RunError> {
             let of = CopyOf {
@@ -75,8 +77,7 @@ impl Fleet {
                     u.start,
                     steps,
                     s.streams(),
-                )
-                .map_err(RunError::Tracker)?,
+                )?,
                 gimbal: Gimbal::nadir(u.gimbal_max_rate_rad_s),
                 sensed: None,
                 gate: TrackGate::new(
@@ -91,10 +92,9 @@ impl Fleet {
         for &model in s.models() {
             let mut uavs = Vec::with_capacity(s.uavs.len());
             for (j, u) in s.uavs.iter().enumerate() {
-                let by_tracker = s
-                    .trackers()
+                let by_tracker = trackers
                     .iter()
-                    .map(|&tracker| copy(model, j, u, tracker))
+                    .map(|tracker| copy(model, j, u, tracker))
                     .collect::<Result<_, _>>()?;
                 uavs.push(UavCopies { by_tracker });
             }
@@ -119,6 +119,17 @@ impl Fleet {
     /// The copy whose camera is filmed for UAV `uav`: the first model's first tracker's.
     pub(super) fn filmed(&self, uav: usize) -> Option<&CameraCopy> {
         self.models.first()?.uavs.get(uav)?.by_tracker.first()
+    }
+
+    /// Every copy with its measurement model, in record order.
+    pub(super) fn copies(&self) -> impl Iterator<Item = (MeasurementModel, &CameraCopy)> {
+        self.models.iter().flat_map(|m| {
+            let model = m.model;
+            m.uavs
+                .iter()
+                .flat_map(|u| u.by_tracker.iter())
+                .map(move |c| (model, c))
+        })
     }
 
     pub(super) fn finish(self) -> Vec<super::record::CopyRecord> {

@@ -11,7 +11,11 @@ use skytrack_vision::camera::GimbalAngles;
 use skytrack_vision::detect::{ColourBlob, ColourTest, Detection, colour_blobs, detect_id};
 use skytrack_vision::geolocate::geolocate_with_covariance;
 
+use skytrack_sim::visibility::Camera;
+
 use super::contact_sheet::ContactSheet;
+use super::error::RunError;
+use super::external::{ExternalDetection, ExternalDetector, ExternalFault};
 use super::fleet::{CameraCopy, Fleet, NoiseDraw, Rendering, TargetNow};
 use super::record::{Associated, ColourOutcome, DetectionRecord, GapReason};
 use super::scene_render::{DISTRACTOR_ID_BASE, DISTRACTOR_ID_SPAN, TARGET_ID_BASE};
@@ -267,7 +271,8 @@ pub(super) fn what_is(blob: &ColourBlob, ids: &[u32], target_id: u32) -> Associa
 }
 
 /// Stage 6: every copy's measurement (or gap), in record order; the first rendered copy's frame
-/// goes on the contact sheet.
+/// goes on the contact sheet. An `external` detector replaces the scenario's on rendered copies.
+#[allow(clippy::too_many_arguments)] // the step's state, passed by the loop that owns it
 pub(super) fn measure_all(
     fleet: &mut Fleet,
     s: &Scenario,
@@ -275,8 +280,9 @@ pub(super) fn measure_all(
     draws: &[NoiseDraw],
     rendering: Option<&Rendering>,
     mut sheet: Option<&mut ContactSheet>,
+    external: Option<&dyn ExternalDetector>,
     k: usize,
-) -> Vec<Measured> {
+) -> Result<Vec<Measured>, RunError> {
     let mut all = Vec::new();
     for (model, c) in fleet.copies_mut() {
         let of = c.copy.of();
@@ -286,15 +292,27 @@ pub(super) fn measure_all(
             .as_ref()
             .and_then(|v| v.frame)
             .and_then(|i| rendering.and_then(|r| r.frames.get(i)));
-        let measured = measure(
-            model,
-            c,
-            u,
-            &now[of.target].state,
-            &draws[of.uav],
-            frame,
-            s.ts_s(),
-        );
+        let measured = match external {
+            Some(detector) if model == MeasurementModel::Rendered => {
+                detect_external(detector, c, u, &draws[of.uav], frame).map_err(|source| {
+                    RunError::Detector {
+                        detector: detector.name().to_string(),
+                        uav: of.uav,
+                        step: k,
+                        source,
+                    }
+                })?
+            }
+            _ => measure(
+                model,
+                c,
+                u,
+                &now[of.target].state,
+                &draws[of.uav],
+                frame,
+                s.ts_s(),
+            ),
+        };
         if model == MeasurementModel::Rendered
             && let (Some(frame), Some(sheet)) = (frame, sheet.take())
         {
@@ -302,7 +320,108 @@ pub(super) fn measure_all(
         }
         all.push(measured);
     }
-    all
+    Ok(all)
+}
+
+/// Half the side of the square around a bare centroid that is scored against the id image (px).
+pub(super) const CENTROID_SCORE_HALF_SIDE_PX: f64 = 2.0;
+
+/// An external detector on a rendered copy's frame: what it returns is geolocated like the
+/// built-in detectors (with this step's pixel and attitude noise) and scored against the id
+/// image like the colour detector.
+fn detect_external(
+    detector: &dyn ExternalDetector,
+    c: &CameraCopy,
+    u: &UavSetup,
+    noise: &NoiseDraw,
+    frame: Option<&Frame>,
+) -> Result<Measured, ExternalFault> {
+    let (Some(frame), Some(position)) = (frame, c.sensed.as_ref().map(|v| v.position)) else {
+        return Ok(Measured::not_detected());
+    };
+    let attitude = noisy_attitude(c.gimbal.angles, u, noise);
+    let camera = Camera {
+        position,
+        attitude,
+        intrinsics: u.intrinsics,
+    };
+    let target_id = TARGET_ID_BASE + c.copy.of().target as u32;
+    let truth_pixels = frame.ids.iter().filter(|&&id| id == target_id).count();
+    let found = detector.detect(frame, &camera)?;
+    let region = found.map(|d| match d {
+        ExternalDetection::Centroid(p) => (
+            p,
+            p - Vector2::repeat(CENTROID_SCORE_HALF_SIDE_PX),
+            p + Vector2::repeat(CENTROID_SCORE_HALF_SIDE_PX),
+            0,
+        ),
+        ExternalDetection::Box { min, max } => {
+            let area = ((max - min).x * (max - min).y).max(0.0).round() as usize;
+            ((min + max) / 2.0, min, max, area)
+        }
+    });
+    let colour = Some(ColourOutcome {
+        truth_pixels,
+        truth_visible: truth_pixels >= u.min_target_pixels.max(1),
+        candidates: usize::from(region.is_some()),
+        associated: region.map(|(_, min, max, _)| vehicle_in(frame, min, max, target_id)),
+        distance2: None,
+    });
+    let Some((centroid, min, max, pixels)) = region else {
+        return Ok(Measured {
+            colour,
+            ..Measured::not_detected()
+        });
+    };
+    let corner = |v: f64| v.max(0.0) as u32;
+    let detection = Detection {
+        pixel_count: pixels,
+        centroid: Point2::from(centroid),
+        bbox: [corner(min.x), corner(min.y), corner(max.x), corner(max.y)],
+    };
+    Ok(Measured {
+        colour,
+        ..geolocate(Some(detection), &attitude, position, u, noise)
+    })
+}
+
+/// What a detection's region of `frame` shows by its id image: the vehicle with the most pixels
+/// there (the target, a distractor), or clutter where no vehicle is.
+fn vehicle_in(frame: &Frame, min: Vector2<f64>, max: Vector2<f64>, target_id: u32) -> Associated {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let clamp = |v: f64, n: usize| (v.max(0.0) as usize).min(n);
+    // Pixel (i, j) spans [i, i + 1) × [j, j + 1); a region covers at least one pixel.
+    let (x0, x1) = (
+        clamp(min.x.floor(), w),
+        clamp(max.x.ceil().max(min.x.floor() + 1.0), w),
+    );
+    let (y0, y1) = (
+        clamp(min.y.floor(), h),
+        clamp(max.y.ceil().max(min.y.floor() + 1.0), h),
+    );
+    let is_vehicle = |id: u32| {
+        id == target_id
+            || (DISTRACTOR_ID_BASE..DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN).contains(&id)
+    };
+    let pixels: Vec<usize> = (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| y * w + x))
+        .filter(|&i| frame.ids.get(i).is_some_and(|&id| is_vehicle(id)))
+        .collect();
+    if pixels.is_empty() {
+        return Associated::Clutter;
+    }
+    what_is(
+        &ColourBlob {
+            detection: Detection {
+                pixel_count: pixels.len(),
+                centroid: Point2::origin(),
+                bbox: [0, 0, 0, 0],
+            },
+            pixels,
+        },
+        &frame.ids,
+        target_id,
+    )
 }
 
 #[cfg(test)]

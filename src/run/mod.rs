@@ -5,6 +5,7 @@
 //!
 //! - [`copy`]: [`UavCopy`], one UAV flown by one tracker, advanced one step at a time;
 //! - [`any_tracker`]: [`AnyTracker`](any_tracker::AnyTracker), every kind behind the trait;
+//! - [`external`]: trackers and detectors written outside skytrack, and how records name them;
 //! - [`scenario`]: the physics-backed loop as a sequence of named stages, over the copies of
 //!   [`fleet`]; its measuring stage in [`measure`], its filming stage in [`film`];
 //! - [`analytic`]: the loop without a world;
@@ -20,6 +21,7 @@ pub mod budget;
 pub mod contact_sheet;
 pub mod copy;
 pub mod error;
+pub mod external;
 pub mod film;
 pub mod fleet;
 pub mod frames;
@@ -33,8 +35,12 @@ pub mod summary;
 
 pub use analytic::analytic;
 pub use budget::{Budget, BudgetError, Cost, FrameRateError};
-pub use copy::{CopyOf, Diverged, UavCopy};
-pub use error::RunError;
+pub use copy::{CopyOf, UavCopy};
+pub use error::{Diverged, RunError};
+pub use external::{
+    CopyInfo, ExternalDetection, ExternalDetector, ExternalFault, ExternalTracker, TrackerChoice,
+    TrackerFactory, TrackerId,
+};
 pub use frames::{
     FrameKinds, FrameMeta, FrameRequest, FrameSink, MAX_FRAME_RATE_HZ, SinkError, TargetInFrame,
 };

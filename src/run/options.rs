@@ -8,7 +8,9 @@ use skytrack_render::AdapterChoice;
 
 use super::budget::Budget;
 use super::error::RunError;
+use super::external::{ExternalDetector, TrackerChoice};
 use super::frames::FrameRequest;
+use crate::scenario::TrackerKind;
 
 /// Called after each control step with (steps done, steps in all).
 pub type ProgressFn = Arc<dyn Fn(usize, usize) + Send + Sync>;
@@ -26,6 +28,11 @@ pub struct RunOptions {
     pub progress: Option<ProgressFn>,
     /// When raised, the run stops before its next step with [`RunError::Interrupted`].
     pub cancel: Option<Arc<AtomicBool>>,
+    /// The trackers to fly, in this order (`None`: the input's). Built-in ones must be among
+    /// the input's validated trackers; external ones are added.
+    pub trackers: Option<Vec<TrackerChoice>>,
+    /// A detector that replaces the scenario's on every rendered copy.
+    pub detector: Option<Arc<dyn ExternalDetector>>,
 }
 
 impl Default for RunOptions {
@@ -36,6 +43,8 @@ impl Default for RunOptions {
             budget: Budget::default(),
             progress: None,
             cancel: None,
+            trackers: None,
+            detector: None,
         }
     }
 }
@@ -46,6 +55,33 @@ impl RunOptions {
             Some(c) if c.load(Ordering::Relaxed) => Err(RunError::Interrupted { step, steps }),
             _ => Ok(()),
         }
+    }
+
+    /// The trackers to fly given the input's validated `builtin` ones: those asked for, or
+    /// else the input's.
+    pub(super) fn trackers(&self, builtin: &[TrackerKind]) -> Result<Vec<TrackerChoice>, RunError> {
+        let Some(asked) = &self.trackers else {
+            return Ok(builtin.iter().map(|&k| TrackerChoice::Builtin(k)).collect());
+        };
+        for (i, choice) in asked.iter().enumerate() {
+            let id = choice.id();
+            if let TrackerChoice::Builtin(kind) = choice
+                && !builtin.contains(kind)
+            {
+                return Err(RunError::NotInInput {
+                    name: kind.name().into(),
+                });
+            }
+            let taken = asked[..i].iter().any(|c| c.id().name() == id.name())
+                || (matches!(choice, TrackerChoice::External(_))
+                    && TrackerKind::ALL.iter().any(|k| k.name() == id.name()));
+            if taken {
+                return Err(RunError::NameTaken {
+                    name: id.name().into(),
+                });
+            }
+        }
+        Ok(asked.clone())
     }
 
     pub(super) fn report(&self, step: usize, steps: usize) {

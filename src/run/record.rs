@@ -9,7 +9,8 @@ use skytrack_render::AdapterReport;
 use skytrack_sim::motion::TargetState;
 
 use super::contact_sheet::ContactSheet;
-use crate::scenario::{MeasurementModel, QEstimatorSpec, TrackerKind};
+use super::external::TrackerId;
+use crate::scenario::{MeasurementModel, QEstimatorSpec};
 
 /// Visibility of the target at one step, under each model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +113,8 @@ pub struct StepRecord {
     pub uav: Vector4<f64>,
     /// The measured position the tracker got, if any.
     pub measurement: Option<Vector2<f64>>,
+    /// Its covariance (m²).
+    pub measurement_covariance: Option<nalgebra::Matrix2<f64>>,
     /// Why there was none.
     pub gap: Option<GapReason>,
     /// The visibility models (absent in the analytic loop, which has no world).
@@ -268,7 +271,7 @@ impl QLearningReport {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CopyRecord {
     /// The tracker it flew.
-    pub tracker: TrackerKind,
+    pub tracker: TrackerId,
     /// Index of the UAV this is a copy of.
     pub uav: usize,
     /// Index of the target it tracks.
@@ -307,6 +310,8 @@ pub struct RunRecord {
     pub transient_steps: usize,
     /// What the `dg2-team` copies' exchanges did: one team per target (and measurement model).
     pub teams: Vec<TeamReport>,
+    /// The external detector that replaced the scenario's on rendered copies, by name.
+    pub external_detector: Option<String>,
 }
 
 /// A team's graph and what its exchanges did.

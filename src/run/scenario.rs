@@ -23,17 +23,23 @@
 //!
 //! The copies themselves (the fleet, each copy's gimbal and gate) are in `run::fleet`.
 
+use std::borrow::Borrow;
+
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use skytrack_control::team::TeamConsensus;
-use skytrack_render::Renderer;
+use skytrack_render::{Frame, Renderer};
+use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, ideal_fov, line_of_sight};
+
+use super::copy::UavCopy;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
 use skytrack_vision::camera::GimbalAngles;
 
 use super::budget::Cost;
 use super::contact_sheet::ContactSheet;
 use super::error::RunError;
+use super::external::TrackerChoice;
 use super::film::FilmRoll;
 use super::fleet::{Fleet, NoiseDraw, Rendering, Sensed, TargetNow, camera_position};
 use super::measure::{Measured, measure_all};
@@ -45,106 +51,277 @@ use crate::scenario::{MeasurementModel, Scenario, Team, TrackerKind};
 
 /// Runs the scenario. Checks the budget first; renders only if a model or the frames need it.
 pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunError> {
-    let frames = options.frames.clone();
-    let cost = Cost::of_scenario(s, frames.as_ref().map(|f| (f.kinds, f.rate_hz)))?;
-    options.budget.check(&cost)?;
-    let steps = s.steps();
-    let traffic: Vec<_> = s.distractors.iter().map(|d| d.motion.clone()).collect();
-    let mut world = World::with_traffic(&s.scene, &s.targets, &traffic, s.timing.physics_dt_s)
-        .map_err(RunError::World)?;
-    let mut fleet = Fleet::new(s)?;
-    let mut rendering = if s.models().contains(&MeasurementModel::Rendered) || frames.is_some() {
-        let mut renderer =
-            Renderer::with_look(&options.adapter, s.look()).map_err(RunError::Render)?;
-        for (j, u) in s.uavs.iter().enumerate() {
-            let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
-            let view = camera_view(&Vector3::zeros(), &GimbalAngles::default(), &u.intrinsics);
-            renderer
-                .check_camera(&view)
-                .map_err(|source| RunError::Camera {
-                    uav: j,
-                    width: w,
-                    height: h,
-                    source,
-                })?;
+    let mut run = ScenarioRun::new(s, options.clone())?;
+    while !run.is_finished() {
+        run.step()?;
+    }
+    Ok(run.finish())
+}
+
+/// A scenario run in progress, stepped one control period at a time ([`ScenarioRun::step`]);
+/// [`scenario`] is this to the end. `S` is how the scenario is held (borrowed, or shared).
+pub struct ScenarioRun<S: Borrow<Scenario>> {
+    s: S,
+    options: RunOptions,
+    trackers: Vec<TrackerChoice>,
+    world: World,
+    fleet: Fleet,
+    rendering: Option<Rendering>,
+    /// One noise stream per UAV, drawn every step whether or not the target is seen.
+    rngs: Vec<StdRng>,
+    sheet: Option<ContactSheet>,
+    truth: Vec<Vec<TargetState>>,
+    /// One protocol per team (a target's UAVs) and measurement model.
+    teams: Vec<(MeasurementModel, Team, TeamConsensus)>,
+    /// The one message-drop stream.
+    drops: StdRng,
+    film_roll: Option<FilmRoll>,
+    /// The next step's index.
+    k: usize,
+}
+
+impl<S: Borrow<Scenario>> ScenarioRun<S> {
+    /// Builds the world, the copies and (if a model or the frames need one) the renderer;
+    /// checks the budget first.
+    pub fn new(s: S, options: RunOptions) -> Result<Self, RunError> {
+        let sc = s.borrow();
+        let trackers = options.trackers(sc.trackers())?;
+        let frames = options.frames.clone();
+        let cost = Cost::of_scenario_flying(
+            sc,
+            trackers.len(),
+            frames.as_ref().map(|f| (f.kinds, f.rate_hz)),
+        )?;
+        options.budget.check(&cost)?;
+        let traffic: Vec<_> = sc.distractors.iter().map(|d| d.motion.clone()).collect();
+        let world = World::with_traffic(&sc.scene, &sc.targets, &traffic, sc.timing.physics_dt_s)
+            .map_err(RunError::World)?;
+        let fleet = Fleet::new(sc, &trackers)?;
+        let needs_renderer = sc.models().contains(&MeasurementModel::Rendered) || frames.is_some();
+        let rendering = if needs_renderer {
+            Some(start_renderer(sc, &world, &options)?)
+        } else {
+            None
+        };
+        let mut teams = Vec::new();
+        for &model in sc.models() {
+            for team in &sc.teams {
+                let protocol = team.protocol().map_err(RunError::Tracker)?;
+                teams.push((model, team.clone(), protocol));
+            }
         }
-        renderer.set_static(&static_boxes(&s.scene, &world));
-        Some(Rendering {
-            renderer,
-            frames: Vec::new(),
-            images: 0,
+        let steps = sc.steps();
+        Ok(Self {
+            rngs: (0..sc.uavs.len())
+                .map(|j| sc.streams().uav_noise(j))
+                .collect(),
+            // The contact sheet shows the first rendered copy in record order.
+            sheet: sc
+                .models()
+                .contains(&MeasurementModel::Rendered)
+                .then(|| ContactSheet::new(steps)),
+            truth: vec![Vec::with_capacity(steps); sc.targets.len()],
+            drops: sc.streams().message_drops(),
+            film_roll: frames.map(|request| FilmRoll {
+                request,
+                next_frame: 0,
+                images: 0,
+            }),
+            k: 0,
+            trackers,
+            world,
+            fleet,
+            rendering,
+            teams,
+            options,
+            s,
         })
-    } else {
-        None
-    };
-    // One noise stream per UAV, drawn every step whether or not the target is seen.
-    let mut rngs: Vec<StdRng> = (0..s.uavs.len())
-        .map(|j| s.streams().uav_noise(j))
-        .collect();
-    // The contact sheet shows the first rendered copy in record order.
-    let mut sheet = s
-        .models()
-        .contains(&MeasurementModel::Rendered)
-        .then(|| ContactSheet::new(steps));
-    let mut truth = vec![Vec::with_capacity(steps); s.targets.len()];
-    // One protocol per team (a target's UAVs) and measurement model; one drop stream.
-    let mut teams: Vec<(MeasurementModel, Team, TeamConsensus)> = Vec::new();
-    for &model in s.models() {
-        for team in &s.teams {
-            let protocol = team.protocol().map_err(RunError::Tracker)?;
-            teams.push((model, team.clone(), protocol));
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        self.s.borrow()
+    }
+
+    /// Steps done.
+    pub fn steps_done(&self) -> usize {
+        self.k
+    }
+
+    /// Whether every step is done.
+    pub fn is_finished(&self) -> bool {
+        self.k >= self.scenario().steps()
+    }
+
+    /// The copies, in record order (model, UAV, tracker).
+    pub fn copies(&self) -> impl Iterator<Item = &UavCopy> {
+        self.fleet.copies().map(|(_, c)| &c.copy)
+    }
+
+    /// The camera of copy `index` (record order) as it is now: at the UAV's position, its
+    /// gimbal as last pointed.
+    pub fn camera(&self, index: usize) -> Option<Camera> {
+        let (_, c) = self.fleet.copies().nth(index)?;
+        let u = &self.scenario().uavs[c.copy.of().uav];
+        Some(Camera {
+            position: camera_position(c, u),
+            attitude: c.gimbal.angles,
+            intrinsics: u.intrinsics,
+        })
+    }
+
+    /// Target `target`'s true state at step `k`.
+    pub fn truth(&self, target: usize, k: usize) -> Option<&TargetState> {
+        self.truth.get(target)?.get(k)
+    }
+
+    /// Where pixel `pixel` (px, x right, y down) of copy `index`'s camera lands on the ground
+    /// by (2.7), with its first-order covariance under the UAV's sensor noise; `None` where the
+    /// ray misses the ground (or there is no such copy).
+    pub fn geolocate(
+        &self,
+        index: usize,
+        pixel: Vector2<f64>,
+    ) -> Option<skytrack_vision::geolocate::Geolocation> {
+        let camera = self.camera(index)?;
+        let of = self.copies().nth(index)?.of();
+        let u = &self.scenario().uavs[of.uav];
+        skytrack_vision::geolocate::geolocate_with_covariance(
+            &camera.position,
+            &camera.attitude,
+            &camera.intrinsics,
+            &nalgebra::Point2::from(pixel),
+            u.target_height_m,
+            &u.sensor,
+        )
+    }
+
+    /// Renders what copy `index`'s camera sees now (starting a renderer if the run has none).
+    pub fn render(&mut self, index: usize) -> Result<(Frame, Camera), RunError> {
+        let camera = self.camera(index).ok_or(RunError::NoCopy { index })?;
+        let r = match self.rendering.take() {
+            Some(r) => self.rendering.insert(r),
+            None => {
+                self.rendering
+                    .insert(start_renderer(self.s.borrow(), &self.world, &self.options)?)
+            }
+        };
+        let view = camera_view(&camera.position, &camera.attitude, &camera.intrinsics);
+        let mut frames = Vec::with_capacity(1);
+        r.renderer
+            .render(
+                &[view],
+                &vehicle_boxes(&self.world, self.s.borrow()),
+                &mut frames,
+            )
+            .map_err(RunError::Render)?;
+        r.images += 1;
+        match frames.pop() {
+            Some(frame) => Ok((frame, camera)),
+            None => Err(RunError::NoCopy { index }),
         }
     }
-    let mut drops = s.streams().message_drops();
-    let mut film_roll = frames.clone().map(|request| FilmRoll {
-        request,
-        next_frame: 0,
-        images: 0,
-    });
 
-    for k in 0..steps {
-        options.check_cancel(k, steps)?;
-        let now = advance_world(&mut world, s, k)?;
-        for (tr, n) in truth.iter_mut().zip(&now) {
+    /// One control step k (the stages of the module doc).
+    pub fn step(&mut self) -> Result<(), RunError> {
+        let s = self.s.borrow();
+        let (k, steps) = (self.k, s.steps());
+        if k >= steps {
+            return Err(RunError::Finished { steps });
+        }
+        self.options.check_cancel(k, steps)?;
+        let now = advance_world(&mut self.world, s, k)?;
+        for (tr, n) in self.truth.iter_mut().zip(&now) {
             tr.push(n.state);
         }
-        let draws = draw_noise(&mut rngs, s);
-        point_gimbals(&mut fleet, s, &now);
-        sense_visibility(&mut fleet, s, &world, &now)?;
-        if let Some(r) = &mut rendering {
-            render_views(&mut fleet, s, &world, r)?;
+        let draws = draw_noise(&mut self.rngs, s);
+        point_gimbals(&mut self.fleet, s, &now);
+        sense_visibility(&mut self.fleet, s, &self.world, &now)?;
+        if let Some(r) = &mut self.rendering {
+            render_views(&mut self.fleet, s, &self.world, r)?;
         }
         let measured = measure_all(
-            &mut fleet,
+            &mut self.fleet,
             s,
             &now,
             &draws,
-            rendering.as_ref(),
-            sheet.as_mut(),
+            self.rendering.as_ref(),
+            self.sheet.as_mut(),
+            self.options.detector.as_deref(),
             k,
-        );
-        track(&mut fleet, &now, measured)?;
-        exchange(&mut fleet, s, &mut teams, &mut drops, k)?;
-        if let (Some(roll), Some(r)) = (&mut film_roll, &mut rendering) {
-            roll.film(&fleet, s, &mut world, r, k, options)?;
+        )?;
+        track(&mut self.fleet, &now, measured)?;
+        let team_tracker = self
+            .trackers
+            .iter()
+            .position(|t| t.id().is(TrackerKind::Dg2Team));
+        exchange(
+            &mut self.fleet,
+            s,
+            team_tracker,
+            &mut self.teams,
+            &mut self.drops,
+            k,
+        )?;
+        if let (Some(roll), Some(r)) = (&mut self.film_roll, &mut self.rendering) {
+            roll.film(&self.fleet, s, &mut self.world, r, k, &self.options)?;
         }
-        options.report(k + 1, steps);
+        self.k += 1;
+        self.options.report(k + 1, steps);
+        Ok(())
     }
-    Ok(RunRecord {
-        truth,
-        copies: fleet.finish(),
-        buildings: world.buildings().iter().map(|b| b.corners()).collect(),
-        adapter: rendering.as_ref().map(|r| r.renderer.adapter().clone()),
-        images_rendered: rendering.as_ref().map_or(0, |r| r.images),
-        frame_images: film_roll.map_or(0, |f| f.images),
-        contact_sheet: sheet,
-        transient_steps: s.transient_steps,
-        teams: teams
-            .into_iter()
-            .map(|(model, team, protocol)| {
-                TeamReport::of(&protocol, team.target, team.members, Some(model.name()))
-            })
-            .collect(),
+
+    /// The record of the steps done.
+    pub fn finish(self) -> RunRecord {
+        let s = self.s.borrow();
+        RunRecord {
+            truth: self.truth,
+            copies: self.fleet.finish(),
+            buildings: self.world.buildings().iter().map(|b| b.corners()).collect(),
+            adapter: self
+                .rendering
+                .as_ref()
+                .map(|r| r.renderer.adapter().clone()),
+            images_rendered: self.rendering.as_ref().map_or(0, |r| r.images),
+            frame_images: self.film_roll.map_or(0, |f| f.images),
+            contact_sheet: self.sheet,
+            transient_steps: s.transient_steps,
+            external_detector: self.options.detector.as_ref().map(|d| d.name().to_string()),
+            teams: self
+                .teams
+                .into_iter()
+                .map(|(model, team, protocol)| {
+                    TeamReport::of(&protocol, team.target, team.members, Some(model.name()))
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The renderer with the scenario's look and static scene, every UAV's camera checked.
+fn start_renderer(
+    s: &Scenario,
+    world: &World,
+    options: &RunOptions,
+) -> Result<Rendering, RunError> {
+    let mut renderer = Renderer::with_look(&options.adapter, s.look()).map_err(RunError::Render)?;
+    for (j, u) in s.uavs.iter().enumerate() {
+        let (w, h) = (u.intrinsics.width_px, u.intrinsics.height_px);
+        let view = camera_view(&Vector3::zeros(), &GimbalAngles::default(), &u.intrinsics);
+        renderer
+            .check_camera(&view)
+            .map_err(|source| RunError::Camera {
+                uav: j,
+                width: w,
+                height: h,
+                source,
+            })?;
+    }
+    renderer.set_static(&static_boxes(&s.scene, world));
+    Ok(Rendering {
+        renderer,
+        frames: Vec::new(),
+        images: 0,
     })
 }
 
@@ -300,11 +477,12 @@ fn track(fleet: &mut Fleet, now: &[TargetNow], measured: Vec<Measured>) -> Resul
 fn exchange(
     fleet: &mut Fleet,
     s: &Scenario,
+    team_tracker: Option<usize>,
     teams: &mut [(MeasurementModel, Team, TeamConsensus)],
     drops: &mut StdRng,
     k: usize,
 ) -> Result<(), RunError> {
-    let Some(index) = s.trackers().iter().position(|&t| t == TrackerKind::Dg2Team) else {
+    let Some(index) = team_tracker else {
         return Ok(());
     };
     for (model, team, protocol) in teams.iter_mut() {

@@ -192,7 +192,7 @@ pub struct GapReasonCount {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackerSummary {
     /// Tracker name.
-    pub name: &'static str,
+    pub name: String,
     /// UAV index.
     pub uav: usize,
     /// Target index.
@@ -232,6 +232,19 @@ pub struct TrackerSummary {
     /// the colour detector).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub colour_detector: Option<ColourScore>,
+    /// The external detector's choices, scored the same way (when one replaced the scenario's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub external_detector: Option<ExternalDetectorScore>,
+}
+
+/// An external detector's score over a run ([`ColourScore`]; its detection is what it returned).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExternalDetectorScore {
+    /// The detector's name.
+    pub name: String,
+    /// Its choices against the id image.
+    #[serde(flatten)]
+    pub score: ColourScore,
 }
 
 /// The colour detector against the id image's truth over a run. A frame is a positive when the
@@ -323,7 +336,7 @@ impl TrackerSummary {
             }
         }
         TrackerSummary {
-            name: t.tracker.name(),
+            name: t.tracker.name().to_string(),
             uav: t.uav,
             target: t.target,
             gating: t.gating.map(|g| g.name()),
@@ -345,8 +358,27 @@ impl TrackerSummary {
             data_guided: t.data_guided.clone(),
             qlearning: t.qlearning.clone(),
             gap_reasons,
-            colour_detector: ColourScore::of(t, truth),
+            colour_detector: None,
+            external_detector: None,
         }
+        .with_detector_score(
+            ColourScore::of(t, truth),
+            record.external_detector.as_deref(),
+        )
+    }
+
+    /// The detector's score, under the name of the detector that chose.
+    fn with_detector_score(mut self, score: Option<ColourScore>, external: Option<&str>) -> Self {
+        match external {
+            Some(name) => {
+                self.external_detector = score.map(|score| ExternalDetectorScore {
+                    name: name.to_string(),
+                    score,
+                });
+            }
+            None => self.colour_detector = score,
+        }
+        self
     }
 }
 
@@ -358,7 +390,7 @@ pub fn summaries(record: &RunRecord) -> Vec<TrackerSummary> {
         .iter()
         .map(|c| {
             let baseline = record.copies.iter().find(|o| {
-                o.tracker == TrackerKind::BASELINE && o.uav == c.uav && o.gating == c.gating
+                o.tracker.is(TrackerKind::BASELINE) && o.uav == c.uav && o.gating == c.gating
             });
             TrackerSummary::of(c, record, baseline)
         })
@@ -442,7 +474,7 @@ mod tests {
         cost: f64,
     ) -> CopyRecord {
         CopyRecord {
-            tracker,
+            tracker: crate::run::external::TrackerId::Builtin(tracker),
             uav,
             target: 0,
             gating,
@@ -477,6 +509,7 @@ mod tests {
             c.steps.push(StepRecord {
                 uav: Vector4::zeros(),
                 measurement: m.map(Vector2::from),
+                measurement_covariance: None,
                 gap: None,
                 visibility: None,
                 detection: None,
@@ -529,6 +562,7 @@ mod tests {
             images_rendered: 0,
             frame_images: 0,
             contact_sheet: None,
+            external_detector: None,
             transient_steps: 0,
             teams: Vec::new(),
         };

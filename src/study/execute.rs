@@ -20,7 +20,7 @@ use super::spec::{Plan, PlanEcho, PointInput};
 use super::stats::FailedRun;
 use crate::output::write_atomic;
 use crate::run::summary::{TrackerSummary, summaries};
-use crate::run::{Budget, RunError, RunOptions};
+use crate::run::{Budget, RunError, RunOptions, TrackerChoice, TrackerFactory};
 
 /// The I-th of N disjoint slices of a study (1 ≤ I ≤ N, as Slurm's `--array=1-N` numbers them):
 /// run j belongs to slice (j mod N) + 1, so every slice gets every point.
@@ -94,6 +94,8 @@ pub struct StudyOptions<'a> {
     pub cancel: Arc<AtomicBool>,
     /// Called after each run finishes (from the worker threads).
     pub progress: &'a (dyn Fn(Progress) + Sync),
+    /// External trackers every run flies after its built-in ones (named in `plan.json`).
+    pub external: Vec<Arc<dyn TrackerFactory>>,
 }
 
 /// The two journals, appended under a lock.
@@ -168,7 +170,11 @@ pub fn run_study(
     options: &StudyOptions,
 ) -> Result<StudyOutcome, StudyError> {
     let started = Instant::now();
-    let echo = &plan.echo;
+    // External trackers are part of what the study is (plan.json, --resume).
+    let echo = &PlanEcho {
+        external_trackers: options.external.iter().map(|f| f.name().into()).collect(),
+        ..plan.echo.clone()
+    };
     let plan_json = folder::plan_json(echo)?;
     let shard_text = options.shard.map(|s| s.to_string());
     let (done_rows, done_failed) =
@@ -226,7 +232,7 @@ pub fn run_study(
                 cancel: Some(Arc::clone(&options.cancel)),
                 ..RunOptions::default()
             };
-            let result = run_one(&plan.inputs[point], seed, &run_options);
+            let result = run_one(&plan.inputs[point], seed, &run_options, &options.external);
             if matches!(result, Err(RunError::Interrupted { .. })) {
                 return;
             }
@@ -277,10 +283,23 @@ fn run_one(
     input: &PointInput,
     seed: u64,
     options: &RunOptions,
+    external: &[Arc<dyn TrackerFactory>],
 ) -> Result<Vec<TrackerSummary>, RunError> {
-    let record = match input.with_seed(seed) {
-        PointInput::Scenario(s) => crate::run::scenario(&s, options)?,
-        PointInput::Analytic(a) => crate::run::analytic(&a, options)?,
+    let mut options = options.clone();
+    let input = input.with_seed(seed);
+    if !external.is_empty() {
+        let builtin = match &input {
+            PointInput::Scenario(s) => s.trackers(),
+            PointInput::Analytic(a) => &a.trackers,
+        };
+        let mut trackers: Vec<TrackerChoice> =
+            builtin.iter().map(|&k| TrackerChoice::Builtin(k)).collect();
+        trackers.extend(external.iter().cloned().map(TrackerChoice::External));
+        options.trackers = Some(trackers);
+    }
+    let record = match input {
+        PointInput::Scenario(s) => crate::run::scenario(&s, &options)?,
+        PointInput::Analytic(a) => crate::run::analytic(&a, &options)?,
     };
     Ok(summaries(&record))
 }

@@ -409,6 +409,7 @@ mod tests {
                 zip: false,
             }],
             points: vec![vec![0], vec![1]],
+            external_trackers: Vec::new(),
         }
     }
 

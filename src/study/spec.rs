@@ -154,6 +154,9 @@ pub struct PlanEcho {
     pub axes: Vec<Axis>,
     /// Each point's value index per axis, in run order.
     pub points: Vec<Vec<usize>>,
+    /// External trackers flown beside the built-in ones (by name; from the Python package).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub external_trackers: Vec<String>,
 }
 
 impl PlanEcho {
@@ -276,6 +279,7 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
         seeds: spec.seeds.0.clone(),
         axes: echo_axes,
         points: Vec::new(),
+        external_trackers: Vec::new(),
     };
     echo.points = product(&echo);
     if echo.points.len().saturating_mul(echo.seeds.len()) > MAX_STUDY_RUNS {

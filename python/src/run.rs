@@ -1,0 +1,437 @@
+//! `skytrack.run(...)` and the `Run` it returns: the closed loop of a scenario (or the analytic
+//! loop) exactly as `skytrack run` runs it — the same numbers, bit for bit — with Python
+//! trackers beside the built-in ones and a Python detector in place of the scenario's. The GIL
+//! is released while Rust works; Ctrl-C stops the run between steps.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use skytrack::output::frames::FrameWriter;
+use skytrack::output::steps_csv::steps_csv;
+use skytrack::output::{RunFolder, RunOf};
+use skytrack::run::summary::summaries;
+use skytrack::run::{
+    FrameKinds, FrameRequest, RunError, RunOptions, RunRecord, TrackerChoice, TrackerFactory,
+};
+use skytrack::scenario::TrackerKind;
+use skytrack_render::AdapterChoice;
+
+use crate::detector::PyDetector;
+use crate::errors::{Kind, no_panic, raise, to_py};
+use crate::frames::{KeepFrames, Kept};
+use crate::scenario::{Input, PyScenario};
+use crate::tracker::{Actions, COMMANDED, CommandedFactory, PyTrackerFactory};
+use crate::values::{from_json, type_name};
+
+/// The trackers a Python list asks for.
+pub struct Flying {
+    /// The built-in ones, in order (the scenario's `trackers`).
+    pub builtin: Vec<TrackerKind>,
+    /// All of them, in order.
+    pub choices: Vec<TrackerChoice>,
+    /// The actions of the commanded copies, if `"commanded"` is among them.
+    pub commanded: Option<Actions>,
+}
+
+/// Parses `trackers`: built-in names, Python tracker objects, and (in a `Sim`) `"commanded"`.
+pub fn flying(
+    py: Python<'_>,
+    trackers: &Bound<'_, PyAny>,
+    allow_commanded: bool,
+) -> PyResult<Flying> {
+    let mut out = Flying {
+        builtin: Vec::new(),
+        choices: Vec::new(),
+        commanded: None,
+    };
+    let items: Vec<Bound<'_, PyAny>> = match trackers.cast::<PyList>() {
+        Ok(list) => list.iter().collect(),
+        Err(_) => trackers
+            .try_iter()
+            .map_err(|_| {
+                raise(
+                    py,
+                    Kind::Scenario,
+                    format!("trackers: expected a list, got {}", type_name(trackers)),
+                    None,
+                )
+            })?
+            .collect::<PyResult<_>>()?,
+    };
+    for (i, item) in items.iter().enumerate() {
+        if let Ok(name) = item.extract::<String>() {
+            if name == COMMANDED && allow_commanded {
+                let actions: Actions = Arc::new(Mutex::new(Vec::new()));
+                out.choices
+                    .push(TrackerChoice::External(Arc::new(CommandedFactory {
+                        actions: Arc::clone(&actions),
+                    })));
+                out.commanded = Some(actions);
+                continue;
+            }
+            let kind: TrackerKind = name.parse().map_err(|e: String| {
+                let hint = if name == COMMANDED {
+                    " (`commanded` copies are flown by a Sim's actions)"
+                } else {
+                    ""
+                };
+                raise(
+                    py,
+                    Kind::Scenario,
+                    format!("trackers[{i}]: {e}{hint}"),
+                    None,
+                )
+            })?;
+            out.builtin.push(kind);
+            out.choices.push(TrackerChoice::Builtin(kind));
+        } else {
+            let factory = PyTrackerFactory::new(item).map_err(|e| {
+                let message = format!("trackers[{i}]: {}", e.value(py));
+                raise(py, Kind::Scenario, message, None)
+            })?;
+            out.choices.push(TrackerChoice::External(
+                Arc::new(factory) as Arc<dyn TrackerFactory>
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// The scenario flying `trackers` (its own built-in ones when the list names none) with `seed`,
+/// and the run options' tracker list.
+pub fn input_for(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    trackers: Option<&Flying>,
+    seed: Option<u64>,
+) -> PyResult<(PyScenario, Option<Vec<TrackerChoice>>)> {
+    let mut scenario = match trackers {
+        Some(f) if !f.builtin.is_empty() => scenario.with_trackers(py, &f.builtin)?,
+        _ => scenario.clone(),
+    };
+    if let Some(seed) = seed {
+        scenario.input = scenario.input.with_seed(seed);
+    }
+    Ok((scenario, trackers.map(|f| f.choices.clone())))
+}
+
+/// The graphics adapter: `adapter`, else `SKYTRACK_ADAPTER`, else auto (as the CLI).
+pub fn adapter_choice(py: Python<'_>, adapter: Option<&str>) -> PyResult<AdapterChoice> {
+    let text = adapter
+        .map(str::to_string)
+        .or_else(|| std::env::var("SKYTRACK_ADAPTER").ok())
+        .unwrap_or_default();
+    text.parse()
+        .map_err(|e: String| raise(py, Kind::Scenario, format!("adapter: {e}"), None))
+}
+
+/// Ctrl-C while Rust works: polled every 50 ms from the run's progress, it raises the cancel
+/// flag and keeps the `KeyboardInterrupt` to raise once the run has stopped.
+#[derive(Clone, Default)]
+pub struct Interrupts {
+    /// Raised on Ctrl-C.
+    pub cancel: Arc<AtomicBool>,
+    /// The interrupt to raise.
+    pub caught: Arc<Mutex<Option<PyErr>>>,
+    last: Arc<Mutex<Option<Instant>>>,
+}
+
+impl Interrupts {
+    /// Checks for a signal if 50 ms passed since the last check (attaching to Python to ask).
+    pub fn poll(&self) {
+        let Ok(mut last) = self.last.lock() else {
+            return;
+        };
+        if last.is_some_and(|t| t.elapsed() < Duration::from_millis(50)) {
+            return;
+        }
+        *last = Some(Instant::now());
+        if let Some(e) = Python::attach(|py| py.check_signals().err()) {
+            if let Ok(mut caught) = self.caught.lock() {
+                *caught = Some(e);
+            }
+            self.cancel.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// The interrupt, if one was caught.
+    pub fn take(&self) -> Option<PyErr> {
+        self.caught.lock().ok().and_then(|mut c| c.take())
+    }
+}
+
+/// A run error as its Python exception (a caught Ctrl-C as `KeyboardInterrupt`).
+pub fn run_error(py: Python<'_>, e: &RunError, interrupts: &Interrupts) -> PyErr {
+    if let (RunError::Interrupted { .. }, Some(interrupt)) = (e, interrupts.take()) {
+        return interrupt;
+    }
+    let kind = match e {
+        RunError::External { .. } | RunError::Diverged(_) | RunError::Detector { .. } => {
+            Kind::Tracker
+        }
+        RunError::NotInInput { .. } | RunError::NameTaken { .. } | RunError::Budget(_) => {
+            Kind::Scenario
+        }
+        RunError::FrameRate(_) => Kind::Scenario,
+        _ => Kind::Run,
+    };
+    to_py(py, kind, e)
+}
+
+/// The closed loop of either input with `options`.
+fn run_input(input: &Input, options: &RunOptions) -> Result<RunRecord, RunError> {
+    match input {
+        Input::Scenario(s) => skytrack::run::scenario(s, options),
+        Input::Analytic(a) => skytrack::run::analytic(a, options),
+    }
+}
+
+/// A finished run: its record and the input it ran.
+#[pyclass(name = "Run", module = "skytrack._native")]
+pub struct PyRun {
+    input: Input,
+    record: RunRecord,
+    frames: Vec<Kept>,
+    folder: Option<PathBuf>,
+}
+
+impl PyRun {
+    /// The run of `input` that left `record` (and `frames`, in `folder`).
+    pub fn new(
+        input: Input,
+        record: RunRecord,
+        frames: Vec<Kept>,
+        folder: Option<PathBuf>,
+    ) -> Self {
+        Self {
+            input,
+            record,
+            frames,
+            folder,
+        }
+    }
+
+    fn of(&self) -> RunOf<'_> {
+        match &self.input {
+            Input::Scenario(s) => RunOf::Scenario(s),
+            Input::Analytic(a) => RunOf::Analytic(a),
+        }
+    }
+}
+
+#[pymethods]
+impl PyRun {
+    /// Every copy's every step, with exactly the columns of `steps.csv` (a pandas DataFrame;
+    /// a dict of numpy columns without pandas).
+    #[getter]
+    fn steps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text = steps_csv(&self.record);
+        py.import("skytrack._tables")?
+            .call_method1("table_from_csv", (text,))
+    }
+
+    /// `steps.csv` as text.
+    fn steps_csv(&self) -> String {
+        steps_csv(&self.record)
+    }
+
+    /// What `summary.json` holds, as a dict.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let trackers = summaries(&self.record);
+        let value = self
+            .of()
+            .summary(&self.record, &trackers)
+            .map_err(|e| raise(py, Kind::Run, format!("summary: {e}"), None))?;
+        from_json(py, &value)
+    }
+
+    /// The saved frames (with `frames=`): dicts of `uav`, `index`, `t_s`, `colour`, `ids` and
+    /// `camera` (`K`, `distortion`, `world_from_camera`, `gimbal_rad`).
+    #[getter]
+    fn frames<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+        self.frames.iter().map(|k| k.to_dict(py)).collect()
+    }
+
+    /// The run folder written (with `out=`), else `None`.
+    #[getter]
+    fn folder(&self) -> Option<PathBuf> {
+        self.folder.clone()
+    }
+
+    /// The seed it ran with.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.input.seed()
+    }
+
+    /// Writes `steps.csv`, `summary.json`, the plots and `report.html` into `dir` (made if
+    /// missing); returns the files written.
+    fn write(&self, py: Python<'_>, dir: PathBuf) -> PyResult<Vec<PathBuf>> {
+        no_panic(py, || {
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| raise(py, Kind::Run, format!("{}: {e}", dir.display()), None))?;
+            let (_, files) = py
+                .detach(|| self.of().write(&dir, &self.record))
+                .map_err(|e| to_py(py, Kind::Run, &e))?;
+            Ok(files)
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Run({} copies × {} steps, seed {})",
+            self.record.copies.len(),
+            self.record.steps(),
+            self.seed()
+        )
+    }
+}
+
+/// Where a run's files go: its run folder under `out` and the frame writer in it.
+struct Folder {
+    folder: RunFolder,
+}
+
+impl Folder {
+    fn create(py: Python<'_>, out: &Path, stem: &str) -> PyResult<Self> {
+        RunFolder::create(out, stem)
+            .map(|folder| Self { folder })
+            .map_err(|e| to_py(py, Kind::Run, &e))
+    }
+}
+
+/// Runs `scenario` once (see the package docs for every argument).
+#[pyfunction]
+#[pyo3(signature = (scenario, seed=None, trackers=None, frames=None, frame_rate_hz=None, out=None, detector=None, adapter=None))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
+pub fn run(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    seed: Option<u64>,
+    trackers: Option<&Bound<'_, PyAny>>,
+    frames: Option<&str>,
+    frame_rate_hz: Option<f64>,
+    out: Option<PathBuf>,
+    detector: Option<&Bound<'_, PyAny>>,
+    adapter: Option<&str>,
+) -> PyResult<PyRun> {
+    no_panic(py, || {
+        let flying = trackers.map(|t| flying(py, t, false)).transpose()?;
+        let (scenario, choices) = input_for(py, scenario, flying.as_ref(), seed)?;
+        let kinds = frames
+            .map(|f| {
+                f.parse::<FrameKinds>()
+                    .map_err(|e| raise(py, Kind::Scenario, format!("frames: {e}"), None))
+            })
+            .transpose()?;
+        if scenario.is_analytic() && (kinds.is_some() || detector.is_some()) {
+            return Err(raise(
+                py,
+                Kind::Scenario,
+                "frames and detector need a rendered scenario; the analytic loop renders nothing"
+                    .into(),
+                None,
+            ));
+        }
+        let detector = detector
+            .map(|d| {
+                PyDetector::new(d).map_err(|e| {
+                    let message = format!("detector: {}", e.value(py));
+                    raise(py, Kind::Scenario, message, None)
+                })
+            })
+            .transpose()?;
+        let folder = match &out {
+            Some(out) => Some(Folder::create(
+                py,
+                out,
+                &format!("{}-seed{}", scenario.stem(), scenario.input.seed()),
+            )?),
+            None => None,
+        };
+        let sink = kinds.map(|_| {
+            Arc::new(KeepFrames {
+                kept: Mutex::new(Vec::new()),
+                writer: folder
+                    .as_ref()
+                    .map(|f| FrameWriter::new(&f.folder.path().join("frames"))),
+            })
+        });
+        let interrupts = Interrupts::default();
+        let poll = interrupts.clone();
+        let options = RunOptions {
+            adapter: adapter_choice(py, adapter)?,
+            frames: sink.clone().zip(kinds).map(|(sink, kinds)| FrameRequest {
+                kinds,
+                rate_hz: frame_rate_hz,
+                sink,
+            }),
+            progress: Some(Arc::new(move |_, _| poll.poll())),
+            cancel: Some(Arc::clone(&interrupts.cancel)),
+            trackers: choices,
+            detector: detector.map(|d| Arc::new(d) as Arc<dyn skytrack::run::ExternalDetector>),
+            ..RunOptions::default()
+        };
+        let input = scenario.input.clone();
+        let ran = py.detach(|| run_input(&input, &options));
+        drop(options);
+        finish(py, input, ran, sink, folder, &interrupts)
+    })
+}
+
+/// After the loop: the frames written and the folder made final (or marked incomplete).
+fn finish(
+    py: Python<'_>,
+    input: Input,
+    ran: Result<RunRecord, RunError>,
+    sink: Option<Arc<KeepFrames>>,
+    folder: Option<Folder>,
+    interrupts: &Interrupts,
+) -> PyResult<PyRun> {
+    let written = sink
+        .as_ref()
+        .and_then(|s| s.writer.as_ref())
+        .map(FrameWriter::finish);
+    let record = match ran {
+        Ok(record) => record,
+        Err(e) => {
+            let err = run_error(py, &e, interrupts);
+            if let Some(f) = folder {
+                f.folder.abandon(&skytrack::study::error::error_chain(&e));
+            }
+            return Err(err);
+        }
+    };
+    let kept = sink
+        .and_then(|s| Arc::try_unwrap(s).ok())
+        .and_then(|s| s.kept.into_inner().ok())
+        .unwrap_or_default();
+    let path = match folder {
+        None => None,
+        Some(f) => {
+            let of = match &input {
+                Input::Scenario(s) => RunOf::Scenario(s),
+                Input::Analytic(a) => RunOf::Analytic(a),
+            };
+            let wrote = match written {
+                Some(Err(e)) => Err(to_py(py, Kind::Run, &e)),
+                _ => py
+                    .detach(|| of.write(f.folder.path(), &record))
+                    .map_err(|e| to_py(py, Kind::Run, &e)),
+            };
+            match wrote {
+                Ok(_) => Some(f.folder.complete().map_err(|e| to_py(py, Kind::Run, &e))?),
+                Err(err) => {
+                    f.folder.abandon(&err.to_string());
+                    return Err(err);
+                }
+            }
+        }
+    };
+    Ok(PyRun::new(input, record, kept, path))
+}

@@ -1,0 +1,386 @@
+//! `skytrack.Scenario`: a scenario file, the embedded default, TOML text or the analytic loop,
+//! with overrides by key path — the same documents, key paths and messages as the CLI's
+//! `--set` and the studies' axes. Every edit is checked at once: a scenario that exists is valid.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use skytrack::config::{self, ConfigError, Document, KeyPath, Origin, Override};
+use skytrack::scenario::analytic::{self, ANALYTIC_DEFAULTS_NAME};
+use skytrack::scenario::{self, AnalyticSetup, Scenario, TrackerKind};
+
+use crate::errors::{Kind, raise, scenario_error};
+use crate::values::{from_json, to_toml};
+
+/// A validated input of either loop.
+#[derive(Clone)]
+pub enum Input {
+    /// A scenario in the physics world.
+    Scenario(Arc<Scenario>),
+    /// The analytic loop.
+    Analytic(Arc<AnalyticSetup>),
+}
+
+impl Input {
+    /// The same input with the run's seed `seed`.
+    pub fn with_seed(&self, seed: u64) -> Input {
+        match self {
+            Input::Scenario(s) => Input::Scenario(Arc::new((**s).clone().with_seed(seed))),
+            Input::Analytic(a) => Input::Analytic(Arc::new((**a).clone().with_seed(seed))),
+        }
+    }
+
+    /// The seed it runs with.
+    pub fn seed(&self) -> u64 {
+        match self {
+            Input::Scenario(s) => s.seed(),
+            Input::Analytic(a) => a.streams.seed(),
+        }
+    }
+}
+
+/// Where a scenario's document comes from.
+#[derive(Clone)]
+enum Base {
+    /// A scenario document; `dir` resolves its relative scene path.
+    Scenario { doc: Document, dir: PathBuf },
+    /// An analytic spec document.
+    Analytic { doc: Document },
+}
+
+/// A scenario (or the analytic loop) with its overrides, validated.
+#[pyclass(name = "Scenario", module = "skytrack._native")]
+#[derive(Clone)]
+pub struct PyScenario {
+    base: Base,
+    overrides: Vec<Override>,
+    /// The validated input.
+    pub input: Input,
+}
+
+impl PyScenario {
+    fn resolve(base: &Base, overrides: &[Override]) -> Result<Input, ConfigError> {
+        Ok(match base {
+            Base::Scenario { doc, dir } => Input::Scenario(Arc::new(scenario::from_document(
+                doc.clone(),
+                dir,
+                overrides,
+            )?)),
+            Base::Analytic { doc } => {
+                Input::Analytic(Arc::new(analytic::from_document(doc.clone(), overrides)?))
+            }
+        })
+    }
+
+    fn new(py: Python<'_>, base: Base, overrides: Vec<Override>) -> PyResult<Self> {
+        let input = Self::resolve(&base, &overrides).map_err(|e| scenario_error(py, &e))?;
+        Ok(Self {
+            base,
+            overrides,
+            input,
+        })
+    }
+
+    fn build(
+        py: Python<'_>,
+        base: Base,
+        overrides: Option<&Bound<'_, PyDict>>,
+        origin: &str,
+    ) -> PyResult<Self> {
+        let list = match overrides {
+            Some(d) => overrides_of(py, d, origin)?,
+            None => Vec::new(),
+        };
+        Self::new(py, base, list)
+    }
+
+    /// Whether this is the analytic loop.
+    pub fn is_analytic(&self) -> bool {
+        matches!(self.input, Input::Analytic(_))
+    }
+
+    /// The built-in trackers it flies.
+    pub fn builtin_trackers(&self) -> &[TrackerKind] {
+        match &self.input {
+            Input::Scenario(s) => s.trackers(),
+            Input::Analytic(a) => &a.trackers,
+        }
+    }
+
+    /// The same scenario flying the built-in `trackers` (as `--trackers` would set them).
+    pub fn with_trackers(&self, py: Python<'_>, trackers: &[TrackerKind]) -> PyResult<Self> {
+        if trackers == self.builtin_trackers() {
+            return Ok(self.clone());
+        }
+        let mut list = self.overrides.clone();
+        list.push(Override {
+            key: KeyPath::root().key("trackers"),
+            value: toml::Value::Array(
+                trackers
+                    .iter()
+                    .map(|k| toml::Value::String(k.name().into()))
+                    .collect(),
+            ),
+            origin: Origin::Argument("run(trackers=…)".into()),
+        });
+        Self::new(py, self.base.clone(), list)
+    }
+
+    /// The run folder's name before `-seed{k}`, as the CLI names it.
+    pub fn stem(&self) -> String {
+        match (&self.input, &self.base) {
+            (Input::Analytic(a), _) => format!("analytic-{}", a.spec.class.name()),
+            (Input::Scenario(_), Base::Scenario { doc, .. }) => {
+                let name = doc.name();
+                if name == scenario::DEFAULT_SCENARIO_NAME {
+                    "default".into()
+                } else if name.starts_with('<') {
+                    "scenario".into()
+                } else {
+                    Path::new(name)
+                        .file_stem()
+                        .map_or_else(|| "scenario".into(), |s| config::clip(&s.to_string_lossy()))
+                }
+            }
+            (Input::Scenario(_), Base::Analytic { .. }) => "scenario".into(),
+        }
+    }
+}
+
+/// One override from Python: key path `key` (parsed as `--set` parses it) set to `value`.
+fn override_of(
+    py: Python<'_>,
+    key: &str,
+    value: &Bound<'_, PyAny>,
+    origin: &str,
+) -> PyResult<Override> {
+    let at = Origin::Argument(format!("{origin}[{key:?}]"));
+    let key_path: KeyPath = key.parse().map_err(|e| {
+        raise(
+            py,
+            Kind::Scenario,
+            format!("{at}: `{}` is not a key path: {e}", config::clip(key)),
+            None,
+        )
+    })?;
+    let value = to_toml(value, key).map_err(|e| {
+        let message = format!("{at}: {}", e.value(py));
+        raise(py, Kind::Scenario, message, None)
+    })?;
+    Ok(Override {
+        key: key_path,
+        value,
+        origin: at,
+    })
+}
+
+/// Every item of a dict as an override, in the dict's order.
+fn overrides_of(
+    py: Python<'_>,
+    overrides: &Bound<'_, PyDict>,
+    origin: &str,
+) -> PyResult<Vec<Override>> {
+    overrides
+        .iter()
+        .map(|(k, v)| {
+            let key: String = k.extract().map_err(|_| {
+                raise(
+                    py,
+                    Kind::Scenario,
+                    format!("{origin}: keys are key paths (strings)"),
+                    None,
+                )
+            })?;
+            override_of(py, &key, &v, origin)
+        })
+        .collect()
+}
+
+fn read(py: Python<'_>, path: &Path) -> PyResult<Document> {
+    config::read_document(path).map_err(|e| scenario_error(py, &e))
+}
+
+#[pymethods]
+impl PyScenario {
+    /// A scenario file (TOML); its scene path is relative to the file.
+    #[staticmethod]
+    #[pyo3(signature = (path, overrides=None))]
+    fn load(
+        py: Python<'_>,
+        path: PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let doc = read(py, &path)?;
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::build(py, Base::Scenario { doc, dir }, overrides, "overrides")
+    }
+
+    /// The embedded default scenario (the one `skytrack run` runs without a file).
+    #[staticmethod]
+    #[pyo3(signature = (overrides=None))]
+    fn default(py: Python<'_>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let doc = scenario::default_document().map_err(|e| scenario_error(py, &e))?;
+        let dir = PathBuf::from(".");
+        Self::build(py, Base::Scenario { doc, dir }, overrides, "overrides")
+    }
+
+    /// A scenario from TOML text; `base_dir` resolves a relative scene path.
+    #[staticmethod]
+    #[pyo3(signature = (text, overrides=None, base_dir=None, name=None))]
+    fn from_toml(
+        py: Python<'_>,
+        text: &str,
+        overrides: Option<&Bound<'_, PyDict>>,
+        base_dir: Option<PathBuf>,
+        name: Option<String>,
+    ) -> PyResult<Self> {
+        let name = name.unwrap_or_else(|| "<scenario text>".into());
+        let doc = Document::parse(&name, text).map_err(|e| scenario_error(py, &e))?;
+        let dir = base_dir.unwrap_or_else(|| PathBuf::from("."));
+        Self::build(py, Base::Scenario { doc, dir }, overrides, "overrides")
+    }
+
+    /// The analytic loop: its Table 3.1 defaults (or the spec file `path`), with every keyword
+    /// an override (`noise_var_m2=4`, `tracking={"rho": 0.9}`; `class` as `**{"class": "cv"}`
+    /// or in `overrides`).
+    #[staticmethod]
+    #[pyo3(signature = (path=None, overrides=None, **options))]
+    fn analytic(
+        py: Python<'_>,
+        path: Option<PathBuf>,
+        overrides: Option<&Bound<'_, PyDict>>,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let doc = match &path {
+            Some(p) => read(py, p)?,
+            None => Document::defaults(ANALYTIC_DEFAULTS_NAME),
+        };
+        let mut list = match options {
+            Some(o) => overrides_of(py, o, "Scenario.analytic")?,
+            None => Vec::new(),
+        };
+        if let Some(o) = overrides {
+            list.extend(overrides_of(py, o, "overrides")?);
+        }
+        Self::new(py, Base::Analytic { doc }, list)
+    }
+
+    /// Sets `key` (a key path, as `--set` and study axes write it) to `value`, checked at once;
+    /// returns the scenario, edited in place.
+    fn set<'py>(
+        mut slf: PyRefMut<'py, Self>,
+        key: &str,
+        value: &Bound<'py, PyAny>,
+    ) -> PyResult<PyRefMut<'py, Self>> {
+        let py = slf.py();
+        let o = override_of(py, key, value, "Scenario.set")?;
+        let mut overrides = slf.overrides.clone();
+        overrides.push(o);
+        slf.input = Self::resolve(&slf.base, &overrides).map_err(|e| scenario_error(py, &e))?;
+        slf.overrides = overrides;
+        Ok(slf)
+    }
+
+    /// A copy with `overrides` (a dict of key path → value) applied.
+    #[pyo3(name = "with_overrides")]
+    fn copy_with(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut list = self.overrides.clone();
+        list.extend(overrides_of(py, overrides, "overrides")?);
+        Self::new(py, self.base.clone(), list)
+    }
+
+    /// The overrides applied, in order, as (key path, TOML value text).
+    #[getter]
+    fn overrides(&self) -> Vec<(String, String)> {
+        self.overrides
+            .iter()
+            .map(|o| (o.key.to_string(), o.value.to_string()))
+            .collect()
+    }
+
+    /// "scenario" or "analytic".
+    #[getter]
+    fn kind(&self) -> &'static str {
+        if self.is_analytic() {
+            "analytic"
+        } else {
+            "scenario"
+        }
+    }
+
+    /// The seed a run uses without `seed=`.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.input.seed()
+    }
+
+    /// The control period T_s (s).
+    #[getter]
+    fn ts_s(&self) -> f64 {
+        match &self.input {
+            Input::Scenario(s) => s.ts_s(),
+            Input::Analytic(a) => a.ts_s,
+        }
+    }
+
+    /// Control steps of a run.
+    #[getter]
+    fn steps(&self) -> usize {
+        match &self.input {
+            Input::Scenario(s) => s.steps(),
+            Input::Analytic(a) => a.steps,
+        }
+    }
+
+    /// The built-in trackers it flies.
+    #[getter]
+    fn trackers(&self) -> Vec<&'static str> {
+        let kinds = match &self.input {
+            Input::Scenario(s) => s.trackers(),
+            Input::Analytic(a) => &a.trackers,
+        };
+        kinds.iter().map(|k| k.name()).collect()
+    }
+
+    /// The number of UAVs.
+    #[getter]
+    fn uavs(&self) -> usize {
+        match &self.input {
+            Input::Scenario(s) => s.uavs.len(),
+            Input::Analytic(a) => a.uavs.len(),
+        }
+    }
+
+    /// The measurement models compared (scenarios; empty for the analytic loop).
+    #[getter]
+    fn measurement_models(&self) -> Vec<&'static str> {
+        match &self.input {
+            Input::Scenario(s) => s.models().iter().map(|m| m.name()).collect(),
+            Input::Analytic(_) => Vec::new(),
+        }
+    }
+
+    /// The resolved input, every default filled in, as a dict (what `summary.json` echoes).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let value = match &self.input {
+            Input::Scenario(s) => serde_json::to_value(s.echo()),
+            Input::Analytic(a) => serde_json::to_value(&a.spec),
+        }
+        .map_err(|e| raise(py, Kind::Scenario, e.to_string(), None))?;
+        from_json(py, &value)
+    }
+
+    fn __repr__(&self) -> String {
+        let name = match &self.base {
+            Base::Scenario { doc, .. } | Base::Analytic { doc } => doc.name().to_string(),
+        };
+        format!(
+            "Scenario({}, {} override(s), seed {})",
+            name,
+            self.overrides.len(),
+            self.seed()
+        )
+    }
+}
