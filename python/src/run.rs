@@ -257,6 +257,84 @@ impl PyRun {
         self.frames.iter().map(|k| k.to_dict(py)).collect()
     }
 
+    /// The copies, in record order: dicts of `index`, `uav`, `target`, `tracker`,
+    /// `measurement_model`.
+    #[getter]
+    fn copies<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+        self.record
+            .copies
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let d = pyo3::types::PyDict::new(py);
+                d.set_item("index", i)?;
+                d.set_item("uav", c.uav)?;
+                d.set_item("target", c.target)?;
+                d.set_item("tracker", c.tracker.name())?;
+                d.set_item("measurement_model", c.gating.map(|g| g.name()))?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Copy `copy`'s steps at full precision (`steps.csv` rounds to µm): `uav_state` (k × 4),
+    /// `commanded` and `applied` (k × 2, m/s²), `measurement` (k × 2, NaN in gaps),
+    /// `estimate` (k × 2, NaN without one), `error_m` (k), and the `truth` of its target
+    /// (k × 4: position, velocity).
+    fn arrays<'py>(
+        &self,
+        py: Python<'py>,
+        copy: usize,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let c = self.record.copies.get(copy).ok_or_else(|| {
+            let n = self.record.copies.len();
+            raise(
+                py,
+                Kind::Action,
+                format!("copy {copy}: the run has {n} copies"),
+                None,
+            )
+        })?;
+        let truth = self
+            .record
+            .truth
+            .get(c.target)
+            .map(Vec::as_slice)
+            .unwrap_or_default();
+        let nan2 = [f64::NAN; 2];
+        let rows = |f: &dyn Fn(&skytrack::run::StepRecord) -> Vec<f64>| -> Vec<Vec<f64>> {
+            c.steps.iter().map(f).collect()
+        };
+        let d = pyo3::types::PyDict::new(py);
+        let put = |name: &str, rows: Vec<Vec<f64>>| -> PyResult<()> {
+            let a = numpy::PyArray2::from_vec2(py, &rows)
+                .map_err(|e| raise(py, Kind::Run, e.to_string(), None))?;
+            d.set_item(name, a)
+        };
+        put("uav_state", rows(&|s| s.uav.as_slice().to_vec()))?;
+        put("commanded", rows(&|s| s.commanded.as_slice().to_vec()))?;
+        put("applied", rows(&|s| s.applied.as_slice().to_vec()))?;
+        put(
+            "measurement",
+            rows(&|s| s.measurement.map_or(nan2, |m| [m[0], m[1]]).to_vec()),
+        )?;
+        put(
+            "estimate",
+            rows(&|s| s.estimate.map_or(nan2, |m| [m[0], m[1]]).to_vec()),
+        )?;
+        put(
+            "truth",
+            truth
+                .iter()
+                .take(c.steps.len())
+                .map(|t| vec![t.position[0], t.position[1], t.velocity[0], t.velocity[1]])
+                .collect(),
+        )?;
+        let errors: Vec<f64> = c.steps.iter().map(|s| s.error_m).collect();
+        d.set_item("error_m", numpy::PyArray1::from_vec(py, errors))?;
+        Ok(d)
+    }
+
     /// The run folder written (with `out=`), else `None`.
     #[getter]
     fn folder(&self) -> Option<PathBuf> {

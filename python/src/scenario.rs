@@ -120,7 +120,7 @@ impl PyScenario {
             value: toml::Value::Array(
                 trackers
                     .iter()
-                    .map(|k| toml::Value::String(k.name().into()))
+                    .map(|k| toml::Value::String(k.spelling().into()))
                     .collect(),
             ),
             origin: Origin::Argument("run(trackers=…)".into()),
@@ -334,14 +334,13 @@ impl PyScenario {
         }
     }
 
-    /// The built-in trackers it flies.
+    /// The built-in trackers it flies, spelled as `trackers=` takes them.
     #[getter]
     fn trackers(&self) -> Vec<&'static str> {
-        let kinds = match &self.input {
-            Input::Scenario(s) => s.trackers(),
-            Input::Analytic(a) => &a.trackers,
-        };
-        kinds.iter().map(|k| k.name()).collect()
+        self.builtin_trackers()
+            .iter()
+            .map(|k| k.spelling())
+            .collect()
     }
 
     /// The number of UAVs.

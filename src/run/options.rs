@@ -74,7 +74,9 @@ impl RunOptions {
             }
             let taken = asked[..i].iter().any(|c| c.id().name() == id.name())
                 || (matches!(choice, TrackerChoice::External(_))
-                    && TrackerKind::ALL.iter().any(|k| k.name() == id.name()));
+                    && TrackerKind::ALL
+                        .iter()
+                        .any(|k| k.name() == id.name() || k.spelling() == id.name()));
             if taken {
                 return Err(RunError::NameTaken {
                     name: id.name().into(),

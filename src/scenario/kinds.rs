@@ -52,6 +52,17 @@ impl TrackerKind {
         }
     }
 
+    /// The spelling files, `--trackers` and Python select it by (its serde name: `dg1`).
+    pub fn spelling(self) -> &'static str {
+        match self {
+            TrackerKind::Dg1 => "dg1",
+            TrackerKind::Dg2 => "dg2",
+            TrackerKind::Dg2Line8 => "dg2-line8",
+            TrackerKind::Dg2Team => "dg2-team",
+            other => other.name(),
+        }
+    }
+
     /// Every tracker, in table order.
     pub const ALL: [TrackerKind; 9] = [
         TrackerKind::Lqr,
@@ -126,6 +137,13 @@ impl std::str::FromStr for MeasurementModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_spelling_parses_back_to_its_kind() {
+        for kind in TrackerKind::ALL {
+            assert_eq!(kind.spelling().parse::<TrackerKind>(), Ok(kind));
+        }
+    }
 
     #[test]
     fn names_parse_as_files_spell_them() {
