@@ -84,7 +84,7 @@ def test_a_run_error_is_a_run_error():
 
 def test_study_spec_errors_are_scenario_errors(tmp_path):
     with pytest.raises(errors.ScenarioError):
-        skytrack.study({"description": "x", "base": {"analytic": {}}, "seedz": [1]},
+        skytrack.study({"description": "x", "analytic": {}, "seedz": [1]},
                        out=tmp_path / "s")
     with pytest.raises(errors.ScenarioError):
         skytrack.study(tmp_path / "missing.toml", out=tmp_path / "s2")
