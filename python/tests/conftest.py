@@ -19,15 +19,17 @@ if not os.environ.get("XDG_RUNTIME_DIR"):
 
 
 def cli_binary():
-    """The `skytrack` CLI: $SKYTRACK_BIN, else the workspace's release build."""
+    """The `skytrack` CLI: $SKYTRACK_BIN, else the workspace's release build (built here with
+    cargo when missing, as the package itself was)."""
     given = os.environ.get("SKYTRACK_BIN")
     if given:
         return Path(given)
     built = REPO / "target" / "release" / "skytrack"
-    if built.exists():
-        return built
-    found = shutil.which("skytrack")
-    return Path(found) if found else None
+    if not built.exists() and shutil.which("cargo"):
+        print("building the skytrack CLI to compare against (cargo build --release)")
+        subprocess.run(["cargo", "build", "--release", "--bin", "skytrack"], cwd=REPO,
+                       check=True)
+    return built if built.exists() else None
 
 
 @pytest.fixture(scope="session")
@@ -35,8 +37,8 @@ def cli():
     """Runs the CLI with arguments; returns the completed process (fails the test on error)."""
     binary = cli_binary()
     if binary is None:
-        pytest.fail("the skytrack CLI is needed to compare against: build it with "
-                    "`cargo build --release` or set SKYTRACK_BIN")
+        pytest.fail("the skytrack CLI is needed to compare against: install cargo, or build it "
+                    "elsewhere and set SKYTRACK_BIN")
 
     def run(*args):
         done = subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True,
