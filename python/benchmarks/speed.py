@@ -80,15 +80,20 @@ def python_tracker(repeats):
 
 def analytic_sim(repeats):
     scenario = skytrack.Scenario.analytic(duration_s=150000.0)
-
-    def stepping():
+    built, stepped = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
         sim = skytrack.Sim(scenario, trackers=["lqr"])
+        t1 = time.perf_counter()
         step = sim.step
         for _ in range(sim.steps):
             step()
-
-    t = alternate(repeats, sim=stepping)["sim"]
-    print(f"Sim.step, analytic loop, one LQR copy: {scenario.steps / t:,.0f} steps/s")
+        built.append(t1 - t0)
+        stepped.append(time.perf_counter() - t1)
+    n = scenario.steps
+    print(f"Sim.step, analytic loop, one LQR copy: {n / statistics.median(stepped):,.0f} steps/s "
+          f"(building the Sim, which samples the target and draws every measurement up front as "
+          f"a run does: {statistics.median(built) / n * 1e6:.2f} µs per step)")
 
 
 def rendered_sim(repeats):
