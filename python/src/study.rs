@@ -4,12 +4,13 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use skytrack::run::{Budget, TrackerChoice, TrackerFactory};
-use skytrack::study::{self, Shard, StudyError, StudyOptions, StudyOutcome};
+use skytrack::study::{self, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
 
 use crate::errors::{Kind, no_panic, raise, to_py};
 use crate::run::{Interrupts, adapter_choice, flying};
@@ -125,7 +126,7 @@ fn external(
 
 /// Runs a study (see the package docs for every argument).
 #[pyfunction]
-#[pyo3(name = "study", signature = (spec, out=None, jobs=None, resume=false, shard=None, trackers=None, adapter=None))]
+#[pyo3(name = "study", signature = (spec, out=None, jobs=None, resume=false, shard=None, trackers=None, adapter=None, progress=true))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 pub fn run_study(
     py: Python<'_>,
@@ -136,6 +137,7 @@ pub fn run_study(
     shard: Option<&str>,
     trackers: Option<&Bound<'_, PyAny>>,
     adapter: Option<&str>,
+    progress: bool,
 ) -> PyResult<PyStudy> {
     no_panic(py, || {
         let budget = Budget::default();
@@ -153,6 +155,7 @@ pub fn run_study(
         };
         let dir = out.unwrap_or_else(|| Path::new("out").join(stem));
         let interrupts = Interrupts::default();
+        let last_bucket = AtomicUsize::new(0);
         let options = StudyOptions {
             jobs,
             shard,
@@ -160,7 +163,11 @@ pub fn run_study(
             adapter: adapter_choice(py, adapter)?,
             budget,
             cancel: Arc::clone(&interrupts.cancel),
-            progress: &|_| {},
+            progress: &|p| {
+                if progress {
+                    report(&last_bucket, p);
+                }
+            },
             external: external(py, trackers)?,
         };
         let outcome = py.detach(|| watch(&interrupts, || study::run_study(&plan, &dir, &options)));
@@ -190,6 +197,24 @@ pub fn run_study(
             )),
         }
     })
+}
+
+/// A line on stderr per 5 % of the study's runs.
+fn report(last_bucket: &AtomicUsize, p: Progress) {
+    let bucket = p.done * 20 / p.total.max(1);
+    if last_bucket.swap(bucket, Ordering::Relaxed) != bucket {
+        let failed = if p.failed > 0 {
+            format!(", {} failed", p.failed)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "  runs {}/{} ({}%){failed}",
+            p.done,
+            p.total,
+            p.done * 100 / p.total.max(1)
+        );
+    }
 }
 
 /// Runs `work` on a thread of its own while this one polls for Ctrl-C; `None` if it panicked.

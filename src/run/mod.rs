@@ -1,5 +1,6 @@
 //! The closed loops, as library calls without side effects: [`scenario`] and [`analytic`] take a
-//! validated input and [`RunOptions`] and return a [`RunRecord`]. They write no files; saved
+//! validated input and [`RunOptions`] and return a [`RunRecord`]; [`scenario::ScenarioRun`] and
+//! [`analytic::AnalyticRun`] are the same loops held open and stepped one period at a time. They write no files; saved
 //! frames go to the [`FrameSink`] the caller passes, progress to its callback, and a raised
 //! cancel flag stops a run between steps.
 //!
