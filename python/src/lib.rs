@@ -16,6 +16,16 @@ pub mod values;
 
 use pyo3::prelude::*;
 
+/// Panics inside the guard every entry point uses (for the test that a panic surfaces as
+/// `RunError`, never as pyo3's `PanicException`).
+#[pyfunction]
+#[allow(clippy::panic)] // the one deliberate panic: what the guard is tested with
+fn _panic_inside_the_guard(py: Python<'_>, message: &str) -> PyResult<()> {
+    errors::no_panic(py, || -> PyResult<()> {
+        std::panic::panic_any(message.to_string())
+    })
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -26,6 +36,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tracker::PyMeasurement>()?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(study::run_study, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_inside_the_guard, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -11,7 +11,7 @@ use skytrack::config::{self, ConfigError, Document, KeyPath, Origin, Override};
 use skytrack::scenario::analytic::{self, ANALYTIC_DEFAULTS_NAME};
 use skytrack::scenario::{self, AnalyticSetup, Scenario, TrackerKind};
 
-use crate::errors::{Kind, raise, scenario_error};
+use crate::errors::{Kind, no_panic, raise, scenario_error};
 use crate::values::{from_json, to_toml};
 
 /// A validated input of either loop.
@@ -75,7 +75,9 @@ impl PyScenario {
     }
 
     fn new(py: Python<'_>, base: Base, overrides: Vec<Override>) -> PyResult<Self> {
-        let input = Self::resolve(&base, &overrides).map_err(|e| scenario_error(py, &e))?;
+        let input = no_panic(py, || {
+            Self::resolve(&base, &overrides).map_err(|e| scenario_error(py, &e))
+        })?;
         Ok(Self {
             base,
             overrides,
@@ -278,7 +280,9 @@ impl PyScenario {
         let o = override_of(py, key, value, "Scenario.set")?;
         let mut overrides = slf.overrides.clone();
         overrides.push(o);
-        slf.input = Self::resolve(&slf.base, &overrides).map_err(|e| scenario_error(py, &e))?;
+        slf.input = no_panic(py, || {
+            Self::resolve(&slf.base, &overrides).map_err(|e| scenario_error(py, &e))
+        })?;
         slf.overrides = overrides;
         Ok(slf)
     }

@@ -98,3 +98,10 @@ def test_no_error_is_a_panic_exception():
             skytrack.Scenario.default().set(key, value)
     with pytest.raises(errors.ScenarioError):
         skytrack.Scenario.default().set("uavs[0].start", np.array([["a"]]))
+
+
+def test_a_panic_surfaces_as_a_run_error():
+    from skytrack import _native
+
+    with pytest.raises(errors.RunError, match="internal error in skytrack.*the guard holds"):
+        _native._panic_inside_the_guard("the guard holds")
