@@ -186,6 +186,32 @@ impl PySim {
         }
     }
 
+    /// The scenario loop and the copy whose camera is meant: `copy`, else UAV `uav`'s first.
+    fn camera_copy<'l>(
+        &self,
+        py: Python<'_>,
+        l: &'l mut Loop,
+        uav: usize,
+        copy: Option<usize>,
+    ) -> PyResult<(&'l mut ScenarioRun<Arc<Scenario>>, usize)> {
+        let index = match copy {
+            Some(c) => {
+                self.copy_index(py, l, c)?;
+                c
+            }
+            None => self.copy_of_uav(py, l, uav)?,
+        };
+        match l {
+            Loop::Scenario(r) => Ok((r.as_mut(), index)),
+            Loop::Analytic(_) => Err(raise(
+                py,
+                Kind::Run,
+                "the analytic loop has no cameras (nothing to render or geolocate with)".into(),
+                None,
+            )),
+        }
+    }
+
     /// The first copy (record order) of UAV `uav`: the one its camera shows.
     fn copy_of_uav(&self, py: Python<'_>, l: &Loop, uav: usize) -> PyResult<usize> {
         l.copies()
@@ -529,21 +555,7 @@ impl PySim {
     ) -> PyResult<Bound<'py, PyDict>> {
         no_panic(py, || {
             self.with_loop(py, |l| {
-                let index = match copy {
-                    Some(c) => {
-                        self.copy_index(py, l, c)?;
-                        c
-                    }
-                    None => self.copy_of_uav(py, l, uav)?,
-                };
-                let Loop::Scenario(r) = l else {
-                    return Err(raise(
-                        py,
-                        Kind::Run,
-                        "the analytic loop has no cameras to render".into(),
-                        None,
-                    ));
-                };
+                let (r, index) = self.camera_copy(py, l, uav, copy)?;
                 let (frame, camera) = py
                     .detach(|| r.render(index))
                     .map_err(|e| run_error(py, &e, &self.interrupts))?;
@@ -569,21 +581,7 @@ impl PySim {
     ) -> PyResult<Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)>> {
         let px = pair(py, pixel, "pixel")?;
         self.with_loop(py, |l| {
-            let index = match copy {
-                Some(c) => {
-                    self.copy_index(py, l, c)?;
-                    c
-                }
-                None => self.copy_of_uav(py, l, uav)?,
-            };
-            let Loop::Scenario(r) = l else {
-                return Err(raise(
-                    py,
-                    Kind::Run,
-                    "the analytic loop has no cameras to geolocate with".into(),
-                    None,
-                ));
-            };
+            let (r, index) = self.camera_copy(py, l, uav, copy)?;
             let Some(g) = r.geolocate(index, px) else {
                 return Ok(None);
             };
