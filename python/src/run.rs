@@ -3,7 +3,7 @@
 //! trackers beside the built-in ones and a Python detector in place of the scenario's. The GIL
 //! is released while Rust works; Ctrl-C stops the run between steps.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -216,10 +216,7 @@ impl PyRun {
     }
 
     fn of(&self) -> RunOf<'_> {
-        match &self.input {
-            Input::Scenario(s) => RunOf::Scenario(s),
-            Input::Analytic(a) => RunOf::Analytic(a),
-        }
+        self.input.run_of()
     }
 }
 
@@ -370,19 +367,6 @@ impl PyRun {
     }
 }
 
-/// Where a run's files go: its run folder under `out` and the frame writer in it.
-struct Folder {
-    folder: RunFolder,
-}
-
-impl Folder {
-    fn create(py: Python<'_>, out: &Path, stem: &str) -> PyResult<Self> {
-        RunFolder::create(out, stem)
-            .map(|folder| Self { folder })
-            .map_err(|e| to_py(py, Kind::Run, &e))
-    }
-}
-
 /// Runs `scenario` once (see the package docs for every argument).
 #[pyfunction]
 #[pyo3(signature = (scenario, seed=None, trackers=None, frames=None, frame_rate_hz=None, out=None, detector=None, adapter=None))]
@@ -425,11 +409,10 @@ pub fn run(
             })
             .transpose()?;
         let folder = match &out {
-            Some(out) => Some(Folder::create(
-                py,
-                out,
-                &format!("{}-seed{}", scenario.stem(), scenario.input.seed()),
-            )?),
+            Some(out) => {
+                let stem = format!("{}-seed{}", scenario.stem(), scenario.input.seed());
+                Some(RunFolder::create(out, &stem).map_err(|e| to_py(py, Kind::Run, &e))?)
+            }
             None => None,
         };
         let sink = kinds.map(|_| {
@@ -437,7 +420,7 @@ pub fn run(
                 kept: Mutex::new(Vec::new()),
                 writer: folder
                     .as_ref()
-                    .map(|f| FrameWriter::new(&f.folder.path().join("frames"))),
+                    .map(|f| FrameWriter::new(&f.path().join("frames"))),
             })
         });
         let interrupts = Interrupts::default();
@@ -468,7 +451,7 @@ fn finish(
     input: Input,
     ran: Result<RunRecord, RunError>,
     sink: Option<Arc<KeepFrames>>,
-    folder: Option<Folder>,
+    folder: Option<RunFolder>,
     interrupts: &Interrupts,
 ) -> PyResult<PyRun> {
     let written = sink
@@ -480,32 +463,40 @@ fn finish(
         Err(e) => {
             let err = run_error(py, &e, interrupts);
             if let Some(f) = folder {
-                f.folder.abandon(&skytrack::study::error::error_chain(&e));
+                f.abandon(&skytrack::study::error::error_chain(&e));
             }
             return Err(err);
         }
     };
-    let kept = sink
-        .and_then(|s| Arc::try_unwrap(s).ok())
-        .and_then(|s| s.kept.into_inner().ok())
-        .unwrap_or_default();
+    let kept =
+        match &sink {
+            Some(s) => std::mem::take(&mut *s.kept.lock().map_err(|_| {
+                raise(py, Kind::Run, "saving frames: the store broke".into(), None)
+            })?),
+            None => Vec::new(),
+        };
     let path = match folder {
         None => None,
         Some(f) => {
-            let of = match &input {
-                Input::Scenario(s) => RunOf::Scenario(s),
-                Input::Analytic(a) => RunOf::Analytic(a),
-            };
             let wrote = match written {
                 Some(Err(e)) => Err(to_py(py, Kind::Run, &e)),
+                Some(Ok(n)) if n != record.frame_images => Err(raise(
+                    py,
+                    Kind::Run,
+                    format!(
+                        "saving frames: {n} file(s) written of {} handed over",
+                        record.frame_images
+                    ),
+                    None,
+                )),
                 _ => py
-                    .detach(|| of.write(f.folder.path(), &record))
+                    .detach(|| input.run_of().write(f.path(), &record))
                     .map_err(|e| to_py(py, Kind::Run, &e)),
             };
             match wrote {
-                Ok(_) => Some(f.folder.complete().map_err(|e| to_py(py, Kind::Run, &e))?),
+                Ok(_) => Some(f.complete().map_err(|e| to_py(py, Kind::Run, &e))?),
                 Err(err) => {
-                    f.folder.abandon(&err.to_string());
+                    f.abandon(&err.to_string());
                     return Err(err);
                 }
             }

@@ -32,6 +32,14 @@ impl Input {
         }
     }
 
+    /// What a record of it is a run of.
+    pub fn run_of(&self) -> skytrack::output::RunOf<'_> {
+        match self {
+            Input::Scenario(s) => skytrack::output::RunOf::Scenario(s),
+            Input::Analytic(a) => skytrack::output::RunOf::Analytic(a),
+        }
+    }
+
     /// The seed it runs with.
     pub fn seed(&self) -> u64 {
         match self {
