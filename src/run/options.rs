@@ -92,3 +92,70 @@ impl RunOptions {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::external::{CopyInfo, ExternalFault, ExternalTracker, TrackerFactory};
+
+    struct Named(&'static str);
+
+    impl TrackerFactory for Named {
+        fn name(&self) -> &str {
+            self.0
+        }
+        fn build(&self, _: &CopyInfo) -> Result<Box<dyn ExternalTracker>, ExternalFault> {
+            Err("not flown in this test".into())
+        }
+    }
+
+    fn asking(trackers: Vec<TrackerChoice>) -> RunOptions {
+        RunOptions {
+            trackers: Some(trackers),
+            ..RunOptions::default()
+        }
+    }
+
+    fn external(name: &'static str) -> TrackerChoice {
+        TrackerChoice::External(Arc::new(Named(name)))
+    }
+
+    #[test]
+    fn the_input_trackers_unless_asked_and_only_those_the_input_validated() {
+        let validated = [TrackerKind::Lqr, TrackerKind::Kf];
+        let own = RunOptions::default().trackers(&validated).unwrap();
+        assert_eq!(
+            own.iter()
+                .map(|c| c.id().name().to_string())
+                .collect::<Vec<_>>(),
+            ["lqr", "kf"]
+        );
+        let asked = asking(vec![
+            TrackerChoice::Builtin(TrackerKind::Kf),
+            external("mine"),
+        ]);
+        let flown = asked.trackers(&validated).unwrap();
+        assert_eq!(flown.len(), 2);
+        let imm = asking(vec![TrackerChoice::Builtin(TrackerKind::Imm)]);
+        assert!(matches!(
+            imm.trackers(&validated),
+            Err(RunError::NotInInput { name }) if name == "imm"
+        ));
+    }
+
+    #[test]
+    fn an_external_name_is_its_own() {
+        let validated = [TrackerKind::Lqr];
+        for taken in ["lqr", "dg2", "dg-alg2"] {
+            assert!(matches!(
+                asking(vec![external(taken)]).trackers(&validated),
+                Err(RunError::NameTaken { name }) if name == taken
+            ));
+        }
+        let twice = asking(vec![external("a"), external("a")]);
+        assert!(matches!(
+            twice.trackers(&validated),
+            Err(RunError::NameTaken { .. })
+        ));
+    }
+}
