@@ -20,6 +20,7 @@
 
 pub mod config;
 pub mod fit;
+pub mod learn;
 pub mod output;
 pub mod results;
 pub mod run;

@@ -10,8 +10,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The trees in import order; `streams` and `fit` sit beside `config`.
-const ORDER: [&str; 10] = [
-    "config", "streams", "fit", "scenario", "run", "output", "study", "results", "cli", "main",
+const ORDER: [&str; 11] = [
+    "config", "streams", "fit", "scenario", "run", "learn", "output", "study", "results", "cli",
+    "main",
 ];
 
 /// Every `.rs` file under `dir`.

@@ -10,6 +10,11 @@ Scenarios and runs are values::
 
 Studies run on Rust threads (``skytrack.study``); ``skytrack.Sim`` steps the loop one control
 period at a time. Errors are the classes of :mod:`skytrack.errors`.
+
+With gymnasium installed, importing skytrack registers ``skytrack/Track-v0``
+(:class:`skytrack.envs.TrackEnv`); :mod:`skytrack.vector` has the Rust-vectorised
+``TrackVectorEnv``, :class:`skytrack.envs.TeamEnv` is the PettingZoo team, and
+:mod:`skytrack.rerun` replays a run in the rerun viewer.
 """
 
 from . import errors
@@ -40,3 +45,17 @@ __all__ = [
     "ActionError",
     "__version__",
 ]
+
+
+def _register() -> None:
+    """Registers ``skytrack/Track-v0`` with gymnasium, if gymnasium is installed."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    if "skytrack/Track-v0" not in gymnasium.registry:
+        gymnasium.register(id="skytrack/Track-v0", entry_point="skytrack.envs:TrackEnv",
+                           disable_env_checker=False)
+
+
+_register()

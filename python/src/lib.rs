@@ -1,12 +1,13 @@
 //! The Python package's native module, `skytrack._native`: scenarios and runs as values
 //! ([`scenario`], [`run`]), studies ([`study`]), the steppable loop ([`sim`]), Python trackers
-//! and detectors in the loop ([`tracker`], [`detector`]), kept frames ([`frames`]), values and
+//! and detectors in the loop ([`tracker`], [`detector`]), learning tasks ([`learn`]), kept frames ([`frames`]), values and
 //! errors across the border ([`values`], [`errors`]). The package's Python side
 //! (`skytrack/__init__.py`) re-exports it with the error classes and the table helpers.
 
 pub mod detector;
 pub mod errors;
 pub mod frames;
+pub mod learn;
 pub mod run;
 pub mod scenario;
 pub mod sim;
@@ -34,6 +35,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PySim>()?;
     m.add_class::<study::PyStudy>()?;
     m.add_class::<tracker::PyMeasurement>()?;
+    m.add_class::<learn::PyTaskCore>()?;
+    m.add_class::<learn::PyTaskBatch>()?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(study::run_study, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_inside_the_guard, m)?)?;

@@ -24,8 +24,9 @@ use crate::detector::PyDetector;
 use crate::errors::{Kind, no_panic, raise, to_py};
 use crate::frames::{KeepFrames, Kept};
 use crate::scenario::{Input, PyScenario};
-use crate::tracker::{Actions, COMMANDED, CommandedFactory, PyTrackerFactory};
+use crate::tracker::PyTrackerFactory;
 use crate::values::{from_json, type_name};
+use skytrack::run::{Actions, COMMANDED, CommandedFactory};
 
 /// The trackers a Python list asks for.
 pub struct Flying {
@@ -216,7 +217,7 @@ impl PyRun {
     }
 
     fn of(&self) -> RunOf<'_> {
-        self.input.run_of()
+        crate::scenario::run_of(&self.input)
     }
 }
 
@@ -490,7 +491,7 @@ fn finish(
                     None,
                 )),
                 _ => py
-                    .detach(|| input.run_of().write(f.path(), &record))
+                    .detach(|| crate::scenario::run_of(&input).write(f.path(), &record))
                     .map_err(|e| to_py(py, Kind::Run, &e)),
             };
             match wrote {

@@ -9,43 +9,19 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use skytrack::config::{self, ConfigError, Document, KeyPath, Origin, Override};
 use skytrack::scenario::analytic::{self, ANALYTIC_DEFAULTS_NAME};
-use skytrack::scenario::{self, AnalyticSetup, Scenario, TrackerKind};
+use skytrack::scenario::{self, TrackerKind};
 
 use crate::errors::{Kind, no_panic, raise, scenario_error};
 use crate::values::{from_json, to_toml};
 
 /// A validated input of either loop.
-#[derive(Clone)]
-pub enum Input {
-    /// A scenario in the physics world.
-    Scenario(Arc<Scenario>),
-    /// The analytic loop.
-    Analytic(Arc<AnalyticSetup>),
-}
+pub use skytrack::run::RunInput as Input;
 
-impl Input {
-    /// The same input with the run's seed `seed`.
-    pub fn with_seed(&self, seed: u64) -> Input {
-        match self {
-            Input::Scenario(s) => Input::Scenario(Arc::new((**s).clone().with_seed(seed))),
-            Input::Analytic(a) => Input::Analytic(Arc::new((**a).clone().with_seed(seed))),
-        }
-    }
-
-    /// What a record of it is a run of.
-    pub fn run_of(&self) -> skytrack::output::RunOf<'_> {
-        match self {
-            Input::Scenario(s) => skytrack::output::RunOf::Scenario(s),
-            Input::Analytic(a) => skytrack::output::RunOf::Analytic(a),
-        }
-    }
-
-    /// The seed it runs with.
-    pub fn seed(&self) -> u64 {
-        match self {
-            Input::Scenario(s) => s.seed(),
-            Input::Analytic(a) => a.streams.seed(),
-        }
+/// What a record of an input is a run of.
+pub fn run_of(input: &Input) -> skytrack::output::RunOf<'_> {
+    match input {
+        Input::Scenario(s) => skytrack::output::RunOf::Scenario(s),
+        Input::Analytic(a) => skytrack::output::RunOf::Analytic(a),
     }
 }
 

@@ -9,79 +9,18 @@ use nalgebra::Vector2;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use skytrack::run::analytic::AnalyticRun;
 use skytrack::run::scenario::ScenarioRun;
-use skytrack::run::{RunError, RunOptions, RunRecord, TrackerChoice, UavCopy};
-use skytrack::scenario::{AnalyticSetup, Scenario};
+use skytrack::run::{AnyRun, RunOptions, TrackerChoice, UavCopy};
+use skytrack::scenario::Scenario;
 use skytrack_render::AdapterChoice;
 
 use crate::detector::{camera_dict, id_image, rgb_image};
 use crate::errors::{Kind, no_panic, raise};
 use crate::run::{Interrupts, PyRun, adapter_choice, flying, input_for, run_error};
-use crate::scenario::{Input, PyScenario};
-use crate::tracker::{Action, Actions, PyMeasurement, two_numbers};
+use crate::scenario::PyScenario;
+use crate::tracker::{PyMeasurement, two_numbers};
 use crate::values::type_name;
-
-/// A loop in progress.
-enum Loop {
-    Scenario(Box<ScenarioRun<Arc<Scenario>>>),
-    Analytic(Box<AnalyticRun<Arc<AnalyticSetup>>>),
-}
-
-impl Loop {
-    fn start(input: &Input, options: RunOptions) -> Result<Self, RunError> {
-        Ok(match input {
-            Input::Scenario(s) => {
-                Loop::Scenario(Box::new(ScenarioRun::new(Arc::clone(s), options)?))
-            }
-            Input::Analytic(a) => {
-                Loop::Analytic(Box::new(AnalyticRun::new(Arc::clone(a), options)?))
-            }
-        })
-    }
-
-    fn step(&mut self) -> Result<(), RunError> {
-        match self {
-            Loop::Scenario(r) => r.step(),
-            Loop::Analytic(r) => r.step(),
-        }
-    }
-
-    fn steps_done(&self) -> usize {
-        match self {
-            Loop::Scenario(r) => r.steps_done(),
-            Loop::Analytic(r) => r.steps_done(),
-        }
-    }
-
-    fn copy(&self, index: usize) -> Option<&UavCopy> {
-        match self {
-            Loop::Scenario(r) => r.copies().nth(index),
-            Loop::Analytic(r) => r.copies().get(index),
-        }
-    }
-
-    fn copies(&self) -> Vec<&UavCopy> {
-        match self {
-            Loop::Scenario(r) => r.copies().collect(),
-            Loop::Analytic(r) => r.copies().iter().collect(),
-        }
-    }
-
-    fn truth(&self, target: usize, k: usize) -> Option<skytrack_sim::motion::TargetState> {
-        match self {
-            Loop::Scenario(r) => r.truth(target, k).copied(),
-            Loop::Analytic(r) => (target == 0).then(|| r.truth(k).copied()).flatten(),
-        }
-    }
-
-    fn finish(self) -> RunRecord {
-        match self {
-            Loop::Scenario(r) => r.finish(),
-            Loop::Analytic(r) => r.finish(),
-        }
-    }
-}
+use skytrack::run::{Action, Actions};
 
 /// The steppable closed loop.
 #[pyclass(name = "Sim", module = "skytrack._native")]
@@ -94,7 +33,7 @@ pub struct PySim {
     steps: usize,
     ts_s: f64,
     interrupts: Interrupts,
-    state: Mutex<Option<Loop>>,
+    state: Mutex<Option<AnyRun>>,
 }
 
 impl PySim {
@@ -107,7 +46,7 @@ impl PySim {
         }
     }
 
-    fn lock(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, Option<Loop>>> {
+    fn lock(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, Option<AnyRun>>> {
         self.state.lock().map_err(|_| {
             raise(
                 py,
@@ -122,7 +61,7 @@ impl PySim {
     fn with_loop<T>(
         &self,
         py: Python<'_>,
-        f: impl FnOnce(&mut Loop) -> PyResult<T>,
+        f: impl FnOnce(&mut AnyRun) -> PyResult<T>,
     ) -> PyResult<T> {
         let mut state = self.lock(py)?;
         match state.as_mut() {
@@ -169,7 +108,7 @@ impl PySim {
         }
     }
 
-    fn copy_index(&self, py: Python<'_>, l: &Loop, copy: usize) -> PyResult<()> {
+    fn copy_index(&self, py: Python<'_>, l: &AnyRun, copy: usize) -> PyResult<()> {
         let n = l.copies().len();
         if copy < n {
             Ok(())
@@ -190,7 +129,7 @@ impl PySim {
     fn camera_copy<'l>(
         &self,
         py: Python<'_>,
-        l: &'l mut Loop,
+        l: &'l mut AnyRun,
         uav: usize,
         copy: Option<usize>,
     ) -> PyResult<(&'l mut ScenarioRun<Arc<Scenario>>, usize)> {
@@ -202,8 +141,8 @@ impl PySim {
             None => self.copy_of_uav(py, l, uav)?,
         };
         match l {
-            Loop::Scenario(r) => Ok((r.as_mut(), index)),
-            Loop::Analytic(_) => Err(raise(
+            AnyRun::Scenario(r) => Ok((r.as_mut(), index)),
+            AnyRun::Analytic(_) => Err(raise(
                 py,
                 Kind::Run,
                 "the analytic loop has no cameras (nothing to render or geolocate with)".into(),
@@ -213,7 +152,7 @@ impl PySim {
     }
 
     /// The first copy (record order) of UAV `uav`: the one its camera shows.
-    fn copy_of_uav(&self, py: Python<'_>, l: &Loop, uav: usize) -> PyResult<usize> {
+    fn copy_of_uav(&self, py: Python<'_>, l: &AnyRun, uav: usize) -> PyResult<usize> {
         l.copies()
             .iter()
             .position(|c| c.of().uav == uav)
@@ -344,10 +283,8 @@ impl PySim {
         no_panic(py, || {
             let flying = trackers.map(|t| flying(py, t, true)).transpose()?;
             let (scenario, choices) = input_for(py, scenario, flying.as_ref(), seed)?;
-            let (uavs, steps, ts_s) = match &scenario.input {
-                Input::Scenario(s) => (s.uavs.len(), s.steps(), s.ts_s()),
-                Input::Analytic(a) => (a.uavs.len(), a.steps, a.ts_s),
-            };
+            let input = &scenario.input;
+            let (uavs, steps, ts_s) = (input.uavs(), input.steps(), input.ts_s());
             let sim = Self {
                 actions: flying.and_then(|f| f.commanded),
                 choices,
@@ -359,7 +296,7 @@ impl PySim {
                 state: Mutex::new(None),
                 scenario,
             };
-            let started = Loop::start(&sim.scenario.input, sim.options())
+            let started = AnyRun::start(&sim.scenario.input, sim.options())
                 .map_err(|e| run_error(py, &e, &sim.interrupts))?;
             *sim.lock(py)? = Some(started);
             Ok(sim)
@@ -369,7 +306,7 @@ impl PySim {
     /// Starts again from step 0 (the same seed: the same run); returns the observation.
     fn reset<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         no_panic(py, || {
-            let started = Loop::start(&self.scenario.input, self.options())
+            let started = AnyRun::start(&self.scenario.input, self.options())
                 .map_err(|e| run_error(py, &e, &self.interrupts))?;
             *self.lock(py)? = Some(started);
             self.observation(py)
@@ -525,10 +462,7 @@ impl PySim {
         let d = PyDict::new(py);
         d.set_item("k", self.k(py)?)?;
         d.set_item("t_s", self.t_s(py)?)?;
-        let targets = match &self.scenario.input {
-            Input::Scenario(s) => s.targets.len(),
-            Input::Analytic(_) => 1,
-        };
+        let targets = self.scenario.input.targets();
         let truth: Vec<_> = (0..targets)
             .map(|t| self.truth(py, t))
             .collect::<PyResult<_>>()?;

@@ -1,9 +1,7 @@
 //! Python trackers in the loop: any object with `step(t_s, uav_state, measurement)` (and
-//! optionally `reset(info)`, `name`, `target_estimate()`) is deep-copied for every copy it flies;
-//! and `commanded`, the copies a `Sim` flies by the actions given to `Sim.step`.
+//! optionally `reset(info)`, `name`, `target_estimate()`) is deep-copied for every copy it flies.
 
 use std::cell::RefCell;
-use std::sync::{Arc, Mutex};
 
 use nalgebra::{Vector2, Vector4};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
@@ -230,77 +228,5 @@ impl ExternalTracker for PyTracker {
                 }
             }
         })
-    }
-}
-
-/// One UAV's action for a step: its commanded acceleration and where its gimbal aims.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Action {
-    /// Commanded acceleration (m/s², east and north).
-    pub accel_mps2: Vector2<f64>,
-    /// Ground point the gimbal aims at (m); `None`: at the last measurement.
-    pub aim_m: Option<Vector2<f64>>,
-}
-
-/// This step's action of every UAV, shared by the `Sim` and its commanded copies.
-pub type Actions = Arc<Mutex<Vec<Option<Action>>>>;
-
-/// No action given for a commanded UAV.
-#[derive(Debug, thiserror::Error)]
-#[error("no action was given for UAV {uav}, which a commanded copy flies")]
-pub struct NoAction {
-    /// The UAV.
-    pub uav: usize,
-}
-
-/// The name commanded copies go by.
-pub const COMMANDED: &str = "commanded";
-
-/// Builds the commanded copies of a `Sim`.
-pub struct CommandedFactory {
-    /// The actions the copies read.
-    pub actions: Actions,
-}
-
-impl TrackerFactory for CommandedFactory {
-    fn name(&self) -> &str {
-        COMMANDED
-    }
-
-    fn build(&self, info: &CopyInfo) -> Result<Box<dyn ExternalTracker>, ExternalFault> {
-        Ok(Box::new(Commanded {
-            uav: info.uav,
-            actions: Arc::clone(&self.actions),
-        }))
-    }
-}
-
-struct Commanded {
-    uav: usize,
-    actions: Actions,
-}
-
-impl Commanded {
-    fn action(&self) -> Option<Action> {
-        let actions = self.actions.lock().ok()?;
-        actions.get(self.uav).copied().flatten()
-    }
-}
-
-impl ExternalTracker for Commanded {
-    fn step(
-        &mut self,
-        _t_s: f64,
-        _uav: &Vector4<f64>,
-        _measurement: Option<&Measurement>,
-    ) -> Result<Vector2<f64>, ExternalFault> {
-        match self.action() {
-            Some(a) => Ok(a.accel_mps2),
-            None => Err(Box::new(NoAction { uav: self.uav })),
-        }
-    }
-
-    fn target_estimate(&self) -> Option<Vector2<f64>> {
-        self.action().and_then(|a| a.aim_m)
     }
 }

@@ -23,7 +23,7 @@ use super::error::RunError;
 use super::external::TrackerChoice;
 use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
-use super::record::{GapReason, RunRecord, TeamReport};
+use super::record::{GapReason, RunRecord, SensedStep, TeamReport};
 use crate::scenario::TrackerKind;
 use crate::scenario::analytic::AnalyticSetup;
 
@@ -95,13 +95,15 @@ pub fn analytic(setup: &AnalyticSetup, options: &RunOptions) -> Result<RunRecord
 pub struct AnalyticRun<S: Borrow<AnalyticSetup>> {
     setup: S,
     options: RunOptions,
-    truth: Vec<TargetState>,
+    truth: std::sync::Arc<[TargetState]>,
     /// Each UAV's measurement stream, drawn up front.
     streams: Vec<Vec<Result<Measurement, GapReason>>>,
     copies: Vec<UavCopy>,
     per_uav: usize,
     team: Option<TeamConsensus>,
     drops: StdRng,
+    /// Step k sensed and not yet acted on: every copy's measurement.
+    sensed: Option<Vec<Result<Measurement, GapReason>>>,
     k: usize,
 }
 
@@ -114,7 +116,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
         options
             .budget
             .check(&Cost::of_analytic_flying(st, trackers.len()))?;
-        let truth = st.motion.sample(st.ts_s, st.steps);
+        let truth = st.truth();
         let streams = st
             .uavs
             .iter()
@@ -135,6 +137,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
             streams,
             copies,
             team,
+            sensed: None,
             k: 0,
             options,
             setup,
@@ -166,21 +169,61 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
         self.truth.get(k)
     }
 
-    /// One control step k.
+    /// One control step k: [`AnalyticRun::sense`], then [`AnalyticRun::act`].
     pub fn step(&mut self) -> Result<(), RunError> {
+        self.sense()?;
+        self.act()
+    }
+
+    /// Every copy's measurement at step k (its UAV's stream, gated by the footprint at the
+    /// copy's position); does nothing when step k is sensed already.
+    pub fn sense(&mut self) -> Result<(), RunError> {
+        if self.sensed.is_some() {
+            return Ok(());
+        }
         let setup = self.setup.borrow();
         let (k, steps) = (self.k, setup.steps);
         let Some(s) = self.truth.get(k) else {
             return Err(RunError::Finished { steps });
         };
         self.options.check_cancel(k, steps)?;
-        for (i, c) in self.copies.iter_mut().enumerate() {
-            let x = c.state();
-            let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < setup.footprint_radius_m;
-            let m = match self.streams[i / self.per_uav][k] {
-                Ok(_) if setup.fov_gating && !in_view => Err(GapReason::NotVisible),
-                other => other,
-            };
+        let sensed = self
+            .copies
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let x = c.state();
+                let in_view =
+                    (Vector2::new(x[0], x[1]) - s.position).norm() < setup.footprint_radius_m;
+                match self.streams[i / self.per_uav][k] {
+                    Ok(_) if setup.fov_gating && !in_view => Err(GapReason::NotVisible),
+                    other => other,
+                }
+            })
+            .collect();
+        self.sensed = Some(sensed);
+        Ok(())
+    }
+
+    /// What copy `index` sensed at step k, sensed and not yet acted on (`None` otherwise).
+    pub fn sensed(&self, index: usize) -> Option<SensedStep> {
+        let m = *self.sensed.as_ref()?.get(index)?;
+        Some(SensedStep {
+            measurement: m,
+            visibility: None,
+        })
+    }
+
+    /// Every copy's tracker and UAV advance on step k's measurements (sensing them first if
+    /// that is not done), the team exchanges; then k + 1 is next.
+    pub fn act(&mut self) -> Result<(), RunError> {
+        self.sense()?;
+        let setup = self.setup.borrow();
+        let (k, steps) = (self.k, setup.steps);
+        let (Some(s), Some(sensed)) = (self.truth.get(k), self.sensed.take()) else {
+            return Err(RunError::Finished { steps });
+        };
+        for (c, m) in self.copies.iter_mut().zip(sensed) {
             c.advance(m, s)?;
         }
         if let Some(team) = &mut self.team {
@@ -211,8 +254,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
     pub fn finish(self) -> RunRecord {
         let setup = self.setup.borrow();
         let n = setup.uavs.len();
-        let mut truth = self.truth;
-        truth.truncate(self.k);
+        let truth = self.truth[..self.k.min(self.truth.len())].to_vec();
         RunRecord {
             truth: vec![truth],
             copies: self.copies.into_iter().map(UavCopy::finish).collect(),

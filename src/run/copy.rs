@@ -121,6 +121,11 @@ impl UavCopy {
         self.state
     }
 
+    /// Its LQ design: the UAV model (2.1) with its limits, and the weights Q, R.
+    pub fn design(&self) -> &LqrDesign {
+        &self.design
+    }
+
     /// Which UAV this is a copy of.
     pub fn of(&self) -> CopyOf {
         self.of

@@ -10,6 +10,8 @@
 //! - [`scenario`]: the physics-backed loop as a sequence of named stages, over the copies of
 //!   [`fleet`]; its measuring stage in [`measure`], its filming stage in [`film`];
 //! - [`analytic`]: the loop without a world;
+//! - [`any_run`]: either loop behind one type, stepped as sense (measure step k) then act;
+//! - [`commanded`]: copies flown by actions written from outside, step by step;
 //! - [`record`], [`summary`]: what a run records and what that says;
 //! - [`budget`]: the resource budget checked before a run starts;
 //! - [`options`], [`frames`], [`error`]: how a run is asked for, what it hands over, how it fails;
@@ -17,8 +19,10 @@
 //! - [`scene_render`], [`contact_sheet`]: the world as render input, and frames for a person.
 
 pub mod analytic;
+pub mod any_run;
 pub mod any_tracker;
 pub mod budget;
+pub mod commanded;
 pub mod contact_sheet;
 pub mod copy;
 pub mod error;
@@ -35,7 +39,9 @@ pub mod scene_render;
 pub mod summary;
 
 pub use analytic::analytic;
+pub use any_run::{AnyRun, RunInput};
 pub use budget::{Budget, BudgetError, Cost, FrameRateError};
+pub use commanded::{Action, Actions, COMMANDED, CommandedFactory};
 pub use copy::{CopyOf, UavCopy};
 pub use error::{Diverged, RunError};
 pub use external::{
@@ -46,5 +52,5 @@ pub use frames::{
     FrameKinds, FrameMeta, FrameRequest, FrameSink, MAX_FRAME_RATE_HZ, SinkError, TargetInFrame,
 };
 pub use options::RunOptions;
-pub use record::{CopyRecord, GapReason, RunRecord, StepRecord};
+pub use record::{CopyRecord, GapReason, RunRecord, SensedStep, StepRecord};
 pub use scenario::scenario;

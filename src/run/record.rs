@@ -12,6 +12,16 @@ use super::contact_sheet::ContactSheet;
 use super::external::TrackerId;
 use crate::scenario::{MeasurementModel, QEstimatorSpec};
 
+/// What a copy sensed at a step it has not yet acted on: the measurement its tracker will get
+/// (or the gap's reason) and, in the physics world, the target's visibility.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensedStep {
+    /// The measurement, or why there is none.
+    pub measurement: Result<skytrack_control::Measurement, GapReason>,
+    /// The visibility under each model (`None` in the analytic loop).
+    pub visibility: Option<Visibility>,
+}
+
 /// Visibility of the target at one step, under each model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Visibility {

@@ -28,13 +28,13 @@ use std::borrow::Borrow;
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use skytrack_control::team::TeamConsensus;
-use skytrack_render::{Frame, Renderer};
+use skytrack_render::{BoxInstance, CameraView, Frame, Renderer};
 use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, ideal_fov, line_of_sight};
 
 use super::copy::UavCopy;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
-use skytrack_vision::camera::GimbalAngles;
+use skytrack_vision::camera::{Distortion, GimbalAngles, Intrinsics};
 
 use super::budget::Cost;
 use super::contact_sheet::ContactSheet;
@@ -45,7 +45,7 @@ use super::fleet::{Fleet, NoiseDraw, Rendering, Sensed, TargetNow, camera_positi
 use super::measure::{Measured, measure_all};
 use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
-use super::record::{RunRecord, TeamReport, Visibility};
+use super::record::{RunRecord, SensedStep, TeamReport, Visibility};
 use super::scene_render::{camera_view, static_boxes, vehicle_boxes};
 use crate::scenario::{MeasurementModel, Scenario, Team, TrackerKind};
 
@@ -76,6 +76,8 @@ pub struct ScenarioRun<S: Borrow<Scenario>> {
     /// The one message-drop stream.
     drops: StdRng,
     film_roll: Option<FilmRoll>,
+    /// Step k sensed and not yet acted on: the targets' states and every copy's measurement.
+    sensed: Option<(Vec<TargetNow>, Vec<Measured>)>,
     /// The next step's index.
     k: usize,
 }
@@ -127,6 +129,7 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
                 next_frame: 0,
                 images: 0,
             }),
+            sensed: None,
             k: 0,
             trackers,
             world,
@@ -222,8 +225,43 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         }
     }
 
-    /// One control step k (the stages of the module doc).
+    /// Copy `index`'s camera as a render view of `width_px` × `height_px` with the camera's
+    /// vertical field of view (the focal length scaled with the height; no lens distortion).
+    pub fn view_at(&self, index: usize, width_px: u32, height_px: u32) -> Option<CameraView> {
+        let camera = self.camera(index)?;
+        let own = camera.intrinsics;
+        let intrinsics = Intrinsics {
+            width_px,
+            height_px,
+            focal_px: own.focal_px * f64::from(height_px) / f64::from(own.height_px),
+            distortion: Distortion::default(),
+        };
+        Some(camera_view(&camera.position, &camera.attitude, &intrinsics))
+    }
+
+    /// The ground and buildings as the renderer's static boxes.
+    pub fn static_boxes(&self) -> Vec<BoxInstance> {
+        static_boxes(&self.scenario().scene, &self.world)
+    }
+
+    /// The vehicles (targets and traffic) where they are now, as the renderer's moving boxes.
+    pub fn moving_boxes(&self) -> Vec<BoxInstance> {
+        vehicle_boxes(&self.world, self.scenario())
+    }
+
+    /// One control step k (the stages of the module doc): [`ScenarioRun::sense`], then
+    /// [`ScenarioRun::act`].
     pub fn step(&mut self) -> Result<(), RunError> {
+        self.sense()?;
+        self.act()
+    }
+
+    /// Stages 1–6 of step k: the world advances to t_k and every copy senses and measures.
+    /// Does nothing when step k is sensed already; the copies act on it in [`ScenarioRun::act`].
+    pub fn sense(&mut self) -> Result<(), RunError> {
+        if self.sensed.is_some() {
+            return Ok(());
+        }
         let s = self.s.borrow();
         let (k, steps) = (self.k, s.steps());
         if k >= steps {
@@ -250,6 +288,37 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
             self.options.detector.as_deref(),
             k,
         )?;
+        self.sensed = Some((now, measured));
+        Ok(())
+    }
+
+    /// What copy `index` sensed at step k, sensed and not yet acted on (`None` otherwise).
+    pub fn sensed(&self, index: usize) -> Option<SensedStep> {
+        let (_, measured) = self.sensed.as_ref()?;
+        let m = measured.get(index)?;
+        let (_, c) = self.fleet.copies().nth(index)?;
+        Some(SensedStep {
+            measurement: m.measurement,
+            visibility: c.sensed.as_ref().map(|v| Visibility {
+                ideal_fov: v.ideal_fov,
+                line_of_sight: v.los.visible,
+                los_fraction: v.los.visible_fraction,
+                rendered: m.rendered,
+            }),
+        })
+    }
+
+    /// Stages 7–8 of step k (sensing it first if that is not done): every copy's tracker and
+    /// UAV advance, teams exchange, frames are filmed; then k + 1 is next.
+    pub fn act(&mut self) -> Result<(), RunError> {
+        self.sense()?;
+        let Some((now, measured)) = self.sensed.take() else {
+            return Err(RunError::Finished {
+                steps: self.scenario().steps(),
+            });
+        };
+        let s = self.s.borrow();
+        let (k, steps) = (self.k, s.steps());
         track(&mut self.fleet, &now, measured)?;
         let team_tracker = self
             .trackers

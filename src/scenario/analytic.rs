@@ -9,11 +9,13 @@
 //! [`AnalyticSetup::try_from`] checks every value (naming it by key path) and builds the domain
 //! types the loop takes.
 
+use std::sync::{Arc, OnceLock};
+
 use nalgebra::{Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 use skytrack_control::tracker::LqrDesign;
 use skytrack_control::uav::UavModel;
-use skytrack_sim::motion::{MotionClass, TargetMotion};
+use skytrack_sim::motion::{MotionClass, TargetMotion, TargetState};
 use skytrack_sim::visibility::FovModel;
 
 use super::consensus::{Consensus, ConsensusSpec, Team};
@@ -280,9 +282,20 @@ pub struct AnalyticSetup {
     pub team: Option<Team>,
     /// The spec, defaults filled in (echoed in `summary.json`).
     pub spec: AnalyticSpec,
+    /// The target's sampled truth, once it is asked for (it does not depend on the seed).
+    truth: OnceLock<Arc<[TargetState]>>,
 }
 
 impl AnalyticSetup {
+    /// The target's true state at every step: `motion` sampled every T_s (computed on first use
+    /// and kept; copies made after share it).
+    pub fn truth(&self) -> Arc<[TargetState]> {
+        Arc::clone(
+            self.truth
+                .get_or_init(|| self.motion.sample(self.ts_s, self.steps).into()),
+        )
+    }
+
     /// The same run with another seed.
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.streams = Streams::new(seed);
@@ -474,6 +487,7 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
             consensus,
             team,
             spec,
+            truth: OnceLock::new(),
         })
     }
 }
