@@ -79,24 +79,41 @@ def resolve_scenario(scenario: ScenarioLike, overrides: Optional[Mapping[str, An
     return s.with_overrides(dict(overrides)) if overrides else s
 
 
-def state_spaces() -> Dict[str, spaces.Space]:
-    """The state part of the observation space."""
-    inf = np.float32(np.inf)
+#: Positions in observations lie within this of the origin (m): farther than any run reaches.
+POSITION_BOUND_M = 1.0e5
+
+
+def state_spaces(max_speed_mps: float, duration_s: float) -> Dict[str, spaces.Space]:
+    """The state part of the observation space: positions within ``POSITION_BOUND_M``,
+    velocities within the UAV's speed limit, the gap timer within the episode."""
+    p = POSITION_BOUND_M
+    v = max_speed_mps if np.isfinite(max_speed_mps) else p
     return {
-        "uav": spaces.Box(-inf, inf, (4,), np.float32),
-        "measurement": spaces.Box(-inf, inf, (2,), np.float32),
+        "uav": spaces.Box(np.array([-p, -p, -v, -v], np.float32),
+                          np.array([p, p, v, v], np.float32), (4,), np.float32),
+        "measurement": spaces.Box(np.float32(-p), np.float32(p), (2,), np.float32),
         "measured": spaces.Discrete(2),
-        "time_since_measured_s": spaces.Box(np.float32(0), inf, (1,), np.float32),
+        "time_since_measured_s": spaces.Box(np.float32(0), np.float32(duration_s), (1,),
+                                            np.float32),
     }
 
 
-def observation_space(observation: str, image_size: Tuple[int, int]) -> spaces.Dict:
+def observation_space(observation: str, image_size: Tuple[int, int], max_speed_mps: float,
+                      duration_s: float) -> spaces.Dict:
     """The observation space for ``observation`` ("state", "image" or "both")."""
-    parts: Dict[str, spaces.Space] = {} if observation == "image" else state_spaces()
+    parts: Dict[str, spaces.Space] = ({} if observation == "image"
+                                      else state_spaces(max_speed_mps, duration_s))
     if observation in ("image", "both"):
         h, w = image_size
         parts["image"] = spaces.Box(0, 255, (h, w, 3), np.uint8)
     return spaces.Dict(parts)
+
+
+def core_observation_space(core: Any, observation: str,
+                           image_size: Tuple[int, int]) -> spaces.Dict:
+    """The observation space of agent 0 of ``core`` (a ``TaskCore`` or ``TaskBatch``)."""
+    return observation_space(observation, image_size, core.max_speed_mps(0),
+                             core.steps * core.ts_s)
 
 
 def action_space() -> spaces.Box:
@@ -138,7 +155,7 @@ class TrackEnv(gym.Env):
         if render_mode == "rgb_array" and not self._core.has_cameras:
             raise ValueError("render_mode='rgb_array': the analytic loop has no camera to render")
         self.render_mode = render_mode
-        self.observation_space = observation_space(observation, (h, w))
+        self.observation_space = core_observation_space(self._core, observation, (h, w))
         self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": 1.0 / self._core.ts_s}
         self.max_accel_mps2 = self._core.max_accel_mps2(0)
@@ -193,7 +210,7 @@ class TeamEnv(ParallelEnv):
         self.render_mode = render_mode
         self.possible_agents = [f"uav_{u}" for u in chosen]
         self.agents: list = []
-        self._observation_space = observation_space(observation, (h, w))
+        self._observation_space = core_observation_space(self._core, observation, (h, w))
         self._action_space = action_space()
         self.ts_s = self._core.ts_s
 

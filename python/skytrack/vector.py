@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ._native import TaskBatch
-from .envs import ScenarioLike, action_space, observation_space, resolve_scenario
+from .envs import ScenarioLike, action_space, core_observation_space, resolve_scenario
 
 
 class TrackVectorEnv(VectorEnv):
@@ -51,7 +51,7 @@ class TrackVectorEnv(VectorEnv):
         self._batch = TaskBatch(int(n), self.scenario, int(uav), observation, (h, w), reward,
                                 float(reward_scale), lost_distance_m, adapter)
         self.num_envs = self._batch.n
-        self.single_observation_space = observation_space(observation, (h, w))
+        self.single_observation_space = core_observation_space(self._batch, observation, (h, w))
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

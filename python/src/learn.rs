@@ -314,6 +314,11 @@ impl PyTaskCore {
         self.task().max_accel_mps2(agent)
     }
 
+    /// Agent `agent`'s speed limit (m/s).
+    fn max_speed_mps(&self, agent: usize) -> Option<f64> {
+        self.task().max_speed_mps(agent)
+    }
+
     /// Agent `agent`'s camera's own image size (height, width), `None` without cameras.
     fn camera_size(&self, agent: usize) -> Option<(u32, u32)> {
         self.task().camera_size(agent)
@@ -436,6 +441,10 @@ pub struct PyTaskBatch {
 }
 
 impl PyTaskBatch {
+    fn lock(&self) -> MutexGuard<'_, TaskBatch> {
+        self.batch.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
     /// The observation arrays of `rows`, with the images rendered now.
     fn observations<'py>(&mut self, py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -616,6 +625,26 @@ impl PyTaskBatch {
             .unwrap_or_else(PoisonError::into_inner)
             .tasks()
             .len()
+    }
+
+    /// Steps in the scenario's run.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.lock().tasks().first().map_or(0, Task::steps)
+    }
+
+    /// The control period (s).
+    #[getter]
+    fn ts_s(&self) -> f64 {
+        self.lock()
+            .tasks()
+            .first()
+            .map_or(0.0, |t| t.input().ts_s())
+    }
+
+    /// The agent's speed limit (m/s).
+    fn max_speed_mps(&self, agent: usize) -> Option<f64> {
+        self.lock().tasks().first()?.max_speed_mps(agent)
     }
 
     /// Resets every env, env i with `seeds[i]` (`None`: its next seed): (obs, infos).

@@ -8,8 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyList;
+use pyo3::types::{PyDict, PyList};
 use skytrack::output::frames::FrameWriter;
 use skytrack::output::steps_csv::steps_csv;
 use skytrack::output::{RunFolder, RunOf};
@@ -337,6 +338,35 @@ impl PyRun {
     #[getter]
     fn folder(&self) -> Option<PathBuf> {
         self.folder.clone()
+    }
+
+    /// The scene's buildings as boxes: `centre_m` (N, 3; east, north, half the height),
+    /// `half_size_m` (N, 3; along the footprint's x, y, and up) and `yaw_rad` (N,, counter-
+    /// clockwise from east); none for the analytic loop.
+    #[getter]
+    fn buildings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let all = match &self.input {
+            Input::Scenario(s) => s.scene.all_buildings(),
+            Input::Analytic(_) => Vec::new(),
+        };
+        let n = all.len();
+        let centre: Vec<f64> = all
+            .iter()
+            .flat_map(|b| [b.centre_m[0], b.centre_m[1], b.height_m / 2.0])
+            .collect();
+        let half: Vec<f64> = all
+            .iter()
+            .flat_map(|b| [b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.height_m / 2.0])
+            .collect();
+        let yaw: Vec<f64> = all
+            .iter()
+            .map(|b| b.yaw_ccw_from_east_deg.to_radians())
+            .collect();
+        let d = PyDict::new(py);
+        d.set_item("centre_m", PyArray1::from_vec(py, centre).reshape([n, 3])?)?;
+        d.set_item("half_size_m", PyArray1::from_vec(py, half).reshape([n, 3])?)?;
+        d.set_item("yaw_rad", PyArray1::from_vec(py, yaw))?;
+        Ok(d)
     }
 
     /// The seed it ran with.

@@ -1251,13 +1251,53 @@ impl Renderer {
     /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
     /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
     /// their buffers are reused). Cameras may have different image sizes and lenses.
-    // Exception to the 120-line rule: this file is split into passes by its own issue (the
-    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
-    #[allow(clippy::too_many_lines)]
     pub fn render(
         &mut self,
         cameras: &[CameraView],
         dynamic: &[BoxInstance],
+        frames: &mut Vec<Frame>,
+    ) -> Result<(), RenderError> {
+        self.render_in(cameras, &vec![0; cameras.len()], &[dynamic], frames)
+    }
+
+    /// Renders several scenes over the same static boxes — `scenes[i]` is cameras and the
+    /// moving boxes only they see (one simulation's vehicles, say) — into `frames`, one per
+    /// camera in scene order. Without shadows this is one submission for all of them; with the
+    /// sun on, the shadow map is fitted to each scene's moving boxes, so each scene is its own.
+    pub fn render_scenes(
+        &mut self,
+        scenes: &[(&[CameraView], &[BoxInstance])],
+        frames: &mut Vec<Frame>,
+    ) -> Result<(), RenderError> {
+        if self.look.sun.is_some() && scenes.len() > 1 {
+            let mut all = Vec::new();
+            let mut one = Vec::new();
+            for (cameras, dynamic) in scenes {
+                self.render(cameras, dynamic, &mut one)?;
+                all.append(&mut one);
+            }
+            *frames = all;
+            return Ok(());
+        }
+        let cameras: Vec<CameraView> = scenes.iter().flat_map(|(c, _)| c.iter().copied()).collect();
+        let scene_of: Vec<usize> = scenes
+            .iter()
+            .enumerate()
+            .flat_map(|(i, (c, _))| std::iter::repeat_n(i, c.len()))
+            .collect();
+        let sets: Vec<&[BoxInstance]> = scenes.iter().map(|(_, d)| *d).collect();
+        self.render_in(&cameras, &scene_of, &sets, frames)
+    }
+
+    /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`, in one submission.
+    // Exception to the 120-line rule: this file is split into passes by its own issue (the
+    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
+    #[allow(clippy::too_many_lines)]
+    fn render_in(
+        &mut self,
+        cameras: &[CameraView],
+        scene_of: &[usize],
+        dynamic: &[&[BoxInstance]],
         frames: &mut Vec<Frame>,
     ) -> Result<(), RenderError> {
         // Which slot each camera uses: (key group, index within the group).
@@ -1280,17 +1320,28 @@ impl Renderer {
             let g = self.reserve_slots(key, n);
             assigned.push((g, n - 1));
         }
-        // The static boxes are already on the GPU (set_static); only the dynamic ones go up.
+        // The static boxes are already on the GPU (set_static); only the dynamic ones go up,
+        // each scene's after the one before.
         let n_static = self.static_instances.len();
-        let total = n_static + dynamic.len();
+        let mut ranges = Vec::with_capacity(dynamic.len());
+        let mut end = n_static as u32;
+        for d in dynamic {
+            ranges.push([0..n_static as u32, end..end + d.len() as u32]);
+            end += d.len() as u32;
+        }
+        let total = end as usize;
         self.reserve_instances(total);
-        if !dynamic.is_empty() {
-            let moving: Vec<GpuInstance> = dynamic.iter().map(GpuInstance::from).collect();
+        if total > n_static {
+            let moving: Vec<GpuInstance> = dynamic
+                .iter()
+                .flat_map(|d| d.iter().map(GpuInstance::from))
+                .collect();
             let offset = (n_static * std::mem::size_of::<GpuInstance>()) as u64;
             self.queue
                 .write_buffer(&self.instances, offset, bytemuck::cast_slice(&moving));
         }
-        let (to_sun, shadow) = self.light(dynamic);
+        // With the sun on, `render_scenes` passes one scene at a time.
+        let (to_sun, shadow) = self.light(dynamic.first().copied().unwrap_or_default());
         let (light, texel_m) = shadow.unwrap_or((Mat4::IDENTITY, 0.0));
         let flags = [u32::from(shadow.is_some()), 0, 0, 0];
         self.calls = self.calls.wrapping_add(1);
@@ -1389,7 +1440,8 @@ impl Renderer {
                 self.queue
                     .write_buffer(&post.uniform, 0, bytemuck::bytes_of(&uniform));
             }
-            self.encode_camera(&mut encoder, slot, total);
+            let r = &ranges[scene_of.get(n).copied().unwrap_or(0)];
+            self.encode_camera(&mut encoder, slot, r);
         }
         self.queue.submit([encoder.finish()]);
         // Map every readback; each callback reports its result into `mapped`.
@@ -1426,12 +1478,13 @@ impl Renderer {
         Ok(())
     }
 
-    /// Records one camera's passes and the copies of its images into the readback buffers.
+    /// Records one camera's passes and the copies of its images into the readback buffers;
+    /// it draws `instances` (the static boxes' range and its scene's moving boxes').
     fn encode_camera(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         slot: &CameraSlot,
-        total_instances: usize,
+        instances: &[std::ops::Range<u32>; 2],
     ) {
         let p = &self.pipelines;
         let clear = |c: wgpu::Color| wgpu::Operations {
@@ -1461,7 +1514,9 @@ impl Renderer {
             pass.set_bind_group(0, &slot.bind_group, &[]);
             pass.set_vertex_buffer(0, self.cube.slice(..));
             pass.set_vertex_buffer(1, self.instances.slice(..));
-            pass.draw(0..36, 0..total_instances as u32);
+            for range in instances {
+                pass.draw(0..36, range.clone());
+            }
         };
         {
             let colour = match &slot.msaa_view {

@@ -1,11 +1,11 @@
 //! n tasks stepped together: every task's run advances on its own Rayon thread, then their
-//! cameras render through one renderer (one device), one task's view at a time (each task has
-//! its own vehicles). A task whose episode ended is reset by the next step, which ignores its
+//! cameras render through one renderer (one device), in one submission where the look allows
+//! (each task's cameras see only its own vehicles). A task whose episode ended is reset by the next step, which ignores its
 //! action (gymnasium's "next step" autoreset).
 
 use nalgebra::Vector2;
 use rayon::prelude::*;
-use skytrack_render::{AdapterChoice, Frame, Renderer};
+use skytrack_render::{AdapterChoice, BoxInstance, CameraView, Frame, Renderer};
 
 use super::spec::{TaskError, TaskSpec};
 use super::task::{AgentInfo, AgentObservation, AgentStep, Task};
@@ -25,7 +25,6 @@ pub struct TaskBatch {
     tasks: Vec<Task>,
     renderer: Option<Renderer>,
     frames: Vec<Frame>,
-    scratch: Vec<Frame>,
 }
 
 impl TaskBatch {
@@ -48,7 +47,6 @@ impl TaskBatch {
             tasks,
             renderer,
             frames: Vec::new(),
-            scratch: Vec::new(),
         })
     }
 
@@ -91,18 +89,24 @@ impl TaskBatch {
             .collect()
     }
 
-    /// Every task's agents' camera images now, task by task (empty when no image is observed).
+    /// Every task's agents' camera images now, task by task (empty when no image is observed):
+    /// all of them in one submission to the one renderer (see `Renderer::render_scenes`).
     pub fn render_images(&mut self) -> Result<&[Frame], TaskError> {
-        self.frames.clear();
         let Some(r) = &mut self.renderer else {
+            self.frames.clear();
             return Ok(&self.frames);
         };
-        for t in &self.tasks {
-            let Some(views) = t.views() else { continue };
-            r.render(&views, &t.moving_boxes(), &mut self.scratch)
-                .map_err(TaskError::Render)?;
-            self.frames.append(&mut self.scratch);
-        }
+        let scenes: Vec<(Vec<CameraView>, Vec<BoxInstance>)> = self
+            .tasks
+            .iter()
+            .filter_map(|t| Some((t.views()?, t.moving_boxes())))
+            .collect();
+        let borrowed: Vec<(&[CameraView], &[BoxInstance])> = scenes
+            .iter()
+            .map(|(c, d)| (c.as_slice(), d.as_slice()))
+            .collect();
+        r.render_scenes(&borrowed, &mut self.frames)
+            .map_err(TaskError::Render)?;
         Ok(&self.frames)
     }
 }

@@ -151,6 +151,12 @@ impl Task {
         self.agents.get(agent).map(|a| a.max_accel_mps2)
     }
 
+    /// Agent `agent`'s speed limit (m/s); no velocity component exceeds it.
+    pub fn max_speed_mps(&self, agent: usize) -> Option<f64> {
+        let a = self.agents.get(agent)?;
+        Some(self.run.copy(a.copy)?.design().model.max_speed_mps)
+    }
+
     /// Whether agent `agent` is still flying.
     pub fn alive(&self, agent: usize) -> bool {
         self.agents.get(agent).is_some_and(|a| a.alive) && !self.ended
