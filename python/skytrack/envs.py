@@ -157,7 +157,8 @@ class TrackEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = core_observation_space(self._core, observation, (h, w))
         self.action_space = action_space()
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self._core.ts_s}
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self._core.ts_s,
+                         "render_modes": ["rgb_array"] if self._core.has_cameras else []}
         self.max_accel_mps2 = self._core.max_accel_mps2(0)
         self.ts_s = self._core.ts_s
         self.max_episode_steps = self._core.steps - 1

@@ -279,6 +279,37 @@ impl PyScenario {
         Self::new(py, self.base.clone(), list)
     }
 
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
+    }
+
+    /// Pickles as its document (name, text, scene directory) and its overrides, rebuilt and
+    /// checked again on unpickling.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let rebuild = py.import("skytrack._native")?.getattr("_scenario_from_state")?;
+        let (kind, doc, dir) = match &self.base {
+            Base::Scenario { doc, dir } => ("scenario", doc, Some(dir.clone())),
+            Base::Analytic { doc } => ("analytic", doc, None),
+        };
+        let overrides: Vec<(String, String, String)> = self
+            .overrides
+            .iter()
+            .map(|o| {
+                let origin = match &o.origin {
+                    Origin::Argument(a) => a.clone(),
+                    other => other.to_string(),
+                };
+                (o.key.to_string(), o.value.to_string(), origin)
+            })
+            .collect();
+        let state = (kind, doc.name(), doc.text(), dir, overrides).into_pyobject(py)?;
+        Ok((rebuild, state.into_any()))
+    }
+
     /// The overrides applied, in order, as (key path, TOML value text).
     #[getter]
     fn overrides(&self) -> Vec<(String, String)> {
@@ -370,4 +401,48 @@ impl PyScenario {
             self.seed()
         )
     }
+}
+
+/// A pickled scenario rebuilt (see `Scenario.__reduce__`).
+#[pyfunction]
+pub fn _scenario_from_state(
+    py: Python<'_>,
+    kind: &str,
+    name: &str,
+    text: &str,
+    dir: Option<PathBuf>,
+    overrides: Vec<(String, String, String)>,
+) -> PyResult<PyScenario> {
+    no_panic(py, || {
+        let doc = if text.is_empty() {
+            Document::defaults(name)
+        } else {
+            Document::parse(name, text).map_err(|e| scenario_error(py, &e))?
+        };
+        let base = match kind {
+            "analytic" => Base::Analytic { doc },
+            _ => Base::Scenario {
+                doc,
+                dir: dir.unwrap_or_else(|| PathBuf::from(".")),
+            },
+        };
+        let list = overrides
+            .into_iter()
+            .map(|(key, value, origin)| {
+                let key: KeyPath = key
+                    .parse()
+                    .map_err(|e| raise(py, Kind::Scenario, format!("{origin}: {e}"), None))?;
+                let table: toml::Table = format!("v = {value}")
+                    .parse()
+                    .map_err(|e| raise(py, Kind::Scenario, format!("{origin}: {e}"), None))?;
+                let value = table.get("v").cloned().unwrap_or(toml::Value::Boolean(false));
+                Ok(Override {
+                    key,
+                    value,
+                    origin: Origin::Argument(origin),
+                })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        PyScenario::new(py, base, list)
+    })
 }

@@ -124,9 +124,11 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
             .map(|(j, (v, _))| measurement_stream(st, &truth, j, *v))
             .collect();
         let copies = fleet(st, &trackers)?;
+        // The team exchanges only among `dg2-team` copies: without any there is none.
         let team = st
             .team
             .as_ref()
+            .filter(|_| trackers.iter().any(|t| t.id().is(TrackerKind::Dg2Team)))
             .map(|t| t.protocol())
             .transpose()
             .map_err(RunError::Tracker)?;
