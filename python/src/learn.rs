@@ -70,15 +70,15 @@ fn task_spec(
 
 /// An action as two numbers: a float32 or float64 array of shape (2,), or a sequence.
 fn action_of(py: Python<'_>, a: &Bound<'_, PyAny>, agent: usize) -> PyResult<Vector2<f64>> {
-    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f32>>() {
-        if let Ok([x0, x1]) = x.as_slice() {
-            return Ok(Vector2::new(f64::from(*x0), f64::from(*x1)));
-        }
+    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f32>>()
+        && let Ok([x0, x1]) = x.as_slice()
+    {
+        return Ok(Vector2::new(f64::from(*x0), f64::from(*x1)));
     }
-    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f64>>() {
-        if let Ok([x0, x1]) = x.as_slice() {
-            return Ok(Vector2::new(*x0, *x1));
-        }
+    if let Ok(x) = a.extract::<PyReadonlyArray1<'_, f64>>()
+        && let Ok([x0, x1]) = x.as_slice()
+    {
+        return Ok(Vector2::new(*x0, *x1));
     }
     match a.extract::<Vec<f64>>() {
         Ok(v) if v.len() == 2 => Ok(Vector2::new(v[0], v[1])),

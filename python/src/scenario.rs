@@ -290,7 +290,9 @@ impl PyScenario {
     /// Pickles as its document (name, text, scene directory) and its overrides, rebuilt and
     /// checked again on unpickling.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let rebuild = py.import("skytrack._native")?.getattr("_scenario_from_state")?;
+        let rebuild = py
+            .import("skytrack._native")?
+            .getattr("_scenario_from_state")?;
         let (kind, doc, dir) = match &self.base {
             Base::Scenario { doc, dir } => ("scenario", doc, Some(dir.clone())),
             Base::Analytic { doc } => ("analytic", doc, None),
@@ -435,7 +437,10 @@ pub fn _scenario_from_state(
                 let table: toml::Table = format!("v = {value}")
                     .parse()
                     .map_err(|e| raise(py, Kind::Scenario, format!("{origin}: {e}"), None))?;
-                let value = table.get("v").cloned().unwrap_or(toml::Value::Boolean(false));
+                let value = table
+                    .get("v")
+                    .cloned()
+                    .unwrap_or(toml::Value::Boolean(false));
                 Ok(Override {
                     key,
                     value,

@@ -1,7 +1,6 @@
 """skytrack/Track-v0 and TrackVectorEnv: gymnasium's own checker, the timing of observations
 against the built-in LQR, replay across processes, the vector env against single envs."""
 
-import json
 import subprocess
 import sys
 import warnings
@@ -264,21 +263,18 @@ def test_bad_actions_are_action_errors():
 
 
 def test_info_says_what_the_camera_could_see():
+    """Under the line-of-sight model a measurement comes exactly when the ray-traced line of
+    sight is clear; the car passes behind buildings, so both happen."""
     env = TrackEnv(overrides=CITY_LOS)
-    _, info = env.reset(seed=1)
-    seen = {"ideal_fov": set(), "line_of_sight": set(), "gap_reason": set()}
-    done = False
     policy = lqr_policy(env.scenario, env)
-    obs = env.reset(seed=1)[0]
+    obs, _ = env.reset(seed=1)
+    seen = {"line_of_sight": set(), "gap_reason": set()}
+    done = False
     while not done:
         obs, _, te, tr, info = env.step(policy(obs))
         for k in seen:
             seen[k].add(info[k])
-        assert (obs["measured"] == 1) == (info["gap_reason"] is None)
-        if info["gap_reason"] is None:
-            assert info["line_of_sight"]
+        assert (obs["measured"] == 1) == (info["gap_reason"] is None) == info["line_of_sight"]
+        assert isinstance(info["ideal_fov"], bool)
         done = te or tr
-    # The car passes behind buildings: clear and blocked lines of sight both occur.
-    assert seen["line_of_sight"] == {True, False}
-    assert "not_visible" in seen["gap_reason"] or "occluded" in seen["gap_reason"] \
-        or len(seen["gap_reason"]) > 1, json.dumps(sorted(map(str, seen["gap_reason"])))
+    assert seen == {"line_of_sight": {True, False}, "gap_reason": {None, "not_visible"}}

@@ -103,6 +103,53 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
+/// Learning-sized images (64×48): n cameras in one submission, as one scene (`render`) and as n
+/// scenes with their own moving boxes (`render_scenes`, what a vectorised environment renders).
+fn small(c: &mut Criterion) {
+    let choice = adapter_choice();
+    let mut group = c.benchmark_group("render_small");
+    let mut r = Renderer::new(&choice).unwrap_or_else(|e| panic!("{e}"));
+    r.set_static(&city());
+    let target = DVec3::new(-27.5, 0.0, 0.75);
+    let cams: Vec<CameraView> = (0..8)
+        .map(|i| {
+            camera(
+                DVec3::new(-27.5 + 5.0 * i as f64, -30.0, 50.0),
+                target,
+                64,
+                48,
+            )
+        })
+        .collect();
+    let cars: Vec<[BoxInstance; 1]> = (0..8)
+        .map(|i| {
+            let mut c = car();
+            c.centre.x += i as f32;
+            [c]
+        })
+        .collect();
+    let mut frames = Vec::new();
+    for n in [1usize, 8] {
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_function(format!("64x48_{n}cam_one_scene"), |b| {
+            b.iter(|| {
+                r.render(&cams[..n], &cars[0], &mut frames).unwrap();
+                black_box(frames[0].ids[0])
+            })
+        });
+        let scenes: Vec<(&[CameraView], &[BoxInstance])> = (0..n)
+            .map(|i| (std::slice::from_ref(&cams[i]), cars[i].as_slice()))
+            .collect();
+        group.bench_function(format!("64x48_{n}_scenes"), |b| {
+            b.iter(|| {
+                r.render_scenes(&scenes, &mut frames).unwrap();
+                black_box(frames[0].ids[0])
+            })
+        });
+    }
+    group.finish();
+}
+
 /// The realism options' cost: 640×480, one camera, each option alone and all of them on.
 fn realism(c: &mut Criterion) {
     let (choice, car) = (adapter_choice(), [car()]);
@@ -171,5 +218,5 @@ fn realism(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, realism);
+criterion_group!(benches, bench, small, realism);
 criterion_main!(benches);
