@@ -278,3 +278,25 @@ def test_info_says_what_the_camera_could_see():
         assert isinstance(info["ideal_fov"], bool)
         done = te or tr
     assert seen == {"line_of_sight": {True, False}, "gap_reason": {None, "not_visible"}}
+
+
+def test_scenarios_pickle_so_gymnasiums_async_vector_envs_take_them():
+    import pickle
+
+    scenario = skytrack.Scenario.load(REPO / "assets" / "scenarios" / "city-team.toml",
+                                      {"measurement": "line_of_sight", "uavs[1].altitude_m": 60})
+    again = pickle.loads(pickle.dumps(scenario))
+    assert again.to_dict() == scenario.to_dict()
+    assert again.overrides == scenario.overrides
+    analytic = skytrack.Scenario.analytic(noise_var_m2=2.0)
+    envs = gym.make_vec("skytrack/Track-v0", num_envs=2, vectorization_mode="async",
+                        scenario=analytic)
+    ours = TrackVectorEnv(2, analytic)
+    results = []
+    for env in (envs, ours):
+        obs, _ = env.reset(seed=8)
+        for _ in range(5):
+            obs, *_ = env.step(np.full((2, 2), -0.2, np.float32))
+        results.append(obs["uav"])
+        env.close()
+    assert np.array_equal(results[0], results[1])
