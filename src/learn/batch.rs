@@ -110,3 +110,48 @@ impl TaskBatch {
         Ok(&self.frames)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::scenario::analytic::{AnalyticSetup, AnalyticSpec};
+
+    #[test]
+    fn each_task_of_a_batch_is_the_task_alone_with_its_seed() {
+        let spec = AnalyticSpec {
+            duration_s: 20.0,
+            noise_var_m2: 2.0,
+            ..AnalyticSpec::default()
+        };
+        let input = RunInput::Analytic(Arc::new(AnalyticSetup::try_from(spec).unwrap()));
+        let task_spec = TaskSpec::default();
+        let adapter = AdapterChoice::default();
+        let mut batch = TaskBatch::new(3, &input, &task_spec, &adapter).unwrap();
+        let seeds = [Some(4), Some(5), Some(6)];
+        batch.reset(&seeds).unwrap();
+        let mut alone: Vec<Task> = seeds
+            .iter()
+            .map(|&s| {
+                let mut t = Task::new(input.clone(), task_spec.clone(), adapter.clone()).unwrap();
+                t.reset(s).unwrap();
+                t
+            })
+            .collect();
+        for k in 0..40 {
+            let actions: Vec<Vec<Vector2<f64>>> = (0..3)
+                .map(|i| vec![Vector2::new((k + i) as f64 * 0.3, -(k as f64) * 0.1).map(f64::sin)])
+                .collect();
+            let got = batch.step(&actions).unwrap();
+            for ((t, a), g) in alone.iter_mut().zip(&actions).zip(got) {
+                let want = if t.ended() {
+                    BatchOutcome::Reset(t.reset(None).unwrap())
+                } else {
+                    BatchOutcome::Stepped(t.step(a).unwrap())
+                };
+                assert_eq!(g, want, "step {k}");
+            }
+        }
+    }
+}

@@ -506,3 +506,165 @@ fn check_spec(input: &RunInput, spec: &TaskSpec) -> Result<(), TaskError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::DVector;
+
+    use super::*;
+    use crate::run::analytic;
+    use crate::scenario::TrackerKind;
+    use crate::scenario::analytic::{AnalyticSetup, AnalyticSpec};
+
+    fn input(spec: AnalyticSpec) -> RunInput {
+        RunInput::Analytic(Arc::new(AnalyticSetup::try_from(spec).unwrap()))
+    }
+
+    fn gapped() -> AnalyticSpec {
+        AnalyticSpec {
+            noise_var_m2: 4.0,
+            gaps: vec![(10, 14)],
+            ..AnalyticSpec::default()
+        }
+    }
+
+    fn task(input: &RunInput, reward: RewardKind) -> Task {
+        let spec = TaskSpec {
+            reward,
+            lost_distance_m: Some(1e6),
+            ..TaskSpec::default()
+        };
+        Task::new(input.clone(), spec, AdapterChoice::default()).unwrap()
+    }
+
+    /// u = −K (x − [ȳ; 0]) on the latest measurement, as a fraction of ū.
+    fn lqr_action(
+        setup: &AnalyticSetup,
+        x: &Vector4<f64>,
+        held: Option<Vector2<f64>>,
+    ) -> Vector2<f64> {
+        let Some(h) = held else {
+            return Vector2::zeros();
+        };
+        let e = DVector::from_column_slice(&[x[0] - h[0], x[1] - h[1], x[2], x[3]]);
+        let u = -(&setup.design.dare.k * e);
+        Vector2::new(u[0], u[1]) / setup.design.model.max_accel_mps2
+    }
+
+    #[test]
+    fn the_lqr_law_on_observations_flies_the_builtin_lqr_copy() {
+        let input = input(gapped());
+        let RunInput::Analytic(setup) = &input else {
+            unreachable!()
+        };
+        let mut t = task(&input, RewardKind::Lq);
+        let (mut obs, _) = t.reset(Some(5)).unwrap()[0];
+        let (mut held, mut path) = (None, vec![obs.uav]);
+        loop {
+            held = obs.measurement.or(held);
+            let s = t.step(&[lqr_action(setup, &obs.uav, held)]).unwrap()[0];
+            obs = s.observation;
+            path.push(obs.uav);
+            if s.truncated || s.terminated {
+                assert!(s.truncated);
+                break;
+            }
+        }
+        let options = RunOptions {
+            trackers: Some(vec![TrackerChoice::Builtin(TrackerKind::Lqr)]),
+            ..RunOptions::default()
+        };
+        let builtin = analytic(&setup.as_ref().clone().with_seed(5), &options).unwrap();
+        let steps = &builtin.copies[0].steps;
+        assert_eq!(path.len(), steps.len());
+        for (x, s) in path.iter().zip(steps) {
+            // The same law; only u / ū · ū rounds differently.
+            assert!((x - s.uav).norm() < 1e-9, "{x} vs {}", s.uav);
+        }
+    }
+
+    #[test]
+    fn rewards_are_the_lq_stage_terms_at_the_new_state() {
+        let spec = gapped();
+        let (q, r) = (spec.tracking.q_diag, spec.tracking.r_diag);
+        let input = input(spec);
+        let mut t = task(&input, RewardKind::Lq);
+        t.reset(Some(1)).unwrap();
+        for k in 0..20 {
+            let a = Vector2::new((k as f64).sin(), (0.7 * k as f64).cos()) * 0.8;
+            let s = t.step(&[a]).unwrap()[0];
+            let (x, i) = (s.observation.uav, s.info);
+            let e = [
+                x[0] - i.truth.position[0],
+                x[1] - i.truth.position[1],
+                x[2] - i.truth.velocity[0],
+                x[3] - i.truth.velocity[1],
+            ];
+            let u = i.applied_accel_mps2;
+            let cost: f64 = (0..4).map(|j| q[j] * e[j] * e[j]).sum::<f64>()
+                + r[0] * u[0] * u[0]
+                + r[1] * u[1] * u[1];
+            assert!(
+                (s.reward + cost).abs() <= 1e-9 * cost.max(1.0),
+                "{} vs {cost}",
+                s.reward
+            );
+        }
+    }
+
+    #[test]
+    fn resets_without_a_seed_follow_a_fixed_sequence() {
+        let input = input(gapped());
+        let (mut a, mut b) = (
+            task(&input, RewardKind::Distance),
+            task(&input, RewardKind::Distance),
+        );
+        let first = |t: &mut Task| t.reset(None).unwrap()[0].0;
+        assert_eq!(first(&mut a), first(&mut b));
+        // The first unseeded episode is the input's own seed; the next is its successor.
+        let seeded = task(&input, RewardKind::Distance)
+            .reset(Some(next_seed(input.seed())))
+            .unwrap();
+        assert_eq!(first(&mut a), seeded[0].0);
+    }
+
+    #[test]
+    fn bad_specs_are_refused() {
+        let input = input(AnalyticSpec::default());
+        let bad = |spec: TaskSpec| Task::new(input.clone(), spec, AdapterChoice::default()).err();
+        assert!(matches!(
+            bad(TaskSpec {
+                agents: vec![],
+                ..TaskSpec::default()
+            }),
+            Some(TaskError::Agents { .. })
+        ));
+        assert!(matches!(
+            bad(TaskSpec {
+                agents: vec![1],
+                ..TaskSpec::default()
+            }),
+            Some(TaskError::NoUav { uav: 1, uavs: 1 })
+        ));
+        assert!(matches!(
+            bad(TaskSpec {
+                observe: Observe::Image,
+                ..TaskSpec::default()
+            }),
+            Some(TaskError::NoCamera)
+        ));
+        assert!(matches!(
+            bad(TaskSpec {
+                reward_scale: 0.0,
+                ..TaskSpec::default()
+            }),
+            Some(TaskError::NotPositive {
+                key: "reward_scale",
+                ..
+            })
+        ));
+        let mut t = task(&input, RewardKind::Lq);
+        let nan = t.step(&[Vector2::new(f64::NAN, 0.0)]).err();
+        assert!(matches!(nan, Some(TaskError::Action { agent: 0, .. })));
+    }
+}
