@@ -11,8 +11,9 @@ the latest measurement ȳ, K from the DARE of the UAV's double integrator (2.1):
 built-in ``lqr`` tracker, acting through the environment. The learner's policy sees the same
 error and the UAV's velocity plus the target's velocity estimated from its last two
 measurements, with one gain on each, the same on both axes: a class that holds the LQR (zero
-gain on the target's velocity) and also a velocity lead. The search starts from zero gains. Training uses seeds 0–999; the result is reported on seeds 10 000–10 049,
-never seen in training, with 95 % confidence intervals and the paired difference.
+gain on the target's velocity) and also a velocity lead. The search starts from zero gains.
+Training uses seeds 0–999; the result is reported on seeds 20 000–20 049, used neither in
+training nor in choosing the design, with 95 % confidence intervals and the paired difference.
 
 Run:  python examples/python/learn_track.py [--out learning-curve.png]
 """
@@ -33,7 +34,9 @@ import skytrack  # noqa: E402
 from skytrack.envs import TrackEnv  # noqa: E402
 
 TRAIN_SEEDS = np.arange(0, 1000)
-HELD_OUT_SEEDS = np.arange(10_000, 10_050)
+# Seeds 10 000–10 049 scored the designs tried while writing this example (a 12-gain policy,
+# which lost to the LQR); the result is reported on seeds used for nothing else.
+HELD_OUT_SEEDS = np.arange(20_000, 20_050)
 
 
 class LqrPolicy:
@@ -143,7 +146,7 @@ def builtin_distances(scenario, trackers=("lqr", "kf", "dg2")):
 def interval(x):
     """Mean and the half-width of its 95 % t interval."""
     from math import sqrt
-    t975 = {49: 2.0096}.get(len(x) - 1, 1.96)
+    t975 = {49: 2.0096}.get(len(x) - 1, 1.96)  # Student's t, 97.5 % quantile
     return float(np.mean(x)), float(t975 * np.std(x, ddof=1) / sqrt(len(x)))
 
 
