@@ -7,7 +7,8 @@
 //! and the noise draws (one seeded stream per UAV), while each copy's visibility follows its own
 //! flight.
 //!
-//! One control step k is a sequence of stages, each a function below:
+//! One control step k is a sequence of stages, each a function below; stages 1–6 are
+//! [`ScenarioRun::sense`], 7–8 [`ScenarioRun::act`] (whoever steps the loop may look between):
 //! 1. `advance_world` — Rapier steps the targets to t_k; their true states are logged;
 //! 2. `draw_noise` — each UAV's noise stream draws this step's noise (whether or not used);
 //! 3. `point_gimbals` — each copy's gimbal turns toward its tracker's estimate;
@@ -299,12 +300,7 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         let (_, c) = self.fleet.copies().nth(index)?;
         Some(SensedStep {
             measurement: m.measurement,
-            visibility: c.sensed.as_ref().map(|v| Visibility {
-                ideal_fov: v.ideal_fov,
-                line_of_sight: v.los.visible,
-                los_fraction: v.los.visible_fraction,
-                rendered: m.rendered,
-            }),
+            visibility: c.sensed.as_ref().map(|v| visibility(v, m.rendered)),
         })
     }
 
@@ -529,16 +525,21 @@ fn track(fleet: &mut Fleet, now: &[TargetNow], measured: Vec<Measured>) -> Resul
         let target = c.copy.of().target;
         let sensed = c.sensed.take();
         let record = c.copy.advance(measured.measurement, &now[target].state)?;
-        record.visibility = sensed.map(|v| Visibility {
-            ideal_fov: v.ideal_fov,
-            line_of_sight: v.los.visible,
-            los_fraction: v.los.visible_fraction,
-            rendered: measured.rendered,
-        });
+        record.visibility = sensed.map(|v| visibility(&v, measured.rendered));
         record.detection = measured.detection;
         record.colour = measured.colour;
     }
     Ok(())
+}
+
+/// The visibility record of what a copy sensed.
+fn visibility(sensed: &Sensed, rendered: Option<bool>) -> Visibility {
+    Visibility {
+        ideal_fov: sensed.ideal_fov,
+        line_of_sight: sensed.los.visible,
+        los_fraction: sensed.los.visible_fraction,
+        rendered,
+    }
 }
 
 /// After the step: each team's `dg2-team` copies (one per member UAV, under one measurement
