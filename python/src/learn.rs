@@ -344,9 +344,9 @@ impl PyTaskCore {
     #[pyo3(signature = (seed=None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyList>> {
         no_panic(py, || {
-            let firsts = self
-                .task_mut()
-                .reset(seed)
+            let task = self.task_mut();
+            let firsts = py
+                .detach(|| task.reset(seed))
                 .map_err(|e| task_error(py, &e))?;
             let images = self.images(py)?;
             let observe = self.task().spec().observe;
@@ -369,7 +369,15 @@ impl PyTaskCore {
     ) -> PyResult<Bound<'py, PyTuple>> {
         no_panic(py, || {
             let a = action_of(py, action, 0)?;
-            let steps = self.task_mut().step(&[a]).map_err(|e| task_error(py, &e))?;
+            let task = self.task_mut();
+            // A physics step (≥ 50 µs) lets other Python threads run; an analytic one (≈ 1 µs)
+            // is cheaper than releasing the GIL.
+            let steps = if task.run().scenario_run().is_some() {
+                py.detach(|| task.step(&[a]))
+            } else {
+                task.step(&[a])
+            }
+            .map_err(|e| task_error(py, &e))?;
             let images = self.images(py)?;
             match steps.first() {
                 Some(s) => self.step_tuple(py, s, images.first()),
@@ -387,9 +395,9 @@ impl PyTaskCore {
     ) -> PyResult<Bound<'py, PyList>> {
         no_panic(py, || {
             let rows = action_rows(py, actions, self.agents())?;
-            let steps = self
-                .task_mut()
-                .step(&rows)
+            let task = self.task_mut();
+            let steps = py
+                .detach(|| task.step(&rows))
                 .map_err(|e| task_error(py, &e))?;
             let images = self.images(py)?;
             let items = steps
