@@ -6,7 +6,8 @@ alternating repeats; the machine is shared and noisy):
   action, resets included;
 - with a 64×48 image observation in the city (line-of-sight measurement), at T_s = 0.1 s and at
   the scenario's own T_s = 2 s (whose physics is 20 times the work per step);
-- ``TrackVectorEnv(8)`` against one env of the same kind, env-steps/s.
+- ``TrackVectorEnv(8)`` against one env of the same kind, env-steps/s (with images also with
+  ``tiled_images=True``).
 
 Run:  python python/benchmarks/learn_speed.py [--repeats N] [--seconds S]
 """
@@ -66,11 +67,14 @@ def main():
         t = alternate(r, s, state=(state, 1), image=(image, 1),
                       vec_state=(TrackVectorEnv(8, overrides=overrides), 8),
                       vec_image=(TrackVectorEnv(8, overrides=overrides, observation="both",
-                                                image_size=(48, 64)), 8))
+                                                image_size=(48, 64)), 8),
+                      vec_tiled=(TrackVectorEnv(8, overrides=overrides, observation="both",
+                                                image_size=(48, 64), tiled_images=True), 8))
         print(f"city, line of sight, {label}: state {t['state']:,.0f} steps/s, "
               f"with a 64×48 image {t['image']:,.0f} steps/s; TrackVectorEnv(8): state "
               f"{t['vec_state']:,.0f} env-steps/s ({t['vec_state'] / t['state']:.2f}×), image "
-              f"{t['vec_image']:,.0f} env-steps/s ({t['vec_image'] / t['image']:.2f}×)")
+              f"{t['vec_image']:,.0f} env-steps/s ({t['vec_image'] / t['image']:.2f}×), tiled "
+              f"{t['vec_tiled']:,.0f} ({t['vec_tiled'] / t['image']:.2f}×)")
 
 
 if __name__ == "__main__":

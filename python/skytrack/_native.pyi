@@ -176,7 +176,8 @@ class TaskBatch:
 
     def __init__(self, n: int, scenario: Scenario, uav: int = ..., observation: str = ...,
                  image_size: Tuple[int, int] = ..., reward: str = ..., reward_scale: float = ...,
-                 lost_distance_m: Optional[float] = ..., adapter: Optional[str] = ...) -> None: ...
+                 lost_distance_m: Optional[float] = ..., adapter: Optional[str] = ...,
+                 tiled_images: bool = ...) -> None: ...
     @property
     def n(self) -> int: ...
     @property

@@ -1,7 +1,8 @@
 """``TrackVectorEnv``: n copies of ``skytrack/Track-v0`` stepped together in Rust.
 
 Every copy's loop advances on its own Rust thread with the GIL released; their cameras (with
-``observation="image"`` or ``"both"``) render through one renderer, one device. Results come as
+``observation="image"`` or ``"both"``) render through one renderer, one device, in one submission
+(``tiled_images=True``: in one render pass). Results come as
 gymnasium's vector layout: observations and rewards with a leading axis of n, ``infos`` a dict of
 arrays each with its ``_key`` mask.
 
@@ -28,7 +29,14 @@ from .envs import ScenarioLike, action_space, core_observation_space, resolve_sc
 
 class TrackVectorEnv(VectorEnv):
     """``n`` copies of ``TrackEnv`` with the same arguments (``scenario``, ``overrides``, ``uav``,
-    ``observation``, ``image_size``, ``reward``, ``reward_scale``, ``lost_distance_m``)."""
+    ``observation``, ``image_size``, ``reward``, ``reward_scale``, ``lost_distance_m``).
+
+    ``tiled_images=True`` renders every copy's camera in its own tile of one render pass: on a
+    CPU rasteriser (which shares a pass's 64×64 px bins among its threads, and a 64×48 camera is
+    one bin) this is several times faster; each image then equals the single env's but for a
+    few pixels on an edge (everything else stays equal). By default each camera is its own pass
+    and every image is exactly the single env's.
+    """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -45,11 +53,12 @@ class TrackVectorEnv(VectorEnv):
         reward_scale: float = 1.0,
         lost_distance_m: Optional[float] = None,
         adapter: Optional[str] = None,
+        tiled_images: bool = False,
     ) -> None:
         self.scenario = resolve_scenario(scenario, overrides)
         h, w = (int(v) for v in image_size)
         self._batch = TaskBatch(int(n), self.scenario, int(uav), observation, (h, w), reward,
-                                float(reward_scale), lost_distance_m, adapter)
+                                float(reward_scale), lost_distance_m, adapter, bool(tiled_images))
         self.num_envs = self._batch.n
         self.single_observation_space = core_observation_space(self._batch, observation, (h, w))
         self.single_action_space = action_space()

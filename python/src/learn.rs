@@ -577,9 +577,10 @@ impl PyTaskBatch {
 
 #[pymethods]
 impl PyTaskBatch {
-    /// `n` tasks over `scenario`, each flying UAV `uav`.
+    /// `n` tasks over `scenario`, each flying UAV `uav`; `tiled_images`: their cameras in the
+    /// tiles of one render pass.
     #[new]
-    #[pyo3(signature = (n, scenario, uav=0, observation="state", image_size=(48, 64), reward="lq", reward_scale=1.0, lost_distance_m=None, adapter=None))]
+    #[pyo3(signature = (n, scenario, uav=0, observation="state", image_size=(48, 64), reward="lq", reward_scale=1.0, lost_distance_m=None, adapter=None, tiled_images=false))]
     #[allow(clippy::too_many_arguments)] // the constructor's keyword arguments
     fn new(
         py: Python<'_>,
@@ -592,6 +593,7 @@ impl PyTaskBatch {
         reward_scale: f64,
         lost_distance_m: Option<f64>,
         adapter: Option<&str>,
+        tiled_images: bool,
     ) -> PyResult<Self> {
         no_panic(py, || {
             if n == 0 {
@@ -616,7 +618,8 @@ impl PyTaskBatch {
             let (observe, image_size) = (spec.observe, spec.image_size);
             let batch = py
                 .detach(|| TaskBatch::new(n, &input, &spec, &adapter))
-                .map_err(|e| task_error(py, &e))?;
+                .map_err(|e| task_error(py, &e))?
+                .with_tiled_images(tiled_images);
             Ok(Self {
                 batch: Mutex::new(batch),
                 observe,

@@ -300,3 +300,27 @@ def test_scenarios_pickle_so_gymnasiums_async_vector_envs_take_them():
         results.append(obs["uav"])
         env.close()
     assert np.array_equal(results[0], results[1])
+
+
+def test_tiled_images_change_only_edge_pixels():
+    """One render pass for all copies: the same states, rewards and infos, and images equal to
+    the exact ones but for a few pixels on edges."""
+    kwargs = {"overrides": CITY_FAST, "observation": "both", "image_size": (48, 64)}
+    exact, tiled = TrackVectorEnv(4, **kwargs), TrackVectorEnv(4, tiled_images=True, **kwargs)
+    rng = np.random.default_rng(3)
+    outs = []
+    for env in (exact, tiled):
+        obs, _ = env.reset(seed=30)
+        steps = [obs]
+        for a in rng.uniform(-1, 1, (25, 4, 2)).astype(np.float32):
+            steps.append(env.step(a))
+        outs.append(steps)
+        rng = np.random.default_rng(3)
+    differ, total = 0, 0
+    for e, t in zip(outs[0][1:], outs[1][1:]):
+        for key in ("uav", "measurement", "measured", "time_since_measured_s"):
+            assert np.array_equal(e[0][key], t[0][key])
+        assert np.array_equal(e[1], t[1])
+        differ += np.count_nonzero(np.any(e[0]["image"] != t[0]["image"], axis=-1))
+        total += e[0]["image"][..., 0].size
+    assert differ <= total // 200, f"{differ} of {total} pixels differ"

@@ -103,8 +103,9 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-/// Learning-sized images (64×48): n cameras in one submission, as one scene (`render`) and as n
-/// scenes with their own moving boxes (`render_scenes`, what a vectorised environment renders).
+/// Learning-sized images (64×48): n cameras in one submission, as one scene (`render`), as n
+/// scenes with their own moving boxes (`render_scenes`, what a vectorised environment renders)
+/// and as n scenes in the tiles of one pass (`render_tiled`).
 fn small(c: &mut Criterion) {
     let choice = adapter_choice();
     let mut group = c.benchmark_group("render_small");
@@ -143,6 +144,12 @@ fn small(c: &mut Criterion) {
         group.bench_function(format!("64x48_{n}_scenes"), |b| {
             b.iter(|| {
                 r.render_scenes(&scenes, &mut frames).unwrap();
+                black_box(frames[0].ids[0])
+            })
+        });
+        group.bench_function(format!("64x48_{n}_scenes_tiled"), |b| {
+            b.iter(|| {
+                r.render_tiled(&scenes, &mut frames).unwrap();
                 black_box(frames[0].ids[0])
             })
         });

@@ -19,6 +19,8 @@ use crate::error::RenderError;
 use crate::look::Look;
 use crate::projection::{camera_from_world, clip_from_camera};
 
+mod tiles;
+
 /// How a box's surface is shaded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Surface {
@@ -280,6 +282,10 @@ pub struct Renderer {
     calls: u32,
     max_side: u32,
     report: AdapterReport,
+    /// The uniforms and bind groups of tiled cameras (`render_tiled`), one per tile.
+    tile_bindings: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
+    /// The tiled image as read back, before it is cut into frames.
+    atlas: Frame,
 }
 
 /// 36 vertices of the cube [−1, 1]³ with outward normals.
@@ -886,6 +892,8 @@ impl Renderer {
             margins: Vec::new(),
             slots: Vec::new(),
             calls: 0,
+            tile_bindings: Vec::new(),
+            atlas: Frame::default(),
             max_side,
             report,
         })
@@ -986,12 +994,10 @@ impl Renderer {
         );
     }
 
-    // Exception to the 120-line rule: this file is split into passes by its own issue (the
-    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
-    #[allow(clippy::too_many_lines)]
-    fn slot(&self, key: SlotKey) -> CameraSlot {
+    /// A camera's uniform buffer and the bind group that reads it (with the shadow map, the
+    /// noise texture and their samplers).
+    fn camera_binding(&self) -> (wgpu::Buffer, wgpu::BindGroup) {
         let d = &self.device;
-        let padded_row_bytes = (key.width * 4).div_ceil(256) * 256;
         let uniform = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera"),
             size: std::mem::size_of::<CameraUniform>() as u64,
@@ -1028,6 +1034,16 @@ impl Renderer {
                 },
             ],
         });
+        (uniform, bind_group)
+    }
+
+    // Exception to the 120-line rule: this file is split into passes by its own issue (the
+    // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
+    #[allow(clippy::too_many_lines)]
+    fn slot(&self, key: SlotKey) -> CameraSlot {
+        let d = &self.device;
+        let padded_row_bytes = (key.width * 4).div_ceil(256) * 256;
+        let (uniform, bind_group) = self.camera_binding();
         let texture = |(width, height): (u32, u32), format, usage, samples| {
             d.create_texture(&wgpu::TextureDescriptor {
                 label: None,
@@ -1220,6 +1236,61 @@ impl Renderer {
         g
     }
 
+    /// Uploads each scene's moving boxes after the static ones (which `set_static` put on the
+    /// GPU); returns each scene's instance ranges: the static boxes', then its own.
+    fn upload_dynamic(&mut self, dynamic: &[&[BoxInstance]]) -> Vec<[std::ops::Range<u32>; 2]> {
+        let n_static = self.static_instances.len();
+        let mut ranges = Vec::with_capacity(dynamic.len());
+        let mut end = n_static as u32;
+        for d in dynamic {
+            ranges.push([0..n_static as u32, end..end + d.len() as u32]);
+            end += d.len() as u32;
+        }
+        let total = end as usize;
+        self.reserve_instances(total);
+        if total > n_static {
+            let moving: Vec<GpuInstance> = dynamic
+                .iter()
+                .flat_map(|d| d.iter().map(GpuInstance::from))
+                .collect();
+            let offset = (n_static * std::mem::size_of::<GpuInstance>()) as u64;
+            self.queue
+                .write_buffer(&self.instances, offset, bytemuck::cast_slice(&moving));
+        }
+        ranges
+    }
+
+    /// Maps the readback buffers of `slots` (after their copies were submitted) and waits.
+    fn map_readbacks(&self, slots: &[&CameraSlot]) -> Result<(), RenderError> {
+        // Each callback reports its result into `mapped`.
+        let mapped: MapResults = Arc::new(Mutex::new(vec![None; 2 * slots.len()]));
+        for (n, slot) in slots.iter().enumerate() {
+            for (k, b) in [&slot.colour_readback, &slot.ids_readback]
+                .into_iter()
+                .enumerate()
+            {
+                let mapped = Arc::clone(&mapped);
+                b.slice(..).map_async(wgpu::MapMode::Read, move |result| {
+                    if let Ok(mut m) = mapped.lock() {
+                        m[2 * n + k] = Some(result);
+                    }
+                });
+            }
+        }
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(RenderError::Poll)?;
+        let results = mapped
+            .lock()
+            .map_err(|_| RenderError::MapIncomplete)?
+            .clone();
+        for r in results {
+            r.ok_or(RenderError::MapIncomplete)?
+                .map_err(RenderError::Map)?;
+        }
+        Ok(())
+    }
+
     /// The light: towards the sun (or the fixed fill light), and the shadow map's clip matrix
     /// and texel size (m) over everything that casts a shadow.
     fn light(&self, dynamic: &[BoxInstance]) -> (Vec3, Option<(Mat4, f32)>) {
@@ -1320,26 +1391,10 @@ impl Renderer {
             let g = self.reserve_slots(key, n);
             assigned.push((g, n - 1));
         }
-        // The static boxes are already on the GPU (set_static); only the dynamic ones go up,
-        // each scene's after the one before.
-        let n_static = self.static_instances.len();
-        let mut ranges = Vec::with_capacity(dynamic.len());
-        let mut end = n_static as u32;
-        for d in dynamic {
-            ranges.push([0..n_static as u32, end..end + d.len() as u32]);
-            end += d.len() as u32;
-        }
-        let total = end as usize;
-        self.reserve_instances(total);
-        if total > n_static {
-            let moving: Vec<GpuInstance> = dynamic
-                .iter()
-                .flat_map(|d| d.iter().map(GpuInstance::from))
-                .collect();
-            let offset = (n_static * std::mem::size_of::<GpuInstance>()) as u64;
-            self.queue
-                .write_buffer(&self.instances, offset, bytemuck::cast_slice(&moving));
-        }
+        let ranges = self.upload_dynamic(dynamic);
+        let total = ranges
+            .last()
+            .map_or(self.static_instances.len(), |r| r[1].end as usize);
         // With the sun on, `render_scenes` passes one scene at a time.
         let (to_sun, shadow) = self.light(dynamic.first().copied().unwrap_or_default());
         let (light, texel_m) = shadow.unwrap_or((Mat4::IDENTITY, 0.0));
@@ -1387,32 +1442,13 @@ impl Renderer {
                 f64::from(key.scene_height - key.height) / 2.0,
             ];
             let scene_centre = [cam.centre_px[0] + margin[0], cam.centre_px[1] + margin[1]];
-            let clip = clip_from_camera(
-                key.scene_width,
-                key.scene_height,
-                cam.focal_px,
-                scene_centre,
-            ) * camera_from_world(cam.world_from_camera, cam.position);
-            let r = cam.world_from_camera.as_mat3();
-            let uniform = CameraUniform {
-                clip_from_world: clip.as_mat4().to_cols_array(),
-                world_from_camera: Mat4::from_cols(
-                    r.x_axis.extend(0.0),
-                    r.y_axis.extend(0.0),
-                    r.z_axis.extend(0.0),
-                    cam.position.as_vec3().extend(1.0),
-                )
-                .to_cols_array(),
-                light_from_world: light.to_cols_array(),
-                intrinsics: [
-                    cam.focal_px as f32,
-                    scene_centre[0] as f32,
-                    scene_centre[1] as f32,
-                    texel_m,
-                ],
-                to_sun: to_sun.extend(0.0).to_array(),
+            let lighting = Lighting {
+                light,
+                texel_m,
+                to_sun,
                 flags,
             };
+            let uniform = camera_uniform(cam, &key, scene_centre, &lighting, [0.0; 2]);
             self.queue
                 .write_buffer(&slot.uniform, 0, bytemuck::bytes_of(&uniform));
             if let Some(post) = &slot.post {
@@ -1440,37 +1476,16 @@ impl Renderer {
                 self.queue
                     .write_buffer(&post.uniform, 0, bytemuck::bytes_of(&uniform));
             }
-            let r = &ranges[scene_of.get(n).copied().unwrap_or(0)];
-            self.encode_camera(&mut encoder, slot, r);
+            let tile = TileDraw {
+                bind_group: &slot.bind_group,
+                viewport: None,
+                instances: &ranges[scene_of.get(n).copied().unwrap_or(0)],
+            };
+            self.encode_camera(&mut encoder, slot, &[tile]);
         }
         self.queue.submit([encoder.finish()]);
-        // Map every readback; each callback reports its result into `mapped`.
-        let mapped: MapResults = Arc::new(Mutex::new(vec![None; 2 * cameras.len()]));
-        for (n, &(g, i)) in assigned.iter().enumerate() {
-            let slot = &self.slots[g].1[i];
-            for (k, b) in [&slot.colour_readback, &slot.ids_readback]
-                .into_iter()
-                .enumerate()
-            {
-                let mapped = Arc::clone(&mapped);
-                b.slice(..).map_async(wgpu::MapMode::Read, move |result| {
-                    if let Ok(mut m) = mapped.lock() {
-                        m[2 * n + k] = Some(result);
-                    }
-                });
-            }
-        }
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(RenderError::Poll)?;
-        let results = mapped
-            .lock()
-            .map_err(|_| RenderError::MapIncomplete)?
-            .clone();
-        for r in results {
-            r.ok_or(RenderError::MapIncomplete)?
-                .map_err(RenderError::Map)?;
-        }
+        let slots: Vec<&CameraSlot> = assigned.iter().map(|&(g, i)| &self.slots[g].1[i]).collect();
+        self.map_readbacks(&slots)?;
         frames.resize_with(cameras.len(), Frame::default);
         for (&(g, i), frame) in assigned.iter().zip(frames.iter_mut()) {
             read_back(&self.slots[g].1[i], frame)?;
@@ -1478,13 +1493,13 @@ impl Renderer {
         Ok(())
     }
 
-    /// Records one camera's passes and the copies of its images into the readback buffers;
-    /// it draws `instances` (the static boxes' range and its scene's moving boxes').
+    /// Records a slot's passes and the copies of its images into the readback buffers: one
+    /// camera filling it, or several cameras each in its tile.
     fn encode_camera(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         slot: &CameraSlot,
-        instances: &[std::ops::Range<u32>; 2],
+        tiles: &[TileDraw<'_>],
     ) {
         let p = &self.pipelines;
         let clear = |c: wgpu::Color| wgpu::Operations {
@@ -1509,15 +1524,26 @@ impl Renderer {
                 ops: clear(c),
             })
         };
-        let draw_boxes = |pass: &mut wgpu::RenderPass, pipeline| {
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &slot.bind_group, &[]);
-            pass.set_vertex_buffer(0, self.cube.slice(..));
-            pass.set_vertex_buffer(1, self.instances.slice(..));
-            for range in instances {
-                pass.draw(0..36, range.clone());
-            }
-        };
+        let draw_boxes =
+            |pass: &mut wgpu::RenderPass, pipeline, sky: Option<&wgpu::RenderPipeline>| {
+                pass.set_vertex_buffer(0, self.cube.slice(..));
+                pass.set_vertex_buffer(1, self.instances.slice(..));
+                for tile in tiles {
+                    if let Some([x, y, w, h]) = tile.viewport {
+                        pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+                        pass.set_scissor_rect(x, y, w, h);
+                    }
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, tile.bind_group, &[]);
+                    for range in tile.instances {
+                        pass.draw(0..36, range.clone());
+                    }
+                    if let Some(sky) = sky {
+                        pass.set_pipeline(sky);
+                        pass.draw(0..3, 0..1);
+                    }
+                }
+            };
         {
             let colour = match &slot.msaa_view {
                 Some(msaa) => vec![attachment(msaa, Some(&slot.scene_colour_view), SKY)],
@@ -1527,11 +1553,7 @@ impl Renderer {
                 ],
             };
             let mut pass = begin_pass(encoder, "frame", &colour, depth(&slot.depth_view));
-            draw_boxes(&mut pass, &p.boxes);
-            if let Some(sky) = &p.sky {
-                pass.set_pipeline(sky);
-                pass.draw(0..3, 0..1);
-            }
+            draw_boxes(&mut pass, &p.boxes, p.sky.as_ref());
         }
         if let (Some(ids), Some(id_depth)) = (&p.ids, &slot.id_depth_view) {
             let colour = [attachment(
@@ -1540,7 +1562,7 @@ impl Renderer {
                 wgpu::Color::TRANSPARENT,
             )];
             let mut pass = begin_pass(encoder, "ids", &colour, depth(id_depth));
-            draw_boxes(&mut pass, ids);
+            draw_boxes(&mut pass, ids, None);
         }
         if let Some(post) = &slot.post {
             let colour = [
@@ -1594,6 +1616,61 @@ fn begin_pass<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
+}
+
+/// One camera's draws into a slot: its bind group, its part of the target (`None`: all of it)
+/// as [x, y, width, height] px, and its instance ranges.
+struct TileDraw<'a> {
+    bind_group: &'a wgpu::BindGroup,
+    viewport: Option<[u32; 4]>,
+    instances: &'a [std::ops::Range<u32>; 2],
+}
+
+/// The light every camera of a submission shares: the shadow map's matrix and texel size, the
+/// direction to the sun, the shader's flags.
+struct Lighting {
+    light: Mat4,
+    texel_m: f32,
+    to_sun: Vec3,
+    flags: [u32; 4],
+}
+
+/// The uniform of camera `cam` drawn into a slot of `key`'s sizes with its principal point at
+/// `scene_centre`; `offset` (px) is where its image starts in the target (a tile's corner), for
+/// the shaders that read the fragment's position.
+fn camera_uniform(
+    cam: &CameraView,
+    key: &SlotKey,
+    scene_centre: [f64; 2],
+    lighting: &Lighting,
+    offset: [f64; 2],
+) -> CameraUniform {
+    let clip = clip_from_camera(
+        key.scene_width,
+        key.scene_height,
+        cam.focal_px,
+        scene_centre,
+    ) * camera_from_world(cam.world_from_camera, cam.position);
+    let r = cam.world_from_camera.as_mat3();
+    CameraUniform {
+        clip_from_world: clip.as_mat4().to_cols_array(),
+        world_from_camera: Mat4::from_cols(
+            r.x_axis.extend(0.0),
+            r.y_axis.extend(0.0),
+            r.z_axis.extend(0.0),
+            cam.position.as_vec3().extend(1.0),
+        )
+        .to_cols_array(),
+        light_from_world: lighting.light.to_cols_array(),
+        intrinsics: [
+            cam.focal_px as f32,
+            (scene_centre[0] + offset[0]) as f32,
+            (scene_centre[1] + offset[1]) as f32,
+            lighting.texel_m,
+        ],
+        to_sun: lighting.to_sun.extend(0.0).to_array(),
+        flags: lighting.flags,
+    }
 }
 
 /// The axis-aligned bounds of boxes (their bounding spheres' boxes, so turned boxes fit).
@@ -2318,5 +2395,57 @@ mod tests {
             differ <= ids[0].len() / 200,
             "{differ} id pixels differ between GL and Vulkan with realism on"
         );
+    }
+
+    /// Tiled cameras see what they see alone: each tile's id image matches the camera rendered
+    /// by itself but for edge pixels, each camera sees only its own scene's car, and a look the
+    /// tiles cannot take (the sun) is rendered camera by camera, exactly.
+    #[test]
+    fn tiled_cameras_see_what_they_see_alone() {
+        let (boxes, car_box, cam) = street_scene();
+        let mut r = renderer(&AdapterChoice::Auto);
+        r.set_static(&boxes);
+        let cams: Vec<CameraView> = (0..5)
+            .map(|i| CameraView {
+                position: cam.position + DVec3::new(3.0 * i as f64, 0.0, 0.0),
+                ..cam
+            })
+            .collect();
+        let cars: Vec<[BoxInstance; 1]> = (0..5)
+            .map(|i| {
+                let mut c = car_box;
+                c.centre.x += 2.0 * i as f32;
+                [c]
+            })
+            .collect();
+        let scenes: Vec<(&[CameraView], &[BoxInstance])> = (0..5)
+            .map(|i| (std::slice::from_ref(&cams[i]), cars[i].as_slice()))
+            .collect();
+        let (mut tiled, mut alone) = (Vec::new(), Vec::new());
+        r.render_tiled(&scenes, &mut tiled).unwrap();
+        r.render_scenes(&scenes, &mut alone).unwrap();
+        assert_eq!(tiled.len(), 5);
+        for (t, a) in tiled.iter().zip(&alone) {
+            assert_eq!((t.width, t.height), (a.width, a.height));
+            let differ = t.ids.iter().zip(&a.ids).filter(|(x, y)| x != y).count();
+            assert!(differ <= t.ids.len() / 100, "{differ} id pixels differ");
+            let car = |f: &Frame| f.ids.iter().filter(|&&i| i == car_box.id).count();
+            assert!(
+                car(t).abs_diff(car(a)) <= car(a) / 10 + 2,
+                "{} vs {}",
+                car(t),
+                car(a)
+            );
+        }
+        let sunny = Look {
+            sun: Some(crate::look::Sun::default()),
+            ..Look::default()
+        };
+        let mut r =
+            Renderer::with_look(&AdapterChoice::Auto, sunny).unwrap_or_else(|e| panic!("{e}"));
+        r.set_static(&boxes);
+        r.render_tiled(&scenes, &mut tiled).unwrap();
+        r.render_scenes(&scenes, &mut alone).unwrap();
+        assert_eq!(tiled, alone);
     }
 }

@@ -25,6 +25,7 @@ pub struct TaskBatch {
     tasks: Vec<Task>,
     renderer: Option<Renderer>,
     frames: Vec<Frame>,
+    tiled: bool,
 }
 
 impl TaskBatch {
@@ -47,7 +48,15 @@ impl TaskBatch {
             tasks,
             renderer,
             frames: Vec::new(),
+            tiled: false,
         })
+    }
+
+    /// Renders the cameras in the tiles of one pass (`Renderer::render_tiled`): faster on a CPU
+    /// rasteriser, each image equal to the task's own but for pixels on an edge.
+    pub fn with_tiled_images(mut self, tiled: bool) -> Self {
+        self.tiled = tiled;
+        self
     }
 
     /// The tasks.
@@ -90,7 +99,8 @@ impl TaskBatch {
     }
 
     /// Every task's agents' camera images now, task by task (empty when no image is observed):
-    /// all of them in one submission to the one renderer (see `Renderer::render_scenes`).
+    /// all of them in one submission to the one renderer (`Renderer::render_scenes`), or in one
+    /// pass with tiled images.
     pub fn render_images(&mut self) -> Result<&[Frame], TaskError> {
         let Some(r) = &mut self.renderer else {
             self.frames.clear();
@@ -105,8 +115,12 @@ impl TaskBatch {
             .iter()
             .map(|(c, d)| (c.as_slice(), d.as_slice()))
             .collect();
-        r.render_scenes(&borrowed, &mut self.frames)
-            .map_err(TaskError::Render)?;
+        if self.tiled {
+            r.render_tiled(&borrowed, &mut self.frames)
+        } else {
+            r.render_scenes(&borrowed, &mut self.frames)
+        }
+        .map_err(TaskError::Render)?;
         Ok(&self.frames)
     }
 }
