@@ -12,6 +12,7 @@
 use serde_json::{Value, json};
 use skytrack_render::Frame;
 
+use super::mot::{MotRow, MotSequence, track_id};
 use crate::run::{FrameMeta, TargetInFrame};
 
 /// COCO category of the tracked targets.
@@ -24,6 +25,8 @@ pub const DISTRACTOR_CATEGORY: u64 = 2;
 pub struct CocoSequence {
     images: Vec<Value>,
     annotations: Vec<Value>,
+    /// The same labels in the MOTChallenge format.
+    mot: MotSequence,
 }
 
 /// Uncompressed COCO RLE of the mask `on(i)` over the row-major pixels i of a `width` ×
@@ -221,6 +224,7 @@ impl CocoSequence {
         let image_id = self.images.len() as u64 + 1;
         self.images
             .push(image_json(image_id, file_name, frame, meta));
+        let mot_frame = self.mot.next_frame(frame.width, frame.height, meta.t_s);
         let cam = &meta.camera;
         let (w, h) = (frame.width as usize, frame.height as usize);
         let r = cam.attitude.world_from_camera();
@@ -299,7 +303,21 @@ impl CocoSequence {
                 a["segmentation"] = json!({ "counts": counts, "size": [h, w] });
             }
             self.annotations.push(a);
+            if let Some(bbox) = amodal {
+                self.mot.add(MotRow {
+                    frame: mot_frame,
+                    track: track_id(target.target, distractor),
+                    bbox,
+                    consider: area > 0,
+                    visibility: visible_fraction,
+                });
+            }
         }
+    }
+
+    /// The labels in the MOTChallenge format.
+    pub fn mot(&self) -> &MotSequence {
+        &self.mot
     }
 
     /// Images added.

@@ -1,8 +1,9 @@
 //! Image sequences on disk: `frames/uav{j}/{n:06}.png` (colour) and, with ids,
 //! `frames/uav{j}/ids/{n:06}.png` (16-bit grey), with the sequence's camera metadata and
-//! ground-truth labels in `frames/uav{j}/coco.json` ([`super::coco`]; rewritten every
+//! ground-truth labels in `frames/uav{j}/coco.json` ([`super::coco`]) and, in the MOTChallenge
+//! format, `frames/uav{j}/gt/gt.txt` with `seqinfo.ini` ([`super::mot`]) — rewritten every
 //! [`COCO_EVERY`] frames and at the end, so a run that fails keeps the labels of all but its
-//! last few frames). A writer thread encodes the PNGs (fast compression) and writes them
+//! last few frames. A writer thread encodes the PNGs (fast compression) and writes them
 //! atomically while the loop renders on; the first write that fails stops the writer, and the
 //! run learns why at its next frame.
 
@@ -110,7 +111,7 @@ impl FrameWriter {
         }
     }
 
-    /// Writes UAV `uav`'s `coco.json` from its labels so far.
+    /// Writes UAV `uav`'s `coco.json`, `gt/gt.txt` and `seqinfo.ini` from its labels so far.
     fn write_labels(&self, uav: usize, labels: &CocoSequence) -> Result<(), OutputError> {
         let dir = self.dir.join(format!("uav{uav}"));
         std::fs::create_dir_all(&dir).map_err(|source| OutputError::Io {
@@ -123,7 +124,15 @@ impl FrameWriter {
                 path: path.clone(),
                 source,
             })?;
-        write_atomic(&path, text.as_bytes())
+        write_atomic(&path, text.as_bytes())?;
+        let gt = dir.join("gt");
+        std::fs::create_dir_all(&gt).map_err(|source| OutputError::Io {
+            path: gt.clone(),
+            source,
+        })?;
+        write_atomic(&gt.join("gt.txt"), labels.mot().gt_txt().as_bytes())?;
+        let info = labels.mot().seqinfo(&format!("uav{uav}"));
+        write_atomic(&dir.join("seqinfo.ini"), info.as_bytes())
     }
 
     /// Waits for the writer thread and returns how many files it wrote, or why it stopped.

@@ -7,6 +7,7 @@
 //! - [`write_atomic`]: every file through a temporary file and a rename, the temporary removed on
 //!   failure;
 //! - [`steps_csv`], [`summary`], [`plot`], [`table`], [`frames`]: the files and the printed table;
+//!   [`coco`], [`mot`]: a frame sequence's labels for detection (COCO) and tracking (MOTChallenge);
 //! - [`report`]: `report.html`, the self-contained page of a run;
 //! - [`outputs`]: [`RunOf`], a finished run's title, summary and files for either loop.
 
@@ -15,6 +16,7 @@ pub mod error;
 pub mod files;
 pub mod folder;
 pub mod frames;
+pub mod mot;
 pub mod outputs;
 pub mod plot;
 pub mod report;
