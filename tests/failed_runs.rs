@@ -104,9 +104,26 @@ fn sigterm_and_sigint_stop_a_run_cleanly() {
         assert!(marker.contains("interrupted"), "{marker}");
         // What was written is valid: every frame file decodes, and the labels name only
         // frames that are there.
-        let (labels, frames): (Vec<_>, Vec<_>) = entries(&run.join("frames/uav0"))
-            .into_iter()
-            .partition(|f| f.extension().is_some_and(|e| e == "json"));
+        let all = entries(&run.join("frames/uav0"));
+        let labels: Vec<_> = all
+            .iter()
+            .filter(|f| f.extension().is_some_and(|e| e == "json"))
+            .cloned()
+            .collect();
+        let frames: Vec<_> = all
+            .iter()
+            .filter(|f| f.extension().is_some_and(|e| e == "png"))
+            .cloned()
+            .collect();
+        // The MOTChallenge lines name only frames that are there too (frame n is image n − 1).
+        let gt = std::fs::read_to_string(run.join("frames/uav0/gt/gt.txt")).unwrap();
+        for line in gt.lines() {
+            let n: usize = line.split(',').next().unwrap().parse().unwrap();
+            assert!(
+                run.join(format!("frames/uav0/{:06}.png", n - 1)).is_file(),
+                "{line}"
+            );
+        }
         assert!(frames.len() >= 2);
         for f in frames {
             image::open(&f).unwrap_or_else(|e| panic!("{f:?}: {e}"));

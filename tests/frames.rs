@@ -285,13 +285,9 @@ fn check_coco(frames: &Path, images: usize) -> [usize; 2] {
             let u = k(0, 0) * xd + k(0, 2);
             let v = k(1, 1) * yd + k(1, 2);
             let bbox: Vec<f64> = (0..4).map(|i| a["bbox"][i].as_f64().unwrap()).collect();
-            // Targets: where line of sight sees all of it; distractors (no line of sight is
-            // traced for them): where nearly all of the box is visible.
-            let clear = if is_target {
-                a["los_fraction"] == 1.0 && a["visible_fraction"].as_f64().unwrap() > 0.5
-            } else {
-                a["los_fraction"].is_null() && a["visible_fraction"].as_f64().unwrap() > 0.9
-            };
+            // Targets and distractors alike: where line of sight (buildings and the other
+            // vehicles as occluders) sees all of it and most of the box is visible.
+            let clear = a["los_fraction"] == 1.0 && a["visible_fraction"].as_f64().unwrap() > 0.5;
             if clear {
                 let (c, r) = (u.floor() as u32, v.floor() as u32);
                 assert_eq!(ids.get_pixel(c, r)[0], target, "image {id}: ({u}, {v})");

@@ -9,7 +9,7 @@ use nalgebra::{Vector2, Vector3};
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 use skytrack_sim::scene::Scene;
 use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
-use skytrack_sim::world::World;
+use skytrack_sim::world::{VehicleRef, World};
 use skytrack_vision::camera::Intrinsics;
 
 /// The city scene with one car on the inner loop.
@@ -60,7 +60,11 @@ fn bench(c: &mut Criterion) {
                     intrinsics,
                 };
                 seen += usize::from(ideal_fov(&fov, uav, &car).0);
-                seen += usize::from(line_of_sight(&world, &cam, 0, 0.2).unwrap().visible);
+                seen += usize::from(
+                    line_of_sight(&world, &cam, VehicleRef::Target(0), 0.2)
+                        .unwrap()
+                        .visible,
+                );
             }
             black_box(seen)
         })

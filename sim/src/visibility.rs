@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 use skytrack_vision::camera::{GimbalAngles, Intrinsics};
 
-use crate::world::World;
+use crate::world::{VehicleRef, World};
 
 /// The sensor altitude band and half-angle of (2.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,25 +57,26 @@ pub struct Camera {
     pub intrinsics: Intrinsics,
 }
 
-/// The line-of-sight verdict for one target.
+/// The line-of-sight verdict for one vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LineOfSight {
     /// Whether at least `min_visible_fraction` of the sample points are visible.
     pub visible: bool,
     /// Share of the sample points that are unblocked and inside the image.
     pub visible_fraction: f64,
-    /// Share of the sample points inside the image (ignoring buildings).
+    /// Share of the sample points inside the image (ignoring what blocks them).
     pub in_frustum_fraction: f64,
 }
 
-/// Ray-traced line of sight from `camera` to target `target` of `world`.
+/// Ray-traced line of sight from `camera` to `vehicle` of `world`: a sample point is visible
+/// when it is in the image and neither a building nor another vehicle blocks the ray to it.
 pub fn line_of_sight(
     world: &World,
     camera: &Camera,
-    target: usize,
+    vehicle: VehicleRef,
     min_visible_fraction: f64,
 ) -> Option<LineOfSight> {
-    let points = world.target_sample_points(target)?;
+    let points = world.sample_points(vehicle)?;
     let camera_from_world = camera.attitude.world_from_camera().inverse();
     let mut in_frustum = 0;
     let mut visible = 0;
@@ -86,7 +87,9 @@ pub fn line_of_sight(
             .is_some_and(|px| camera.intrinsics.contains(&px));
         if in_image {
             in_frustum += 1;
-            if !world.segment_blocked(&camera.position, p) {
+            if !world.segment_blocked(&camera.position, p)
+                && !world.vehicle_blocks(&camera.position, p, vehicle)
+            {
                 visible += 1;
             }
         }

@@ -128,6 +128,37 @@ impl Occluders {
     }
 }
 
+/// One vehicle of the world: a target, or a distractor of the traffic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleRef {
+    /// Target i.
+    Target(usize),
+    /// Distractor d.
+    Distractor(usize),
+}
+
+/// Whether the segment a + t (b − a), 0 ≤ t ≤ `t_max`, meets the box of half extents `half`
+/// centred at the origin and aligned with the axes (the slab test).
+fn segment_hits_box(a: [f64; 3], b: [f64; 3], half: [f64; 3], t_max: f64) -> bool {
+    let (mut enter, mut exit) = (0.0_f64, t_max);
+    for k in 0..3 {
+        let d = b[k] - a[k];
+        if d.abs() < 1e-12 {
+            if a[k].abs() > half[k] {
+                return false;
+            }
+            continue;
+        }
+        let (t0, t1) = ((-half[k] - a[k]) / d, (half[k] - a[k]) / d);
+        enter = enter.max(t0.min(t1));
+        exit = exit.min(t0.max(t1));
+        if enter > exit {
+            return false;
+        }
+    }
+    true
+}
+
 /// The simulated world.
 pub struct World {
     physics: PhysicsWorld,
@@ -307,10 +338,9 @@ impl World {
         Some((fwd.y as f64).atan2(fwd.x as f64))
     }
 
-    /// The line-of-sight sample points of target `i`: the box centre and its four top corners.
-    pub fn target_sample_points(&self, i: usize) -> Option<[Vector3<f64>; 5]> {
-        let body = self.physics.bodies.get(self.vehicles.get(i)?.body)?;
-        let pose = body.position();
+    /// The line-of-sight sample points of `vehicle`: the box centre and its four top corners.
+    pub fn sample_points(&self, vehicle: VehicleRef) -> Option<[Vector3<f64>; 5]> {
+        let pose = self.physics.bodies.get(self.body_of(vehicle)?)?.position();
         let [l, w, h] = VEHICLE_SIZE_M;
         let (hx, hy, hz) = (l as f32 / 2.0, w as f32 / 2.0, h as f32 / 2.0);
         let world = |x: f32, y: f32, z: f32| {
@@ -324,6 +354,48 @@ impl World {
             world(-hx, hy, hz),
             world(-hx, -hy, hz),
         ])
+    }
+
+    /// The line-of-sight sample points of target `i` (see [`World::sample_points`]).
+    pub fn target_sample_points(&self, i: usize) -> Option<[Vector3<f64>; 5]> {
+        self.sample_points(VehicleRef::Target(i))
+    }
+
+    fn body_of(&self, vehicle: VehicleRef) -> Option<RigidBodyHandle> {
+        Some(match vehicle {
+            VehicleRef::Target(i) => self.vehicles.get(i)?.body,
+            VehicleRef::Distractor(d) => self.traffic.get(d)?.body,
+        })
+    }
+
+    /// Whether a vehicle other than `except` — a target or a distractor, its box exactly —
+    /// blocks the segment from `from` to `to` (a hair short of `to`, as for buildings).
+    pub fn vehicle_blocks(
+        &self,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+        except: VehicleRef,
+    ) -> bool {
+        let others = (0..self.vehicles.len())
+            .map(VehicleRef::Target)
+            .chain((0..self.traffic.len()).map(VehicleRef::Distractor))
+            .filter(|&v| v != except);
+        let len = (to - from).norm();
+        if len < 1e-9 {
+            return false;
+        }
+        let t_max = (len - 1e-3) / len;
+        let half = VEHICLE_SIZE_M.map(|x| x / 2.0);
+        others
+            .filter_map(|v| self.physics.bodies.get(self.body_of(v)?))
+            .any(|body| {
+                let inverse = body.position().inverse();
+                let local = |p: &Vector3<f64>| {
+                    let q = inverse * Vector::new(p[0] as f32, p[1] as f32, p[2] as f32);
+                    [f64::from(q.x), f64::from(q.y), f64::from(q.z)]
+                };
+                segment_hits_box(local(from), local(to), half, t_max)
+            })
     }
 
     /// Whether a building (any fixed collider) blocks the segment from `from` to `to`.
@@ -687,14 +759,103 @@ mod tests {
         let cam = camera_at(uav, car);
         let (in_fov, d) = ideal_fov(&FOV, &uav, &car);
         assert!(in_fov, "d = {d} m < c(50 m) = 50 m");
-        let los = line_of_sight(&world, &cam, 0, 0.2).unwrap();
+        let los = line_of_sight(&world, &cam, VehicleRef::Target(0), 0.2).unwrap();
         assert_eq!(los.in_frustum_fraction, 1.0, "the camera looks at the car");
         assert!(!los.visible && los.visible_fraction == 0.0, "{los:?}");
 
         // The same car seen from above its own side is visible.
         let uav2 = Vector3::new(45.0, 0.0, 50.0);
-        let los2 = line_of_sight(&world, &camera_at(uav2, car), 0, 0.2).unwrap();
+        let los2 =
+            line_of_sight(&world, &camera_at(uav2, car), VehicleRef::Target(0), 0.2).unwrap();
         assert!(los2.visible && los2.visible_fraction == 1.0, "{los2:?}");
+    }
+
+    #[test]
+    fn a_vehicle_between_camera_and_car_hides_it_and_is_seen_itself() {
+        let car_at = Vector2::new(35.0, 0.0);
+        let truck = parked(Vector2::new(29.0, 0.0));
+        let blocked =
+            World::with_traffic(&scene(vec![]), &parked(car_at), &truck, 1.0 / 60.0).unwrap();
+        let clear = World::new(&scene(vec![]), &parked(car_at), 1.0 / 60.0).unwrap();
+        // A camera 1 m up, 17 m short of the car: every ray to the car passes through the truck.
+        let eye = Vector3::new(18.0, 0.0, 1.0);
+        let cam = camera_at(eye, blocked.target_centre(0).unwrap());
+        let hidden = line_of_sight(&blocked, &cam, VehicleRef::Target(0), 0.2).unwrap();
+        assert_eq!(hidden.in_frustum_fraction, 1.0);
+        assert!(
+            !hidden.visible && hidden.visible_fraction == 0.0,
+            "{hidden:?}"
+        );
+        let seen = line_of_sight(&clear, &cam, VehicleRef::Target(0), 0.2).unwrap();
+        assert!(seen.visible && seen.visible_fraction == 1.0, "{seen:?}");
+        // The truck itself is in plain view: the car behind it does not count.
+        let truck_seen = line_of_sight(&blocked, &cam, VehicleRef::Distractor(0), 0.2).unwrap();
+        assert_eq!(truck_seen.visible_fraction, 1.0, "{truck_seen:?}");
+        // From high above, nothing is in the way.
+        let above = Vector3::new(30.0, 0.0, 60.0);
+        let cam = camera_at(above, blocked.target_centre(0).unwrap());
+        assert!(
+            line_of_sight(&blocked, &cam, VehicleRef::Target(0), 0.2)
+                .unwrap()
+                .visible_fraction
+                == 1.0
+        );
+    }
+
+    #[test]
+    fn the_slab_test_meets_the_box_exactly() {
+        let half = [2.0, 1.0, 0.5];
+        // Through the middle, along each axis.
+        assert!(segment_hits_box(
+            [-5.0, 0.0, 0.0],
+            [5.0, 0.0, 0.0],
+            half,
+            1.0
+        ));
+        assert!(segment_hits_box(
+            [0.0, -5.0, 0.0],
+            [0.0, 5.0, 0.0],
+            half,
+            1.0
+        ));
+        // Passing just above, just beside, stopping just short.
+        assert!(!segment_hits_box(
+            [-5.0, 0.0, 0.51],
+            [5.0, 0.0, 0.51],
+            half,
+            1.0
+        ));
+        assert!(!segment_hits_box(
+            [-5.0, 1.01, 0.0],
+            [5.0, 1.01, 0.0],
+            half,
+            1.0
+        ));
+        assert!(!segment_hits_box(
+            [-5.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            half,
+            0.74
+        ));
+        assert!(segment_hits_box(
+            [-5.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            half,
+            0.76
+        ));
+        // A diagonal that clips a corner: x + y = 2.9 meets |x| ≤ 2, |y| ≤ 1.
+        assert!(segment_hits_box(
+            [2.9, 0.0, 0.0],
+            [0.0, 2.9, 0.0],
+            half,
+            1.0
+        ));
+        assert!(!segment_hits_box(
+            [3.1, 0.0, 0.0],
+            [0.0, 3.1, 0.0],
+            half,
+            1.0
+        ));
     }
 
     #[test]
@@ -705,7 +866,7 @@ mod tests {
         let car = world.target_centre(0).unwrap();
         assert!(ideal_fov(&FOV, &uav, &car).0);
         assert!(
-            line_of_sight(&world, &camera_at(uav, car), 0, 0.2)
+            line_of_sight(&world, &camera_at(uav, car), VehicleRef::Target(0), 0.2)
                 .unwrap()
                 .visible
         );
@@ -721,7 +882,7 @@ mod tests {
             attitude: Gimbal::nadir(1.0).angles,
             intrinsics: Intrinsics::from_vertical_fov(640, 480, 60f64.to_radians()),
         };
-        let los = line_of_sight(&far, &nadir, 0, 0.2).unwrap();
+        let los = line_of_sight(&far, &nadir, VehicleRef::Target(0), 0.2).unwrap();
         assert!(!los.visible && los.in_frustum_fraction == 0.0);
     }
 

@@ -3,7 +3,7 @@
 
 use nalgebra::{Vector2, Vector3};
 use skytrack_sim::visibility::{Camera, line_of_sight};
-use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+use skytrack_sim::world::{VEHICLE_SIZE_M, VehicleRef, World};
 use skytrack_vision::camera::GimbalAngles;
 
 use super::error::RunError;
@@ -35,8 +35,13 @@ pub(super) fn frame_meta(
                 centre_m: world.target_centre(i)?,
                 size_m: VEHICLE_SIZE_M,
                 yaw_ccw_from_east_rad: world.target_yaw_ccw_from_east_rad(i)?,
-                los_fraction: line_of_sight(world, &camera, i, u.los_min_visible_fraction)
-                    .map(|l| l.visible_fraction),
+                los_fraction: line_of_sight(
+                    world,
+                    &camera,
+                    VehicleRef::Target(i),
+                    u.los_min_visible_fraction,
+                )
+                .map(|l| l.visible_fraction),
             })
         })
         .collect();
@@ -49,7 +54,13 @@ pub(super) fn frame_meta(
                 centre_m,
                 size_m: VEHICLE_SIZE_M,
                 yaw_ccw_from_east_rad,
-                los_fraction: None,
+                los_fraction: line_of_sight(
+                    world,
+                    &camera,
+                    VehicleRef::Distractor(i),
+                    u.los_min_visible_fraction,
+                )
+                .map(|l| l.visible_fraction),
             })
         })
         .collect();

@@ -52,7 +52,7 @@ pub struct FrameMeta {
     pub uav_velocity_mps: [f64; 2],
     /// Every target.
     pub targets: Vec<TargetInFrame>,
-    /// Every distractor (`target` is the distractor's index; no line of sight is traced).
+    /// Every distractor (`target` is the distractor's index).
     pub distractors: Vec<TargetInFrame>,
 }
 
@@ -69,8 +69,8 @@ pub struct TargetInFrame {
     pub size_m: [f64; 3],
     /// Heading of its length axis, counter-clockwise from east (rad).
     pub yaw_ccw_from_east_rad: f64,
-    /// Share of its sample points the ray-traced line of sight sees (`None`: outside the
-    /// camera's frustum entirely).
+    /// Share of its sample points the ray-traced line of sight sees past the buildings and
+    /// the other vehicles (`None`: the vehicle is not in the world).
     pub los_fraction: Option<f64>,
 }
 

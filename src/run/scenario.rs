@@ -34,7 +34,7 @@ use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, ideal_fov, line_of_sight};
 
 use super::copy::UavCopy;
-use skytrack_sim::world::{VEHICLE_SIZE_M, World};
+use skytrack_sim::world::{VEHICLE_SIZE_M, VehicleRef, World};
 use skytrack_vision::camera::{Distortion, GimbalAngles, Intrinsics};
 
 use super::budget::Cost;
@@ -467,8 +467,13 @@ fn sense_visibility(
             intrinsics: u.intrinsics,
         };
         let (fov_visible, _) = ideal_fov(&u.fov, &a, &centre);
-        let los = line_of_sight(world, &camera, u.target, u.los_min_visible_fraction)
-            .ok_or(RunError::World(missing(u.target)))?;
+        let los = line_of_sight(
+            world,
+            &camera,
+            VehicleRef::Target(u.target),
+            u.los_min_visible_fraction,
+        )
+        .ok_or(RunError::World(missing(u.target)))?;
         c.sensed = Some(Sensed {
             position: a,
             ideal_fov: fov_visible,
