@@ -27,6 +27,9 @@ pub(super) fn frame_meta(
         attitude,
         intrinsics: u.intrinsics,
     };
+    let los = |v| {
+        line_of_sight(world, &camera, v, u.los_min_visible_fraction).map(|l| l.visible_fraction)
+    };
     let targets = (0..world.target_count())
         .filter_map(|i| {
             Some(TargetInFrame {
@@ -35,13 +38,7 @@ pub(super) fn frame_meta(
                 centre_m: world.target_centre(i)?,
                 size_m: VEHICLE_SIZE_M,
                 yaw_ccw_from_east_rad: world.target_yaw_ccw_from_east_rad(i)?,
-                los_fraction: line_of_sight(
-                    world,
-                    &camera,
-                    VehicleRef::Target(i),
-                    u.los_min_visible_fraction,
-                )
-                .map(|l| l.visible_fraction),
+                los_fraction: los(VehicleRef::Target(i)),
             })
         })
         .collect();
@@ -54,13 +51,7 @@ pub(super) fn frame_meta(
                 centre_m,
                 size_m: VEHICLE_SIZE_M,
                 yaw_ccw_from_east_rad,
-                los_fraction: line_of_sight(
-                    world,
-                    &camera,
-                    VehicleRef::Distractor(i),
-                    u.los_min_visible_fraction,
-                )
-                .map(|l| l.visible_fraction),
+                los_fraction: los(VehicleRef::Distractor(i)),
             })
         })
         .collect();
