@@ -530,6 +530,15 @@ const BAD_VALUES: &[EditCase<'static>] = &[
         &["distractors.colours[0]", "[0, 1]"],
     ),
     (
+        "distractor_colour_with_four_components",
+        (
+            "min_target_pixels = 2",
+            "min_target_pixels = 2\n\n[distractors]\ncount = 3\ncolours = [[0.2, 0.3, 0.4, 1.0]]",
+        ),
+        "colours = [",
+        &["distractors", "exactly 3 numbers", "found more"],
+    ),
+    (
         "distractor_speeds_reversed",
         (
             "min_target_pixels = 2",

@@ -215,9 +215,12 @@ fn failures_during_a_run_name_what_failed() {
     .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
+    // Adapters exist here, just none of that name: the message says which option asked for it
+    // and what there is to choose from.
     assert!(
-        stderr.contains("error: renderer: no suitable graphics adapter")
-            && stderr.contains("mesa-vulkan-drivers"),
+        stderr.contains("error: renderer: no graphics adapter matches \"no-such-gpu\"")
+            && stderr.contains("`--adapter` or SKYTRACK_ADAPTER")
+            && stderr.contains("the adapters found:"),
         "{stderr}"
     );
     assert!(entries(&dir.join("out")).is_empty(), "nothing was written");

@@ -53,9 +53,15 @@ fn threads_and_shards_do_not_change_a_byte() {
     write_spec(&dir, "s.toml", ANALYTIC);
     study(&dir, &["study", "s.toml", "--out", "one", "--jobs", "1"]);
     study(&dir, &["study", "s.toml", "--out", "two", "--jobs", "2"]);
+    // More threads than runs: as many threads as runs.
+    study(
+        &dir,
+        &["study", "s.toml", "--out", "many", "--jobs", "1000"],
+    );
     let one = dir.join("one");
     let json = read(&one, "study.json");
     assert_eq!(json, read(&dir.join("two"), "study.json"));
+    assert_eq!(json, read(&dir.join("many"), "study.json"));
     assert_eq!(read(&one, "runs.csv"), read(&dir.join("two"), "runs.csv"));
 
     // The numbers are what they say: 24 runs × 4 copies, and the η of the baseline is 0.
@@ -161,6 +167,13 @@ fn resuming_a_cut_journal_gives_the_uninterrupted_result() {
     );
     assert_eq!(read(&cut, "study.json"), read(&full, "study.json"));
     assert_eq!(read(&cut, "runs.csv"), runs);
+    // A study stopped before its journals were written — plan.json alone — simply starts.
+    let early = dir.join("early");
+    std::fs::create_dir_all(&early).unwrap();
+    std::fs::copy(full.join("plan.json"), early.join("plan.json")).unwrap();
+    study(&dir, &["study", "s.toml", "--out", "early", "--resume"]);
+    assert_eq!(read(&early, "study.json"), read(&full, "study.json"));
+    assert_eq!(read(&early, "runs.csv"), runs);
     // A changed study file does not resume into the old folder.
     write_spec(&dir, "s.toml", &ANALYTIC.replace("0.5, 2", "0.5, 3"));
     let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);
@@ -271,6 +284,16 @@ fn bad_study_files_are_refused_with_their_place() {
     }
     let out = skytrack_in(&dir, &["study", "s.toml", "--jobs", "0"]);
     assert_eq!(out.status.code(), Some(2));
+    // A thread count past the limit is refused at once, naming the limit.
+    let started = Instant::now();
+    let out = skytrack_in(&dir, &["study", "s.toml", "--jobs", "100000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("at most 1024 threads"));
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

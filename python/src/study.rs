@@ -10,7 +10,7 @@ use std::time::Duration;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use skytrack::run::{Budget, TrackerChoice, TrackerFactory};
-use skytrack::study::{self, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
+use skytrack::study::{self, MAX_JOBS, Progress, Shard, StudyError, StudyOptions, StudyOutcome};
 
 use crate::errors::{Kind, no_panic, raise, to_py};
 use crate::run::{Interrupts, adapter_choice, flying};
@@ -150,6 +150,10 @@ pub fn run_study(
             .transpose()?;
         let jobs = match jobs {
             Some(0) => return Err(raise(py, Kind::Scenario, "jobs: at least 1".into(), None)),
+            Some(j) if j > MAX_JOBS => {
+                let message = format!("jobs={j}: at most {MAX_JOBS} threads");
+                return Err(raise(py, Kind::Scenario, message, None));
+            }
             Some(j) => j,
             None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         };

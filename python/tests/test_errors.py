@@ -70,7 +70,7 @@ def test_bad_run_arguments():
         skytrack.run(s, frames="colour")
     with pytest.raises(errors.ScenarioError, match="frames"):
         skytrack.run(skytrack.Scenario.default(), frames="pictures")
-    with pytest.raises(errors.RunError, match="no suitable graphics adapter"):
+    with pytest.raises(errors.RunError, match="no graphics adapter matches .*SKYTRACK_ADAPTER"):
         skytrack.run(skytrack.Scenario.default(), adapter="no-such-adapter")
 
 

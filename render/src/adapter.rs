@@ -38,6 +38,17 @@ impl std::str::FromStr for AdapterChoice {
     }
 }
 
+impl std::fmt::Display for AdapterChoice {
+    /// As `--adapter` spells it: `auto`, `vulkan`, `gl`, or the name's part in quotes.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AdapterChoice::Auto => write!(f, "`auto`"),
+            AdapterChoice::Backend(b) => write!(f, "`{}`", b.to_str()),
+            AdapterChoice::Name(n) => write!(f, "{n:?}"),
+        }
+    }
+}
+
 /// What the renderer runs on (goes into `summary.json`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AdapterReport {
@@ -108,8 +119,11 @@ pub(crate) fn select(
     adapters.sort_by_key(|a| rank(&a.get_info()));
     match adapters.into_iter().next() {
         Some(a) => Ok((instance, a)),
-        None => Err(RenderError::NoAdapter {
-            wanted: format!("{choice:?}"),
+        None if found.is_empty() => Err(RenderError::NoAdapter {
+            wanted: choice.to_string(),
+        }),
+        None => Err(RenderError::NoMatch {
+            wanted: choice.to_string(),
             found,
         }),
     }

@@ -4,14 +4,23 @@
 /// Why rendering is not possible or failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    /// No adapter matched.
+    /// No adapter at all.
     #[error(
-        "no suitable graphics adapter (wanted {wanted}; found: {}). On Debian install Mesa's CPU \
-         drivers: `apt-get install libvulkan1 mesa-vulkan-drivers` (Vulkan lavapipe) or \
-         `apt-get install libegl1 libgl1-mesa-dri` (GL llvmpipe)",
-        if found.is_empty() { "none".to_string() } else { found.join(", ") }
+        "no graphics adapter found (wanted {wanted}). On Debian install Mesa's CPU drivers: \
+         `apt-get install libvulkan1 mesa-vulkan-drivers` (Vulkan lavapipe) or \
+         `apt-get install libegl1 libgl1-mesa-dri` (GL llvmpipe)"
     )]
     NoAdapter {
+        /// The choice that was asked for.
+        wanted: String,
+    },
+    /// Adapters exist, but none is the one asked for.
+    #[error(
+        "no graphics adapter matches {wanted} (asked by `--adapter` or SKYTRACK_ADAPTER); the \
+         adapters found: {}. Give `auto`, `vulkan`, `gl`, or part of one of those names",
+        found.join(", ")
+    )]
+    NoMatch {
         /// The choice that was asked for.
         wanted: String,
         /// Adapters that exist.

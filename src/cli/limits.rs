@@ -3,6 +3,7 @@
 
 use clap::Args;
 use skytrack::run::Budget;
+use skytrack::study::MAX_JOBS;
 
 use super::failure::{Failure, refused};
 
@@ -35,11 +36,16 @@ impl BudgetArgs {
     }
 }
 
-/// `--jobs`: at least one thread; default all cores.
+/// `--jobs`: 1 to [`MAX_JOBS`] threads; default all cores.
 pub fn worker_threads(jobs: Option<usize>) -> Result<usize, Failure> {
     match jobs {
         Some(0) => Err(refused(anyhow::anyhow!(
             "--jobs: expected at least 1 thread"
+        ))),
+        Some(n) if n > MAX_JOBS => Err(refused(anyhow::anyhow!(
+            "--jobs {n}: at most {MAX_JOBS} threads (this machine has {} cores; a study uses no \
+             more threads than it has runs)",
+            std::thread::available_parallelism().map_or(1, |c| c.get())
         ))),
         Some(n) => Ok(n),
         None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),

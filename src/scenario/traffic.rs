@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
-use skytrack_sim::fixed_array::exact;
+use skytrack_sim::fixed_array::{exact, exact_each};
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 use skytrack_sim::scene::{Route, Scene};
 
@@ -28,7 +28,8 @@ pub struct DistractorSpec {
     pub count: usize,
     /// Routes of the scene they drive (empty: every route of the scene).
     pub routes: Vec<String>,
-    /// Linear RGB colours in [0, 1], cycled.
+    /// Linear RGB colours in [0, 1], cycled (three components each, no more, no fewer).
+    #[serde(deserialize_with = "exact_each")]
     pub colours: Vec<[f64; 3]>,
     /// Range of their cruise speeds [min, max] (m/s).
     #[serde(deserialize_with = "exact")]

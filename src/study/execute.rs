@@ -216,8 +216,9 @@ pub fn run_study(
         failed: done_failed.len(),
     });
 
+    // No more threads than runs to do: a thread without a run is only a cost to start.
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs.max(1))
+        .num_threads(options.jobs.clamp(1, todo.len().clamp(1, MAX_JOBS)))
         .build()
         .map_err(StudyError::Threads)?;
     pool.install(|| {
@@ -265,7 +266,7 @@ pub fn run_study(
         failed,
         shard_text,
         Some(folder::Timing {
-            threads: options.jobs.max(1),
+            threads: pool.current_num_threads(),
             runs: ran,
             wall_s: started.elapsed().as_secs_f64(),
         }),
@@ -303,6 +304,9 @@ fn run_one(
     };
     Ok(summaries(&record))
 }
+
+/// The most worker threads a study may be asked for (`--jobs`, `jobs=`).
+pub const MAX_JOBS: usize = 1024;
 
 /// Makes or checks the study folder; returns the rows and failures already recorded.
 fn prepare_folder(
@@ -348,7 +352,14 @@ fn prepare_folder(
         Ok(s) => Some(s.trim().to_string()),
         Err(_) => None,
     };
-    if have.as_deref() != shard {
+    // Stopped before its journals were written (plan.json alone, perhaps without shard.txt):
+    // nothing ran, so the study simply starts.
+    let started = dir.join(RUNS_CSV).exists();
+    if !started && have.is_none() {
+        if let Some(s) = shard {
+            write_atomic(&dir.join(SHARD_TXT), format!("{s}\n").as_bytes())?;
+        }
+    } else if have.as_deref() != shard {
         return Err(StudyError::DifferentStudy {
             dir: dir.to_path_buf(),
             what: format!(
@@ -358,7 +369,11 @@ fn prepare_folder(
             ),
         });
     }
-    let (rows, failed) = folder::read_folder(dir, &plan.echo)?;
+    let (rows, failed) = if started {
+        folder::read_folder(dir, &plan.echo)?
+    } else {
+        (Vec::new(), Vec::new())
+    };
     // Rewrite the journals with whole runs only, so appending continues after a clean line.
     let mut text = format!("{}\n", runs::header(&plan.echo));
     text.push_str(&runs::format_rows(&plan.echo, &rows));

@@ -24,7 +24,7 @@ pub mod spec;
 pub mod stats;
 
 pub use error::StudyError;
-pub use execute::{Progress, Shard, StudyOptions, run_study};
+pub use execute::{MAX_JOBS, Progress, Shard, StudyOptions, run_study};
 pub use folder::{
     FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, STUDY_JSON, StudyOutcome, TIMING_JSON, Timing,
     load, merge, plan_json,
