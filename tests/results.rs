@@ -470,6 +470,63 @@ fn bad_entries_and_stale_studies_are_refused(dir: &Path) {
             && err.contains("mean_error_m"),
         "{err}"
     );
+    // A table or claim that would print nothing, or an empty verdict: refused with what there
+    // is (a tracker typo, a `where` matching no point, a UAV or model the study lacks, NaN).
+    let table = "rows = \"class\"\ntrackers = [\"lqr\", \"dg-alg2\"]\nwhere = { rho = 0.3 }";
+    for (name, (from, to), needles) in [
+        (
+            "tracker",
+            (table, table.replace("dg-alg2", "dg-alg9")),
+            &["tables[0]", "`dg-alg9` is not a tracker", "dg-alg2"][..],
+        ),
+        (
+            "where",
+            (table, table.replace("0.3", "0.77")),
+            &["tables[0]", "`where` matches no point"][..],
+        ),
+        (
+            "uav",
+            (table, format!("{table}\nuav = 99")),
+            &["tables[0]", "uav = 99", "its UAVs: 0"][..],
+        ),
+        (
+            "threshold",
+            (
+                "expect = \"nonnegative\"",
+                "expect = \"below\"\nthreshold = nan".to_string(),
+            ),
+            &[
+                "claims[3]",
+                "`threshold`: expected a finite number, got NaN",
+            ][..],
+        ),
+    ] {
+        assert!(RESULTS.contains(from), "{name}");
+        std::fs::write(dir.join("bad.toml"), RESULTS.replace(from, &to)).unwrap();
+        let out = skytrack_in(dir, &["results", "bad.toml", "--studies", "studies"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{name}: {n} not in {err}");
+        }
+    }
+    // A study named like a path out of --studies is refused before anything runs.
+    std::fs::write(
+        dir.join("bad.toml"),
+        RESULTS.replace("s = \"s.toml\"", "\"../x\" = \"s.toml\""),
+    )
+    .unwrap();
+    let out = skytrack_in(
+        dir,
+        &["results", "bad.toml", "--studies", "studies", "--run"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("studies.\"../x\"") && err.contains("folder name"),
+        "{err}"
+    );
+    assert!(!dir.join("x").exists());
     // A study file changed after its folder was made: the folder is stale and refused.
     std::fs::write(dir.join("s.toml"), STUDY.replace("seeds = 8", "seeds = 9")).unwrap();
     let out = skytrack_in(dir, &["results", "r.toml", "--studies", "studies"]);

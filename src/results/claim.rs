@@ -152,6 +152,9 @@ pub(super) fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, 
         let interval = Interval::of(&sample)
             .ok_or_else(|| format!("no rows of `{}` at the points `where` matches", c.tracker))?;
         let boundary = match (c.expect, c.threshold) {
+            (_, Some(t)) if !t.is_finite() => {
+                return Err(format!("`threshold`: expected a finite number, got {t}"));
+            }
             (Expect::Below | Expect::Above, None) => {
                 return Err("`below` and `above` need a `threshold`".into());
             }

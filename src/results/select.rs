@@ -99,6 +99,43 @@ pub(super) fn matching(l: &Loaded, filter: &toml::Table) -> Result<Vec<usize>, S
         .collect())
 }
 
+/// Checks that the study has rows of each of `trackers` and of the copies `rows` names (its UAV,
+/// its measurement model), saying what there is when it has not.
+pub(super) fn check_rows(l: &Loaded, trackers: &[String], rows: Rows) -> Result<(), String> {
+    let names = |f: &dyn Fn(&RunRow) -> String| -> Vec<String> {
+        let mut v: Vec<String> = l.rows.iter().map(f).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let known = names(&|r| r.tracker.clone());
+    for (i, t) in trackers.iter().enumerate() {
+        if !known.contains(t) {
+            return Err(format!(
+                "trackers[{i}]: `{t}` is not a tracker of the study; its trackers: {}",
+                known.join(", ")
+            ));
+        }
+    }
+    if let Some(u) = rows.uav
+        && !l.rows.iter().any(|r| r.uav == u)
+    {
+        return Err(format!(
+            "uav = {u}: the study has no such UAV; its UAVs: {}",
+            names(&|r| r.uav.to_string()).join(", ")
+        ));
+    }
+    if let Some(m) = rows.measurement
+        && !l.rows.iter().any(|r| r.measurement == m)
+    {
+        return Err(format!(
+            "measurement = \"{m}\": the study has no such measurement model; its models: {}",
+            names(&|r| r.measurement.clone()).join(", ")
+        ));
+    }
+    Ok(())
+}
+
 /// The metric of every row of `tracker` at the points.
 /// Which copies' rows count: one UAV's, one measurement model's, or all.
 #[derive(Debug, Clone, Copy, Default)]

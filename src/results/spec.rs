@@ -164,7 +164,22 @@ impl ClaimSpec {
 
 pub(super) fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {
     let doc = crate::config::read_document(spec_path)?;
-    let spec = doc.typed()?;
+    let spec: ResultsFile = doc.typed()?;
+    // A study's name is its folder's name under `--studies`, never a path out of it.
+    for name in spec.studies.keys() {
+        let plain = name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+        if !plain || name.starts_with('.') || name.is_empty() {
+            return Err(ResultsError::Entry {
+                file: doc.name().to_string(),
+                entry: format!("studies.{name:?}"),
+                message: "a study's name is a folder name: letters, digits, `_`, `-` and `.`, \
+                          not starting with `.`"
+                    .into(),
+            });
+        }
+    }
     Ok((doc.name().to_string(), spec))
 }
 

@@ -1,6 +1,6 @@
 //! `[[tables]]`: a statistic of a metric per tracker (columns) and axis value (rows).
 
-use super::select::{Loaded, axis_values, matching, same, values};
+use super::select::{Loaded, axis_values, check_rows, matching, same, values};
 use super::spec::{Statistic, TableSpec};
 use super::text::{interval_text, num, text};
 use crate::study::runs::METRICS;
@@ -14,6 +14,10 @@ pub(super) fn table(t: &TableSpec, l: &Loaded, m: usize) -> Result<String, Strin
         None => vec![None],
     };
     let allowed = matching(l, &t.filter)?;
+    if allowed.is_empty() {
+        return Err("`where` matches no point of the study".into());
+    }
+    check_rows(l, &t.trackers, t.rows())?;
     let mut out = String::new();
     for split in splits {
         let _ = write!(out, "### {}", t.title);
