@@ -281,17 +281,20 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
         points: Vec::new(),
         external_trackers: Vec::new(),
     };
-    echo.points = product(&echo);
-    if echo.points.len().saturating_mul(echo.seeds.len()) > MAX_STUDY_RUNS {
+    // Counted from the axes' lengths before a point is built, so that a huge plan costs nothing.
+    let points = echo.dimensions().iter().fold(1usize, |n, dim| {
+        n.saturating_mul(echo.axes[dim[0]].values.len())
+    });
+    if points.saturating_mul(echo.seeds.len()) > MAX_STUDY_RUNS {
         return Err(at(
             "seeds",
             format!(
-                "{} points × {} seeds is more than {MAX_STUDY_RUNS} runs",
-                echo.points.len(),
+                "{points} points × {} seeds is more than {MAX_STUDY_RUNS} runs",
                 echo.seeds.len()
             ),
         ));
     }
+    echo.points = product(&echo);
     // Each axis value as the override it is, located once.
     let values: Vec<Vec<Override>> = axes
         .iter()
@@ -381,6 +384,25 @@ fn point_refused(
 /// The axes' keys (canonical), each checked: it parses, it is not the seed, it is not an axis
 /// twice, its values are there (as many as the axis it is zipped to) and each one on its own
 /// is a value of the key's type in the base.
+/// Why an axis value could not come back exactly from `plan.json` and `runs.csv` (`None`: it
+/// can): JSON has no infinity or NaN, and a journal line cannot hold a line break.
+fn unwritable(v: &toml::Value) -> Option<String> {
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => Some(format!(
+            "{x} cannot be written to plan.json and runs.csv and read back; give a finite value \
+             (a large one for \"no limit\")"
+        )),
+        toml::Value::String(t) if t.contains(['\n', '\r']) => Some(
+            "a value with a line break cannot be written to runs.csv and read back; put it on \
+             one line"
+                .into(),
+        ),
+        toml::Value::Array(items) => items.iter().find_map(unwritable),
+        toml::Value::Table(t) => t.values().find_map(unwritable),
+        _ => None,
+    }
+}
+
 fn check_axes(study: &Document, axes: &[AxisSpec], base: &Base) -> Result<Vec<KeyPath>, SpecError> {
     let located =
         |key: KeyPath, problem: String| SpecError::Study(study.invalid(Invalid::new(key, problem)));
@@ -398,6 +420,11 @@ fn check_axes(study: &Document, axes: &[AxisSpec], base: &Base) -> Result<Vec<Ke
         let values_at = KeyPath::root().key("axes").index(i).key("values");
         if a.values.is_empty() {
             return Err(located(values_at, "expected at least one value".into()));
+        }
+        for (j, v) in a.values.iter().enumerate() {
+            if let Some(problem) = unwritable(v) {
+                return Err(located(values_at.clone().index(j), problem));
+            }
         }
         if a.zip {
             match axes.get(i.wrapping_sub(1)) {
@@ -612,6 +639,72 @@ mod tests {
     fn plan(text: &str) -> Result<Plan, SpecError> {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/studies");
         load("s.toml", text, &dir, &Budget::default())
+    }
+
+    /// Values that plan.json or runs.csv cannot give back exactly are refused before any run,
+    /// at the value.
+    #[test]
+    fn axis_values_that_cannot_round_trip_are_refused_at_the_value() {
+        for (values, needle) in [
+            ("[5.0, inf]", "inf cannot be written"),
+            ("[nan]", "NaN cannot be written"),
+            ("[[1.0, -inf]]", "-inf cannot be written"),
+        ] {
+            let text = format!(
+                "seeds = 1\n[analytic]\n[[axes]]\nkey = \"max_accel_mps2\"\nvalues = {values}\n"
+            );
+            let Err(e) = plan(&text) else {
+                panic!("{values} was planned")
+            };
+            let (line, _, message) = at(e);
+            assert_eq!(line, 5, "{message}");
+            assert!(
+                message.contains("axes[0].values[") && message.contains(needle),
+                "{message}"
+            );
+        }
+        let text = "seeds = 1\nscenario = \"../scenarios/open-cv.toml\"\n[[axes]]\n\
+                    key = \"description\"\nvalues = [\"one\", \"two\\nlines\"]\n";
+        let Err(e) = plan(text) else {
+            panic!("a value with a line break was planned")
+        };
+        let (_, _, message) = at(e);
+        assert!(
+            message.contains("axes[0].values[1]") && message.contains("line break"),
+            "{message}"
+        );
+    }
+
+    /// A plan of 10⁹ points is refused from the axes' lengths, before a point is built (building
+    /// them would take gigabytes).
+    #[test]
+    fn a_huge_cross_product_is_refused_before_it_is_built() {
+        let keys = [
+            "noise_var_m2",
+            "tracking.rho",
+            "tracking.beta",
+            "altitude_m",
+            "ts_s",
+            "duration_s",
+            "max_accel_mps2",
+            "max_speed_mps",
+            "fov_half_angle_deg",
+        ];
+        let mut text = "seeds = 1\n[analytic]\n".to_string();
+        for k in keys {
+            text.push_str(&format!(
+                "[[axes]]\nkey = \"{k}\"\nvalues = [1,2,3,4,5,6,7,8,9,10]\n"
+            ));
+        }
+        let Err(e) = plan(&text) else {
+            panic!("a 10⁹-point study was planned")
+        };
+        let (line, _, message) = at(e);
+        assert_eq!(line, 1);
+        assert!(
+            message.contains("1000000000 points × 1 seeds is more than"),
+            "{message}"
+        );
     }
 
     /// Line, column and the whole message of an error located in the study file.
