@@ -354,3 +354,34 @@ fn statistics_are_those_of_runs_csv(one: &Path, v: &serde_json::Value) {
     let diff = mean(&diffs);
     assert!((d - diff).abs() < 1e-9, "{d} vs {diff}");
 }
+
+/// A machine that cannot run a study's runs (no such adapter) stops the study with exit 1 and
+/// records nothing as done or failed; `--resume` where the runs can run finishes it.
+#[test]
+fn an_environment_failure_stops_the_study_and_records_nothing() {
+    let dir = temp_dir("study-environment");
+    write_spec(
+        &dir,
+        "s.toml",
+        &format!(
+            "description = \"rendered\"\nscenario = \"{ROOT}/assets/scenarios/default.toml\"\n\
+             seeds = 2\n[[axes]]\nkey = \"duration_s\"\nvalues = [10.0]\n[[axes]]\n\
+             key = \"trackers\"\nvalues = [[\"lqr\"]]\n"
+        ),
+    );
+    let out = skytrack_in(
+        &dir,
+        &["study", "s.toml", "--out", "o", "--adapter", "no-such-gpu"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("cannot run on this machine") && err.contains("no-such-gpu"),
+        "{err}"
+    );
+    assert_eq!(read(&dir.join("o"), "runs.csv").lines().count(), 1);
+    assert_eq!(read(&dir.join("o"), "failed.csv").lines().count(), 1);
+    study(&dir, &["study", "s.toml", "--out", "o", "--resume"]);
+    assert_eq!(read(&dir.join("o"), "runs.csv").lines().count(), 1 + 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -123,6 +123,21 @@ pub enum RunError {
     },
 }
 
+impl RunError {
+    /// Whether the machine, not the run, failed: no graphics adapter, or none that would start.
+    /// Such a failure says nothing about the run's input and would fail every run alike.
+    pub fn is_environmental(&self) -> bool {
+        matches!(
+            self,
+            RunError::Render(
+                RenderError::NoAdapter { .. }
+                    | RenderError::NoMatch { .. }
+                    | RenderError::Device { .. }
+            )
+        )
+    }
+}
+
 /// A tracker commanded something that is not a finite acceleration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{tracker} on UAV {uav} commanded a non-finite acceleration at step {step}")]

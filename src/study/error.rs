@@ -76,6 +76,22 @@ pub enum StudyError {
         /// The study folder.
         dir: PathBuf,
     },
+    /// A run could not run on this machine (no graphics adapter): the study stops, and the run is
+    /// not recorded as failed, so `--resume` runs it where it can.
+    #[error(
+        "the study stopped: run {point}/{seed} (point/seed) cannot run on this machine, which \
+         every run would share — it is not recorded as failed; continue with --resume where it \
+         can run"
+    )]
+    Environment {
+        /// The point.
+        point: usize,
+        /// The seed.
+        seed: u64,
+        /// Why.
+        #[source]
+        source: crate::run::RunError,
+    },
     /// `merge` without folders.
     #[error("merge: name at least one shard folder")]
     NothingToMerge,

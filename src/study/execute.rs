@@ -122,6 +122,19 @@ impl Journal {
         if self.error.is_some() {
             return;
         }
+        let result = match result {
+            Err(source) if source.is_environmental() => {
+                // Not a result of the run: stop, recording nothing for it.
+                options.cancel.store(true, Ordering::Relaxed);
+                self.error = Some(StudyError::Environment {
+                    point,
+                    seed,
+                    source,
+                });
+                return;
+            }
+            other => other,
+        };
         self.done += 1;
         let written = match result {
             Ok(summaries) => {
