@@ -90,7 +90,7 @@ pub enum StudyError {
         seed: u64,
         /// Why.
         #[source]
-        source: crate::run::RunError,
+        source: Box<crate::run::RunError>,
     },
     /// `merge` without folders.
     #[error("merge: name at least one shard folder")]

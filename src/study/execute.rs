@@ -129,7 +129,7 @@ impl Journal {
                 self.error = Some(StudyError::Environment {
                     point,
                     seed,
-                    source,
+                    source: Box::new(source),
                 });
                 return;
             }
