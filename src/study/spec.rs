@@ -356,9 +356,14 @@ fn point_refused(
 ) -> SpecError {
     let idx = &echo.points[p];
     let key = e.key();
+    // An axis value wrote the refused key: there. A value the study file writes itself (its
+    // base table): there too. Else the point's first axis value.
     let at = match axes.iter().position(|a| key.starts_with(a)) {
         Some(_) => e.origin().cloned(),
-        None => None,
+        None => e
+            .origin()
+            .filter(|o| matches!(o, Origin::File { file, .. } if file == study.name()))
+            .cloned(),
     }
     .unwrap_or_else(|| study.locate(&value_key(0, idx.first().copied().unwrap_or(0))));
     let values: Vec<String> = echo
@@ -671,6 +676,22 @@ mod tests {
         let (_, _, message) = at(e);
         assert!(
             message.contains("axes[0].values[1]") && message.contains("line break"),
+            "{message}"
+        );
+    }
+
+    /// A value the base table writes, refused: located where it is written, with its key.
+    #[test]
+    fn a_refused_base_value_is_located_in_the_base() {
+        let text =
+            "description = \"x\"\nseeds = 1\n[analytic]\nduration_s = 10.0\nnoise_var_m2 = -4.0\n";
+        let Err(e) = plan(text) else {
+            panic!("a negative variance was planned")
+        };
+        let (line, column, message) = at(e);
+        assert_eq!((line, column), (5, 16), "{message}");
+        assert!(
+            message.contains("noise_var_m2") && message.contains("-4"),
             "{message}"
         );
     }
