@@ -774,7 +774,17 @@ fn runs_over_budget_are_refused_with_the_option_that_raises_the_limit() {
         &dir,
         "long_run",
         &["run", long.to_str().unwrap()],
-        &expect(2, &["60000000 physics steps", "--max-physics-steps"]),
+        &expect(
+            2,
+            &[
+                "60000000 physics steps",
+                "--max-physics-steps",
+                // Where the values that decide it were set: the file's line, or the default.
+                "`duration_s = 1000000.0` (",
+                "long_run.toml:",
+                "`physics_dt_s` at its default",
+            ],
+        ),
     );
     let path = dir.join("fast_frames.toml");
     std::fs::write(&path, BASE).unwrap();

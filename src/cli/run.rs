@@ -297,12 +297,15 @@ fn run_analytic(args: &RunArgs, file: Option<&Path>, signals: &Signals) -> Resul
         Some(path) => config::read_document(path).map_err(refused)?,
         None => Document::defaults(ANALYTIC_DEFAULTS_NAME),
     };
-    let mut setup = analytic::from_document(doc, &args.overrides()?).map_err(refused)?;
+    let (mut setup, doc) =
+        analytic::from_document_kept(doc, &args.overrides()?).map_err(refused)?;
     if let Some(seed) = args.seed {
         setup = setup.with_seed(seed);
     }
     let budget = args.budget();
-    budget.check(&Cost::of_analytic(&setup)).map_err(refused)?;
+    budget
+        .check(&Cost::of_analytic(&setup))
+        .map_err(|e| over_budget(&doc, e))?;
     let spec = &setup.spec;
     let stem = format!(
         "analytic-{}-seed{}",
@@ -322,26 +325,50 @@ fn run_analytic(args: &RunArgs, file: Option<&Path>, signals: &Signals) -> Resul
     Ok(())
 }
 
-/// The scenario of the file (or the embedded default) with `overrides`.
+/// The scenario of the file (or the embedded default) with `overrides`, and its document.
 fn load_scenario(
     path: Option<&Path>,
     overrides: &[Override],
-) -> Result<scenario::Scenario, ConfigError> {
+) -> Result<(scenario::Scenario, Document), ConfigError> {
     match path {
-        Some(p) => scenario::load_file_with(p, overrides),
-        None => scenario::from_document(scenario::default_document()?, Path::new("."), overrides),
+        Some(p) => scenario::from_document_kept(
+            config::read_document(p)?,
+            p.parent().unwrap_or(Path::new(".")),
+            overrides,
+        ),
+        None => {
+            scenario::from_document_kept(scenario::default_document()?, Path::new("."), overrides)
+        }
     }
 }
 
+/// A budget refusal that also says where the values deciding the cost were set: the run's
+/// length and period (and the physics step, for physics steps).
+fn over_budget(doc: &Document, e: skytrack::run::BudgetError) -> Failure {
+    let keys: &[&str] = if e.option == "max-physics-steps" {
+        &["duration_s", "physics_dt_s"]
+    } else {
+        &["duration_s", "ts_s"]
+    };
+    let set: Vec<String> = keys
+        .iter()
+        .map(|k| match doc.table().get(*k) {
+            Some(value) => format!("`{k} = {value}` ({})", doc.locate(&KeyPath::root().key(k))),
+            None => format!("`{k}` at its default"),
+        })
+        .collect();
+    refused(anyhow::Error::new(e).context(format!("the run as set: {}", set.join(", "))))
+}
+
 fn run_scenario(path: Option<&Path>, args: &RunArgs, signals: &Signals) -> Result<(), Failure> {
-    let mut s = load_scenario(path, &args.overrides()?).map_err(refused)?;
+    let (mut s, doc) = load_scenario(path, &args.overrides()?).map_err(refused)?;
     if let Some(seed) = args.seed {
         s = s.with_seed(seed);
     }
     let budget = args.budget();
     let frames = args.frames.map(|kinds| (kinds, args.frame_rate));
     let cost = Cost::of_scenario(&s, frames).map_err(refused)?;
-    budget.check(&cost).map_err(refused)?;
+    budget.check(&cost).map_err(|e| over_budget(&doc, e))?;
     let stem = match path.and_then(|p| p.file_stem()) {
         Some(stem) => clip(&stem.to_string_lossy()),
         None => "default".into(),

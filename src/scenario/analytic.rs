@@ -222,13 +222,20 @@ pub fn canonical_key(key: &KeyPath) -> KeyPath {
 /// The analytic spec of `doc` (a file, a study's `[analytic]` table, or nothing: the defaults)
 /// with `overrides` applied, checked into the loop's setup; every error located where its value
 /// came from.
-pub fn from_document(
+pub fn from_document(doc: Document, overrides: &[Override]) -> Result<AnalyticSetup, ConfigError> {
+    from_document_kept(doc, overrides).map(|(s, _)| s)
+}
+
+/// [`from_document`], and the document with the overrides applied (to say where a value the
+/// setup was built with came from).
+pub fn from_document_kept(
     mut doc: Document,
     overrides: &[Override],
-) -> Result<AnalyticSetup, ConfigError> {
+) -> Result<(AnalyticSetup, Document), ConfigError> {
     normalise(&mut doc)?;
     let spec: AnalyticSpec = doc.apply(&canonical(overrides))?;
-    AnalyticSetup::try_from(spec).map_err(|e| doc.invalid(e))
+    let setup = AnalyticSetup::try_from(spec).map_err(|e| doc.invalid(e))?;
+    Ok((setup, doc))
 }
 
 /// Moves the tuning's keys written at the top level of `doc` into its `tracking` table.

@@ -50,12 +50,23 @@ pub const DEFAULT_SCENARIO_NAME: &str = "<embedded default scenario>";
 /// The scenario of `doc` with `overrides` applied; `dir` resolves a relative scene path. Every
 /// error is located where its value came from.
 pub fn from_document(
-    mut doc: Document,
+    doc: Document,
     dir: &Path,
     overrides: &[Override],
 ) -> Result<Scenario, ConfigError> {
+    from_document_kept(doc, dir, overrides).map(|(s, _)| s)
+}
+
+/// [`from_document`], and the document with the overrides applied (to say where a value the
+/// scenario was built with came from).
+pub fn from_document_kept(
+    mut doc: Document,
+    dir: &Path,
+    overrides: &[Override],
+) -> Result<(Scenario, Document), ConfigError> {
     let spec: ScenarioSpec = doc.apply(overrides)?;
-    from_spec(&doc, spec, dir)
+    let s = from_spec(&doc, spec, dir)?;
+    Ok((s, doc))
 }
 
 /// The scenario `spec` parsed from `doc` (which locates its errors): its scene loaded from
