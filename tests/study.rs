@@ -174,6 +174,36 @@ fn resuming_a_cut_journal_gives_the_uninterrupted_result() {
     study(&dir, &["study", "s.toml", "--out", "early", "--resume"]);
     assert_eq!(read(&early, "study.json"), read(&full, "study.json"));
     assert_eq!(read(&early, "runs.csv"), runs);
+    // A run recorded as failed stays failed on --resume, and runs again with --retry-failed.
+    let failed = dir.join("failed");
+    std::fs::create_dir_all(&failed).unwrap();
+    std::fs::copy(full.join("plan.json"), failed.join("plan.json")).unwrap();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let seed_col = header.iter().position(|c| *c == "seed").unwrap();
+    let last: Vec<&str> = lines[lines.len() - 1].split(',').collect();
+    std::fs::write(
+        failed.join("runs.csv"),
+        lines[..lines.len() - 4].join("\n") + "\n",
+    )
+    .unwrap();
+    let failed_csv = read(&full, "failed.csv");
+    std::fs::write(
+        failed.join("failed.csv"),
+        format!(
+            "{failed_csv}{},{},a transient fault\n",
+            last[0], last[seed_col]
+        ),
+    )
+    .unwrap();
+    study(&dir, &["study", "s.toml", "--out", "failed", "--resume"]);
+    assert_eq!(read(&failed, "failed.csv").lines().count(), 2);
+    study(
+        &dir,
+        &["study", "s.toml", "--out", "failed", "--retry-failed"],
+    );
+    assert_eq!(read(&failed, "failed.csv"), failed_csv);
+    assert_eq!(read(&failed, "runs.csv"), runs);
+    assert_eq!(read(&failed, "study.json"), read(&full, "study.json"));
     // A changed study file does not resume into the old folder.
     write_spec(&dir, "s.toml", &ANALYTIC.replace("0.5, 2", "0.5, 3"));
     let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);

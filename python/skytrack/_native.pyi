@@ -215,5 +215,5 @@ def run(scenario: Scenario, seed: Optional[int] = None,
 def study(spec: Union[_Path, Mapping[str, Any]], out: Optional[_Path] = None,
           jobs: Optional[int] = None, resume: bool = False, shard: Optional[str] = None,
           trackers: Optional[Sequence[Tracker]] = None, adapter: Optional[str] = None,
-          progress: bool = True) -> Study:
+          progress: bool = True, retry_failed: bool = False) -> Study:
     """Runs a study into its folder, as ``skytrack study`` would."""

@@ -126,7 +126,7 @@ fn external(
 
 /// Runs a study (see the package docs for every argument).
 #[pyfunction]
-#[pyo3(name = "study", signature = (spec, out=None, jobs=None, resume=false, shard=None, trackers=None, adapter=None, progress=true))]
+#[pyo3(name = "study", signature = (spec, out=None, jobs=None, resume=false, shard=None, trackers=None, adapter=None, progress=true, retry_failed=false))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 pub fn run_study(
     py: Python<'_>,
@@ -138,6 +138,7 @@ pub fn run_study(
     trackers: Option<&Bound<'_, PyAny>>,
     adapter: Option<&str>,
     progress: bool,
+    retry_failed: bool,
 ) -> PyResult<PyStudy> {
     no_panic(py, || {
         let budget = Budget::default();
@@ -164,6 +165,7 @@ pub fn run_study(
             jobs,
             shard,
             resume,
+            retry_failed,
             adapter: adapter_choice(py, adapter)?,
             budget,
             cancel: Arc::clone(&interrupts.cancel),

@@ -55,6 +55,7 @@ fn run_studies(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
             jobs,
             shard: None,
             resume,
+            retry_failed: false,
             adapter: AdapterChoice::Auto,
             budget,
             cancel: std::sync::Arc::clone(&signals.cancel),

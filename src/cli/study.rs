@@ -30,9 +30,14 @@ pub struct StudyArgs {
     /// `--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`); `skytrack merge` combines them.
     #[arg(long)]
     shard: Option<Shard>,
-    /// Continue the study in --out: the runs already in its runs.csv are skipped.
+    /// Continue the study in --out: the runs already in its runs.csv (and failed.csv) are
+    /// skipped.
     #[arg(long)]
     resume: bool,
+    /// Continue the study in --out as --resume does, and run again the runs its failed.csv
+    /// records.
+    #[arg(long)]
+    retry_failed: bool,
     /// Graphics adapter for rendered runs: auto, vulkan, gl, or part of an adapter's name.
     #[arg(long, env = "SKYTRACK_ADAPTER", default_value = "auto")]
     adapter: AdapterChoice,
@@ -83,6 +88,7 @@ pub fn run(args: &StudyArgs, signals: &Signals) -> Result<(), Failure> {
         jobs,
         shard: args.shard,
         resume: args.resume,
+        retry_failed: args.retry_failed,
         adapter: args.adapter.clone(),
         budget,
         cancel: std::sync::Arc::clone(&signals.cancel),

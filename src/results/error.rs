@@ -40,7 +40,7 @@ pub enum ResultsError {
     /// A study folder that lacks runs.
     #[error(
         "study `{name}`: {} holds {have} of its {want} runs — finish it with `skytrack study {} \
-         --out {} --resume`",
+         --out {} --resume` (runs its failed.csv records run again only with --retry-failed)",
         dir.display(),
         file.display(),
         dir.display()

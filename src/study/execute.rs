@@ -85,6 +85,8 @@ pub struct StudyOptions<'a> {
     pub shard: Option<Shard>,
     /// Continue the study already in the folder.
     pub resume: bool,
+    /// With `resume`: run again the runs its `failed.csv` records (their failures are dropped).
+    pub retry_failed: bool,
     /// The graphics adapter for rendered runs.
     pub adapter: AdapterChoice,
     /// Per-run limits.
@@ -191,7 +193,7 @@ pub fn run_study(
     let plan_json = folder::plan_json(echo)?;
     let shard_text = options.shard.map(|s| s.to_string());
     let (done_rows, done_failed) =
-        prepare_folder(dir, &plan_json, shard_text.as_deref(), options.resume, plan)?;
+        prepare_folder(dir, &plan_json, shard_text.as_deref(), options, plan)?;
 
     let mine: Vec<usize> = (0..echo.runs())
         .filter(|&j| options.shard.is_none_or(|s| s.holds(j)))
@@ -326,7 +328,7 @@ fn prepare_folder(
     dir: &Path,
     plan_json: &str,
     shard: Option<&str>,
-    resume: bool,
+    options: &StudyOptions,
     plan: &Plan,
 ) -> Result<(Vec<RunRow>, Vec<FailedRun>), StudyError> {
     let empty = match fs::read_dir(dir) {
@@ -349,7 +351,7 @@ fn prepare_folder(
         write_atomic(&dir.join(FAILED_CSV), folder::FAILED_HEADER.as_bytes())?;
         return Ok((Vec::new(), Vec::new()));
     }
-    if !resume {
+    if !(options.resume || options.retry_failed) {
         return Err(StudyError::NotEmpty(dir.to_path_buf()));
     }
     let existing = folder::read_small(&dir.join(PLAN_JSON))?;
@@ -382,11 +384,14 @@ fn prepare_folder(
             ),
         });
     }
-    let (rows, failed) = if started {
+    let (rows, mut failed) = if started {
         folder::read_folder(dir, &plan.echo)?
     } else {
         (Vec::new(), Vec::new())
     };
+    if options.retry_failed {
+        failed.clear();
+    }
     // Rewrite the journals with whole runs only, so appending continues after a clean line.
     let mut text = format!("{}\n", runs::header(&plan.echo));
     text.push_str(&runs::format_rows(&plan.echo, &rows));
