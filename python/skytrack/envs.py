@@ -116,6 +116,15 @@ def core_observation_space(core: Any, observation: str,
                              core.steps * core.ts_s)
 
 
+def checked_render_mode(render_mode: Optional[str], core: TaskCore) -> Optional[str]:
+    """``render_mode`` if ``core`` can render it: ``None``, or ``"rgb_array"`` with cameras."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+    if render_mode == "rgb_array" and not core.has_cameras:
+        raise ValueError("render_mode='rgb_array': the analytic loop has no camera to render")
+    return render_mode
+
+
 def action_space() -> spaces.Box:
     """Normalised accelerations: each component times ū."""
     return spaces.Box(np.float32(-1), np.float32(1), (2,), np.float32)
@@ -146,15 +155,11 @@ class TrackEnv(gym.Env):
         render_mode: Optional[str] = None,
         adapter: Optional[str] = None,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
         self.scenario = resolve_scenario(scenario, overrides)
         h, w = (int(v) for v in image_size)
         self._core = TaskCore(self.scenario, [int(uav)], observation, (h, w), reward,
                               float(reward_scale), lost_distance_m, adapter)
-        if render_mode == "rgb_array" and not self._core.has_cameras:
-            raise ValueError("render_mode='rgb_array': the analytic loop has no camera to render")
-        self.render_mode = render_mode
+        self.render_mode = checked_render_mode(render_mode, self._core)
         self.observation_space = core_observation_space(self._core, observation, (h, w))
         self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": 1.0 / self._core.ts_s,
@@ -201,14 +206,12 @@ class TeamEnv(ParallelEnv):
         render_mode: Optional[str] = None,
         adapter: Optional[str] = None,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
         self.scenario = resolve_scenario(scenario, overrides)
         chosen = list(range(self.scenario.uavs)) if uavs is None else [int(u) for u in uavs]
         h, w = (int(v) for v in image_size)
         self._core = TaskCore(self.scenario, chosen, observation, (h, w), reward,
                               float(reward_scale), lost_distance_m, adapter)
-        self.render_mode = render_mode
+        self.render_mode = checked_render_mode(render_mode, self._core)
         self.possible_agents = [f"uav_{u}" for u in chosen]
         self.agents: list = []
         self._observation_space = core_observation_space(self._core, observation, (h, w))

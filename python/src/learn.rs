@@ -14,7 +14,8 @@ use skytrack::learn::{
     AgentInfo, AgentObservation, AgentStep, BatchOutcome, Observe, RewardKind, Task, TaskBatch,
     TaskError, TaskSpec,
 };
-use skytrack_render::Frame;
+use skytrack::run::RunInput;
+use skytrack_render::{AdapterChoice, Frame};
 
 use crate::errors::{Kind, no_panic, raise, to_py};
 use crate::run::{Interrupts, adapter_choice, run_error};
@@ -31,17 +32,19 @@ fn task_error(py: Python<'_>, e: &TaskError) -> PyErr {
     }
 }
 
-/// The task spec from the constructor's arguments.
+/// What a task is made of — its input, spec and adapter — from the constructors' arguments.
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python constructors
-fn task_spec(
+fn task_parts(
     py: Python<'_>,
+    scenario: &PyScenario,
     agents: Vec<usize>,
     observation: &str,
     image_size: (u32, u32),
     reward: &str,
     reward_scale: f64,
     lost_distance_m: Option<f64>,
-) -> PyResult<TaskSpec> {
+    adapter: Option<&str>,
+) -> PyResult<(RunInput, TaskSpec, AdapterChoice)> {
     let observe = Observe::parse(observation).ok_or_else(|| {
         raise(
             py,
@@ -58,14 +61,15 @@ fn task_spec(
             None,
         )
     })?;
-    Ok(TaskSpec {
+    let spec = TaskSpec {
         agents,
         observe,
         image_size,
         reward,
         reward_scale,
         lost_distance_m,
-    })
+    };
+    Ok((scenario.input.clone(), spec, adapter_choice(py, adapter)?))
 }
 
 /// An action as two numbers: a float32 or float64 array of shape (2,), or a sequence.
@@ -219,26 +223,29 @@ impl PyTaskCore {
         self.task.get_mut().unwrap_or_else(PoisonError::into_inner)
     }
 
-    fn images(&mut self, py: Python<'_>) -> PyResult<Vec<Frame>> {
+    /// Renders the observed images (when images are observed): what is observed, and the
+    /// frames, one per agent.
+    fn observed_images(&mut self, py: Python<'_>) -> PyResult<(Observe, &[Frame])> {
         let task = self.task_mut();
-        if !task.spec().observe.image() {
-            return Ok(Vec::new());
+        let observe = task.spec().observe;
+        if !observe.image() {
+            return Ok((observe, &[]));
         }
-        let frames = py
-            .detach(|| task.render_images().map(<[Frame]>::to_vec))
+        py.detach(|| task.render_images().map(drop))
             .map_err(|e| task_error(py, &e))?;
-        Ok(frames)
+        Ok((observe, task.frames()))
     }
+}
 
-    fn step_tuple<'py>(
-        &self,
-        py: Python<'py>,
-        s: &AgentStep,
-        image: Option<&Frame>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let obs = observation(py, self.task().spec().observe, &s.observation, image)?;
-        (obs, s.reward, s.terminated, s.truncated, info(py, &s.info)?).into_pyobject(py)
-    }
+/// One agent's step as gymnasium's step returns it: (obs, reward, terminated, truncated, info).
+fn step_tuple<'py>(
+    py: Python<'py>,
+    observe: Observe,
+    s: &AgentStep,
+    image: Option<&Frame>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let obs = observation(py, observe, &s.observation, image)?;
+    (obs, s.reward, s.terminated, s.truncated, info(py, &s.info)?).into_pyobject(py)
 }
 
 #[pymethods]
@@ -259,17 +266,17 @@ impl PyTaskCore {
         adapter: Option<&str>,
     ) -> PyResult<Self> {
         no_panic(py, || {
-            let spec = task_spec(
+            let (input, spec, adapter) = task_parts(
                 py,
+                scenario,
                 agents,
                 observation,
                 image_size,
                 reward,
                 reward_scale,
                 lost_distance_m,
+                adapter,
             )?;
-            let adapter = adapter_choice(py, adapter)?;
-            let input = scenario.input.clone();
             let task = py
                 .detach(|| Task::new(input, spec, adapter))
                 .map_err(|e| task_error(py, &e))?;
@@ -297,12 +304,6 @@ impl PyTaskCore {
         self.task().spec().agents.len()
     }
 
-    /// The UAV each agent flies.
-    #[getter]
-    fn agent_uavs(&self) -> Vec<usize> {
-        self.task().spec().agents.clone()
-    }
-
     /// Whether the run is in the physics world (has cameras).
     #[getter]
     fn has_cameras(&self) -> bool {
@@ -324,11 +325,6 @@ impl PyTaskCore {
         self.task().camera_size(agent)
     }
 
-    /// Whether agent `agent` still flies this episode.
-    fn alive(&self, agent: usize) -> bool {
-        self.task().alive(agent)
-    }
-
     /// A new episode (`seed`: its seed; `None`: the one after the last); (obs, info) of agent 0.
     #[pyo3(signature = (seed=None))]
     fn reset_one<'py>(
@@ -348,8 +344,7 @@ impl PyTaskCore {
             let firsts = py
                 .detach(|| task.reset(seed))
                 .map_err(|e| task_error(py, &e))?;
-            let images = self.images(py)?;
-            let observe = self.task().spec().observe;
+            let (observe, images) = self.observed_images(py)?;
             let items = firsts
                 .iter()
                 .enumerate()
@@ -378,9 +373,9 @@ impl PyTaskCore {
                 task.step(&[a])
             }
             .map_err(|e| task_error(py, &e))?;
-            let images = self.images(py)?;
+            let (observe, images) = self.observed_images(py)?;
             match steps.first() {
-                Some(s) => self.step_tuple(py, s, images.first()),
+                Some(s) => step_tuple(py, observe, s, images.first()),
                 None => Err(raise(py, Kind::Run, "the task has no agents".into(), None)),
             }
         })
@@ -399,11 +394,11 @@ impl PyTaskCore {
             let steps = py
                 .detach(|| task.step(&rows))
                 .map_err(|e| task_error(py, &e))?;
-            let images = self.images(py)?;
+            let (observe, images) = self.observed_images(py)?;
             let items = steps
                 .iter()
                 .enumerate()
-                .map(|(a, s)| self.step_tuple(py, s, images.get(a)))
+                .map(|(a, s)| step_tuple(py, observe, s, images.get(a)))
                 .collect::<PyResult<Vec<_>>>()?;
             PyList::new(py, items)
         })
@@ -427,10 +422,9 @@ impl PyTaskCore {
                     None,
                 )
             })?;
-            let frames = py
-                .detach(|| task.images_at(size).map(<[Frame]>::to_vec))
+            py.detach(|| task.images_at(size).map(drop))
                 .map_err(|e| task_error(py, &e))?;
-            frames.iter().map(|f| rgb(py, f)).collect()
+            task.frames().iter().map(|f| rgb(py, f)).collect()
         })
     }
 }
@@ -458,15 +452,21 @@ impl PyTaskBatch {
         let d = PyDict::new(py);
         let n = rows.len();
         if self.observe != Observe::Image {
-            let flat = |f: &dyn Fn(&AgentObservation) -> Vec<f32>| -> Vec<f32> {
-                rows.iter().flat_map(|r| f(&r.0)).collect()
-            };
-            let uav = flat(&|o| o.uav.iter().map(|&v| v as f32).collect());
-            let m = flat(&|o| {
-                let m = o.measurement.unwrap_or_default();
-                vec![m[0] as f32, m[1] as f32]
-            });
-            let t = flat(&|o| vec![o.time_since_measured_s as f32]);
+            let uav: Vec<f32> = rows
+                .iter()
+                .flat_map(|r| r.0.uav.iter().map(|&v| v as f32))
+                .collect();
+            let m: Vec<f32> = rows
+                .iter()
+                .flat_map(|r| {
+                    let m = r.0.measurement.unwrap_or_default();
+                    [m[0] as f32, m[1] as f32]
+                })
+                .collect();
+            let t: Vec<f32> = rows
+                .iter()
+                .map(|r| r.0.time_since_measured_s as f32)
+                .collect();
             let measured: Vec<i64> = rows
                 .iter()
                 .map(|r| i64::from(r.0.measurement.is_some()))
@@ -604,17 +604,17 @@ impl PyTaskBatch {
                     None,
                 ));
             }
-            let spec = task_spec(
+            let (input, spec, adapter) = task_parts(
                 py,
+                scenario,
                 vec![uav],
                 observation,
                 image_size,
                 reward,
                 reward_scale,
                 lost_distance_m,
+                adapter,
             )?;
-            let adapter = adapter_choice(py, adapter)?;
-            let input = scenario.input.clone();
             let (observe, image_size) = (spec.observe, spec.image_size);
             let batch = py
                 .detach(|| TaskBatch::new(n, &input, &spec, &adapter))

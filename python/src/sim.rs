@@ -29,9 +29,6 @@ pub struct PySim {
     choices: Option<Vec<TrackerChoice>>,
     actions: Option<Actions>,
     adapter: AdapterChoice,
-    uavs: usize,
-    steps: usize,
-    ts_s: f64,
     interrupts: Interrupts,
     state: Mutex<Option<AnyRun>>,
 }
@@ -93,12 +90,12 @@ impl PySim {
                 format!(
                     "actions: this sim flies commanded copies; give step() an array of shape \
                      ({}, 2) of accelerations (m/s²) or a dict {{uav: {{\"accel\": …, \"aim\": …}}}}",
-                    self.uavs
+                    self.scenario.input.uavs()
                 ),
                 None,
             )),
             (Some(shared), Some(given)) => {
-                let parsed = parse_actions(py, given, self.uavs)?;
+                let parsed = parse_actions(py, given, self.scenario.input.uavs())?;
                 let mut slot = shared
                     .lock()
                     .map_err(|_| raise(py, Kind::Run, "the actions are unusable".into(), None))?;
@@ -160,7 +157,10 @@ impl PySim {
                 raise(
                     py,
                     Kind::Action,
-                    format!("uav {uav}: the sim has {} UAV(s)", self.uavs),
+                    format!(
+                        "uav {uav}: the sim has {} UAV(s)",
+                        self.scenario.input.uavs()
+                    ),
                     None,
                 )
             })
@@ -283,15 +283,10 @@ impl PySim {
         no_panic(py, || {
             let flying = trackers.map(|t| flying(py, t, true)).transpose()?;
             let (scenario, choices) = input_for(py, scenario, flying.as_ref(), seed)?;
-            let input = &scenario.input;
-            let (uavs, steps, ts_s) = (input.uavs(), input.steps(), input.ts_s());
             let sim = Self {
                 actions: flying.and_then(|f| f.commanded),
                 choices,
                 adapter: adapter_choice(py, adapter)?,
-                uavs,
-                steps,
-                ts_s,
                 interrupts: Interrupts::default(),
                 state: Mutex::new(None),
                 scenario,
@@ -335,31 +330,32 @@ impl PySim {
     #[getter]
     fn t_s(&self, py: Python<'_>) -> PyResult<Option<f64>> {
         let k = self.k(py)?;
-        Ok(k.checked_sub(1).map(|k| k as f64 * self.ts_s))
+        Ok(k.checked_sub(1)
+            .map(|k| k as f64 * self.scenario.input.ts_s()))
     }
 
     /// Steps in a run.
     #[getter]
     fn steps(&self) -> usize {
-        self.steps
+        self.scenario.input.steps()
     }
 
     /// The control period (s).
     #[getter]
     fn ts_s(&self) -> f64 {
-        self.ts_s
+        self.scenario.input.ts_s()
     }
 
     /// Whether every step is done.
     #[getter]
     fn done(&self, py: Python<'_>) -> PyResult<bool> {
-        Ok(self.k(py)? >= self.steps)
+        Ok(self.k(py)? >= self.scenario.input.steps())
     }
 
     /// The number of UAVs.
     #[getter]
     fn uavs(&self) -> usize {
-        self.uavs
+        self.scenario.input.uavs()
     }
 
     /// The copies, in record order: dicts of `index`, `uav`, `target`, `tracker`,
@@ -549,9 +545,9 @@ impl PySim {
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         Ok(format!(
             "Sim({} UAV(s), step {} of {})",
-            self.uavs,
-            self.k(py).unwrap_or(self.steps),
-            self.steps
+            self.scenario.input.uavs(),
+            self.k(py).unwrap_or(self.scenario.input.steps()),
+            self.scenario.input.steps()
         ))
     }
 }

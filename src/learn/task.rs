@@ -157,11 +157,6 @@ impl Task {
         Some(self.run.copy(a.copy)?.design().model.max_speed_mps)
     }
 
-    /// Whether agent `agent` is still flying.
-    pub fn alive(&self, agent: usize) -> bool {
-        self.agents.get(agent).is_some_and(|a| a.alive) && !self.ended
-    }
-
     /// Whether the episode has ended (every agent terminated, or truncated).
     pub fn ended(&self) -> bool {
         self.ended
@@ -237,7 +232,11 @@ impl Task {
         if !self.spec.observe.image() {
             return None;
         }
-        let (h, w) = self.spec.image_size;
+        self.views_at(self.spec.image_size)
+    }
+
+    /// The agents' cameras as render views of `(height, width)` px (`None` without cameras).
+    fn views_at(&self, (h, w): (u32, u32)) -> Option<Vec<CameraView>> {
         let run = self.run.scenario_run()?;
         self.agents
             .iter()
@@ -274,17 +273,15 @@ impl Task {
         self.images_at(self.spec.image_size)
     }
 
+    /// The frames the last `render_images` or `images_at` rendered, one per agent.
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
     /// Renders the agents' camera images now at `size` (height, width in px) with the task's
     /// own renderer; empty when the run has no cameras.
     pub fn images_at(&mut self, size: (u32, u32)) -> Result<&[Frame], TaskError> {
-        let (h, w) = size;
-        let views: Option<Vec<CameraView>> = self.run.scenario_run().and_then(|run| {
-            self.agents
-                .iter()
-                .map(|a| run.view_at(a.copy, w, h))
-                .collect()
-        });
-        let Some(views) = views else {
+        let Some(views) = self.views_at(size) else {
             self.frames.clear();
             return Ok(&self.frames);
         };

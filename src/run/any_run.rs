@@ -165,14 +165,6 @@ impl AnyRun {
         }
     }
 
-    /// The physics-backed run, if it is one, to render from.
-    pub fn scenario_run_mut(&mut self) -> Option<&mut ScenarioRun<Arc<Scenario>>> {
-        match self {
-            AnyRun::Scenario(r) => Some(r),
-            AnyRun::Analytic(_) => None,
-        }
-    }
-
     /// The record of the steps done.
     pub fn finish(self) -> RunRecord {
         match self {
