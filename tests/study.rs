@@ -208,7 +208,11 @@ fn resuming_a_cut_journal_gives_the_uninterrupted_result() {
     write_spec(&dir, "s.toml", &ANALYTIC.replace("0.5, 2", "0.5, 3"));
     let out = skytrack_in(&dir, &["study", "s.toml", "--out", "cut", "--resume"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("plan.json differs"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("`axes[0].values[1]` is 2 in the folder's plan, 3 in the study's plan now"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -413,5 +417,95 @@ fn an_environment_failure_stops_the_study_and_records_nothing() {
     assert_eq!(read(&dir.join("o"), "failed.csv").lines().count(), 1);
     study(&dir, &["study", "s.toml", "--out", "o", "--resume"]);
     assert_eq!(read(&dir.join("o"), "runs.csv").lines().count(), 1 + 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A study over a scene file: the scenario and the scene are pinned in `plan.json` by the
+/// SHA-256 of their bytes; once the scene changes, `--resume`, `merge` and `results` refuse the
+/// folder, naming the scene file as the study file's folder reaches it.
+#[test]
+fn a_changed_scene_is_refused_by_resume_merge_and_results_naming_it() {
+    let dir = temp_dir("study-pinned");
+    for sub in ["studies", "scenarios", "scenes"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+    }
+    let scene = std::fs::read_to_string(format!("{ROOT}/assets/scenes/open.toml")).unwrap();
+    write_spec(&dir.join("scenes"), "field.toml", &scene);
+    let scenario = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/open-cv.toml"))
+        .unwrap()
+        .replace("scene = \"open\"", "scene = \"../scenes/field.toml\"")
+        .replace("duration_s = 60.0", "duration_s = 8.0");
+    write_spec(&dir.join("scenarios"), "field.toml", &scenario);
+    write_spec(
+        &dir.join("studies"),
+        "s.toml",
+        "scenario = \"../scenarios/field.toml\"\nseeds = 2\n[[axes]]\nkey = \"trackers\"\n\
+         values = [[\"lqr\"]]\n",
+    );
+    write_spec(
+        &dir,
+        "results.toml",
+        "title = \"t\"\n[studies]\ns = \"studies/s.toml\"\n",
+    );
+    study(&dir, &["study", "studies/s.toml", "--out", "o/s"]);
+    study(
+        &dir,
+        &[
+            "study",
+            "studies/s.toml",
+            "--out",
+            "shard1",
+            "--shard",
+            "1/2",
+        ],
+    );
+    let plan: serde_json::Value =
+        serde_json::from_str(&read(&dir.join("o/s"), "plan.json")).unwrap();
+    let pinned: Vec<&str> = plan["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["file"].as_str().unwrap())
+        .collect();
+    assert_eq!(pinned, ["../scenarios/field.toml", "../scenes/field.toml"]);
+    let results = skytrack_in(&dir, &["results", "results.toml", "--studies", "o"]);
+    assert!(
+        results.status.success(),
+        "{}",
+        String::from_utf8_lossy(&results.stderr)
+    );
+
+    // One building more: a different city, though no key of the scenario changed.
+    write_spec(
+        &dir.join("scenes"),
+        "field.toml",
+        &format!(
+            "{scene}\n[[buildings]]\ncentre_m = [150.0, 150.0]\nsize_m = [10.0, 10.0]\nheight_m = 20.0\n"
+        ),
+    );
+    let named = |args: &[&str], code: i32| {
+        let out = skytrack_in(&dir, args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+        assert!(
+            err.contains("`../scenes/field.toml` changed since the study was planned"),
+            "{args:?}: {err}"
+        );
+    };
+    named(&["study", "studies/s.toml", "--out", "o/s", "--resume"], 2);
+    named(&["results", "results.toml", "--studies", "o"], 2);
+    study(
+        &dir,
+        &[
+            "study",
+            "studies/s.toml",
+            "--out",
+            "shard2",
+            "--shard",
+            "2/2",
+        ],
+    );
+    named(&["merge", "shard1", "shard2", "--out", "merged"], 2);
+    assert!(!dir.join("merged").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

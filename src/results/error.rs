@@ -24,8 +24,8 @@ pub enum ResultsError {
     },
     /// A study folder made from another version of its study file (or with other defaults).
     #[error(
-        "study `{name}`: {}/plan.json is not the plan of {} as it stands now (the study file or \
-         a default changed): run the study again into an empty folder",
+        "study `{name}`: {}/plan.json is not the plan of {} as it and its inputs stand now \
+         ({what}): run the study again into an empty folder",
         dir.display(),
         file.display()
     )]
@@ -36,6 +36,8 @@ pub enum ResultsError {
         dir: PathBuf,
         /// Its study file.
         file: PathBuf,
+        /// What changed: the input file, or the first key that differs.
+        what: String,
     },
     /// A study folder that lacks runs.
     #[error(

@@ -118,6 +118,8 @@ fn load_studies(
                 name: name.clone(),
                 dir,
                 file,
+                what: study::pins::difference(&echo, &plan.echo)
+                    .unwrap_or_else(|| "written differently".into()),
             });
         }
         let have = rows

@@ -13,11 +13,11 @@ use rayon::prelude::*;
 use skytrack_render::AdapterChoice;
 
 use super::error::{StudyError, error_chain, io_err};
-use super::folder;
 use super::folder::{FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, StudyOutcome, finalize};
 use super::runs::{self, RunRow};
 use super::spec::{Plan, PlanEcho, PointInput};
 use super::stats::FailedRun;
+use super::{folder, pins};
 use crate::output::write_atomic;
 use crate::run::summary::{TrackerSummary, summaries};
 use crate::run::{Budget, RunError, RunOptions, TrackerChoice, TrackerFactory};
@@ -190,10 +190,8 @@ pub fn run_study(
         external_trackers: options.external.iter().map(|f| f.name().into()).collect(),
         ..plan.echo.clone()
     };
-    let plan_json = folder::plan_json(echo)?;
     let shard_text = options.shard.map(|s| s.to_string());
-    let (done_rows, done_failed) =
-        prepare_folder(dir, &plan_json, shard_text.as_deref(), options, plan)?;
+    let (done_rows, done_failed) = prepare_folder(dir, echo, shard_text.as_deref(), options)?;
 
     let mine: Vec<usize> = (0..echo.runs())
         .filter(|&j| options.shard.is_none_or(|s| s.holds(j)))
@@ -326,11 +324,11 @@ pub const MAX_JOBS: usize = 1024;
 /// Makes or checks the study folder; returns the rows and failures already recorded.
 fn prepare_folder(
     dir: &Path,
-    plan_json: &str,
+    echo: &PlanEcho,
     shard: Option<&str>,
     options: &StudyOptions,
-    plan: &Plan,
 ) -> Result<(Vec<RunRow>, Vec<FailedRun>), StudyError> {
+    let plan_json = folder::plan_json(echo)?;
     let empty = match fs::read_dir(dir) {
         Ok(mut entries) => entries.next().is_none(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -346,7 +344,7 @@ fn prepare_folder(
         }
         write_atomic(
             &dir.join(RUNS_CSV),
-            format!("{}\n", runs::header(&plan.echo)).as_bytes(),
+            format!("{}\n", runs::header(echo)).as_bytes(),
         )?;
         write_atomic(&dir.join(FAILED_CSV), folder::FAILED_HEADER.as_bytes())?;
         return Ok((Vec::new(), Vec::new()));
@@ -356,11 +354,14 @@ fn prepare_folder(
     }
     let existing = folder::read_small(&dir.join(PLAN_JSON))?;
     if existing != plan_json {
+        let then = folder::parse_plan(dir, &existing)?;
         return Err(StudyError::DifferentStudy {
             dir: dir.to_path_buf(),
-            what: "its plan.json differs from this study file's plan (the study file, its \
-                   scenario or the program changed)"
-                .into(),
+            what: format!(
+                "its plan.json is not this study file's plan: {}",
+                pins::difference(&then, echo)
+                    .unwrap_or_else(|| "the program writes it differently".into())
+            ),
         });
     }
     let have = match fs::read_to_string(dir.join(SHARD_TXT)) {
@@ -385,7 +386,7 @@ fn prepare_folder(
         });
     }
     let (rows, mut failed) = if started {
-        folder::read_folder(dir, &plan.echo)?
+        folder::read_folder(dir, echo)?
     } else {
         (Vec::new(), Vec::new())
     };
@@ -393,8 +394,8 @@ fn prepare_folder(
         failed.clear();
     }
     // Rewrite the journals with whole runs only, so appending continues after a clean line.
-    let mut text = format!("{}\n", runs::header(&plan.echo));
-    text.push_str(&runs::format_rows(&plan.echo, &rows));
+    let mut text = format!("{}\n", runs::header(echo));
+    text.push_str(&runs::format_rows(echo, &rows));
     write_atomic(&dir.join(RUNS_CSV), text.as_bytes())?;
     let mut text = folder::FAILED_HEADER.to_string();
     for f in &failed {

@@ -11,7 +11,7 @@ use super::error::{StudyError, io_err};
 use super::runs::{self, RunRow};
 use super::spec::PlanEcho;
 use super::stats::{self, FailedRun, StudyStats};
-use super::{figures, report};
+use super::{figures, pins, report};
 use crate::output::{OutputError, write_atomic};
 
 /// What the study is (compared on resume and merge).
@@ -80,14 +80,17 @@ pub(super) fn failed_line(f: &FailedRun) -> String {
     )
 }
 
+/// The plan `text` read from `dir/plan.json`.
+pub(super) fn parse_plan(dir: &Path, text: &str) -> Result<PlanEcho, StudyError> {
+    serde_json::from_str(text).map_err(|e| StudyError::DifferentStudy {
+        dir: dir.to_path_buf(),
+        what: format!("{PLAN_JSON} is not a study plan: {e}"),
+    })
+}
+
 /// The plan and the rows of whole runs of the study folder `dir` (finished or not).
 pub fn load(dir: &Path) -> Result<(PlanEcho, Vec<RunRow>), StudyError> {
-    let path = dir.join(PLAN_JSON);
-    let echo: PlanEcho =
-        serde_json::from_str(&read_small(&path)?).map_err(|e| StudyError::DifferentStudy {
-            dir: dir.to_path_buf(),
-            what: format!("{PLAN_JSON} is not a study plan: {e}"),
-        })?;
+    let echo = parse_plan(dir, &read_small(&dir.join(PLAN_JSON))?)?;
     let (mut rows, _) = read_folder(dir, &echo)?;
     runs::sort(&echo, &mut rows);
     Ok((echo, rows))
@@ -205,20 +208,20 @@ pub(super) fn finalize(
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<StudyOutcome, StudyError> {
     let first = dirs.first().ok_or(StudyError::NothingToMerge)?;
     let plan_text = read_small(&first.join(PLAN_JSON))?;
-    let echo: PlanEcho =
-        serde_json::from_str(&plan_text).map_err(|e| StudyError::DifferentStudy {
-            dir: first.clone(),
-            what: format!("plan.json is not a study plan: {e}"),
-        })?;
+    let echo = parse_plan(first, &plan_text)?;
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     let mut owner: std::collections::HashMap<(usize, u64), &PathBuf> = Default::default();
     for dir in dirs {
-        if read_small(&dir.join(PLAN_JSON))? != plan_text {
+        let text = read_small(&dir.join(PLAN_JSON))?;
+        if text != plan_text {
+            let why = pins::difference(&echo, &parse_plan(dir, &text)?)
+                .unwrap_or_else(|| "written differently".into());
             return Err(StudyError::DifferentStudy {
                 dir: dir.clone(),
                 what: format!(
-                    "its plan.json differs from {}'s: a shard of another study",
+                    "its plan.json differs from {}'s ({why}): a shard of another study, or \
+                     of the same study run on other inputs",
                     first.display()
                 ),
             });

@@ -7,6 +7,7 @@
 //! - [`runs`]: `runs.csv`, one row per run and tracker copy;
 //! - [`stats`]: Student-t intervals and paired differences (`study.json`);
 //! - [`folder`]: a study folder's files, read back, finalised, and merged from shards;
+//! - [`pins`]: the input files pinned by content in `plan.json`, and how two plans differ;
 //! - [`figures`], [`report`]: a study's plots and `report.html`;
 //! - [`error`]: why a study cannot go on ([`StudyError`]).
 //!
@@ -18,6 +19,7 @@ pub mod error;
 pub mod execute;
 pub mod figures;
 pub mod folder;
+pub mod pins;
 pub mod report;
 pub mod runs;
 pub mod spec;

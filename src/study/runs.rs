@@ -410,6 +410,7 @@ mod tests {
             }],
             points: vec![vec![0], vec![1]],
             external_trackers: Vec::new(),
+            inputs: Vec::new(),
         }
     }
 

@@ -18,10 +18,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::pins::{self, PinnedFile};
 use crate::config::document::{SetError, resolved_table};
 use crate::config::{self, ConfigError, Document, Invalid, KeyPath, Origin, Override, clip};
 use crate::run::{Budget, Cost};
 use crate::scenario::analytic::{self, AnalyticEcho};
+use crate::scenario::scene::{self, SceneSource};
 use crate::scenario::{self, AnalyticSetup, AnalyticSpec, Scenario, ScenarioSpec};
 
 /// Most runs (points × seeds) one study may plan.
@@ -157,6 +159,10 @@ pub struct PlanEcho {
     /// External trackers flown beside the built-in ones (by name; from the Python package).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub external_trackers: Vec<String>,
+    /// The files the runs read, pinned by content: the scenario, then each scene a point loads
+    /// (none for an analytic study, whose base is all in `base`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<PinnedFile>,
 }
 
 impl PlanEcho {
@@ -280,6 +286,7 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
         axes: echo_axes,
         points: Vec::new(),
         external_trackers: Vec::new(),
+        inputs: Vec::new(),
     };
     // Counted from the axes' lengths before a point is built, so that a huge plan costs nothing.
     let points = echo.dimensions().iter().fold(1usize, |n, dim| {
@@ -322,7 +329,44 @@ pub fn load(name: &str, text: &str, dir: &Path, budget: &Budget) -> Result<Plan,
             .map_err(|e| point_refused(&study, &echo, &axes, p, e))?;
         inputs.push(input);
     }
+    echo.inputs = pinned_inputs(&spec, &base, &inputs)?;
     Ok(Plan { echo, inputs })
+}
+
+/// The files the plan's runs read, each pinned by the hash of its bytes: the scenario file,
+/// then every scene a point names, by the path relative to the study file's folder.
+fn pinned_inputs(
+    spec: &StudyFile,
+    base: &Base,
+    inputs: &[PointInput],
+) -> Result<Vec<PinnedFile>, SpecError> {
+    let (BaseKind::Scenario { dir }, Some(written)) = (&base.kind, &spec.scenario) else {
+        return Ok(Vec::new());
+    };
+    let written = Path::new(written);
+    let name = |p: &Path| pins::lexical(p).display().to_string();
+    let mut pinned = vec![PinnedFile::new(name(written), base.doc.text().as_bytes())];
+    let mut scenes: Vec<&str> = inputs
+        .iter()
+        .filter_map(|i| match i {
+            PointInput::Scenario(s) => Some(s.echo().scene.as_str()),
+            PointInput::Analytic(_) => None,
+        })
+        .collect();
+    scenes.sort_unstable();
+    scenes.dedup();
+    let beside = written.parent().unwrap_or(Path::new(""));
+    for scene in scenes {
+        pinned.push(match scene::scene_source(scene, dir) {
+            SceneSource::Embedded { name, text } => PinnedFile::new(name, text.as_bytes()),
+            SceneSource::File(path) => {
+                let text = config::read_file(&path, config::MAX_CONFIG_BYTES)
+                    .map_err(SpecError::Scenario)?;
+                PinnedFile::new(name(&beside.join(scene)), text.as_bytes())
+            }
+        });
+    }
+    Ok(pinned)
 }
 
 /// `axes[i].values[j]`.
