@@ -13,13 +13,15 @@
 //! - [`study`]: many runs as one experiment — sweeps × seeds, journalled, sharded, with
 //!   confidence intervals, figures and a report;
 //! - [`results`]: the results pages generated from study folders (`skytrack results`);
-//! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`).
+//! - [`fit`]: learning a target operator from a recorded track (`skytrack fit`);
+//! - [`fuzzing`]: the parsers' fuzz entry points (`fuzz/`), replayed by `tests/fuzz_corpus.rs`.
 //!
 //! The conventions (frames, units, the method's choices, the studies' rules) are in
 //! `docs/design.md`; the layout in `ARCHITECTURE.md`.
 
 pub mod config;
 pub mod fit;
+pub mod fuzzing;
 pub mod learn;
 pub mod output;
 pub mod results;

@@ -10,9 +10,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The trees in import order; `streams` and `fit` sit beside `config`.
-const ORDER: [&str; 11] = [
-    "config", "streams", "fit", "scenario", "run", "learn", "output", "study", "results", "cli",
-    "main",
+const ORDER: [&str; 12] = [
+    "config", "streams", "fit", "scenario", "run", "learn", "output", "study", "results",
+    "fuzzing", "cli", "main",
 ];
 
 /// Every `.rs` file under `dir`.

@@ -509,3 +509,42 @@ fn a_changed_scene_is_refused_by_resume_merge_and_results_naming_it() {
     assert!(!dir.join("merged").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Final writes that fail (here the plots folder cannot be made, as on a full disk) leave no
+/// `study.json`: `results` refuses the folder as unfinished, and `--resume` finishes it.
+#[test]
+fn a_study_whose_final_writes_fail_has_no_summary_until_resumed() {
+    let dir = temp_dir("study-final-writes");
+    write_spec(&dir, "s.toml", ANALYTIC);
+    write_spec(&dir, "r.toml", "title = \"t\"\n[studies]\ns = \"s.toml\"\n");
+    study(&dir, &["study", "s.toml", "--out", "o/s"]);
+    let finished = read(&dir.join("o/s"), "study.json");
+    let plots = dir.join("o/s/plots");
+    std::fs::remove_dir_all(&plots).unwrap();
+    std::fs::write(&plots, "in the way").unwrap();
+    let out = skytrack_in(&dir, &["study", "s.toml", "--out", "o/s", "--resume"]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!dir.join("o/s/study.json").exists());
+    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "o"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("has every run but no study.json") && err.contains("--resume"),
+        "{err}"
+    );
+    std::fs::remove_file(&plots).unwrap();
+    study(&dir, &["study", "s.toml", "--out", "o/s", "--resume"]);
+    assert_eq!(read(&dir.join("o/s"), "study.json"), finished);
+    let out = skytrack_in(&dir, &["results", "r.toml", "--studies", "o"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

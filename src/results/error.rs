@@ -59,6 +59,22 @@ pub enum ResultsError {
         /// Runs planned.
         want: usize,
     },
+    /// A study folder with every run whose summary files were not all written.
+    #[error(
+        "study `{name}`: {} has every run but no study.json — its final writes did not finish \
+         (a full disk?): finish it with `skytrack study {} --out {} --resume`",
+        dir.display(),
+        file.display(),
+        dir.display()
+    )]
+    NotSummarised {
+        /// The study's name.
+        name: String,
+        /// Its folder.
+        dir: PathBuf,
+        /// Its study file.
+        file: PathBuf,
+    },
     /// An entry that does not fit the studies (unknown study, axis, tracker or metric; no rows).
     #[error("{file}: {entry}: {message}")]
     Entry {

@@ -136,6 +136,13 @@ fn load_studies(
                 want: echo.runs(),
             });
         }
+        if !study::folder::summarised(&dir) {
+            return Err(ResultsError::NotSummarised {
+                name: name.clone(),
+                dir,
+                file,
+            });
+        }
         studies.insert(name.clone(), Loaded { echo, rows });
     }
     Ok(studies)

@@ -163,7 +163,15 @@ impl ClaimSpec {
 }
 
 pub(super) fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {
-    let doc = crate::config::read_document(spec_path)?;
+    parse_spec(crate::config::read_document(spec_path)?)
+}
+
+/// Parses and checks a results file's text; `name` is used in error messages.
+pub fn parse(name: &str, text: &str) -> Result<(), ResultsError> {
+    parse_spec(crate::config::Document::parse(name, text)?).map(|_| ())
+}
+
+fn parse_spec(doc: crate::config::Document) -> Result<(String, ResultsFile), ResultsError> {
     let spec: ResultsFile = doc.typed()?;
     // A study's name is its folder's name under `--studies`, never a path out of it.
     for name in spec.studies.keys() {

@@ -62,6 +62,11 @@ pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Sc
             located => located,
         })?,
     };
+    scene_from_document(&doc)
+}
+
+/// The scene a scene document describes, validated, its errors located in it.
+pub fn scene_from_document(doc: &Document) -> Result<Scene, ConfigError> {
     let scene: Scene = doc.typed()?;
     scene
         .validate()

@@ -147,7 +147,9 @@ pub(super) fn read_folder(
 }
 
 /// Writes a study folder's outputs from its rows: `runs.csv` and `failed.csv` in plan order,
-/// `study.json`, the plots, `report.html`, and `timing.json` when timing is given.
+/// the plots, `report.html`, `timing.json` when timing is given, and last `study.json`, which an
+/// earlier `study.json` is removed for first: a folder with `study.json` has every summary
+/// file, one whose final writes failed (a full disk) has none and is finished by `--resume`.
 pub(super) fn finalize(
     dir: &Path,
     echo: &PlanEcho,
@@ -156,50 +158,63 @@ pub(super) fn finalize(
     shard: Option<String>,
     timing: Option<Timing>,
 ) -> Result<StudyOutcome, StudyError> {
+    let summary = dir.join(STUDY_JSON);
+    match fs::remove_file(&summary) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_err(&summary)(e)),
+        _ => {}
+    }
     runs::sort(echo, &mut rows);
     failed.sort_by_key(|f| (f.point, echo.seed_index(f.seed)));
     let mut files = Vec::new();
     let mut text = format!("{}\n", runs::header(echo));
     text.push_str(&runs::format_rows(echo, &rows));
-    let path = dir.join(RUNS_CSV);
-    write_atomic(&path, text.as_bytes())?;
-    files.push(path);
+    files.push(write_file(dir, RUNS_CSV, text.as_bytes())?);
     let mut text = FAILED_HEADER.to_string();
     for f in &failed {
         text.push_str(&failed_line(f));
     }
-    let path = dir.join(FAILED_CSV);
-    write_atomic(&path, text.as_bytes())?;
-    files.push(path);
+    files.push(write_file(dir, FAILED_CSV, text.as_bytes())?);
     let stats = stats::study_stats(echo, &rows, &failed, shard);
-    let path = dir.join(STUDY_JSON);
-    let json = serde_json::to_string_pretty(&stats).map_err(|source| OutputError::Json {
-        path: path.clone(),
-        source,
-    })?;
-    write_atomic(&path, (json + "\n").as_bytes())?;
-    files.push(path);
     let plots = figures::plots(&dir.join("plots"), echo, &stats)?;
     let report = dir.join(crate::output::report::REPORT_HTML);
     report::write(&report, echo, &stats, &plots)?;
     files.extend(plots);
     files.push(report);
     if let Some(t) = timing {
-        let path = dir.join(TIMING_JSON);
         let json = serde_json::json!({
             "threads": t.threads,
             "runs_this_invocation": t.runs,
             "wall_s": t.wall_s,
             "runs_per_s": t.runs as f64 / t.wall_s.max(1e-9),
         });
-        write_atomic(&path, format!("{json:#}\n").as_bytes())?;
-        files.push(path);
+        files.push(write_file(
+            dir,
+            TIMING_JSON,
+            format!("{json:#}\n").as_bytes(),
+        )?);
     }
+    let json = serde_json::to_string_pretty(&stats).map_err(|source| OutputError::Json {
+        path: summary.clone(),
+        source,
+    })?;
+    files.insert(2, write_file(dir, STUDY_JSON, (json + "\n").as_bytes())?);
     Ok(StudyOutcome {
         dir: dir.to_path_buf(),
         stats,
         files,
     })
+}
+
+/// Writes `dir/name` whole or not at all; returns its path.
+fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, StudyError> {
+    let path = dir.join(name);
+    write_atomic(&path, bytes)?;
+    Ok(path)
+}
+
+/// Whether the study folder `dir` has its summary files (`study.json` is written last).
+pub fn summarised(dir: &Path) -> bool {
+    dir.join(STUDY_JSON).is_file()
 }
 
 /// Combines shard folders of one study into `out` (missing or empty): the same `runs.csv`,

@@ -1,0 +1,94 @@
+//! The entry points of the fuzz targets in `fuzz/` and of the test that replays their corpora
+//! (`tests/fuzz_corpus.rs`): each takes arbitrary bytes as the content of one input file and must
+//! return — accepted or refused with an error — without panicking, hanging or aborting. Files
+//! that a fuzzed input names (a scene, a scenario) resolve against the shipped `assets/` folders,
+//! so that mutations of the shipped files reach the checks behind their references.
+
+use std::path::{Path, PathBuf};
+
+use crate::fit::{FitOptions, Track, fit_track};
+use crate::run::{Budget, Cost};
+
+/// The folder of the shipped assets (`assets/<sub>`), which fuzzed references resolve against.
+fn assets(sub: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(sub)
+}
+
+/// The bytes as text, as the file readers require (they refuse anything that is not UTF-8).
+fn text(data: &[u8]) -> Option<&str> {
+    std::str::from_utf8(data).ok()
+}
+
+/// A scenario file: parsed, its scene loaded, every table checked, and its cost counted.
+pub fn scenario_toml(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    if let Ok(s) = crate::scenario::load("fuzz.toml", text, &assets("scenarios")) {
+        let _ = Cost::of_scenario(&s, None).map(|cost| Budget::default().check(&cost));
+    }
+}
+
+/// A scene file: parsed and validated.
+pub fn scene_toml(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    if let Ok(doc) = crate::config::Document::parse("fuzz.toml", text) {
+        let _ = crate::scenario::scene::scene_from_document(&doc);
+    }
+}
+
+/// A study file: parsed and planned, every point built and checked against the run budget.
+pub fn study_toml(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    let _ = crate::study::spec::load("fuzz.toml", text, &assets("studies"), &Budget::default());
+}
+
+/// A results file: parsed and checked.
+pub fn results_toml(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    let _ = crate::results::spec::parse("fuzz.toml", text);
+}
+
+/// A `skytrack fit` track (CSV): parsed, then fitted in batch and, when it has the pairs, online
+/// and with the stability constraint.
+pub fn fit_csv(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    let Ok(track) = Track::parse(text, "fuzz.csv") else {
+        return;
+    };
+    let batch = FitOptions {
+        ts_s: None,
+        rho: 1.0,
+        online: None,
+        noise_var: None,
+        stable: false,
+        affine: false,
+    };
+    for options in [
+        batch,
+        FitOptions {
+            online: Some(4),
+            rho: 0.9,
+            ..batch
+        },
+        FitOptions {
+            stable: true,
+            affine: true,
+            noise_var: Some(0.5),
+            ..batch
+        },
+    ] {
+        let _ = fit_track(&track, "fuzz.csv", &options);
+    }
+}
+
+/// A `--set KEY=VALUE` override (the CLI's and the Python package's), applied to the default
+/// scenario.
+pub fn override_assignment(data: &[u8]) {
+    let Some(text) = text(data) else { return };
+    let Ok(o) = crate::config::Override::parse_assignment(text) else {
+        return;
+    };
+    let path = assets("scenarios").join("default.toml");
+    let _ = crate::scenario::load_file_with(&path, &[o]);
+}
