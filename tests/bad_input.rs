@@ -503,6 +503,17 @@ const BAD_VALUES: &[EditCase<'static>] = &[
         &["uavs[0].camera.distortion", "folds over"],
     ),
     (
+        // Inverts at the corners and the edges' midpoints, folds over at (21, 7): found only
+        // by the check over the whole image.
+        "lens_folds_inside",
+        (
+            "vertical_fov_deg = 90.0 }",
+            "vertical_fov_deg = 90.0, distortion = [-0.73, 0.35, 0.16, -0.15] }",
+        ),
+        "camera =",
+        &["uavs[0].camera.distortion", "folds over", "at pixel (21, 7)"],
+    ),
+    (
         "lens_three_coefficients",
         (
             "vertical_fov_deg = 90.0 }",

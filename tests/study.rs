@@ -548,3 +548,27 @@ fn a_study_whose_final_writes_fail_has_no_summary_until_resumed() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A `plan.json` larger than any plan (here a sparse 3 GiB file) is refused by its size
+/// before it is read, by `--resume` and by `merge`.
+#[test]
+fn a_huge_plan_json_is_refused_by_its_size() {
+    let dir = temp_dir("study-huge-plan");
+    write_spec(&dir, "s.toml", ANALYTIC);
+    std::fs::create_dir_all(dir.join("o")).unwrap();
+    let plan = std::fs::File::create(dir.join("o/plan.json")).unwrap();
+    plan.set_len(3 << 30).unwrap();
+    for args in [
+        &["study", "s.toml", "--out", "o", "--resume"][..],
+        &["merge", "o", "--out", "m"][..],
+    ] {
+        let out = skytrack_in(&dir, args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(
+            err.contains("plan.json: 3221225472 bytes; files of this kind are limited to"),
+            "{args:?}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -340,9 +340,31 @@ fn distort(k: &[f64; 4], x: [f64; 2]) -> [f64; 2] {
     ]
 }
 
+/// The pinhole point whose distortion is `xd`, by Newton's method from x = xd as the post
+/// pass traces it (50 steps at most; the caller checks the residual).
+fn undistort(k: &[f64; 4], xd: [f64; 2]) -> [f64; 2] {
+    let mut x = xd;
+    for _ in 0..50 {
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        let radial = 1.0 + k[0] * r2 + k[1] * r2 * r2;
+        let dr = 2.0 * k[0] + 4.0 * k[1] * r2;
+        let j00 = radial + dr * x[0] * x[0] + 2.0 * k[2] * x[1] + 6.0 * k[3] * x[0];
+        let j01 = dr * x[0] * x[1] + 2.0 * k[2] * x[0] + 2.0 * k[3] * x[1];
+        let j11 = radial + dr * x[1] * x[1] + 6.0 * k[2] * x[1] + 2.0 * k[3] * x[0];
+        let d = distort(k, x);
+        let e = [d[0] - xd[0], d[1] - xd[1]];
+        let det = j00 * j11 - j01 * j01;
+        x = [
+            x[0] - (j11 * e[0] - j01 * e[1]) / det,
+            x[1] - (-j01 * e[0] + j00 * e[1]) / det,
+        ];
+    }
+    x
+}
+
 /// How far the pinhole image must extend beyond the output on each side (px) for every output
-/// pixel to trace back into it: the output's border pulled back through the lens by fixed-point
-/// iteration (x ← x + (x_d − distort(x))), plus 2 px. An error where the iteration does not
+/// pixel to trace back into it: the output's border pulled back through the lens
+/// ([`undistort`]), plus 2 px. An error where the iteration does not
 /// settle (the lens folds over inside the image) or the margin exceeds the image itself.
 fn lens_margin(cam: &CameraView) -> Result<[u32; 2], RenderError> {
     let k = cam.distortion;
@@ -366,11 +388,7 @@ fn lens_margin(cam: &CameraView) -> Result<[u32; 2], RenderError> {
     let (mut mx, mut my) = (0.0f64, 0.0f64);
     for [u, v] in border {
         let xd = [(u - cx) / f, (v - cy) / f];
-        let mut x = xd;
-        for _ in 0..200 {
-            let d = distort(&k, x);
-            x = [x[0] + (xd[0] - d[0]), x[1] + (xd[1] - d[1])];
-        }
+        let x = undistort(&k, xd);
         let d = distort(&k, x);
         let residual_px = (d[0] - xd[0]).hypot(d[1] - xd[1]) * f;
         if residual_px.is_nan() || residual_px >= 1e-3 {
@@ -2249,6 +2267,20 @@ mod tests {
     }
 
     const LENS: [f64; 4] = [-0.28, 0.09, 0.0012, -0.0008];
+
+    #[test]
+    fn a_strong_pincushion_lens_has_a_margin_where_newton_inverts_it() {
+        // k1 = 1 is monotonic everywhere, but x ← x + (x_d − distort(x)) diverges at the
+        // corners (the Jacobian exceeds 2 there); the post pass's Newton inverts it.
+        let lens = CameraView {
+            distortion: [1.0, 0.0, 0.0, 0.0],
+            ..nadir(DVec3::new(0.0, 0.0, 50.0))
+        };
+        assert_eq!(lens_margin(&lens).unwrap(), [2, 2]);
+        let corner = undistort(&lens.distortion, [0.5, 0.4]);
+        let back = distort(&lens.distortion, corner);
+        assert!((back[0] - 0.5).hypot(back[1] - 0.4) < 1e-12, "{back:?}");
+    }
 
     #[test]
     fn lens_distortion_moves_pixels_where_the_model_says_and_keeps_ids_exact() {

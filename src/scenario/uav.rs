@@ -194,27 +194,58 @@ impl TryFrom<&CameraSpec> for Intrinsics {
         let k =
             Intrinsics::from_vertical_fov(c.width_px, c.height_px, c.vertical_fov_deg.to_radians())
                 .with_distortion(Distortion { k1, k2, p1, p2 });
-        let (w, h) = (f64::from(c.width_px), f64::from(c.height_px));
-        for (u, v) in [
-            (0.0, 0.0),
-            (w, 0.0),
-            (0.0, h),
-            (w, h),
-            (w / 2.0, 0.0),
-            (0.0, h / 2.0),
-        ] {
+        lens_inverts(&k, c.distortion)?;
+        Ok(k)
+    }
+}
+
+/// Intervals per image side of the grid a lens is checked on (one per pixel on a smaller image).
+const LENS_GRID: u32 = 64;
+
+/// The lens `k` inverts at every point of a grid over the whole image, interior included (a
+/// fold between the border's pixels is found there), and the pinhole image behind it is at
+/// most three times the image's size (the margins the renderer can draw).
+fn lens_inverts(k: &Intrinsics, coefficients: [f64; 4]) -> Result<(), Invalid> {
+    if k.distortion.is_none() {
+        return Ok(());
+    }
+    let (w, h) = (f64::from(k.width_px), f64::from(k.height_px));
+    let steps = |side: u32| side.min(LENS_GRID);
+    let (nu, nv) = (steps(k.width_px), steps(k.height_px));
+    for i in 0..=nu {
+        for j in 0..=nv {
+            let (u, v) = (
+                w * f64::from(i) / f64::from(nu),
+                h * f64::from(j) / f64::from(nv),
+            );
+            let fold = || {
+                format!(
+                    "the lens {coefficients:?} cannot be inverted at pixel ({u:.0}, {v:.0}): it \
+                     folds over inside the image; expected a distortion monotonic over the field \
+                     of view"
+                )
+            };
+            let pinhole = k
+                .undistort_pixel(&nalgebra::Point2::new(u, v))
+                .ok_or_else(|| Invalid::at("distortion", fold()))?;
+            let on_border = i == 0 || j == 0 || i == nu || j == nv;
+            let (mx, my) = (
+                (pinhole.x - w / 2.0).abs() - w / 2.0,
+                (pinhole.y - h / 2.0).abs() - h / 2.0,
+            );
             need(
-                k.undistort_pixel(&nalgebra::Point2::new(u, v)).is_some(),
+                !on_border || (mx <= w && my <= h),
                 "distortion",
                 format!(
-                    "the lens {:?} cannot be inverted at pixel ({u}, {v}): it folds over inside the \
-                     image; expected a distortion monotonic over the field of view",
-                    c.distortion
+                    "the lens {coefficients:?} maps pixel ({u:.0}, {v:.0}) to ({:.0}, {:.0}) in \
+                     the pinhole image, more than the image's own size beyond its edge; expected \
+                     a milder distortion",
+                    pinhole.x, pinhole.y
                 ),
             )?;
         }
-        Ok(k)
     }
+    Ok(())
 }
 
 /// One UAV of a scenario, ready to fly.

@@ -352,7 +352,7 @@ fn prepare_folder(
     if !(options.resume || options.retry_failed) {
         return Err(StudyError::NotEmpty(dir.to_path_buf()));
     }
-    let existing = folder::read_small(&dir.join(PLAN_JSON))?;
+    let existing = folder::read_plan(dir)?;
     if existing != plan_json {
         let then = folder::parse_plan(dir, &existing)?;
         return Err(StudyError::DifferentStudy {

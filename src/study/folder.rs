@@ -29,6 +29,9 @@ pub const TIMING_JSON: &str = "timing.json";
 pub(super) const FAILED_HEADER: &str = "point,seed,error\n";
 /// Largest journal read back (bytes).
 const MAX_JOURNAL_BYTES: u64 = 4 << 30;
+/// Largest `plan.json` read back (bytes): a plan of a million points over a few axes is tens
+/// of MiB.
+const MAX_PLAN_BYTES: u64 = 256 << 20;
 
 /// What a finished study (or merge) left.
 #[derive(Debug)]
@@ -65,7 +68,17 @@ pub fn plan_json(echo: &PlanEcho) -> Result<String, StudyError> {
 }
 
 pub(super) fn read_small(path: &Path) -> Result<String, StudyError> {
-    crate::config::source::read_text(path, MAX_JOURNAL_BYTES).map_err(|e| StudyError::Io {
+    read_at_most(path, MAX_JOURNAL_BYTES)
+}
+
+/// The text of `dir/plan.json`, refused by its size before it is read when it is larger than
+/// any plan of [`MAX_STUDY_RUNS`](super::spec::MAX_STUDY_RUNS) runs.
+pub(super) fn read_plan(dir: &Path) -> Result<String, StudyError> {
+    read_at_most(&dir.join(PLAN_JSON), MAX_PLAN_BYTES)
+}
+
+fn read_at_most(path: &Path, limit: u64) -> Result<String, StudyError> {
+    crate::config::source::read_text(path, limit).map_err(|e| StudyError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     })
@@ -90,7 +103,7 @@ pub(super) fn parse_plan(dir: &Path, text: &str) -> Result<PlanEcho, StudyError>
 
 /// The plan and the rows of whole runs of the study folder `dir` (finished or not).
 pub fn load(dir: &Path) -> Result<(PlanEcho, Vec<RunRow>), StudyError> {
-    let echo = parse_plan(dir, &read_small(&dir.join(PLAN_JSON))?)?;
+    let echo = parse_plan(dir, &read_plan(dir)?)?;
     let (mut rows, _) = read_folder(dir, &echo)?;
     runs::sort(&echo, &mut rows);
     Ok((echo, rows))
@@ -222,13 +235,13 @@ pub fn summarised(dir: &Path) -> bool {
 /// different studies and runs that two folders both hold.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<StudyOutcome, StudyError> {
     let first = dirs.first().ok_or(StudyError::NothingToMerge)?;
-    let plan_text = read_small(&first.join(PLAN_JSON))?;
+    let plan_text = read_plan(first)?;
     let echo = parse_plan(first, &plan_text)?;
     let mut rows = Vec::new();
     let mut failed = Vec::new();
     let mut owner: std::collections::HashMap<(usize, u64), &PathBuf> = Default::default();
     for dir in dirs {
-        let text = read_small(&dir.join(PLAN_JSON))?;
+        let text = read_plan(dir)?;
         if text != plan_text {
             let why = pins::difference(&echo, &parse_plan(dir, &text)?)
                 .unwrap_or_else(|| "written differently".into());
