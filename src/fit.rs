@@ -5,6 +5,7 @@
 //! the track unless given. Pairs and weights follow docs/design.md, "Learning the operator"
 //! (see `skytrack_control::dmd`).
 
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
 use nalgebra::Vector2;
@@ -15,7 +16,7 @@ use skytrack_control::dmd::{
     weighted_residual,
 };
 
-use crate::config::source::{ReadError, clip, read_text};
+use crate::config::source::{ReadError, clip, open_limited};
 
 /// Largest track file read (bytes): about a million rows.
 pub const MAX_TRACK_BYTES: u64 = 64 << 20;
@@ -68,106 +69,49 @@ pub enum FitError {
 }
 
 impl Track {
-    /// Reads and parses a track file (a regular UTF-8 file of at most [`MAX_TRACK_BYTES`]);
-    /// `source_name` is used in error messages.
+    /// Reads and parses a track file (a regular UTF-8 file of at most [`MAX_TRACK_BYTES`]) one
+    /// line at a time, so that memory grows with the rows, not the text; `source_name` is used
+    /// in error messages.
     pub fn read(path: &Path, source_name: &str) -> Result<Self, FitError> {
-        let text = read_text(path, MAX_TRACK_BYTES).map_err(|source| match source {
-            ReadError::NotUtf8 { line, .. } => FitError::Malformed {
+        let unreadable = |source| FitError::Read {
+            source_name: source_name.to_string(),
+            source,
+        };
+        let (file, _) = open_limited(path, MAX_TRACK_BYTES).map_err(unreadable)?;
+        let mut reader = BufReader::new(file.take(MAX_TRACK_BYTES + 1));
+        let mut parser = TrackParser::new(source_name);
+        let (mut bytes, mut line, mut read) = (Vec::new(), 0, 0u64);
+        loop {
+            bytes.clear();
+            let n = reader
+                .read_until(b'\n', &mut bytes)
+                .map_err(|e| unreadable(ReadError::Io(e)))?;
+            if n == 0 {
+                return parser.finish();
+            }
+            (line, read) = (line + 1, read + n as u64);
+            if read > MAX_TRACK_BYTES {
+                return Err(unreadable(ReadError::TooLarge {
+                    size: read,
+                    limit: MAX_TRACK_BYTES,
+                }));
+            }
+            let row = std::str::from_utf8(&bytes).map_err(|_| FitError::Malformed {
                 source_name: source_name.to_string(),
                 line,
                 reason: "not UTF-8 text".into(),
-            },
-            source => FitError::Read {
-                source_name: source_name.to_string(),
-                source,
-            },
-        })?;
-        Self::parse(&text, source_name)
+            })?;
+            parser.line(line, row)?;
+        }
     }
 
     /// Parses the CSV text of a track; `source_name` is used in error messages.
     pub fn parse(text: &str, source_name: &str) -> Result<Self, FitError> {
-        let bad = |line: usize, reason: String| FitError::Malformed {
-            source_name: source_name.to_string(),
-            line,
-            reason,
-        };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty());
-        let (hline, header) = lines
-            .next()
-            .ok_or_else(|| bad(1, "the file is empty; expected a header `t,x,y`".into()))?;
-        let header = header.trim_start_matches('\u{feff}');
-        let names: Vec<String> = header
-            .split(',')
-            .map(|s| s.trim().to_ascii_lowercase())
-            .collect();
-        if names != ["t", "x", "y"] {
-            return Err(bad(
-                hline,
-                format!("expected the header `t,x,y`, found `{}`", clip(header)),
-            ));
+        let mut parser = TrackParser::new(source_name);
+        for (i, row) in text.lines().enumerate() {
+            parser.line(i + 1, row)?;
         }
-        let mut samples: Vec<(f64, Option<Vector2<f64>>)> = Vec::new();
-        for (line, row) in lines {
-            let fields: Vec<&str> = row.split(',').map(str::trim).collect();
-            if fields.len() != 3 {
-                return Err(bad(
-                    line,
-                    format!(
-                        "expected 3 fields `t,x,y`, found {} in `{}`",
-                        fields.len(),
-                        clip(row)
-                    ),
-                ));
-            }
-            let number = |name: &str, s: &str| -> Result<f64, FitError> {
-                match s.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    _ => Err(bad(
-                        line,
-                        format!(
-                            "field `{name}`: expected a finite number, found `{}`",
-                            clip(s)
-                        ),
-                    )),
-                }
-            };
-            let t = number("t", fields[0])?;
-            let position = match (fields[1].is_empty(), fields[2].is_empty()) {
-                (true, true) => None,
-                (false, false) => Some(Vector2::new(
-                    number("x", fields[1])?,
-                    number("y", fields[2])?,
-                )),
-                _ => {
-                    return Err(bad(
-                        line,
-                        "`x` and `y` must both be given, or both be empty for a missing measurement"
-                            .into(),
-                    ));
-                }
-            };
-            if let Some(&(prev, _)) = samples.last()
-                && t <= prev
-            {
-                return Err(bad(
-                    line,
-                    format!("time {t} s is not after the previous row's {prev} s"),
-                ));
-            }
-            samples.push((t, position));
-        }
-        if samples.len() < 2 {
-            return Err(FitError::Unfittable {
-                source_name: source_name.to_string(),
-                reason: format!("{} data row(s); a track needs at least 2", samples.len()),
-            });
-        }
-        Ok(Self { samples })
+        parser.finish()
     }
 
     /// The smallest time step between rows (s).
@@ -176,6 +120,130 @@ impl Track {
             .windows(2)
             .map(|w| w[1].0 - w[0].0)
             .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// A track parsed line by line: the header `t,x,y` on the first non-blank line, then one row
+/// per line.
+struct TrackParser<'a> {
+    source_name: &'a str,
+    header_seen: bool,
+    samples: Vec<(f64, Option<Vector2<f64>>)>,
+}
+
+impl<'a> TrackParser<'a> {
+    fn new(source_name: &'a str) -> Self {
+        Self {
+            source_name,
+            header_seen: false,
+            samples: Vec::new(),
+        }
+    }
+
+    fn bad(&self, line: usize, reason: String) -> FitError {
+        FitError::Malformed {
+            source_name: self.source_name.to_string(),
+            line,
+            reason,
+        }
+    }
+
+    /// Takes line `line` (1-based) of the file.
+    fn line(&mut self, line: usize, row: &str) -> Result<(), FitError> {
+        let row = row.trim();
+        if row.is_empty() {
+            return Ok(());
+        }
+        if !self.header_seen {
+            let header = row.trim_start_matches('\u{feff}');
+            let names: Vec<String> = header
+                .split(',')
+                .map(|s| s.trim().to_ascii_lowercase())
+                .collect();
+            if names != ["t", "x", "y"] {
+                return Err(self.bad(
+                    line,
+                    format!("expected the header `t,x,y`, found `{}`", clip(header)),
+                ));
+            }
+            self.header_seen = true;
+            return Ok(());
+        }
+        let sample = self.row(line, row)?;
+        if let Some(&(prev, _)) = self.samples.last()
+            && sample.0 <= prev
+        {
+            return Err(self.bad(
+                line,
+                format!(
+                    "time {} s is not after the previous row's {prev} s",
+                    sample.0
+                ),
+            ));
+        }
+        self.samples.push(sample);
+        Ok(())
+    }
+
+    /// One data row `t,x,y` (`x` and `y` both empty: no measurement).
+    fn row(&self, line: usize, row: &str) -> Result<(f64, Option<Vector2<f64>>), FitError> {
+        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        if fields.len() != 3 {
+            return Err(self.bad(
+                line,
+                format!(
+                    "expected 3 fields `t,x,y`, found {} in `{}`",
+                    fields.len(),
+                    clip(row)
+                ),
+            ));
+        }
+        let number = |name: &str, s: &str| -> Result<f64, FitError> {
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(self.bad(
+                    line,
+                    format!(
+                        "field `{name}`: expected a finite number, found `{}`",
+                        clip(s)
+                    ),
+                )),
+            }
+        };
+        let t = number("t", fields[0])?;
+        let position = match (fields[1].is_empty(), fields[2].is_empty()) {
+            (true, true) => None,
+            (false, false) => Some(Vector2::new(
+                number("x", fields[1])?,
+                number("y", fields[2])?,
+            )),
+            _ => {
+                return Err(self.bad(
+                    line,
+                    "`x` and `y` must both be given, or both be empty for a missing measurement"
+                        .into(),
+                ));
+            }
+        };
+        Ok((t, position))
+    }
+
+    fn finish(self) -> Result<Track, FitError> {
+        if !self.header_seen {
+            return Err(self.bad(1, "the file is empty; expected a header `t,x,y`".into()));
+        }
+        if self.samples.len() < 2 {
+            return Err(FitError::Unfittable {
+                source_name: self.source_name.to_string(),
+                reason: format!(
+                    "{} data row(s); a track needs at least 2",
+                    self.samples.len()
+                ),
+            });
+        }
+        Ok(Track {
+            samples: self.samples,
+        })
     }
 }
 

@@ -511,7 +511,11 @@ const BAD_VALUES: &[EditCase<'static>] = &[
             "vertical_fov_deg = 90.0, distortion = [-0.73, 0.35, 0.16, -0.15] }",
         ),
         "camera =",
-        &["uavs[0].camera.distortion", "folds over", "at pixel (21, 7)"],
+        &[
+            "uavs[0].camera.distortion",
+            "folds over",
+            "at pixel (21, 7)",
+        ],
     ),
     (
         "lens_three_coefficients",

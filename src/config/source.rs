@@ -62,9 +62,10 @@ fn kind_of(meta: &std::fs::Metadata) -> &'static str {
     "not a file"
 }
 
-/// Reads `path` as UTF-8 text: it must be a regular file (checked before opening, so a FIFO
-/// never blocks) of at most `limit` bytes (checked again while reading, for files that grow).
-pub fn read_text(path: &Path, limit: u64) -> Result<String, ReadError> {
+/// Opens `path` for reading if it is a regular file (checked before opening, so a FIFO never
+/// blocks) of at most `limit` bytes; returns it and its size. A reader that streams it takes
+/// `limit + 1` bytes at most and refuses the file when it gets them (it grew).
+pub fn open_limited(path: &Path, limit: u64) -> Result<(std::fs::File, u64), ReadError> {
     let meta = std::fs::metadata(path).map_err(ReadError::Io)?;
     if !meta.is_file() {
         return Err(ReadError::NotRegular {
@@ -77,9 +78,17 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, ReadError> {
             limit,
         });
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::fs::File::open(path)
-        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+    let file = std::fs::File::open(path).map_err(ReadError::Io)?;
+    Ok((file, meta.len()))
+}
+
+/// Reads `path` as UTF-8 text: it must be a regular file (checked before opening, so a FIFO
+/// never blocks) of at most `limit` bytes (checked again while reading, for files that grow).
+pub fn read_text(path: &Path, limit: u64) -> Result<String, ReadError> {
+    let (file, size) = open_limited(path, limit)?;
+    let mut bytes = Vec::with_capacity(size as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
         .map_err(ReadError::Io)?;
     if bytes.len() as u64 > limit {
         return Err(ReadError::TooLarge {
