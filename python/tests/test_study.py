@@ -83,3 +83,28 @@ def test_ctrl_c_stops_a_study_and_resume_finishes_it(tmp_path):
     assert 0 < kept < 2 * 400 * 3 * 2
     resumed = skytrack.study(dict(spec, seeds=list(range(1, 401))), out=out, jobs=2, resume=True)
     assert len(resumed.runs) == 2 * 400 * 3
+
+
+def test_resuming_after_the_scene_changed_is_refused_naming_the_scene(tmp_path):
+    scene = (REPO / "assets" / "scenes" / "open.toml").read_text()
+    (tmp_path / "field.toml").write_text(scene)
+    scenario = (REPO / "assets" / "scenarios" / "open-cv.toml").read_text()
+    scenario = scenario.replace('scene = "open"', 'scene = "field.toml"').replace(
+        "duration_s = 60.0", "duration_s = 8.0"
+    )
+    (tmp_path / "sc.toml").write_text(scenario)
+    spec = tmp_path / "s.toml"
+    spec.write_text('scenario = "sc.toml"\nseeds = 2\n')
+    out = tmp_path / "out"
+    first = skytrack.study(spec, out=out, jobs=1)
+    plan = json.loads((out / "plan.json").read_text())
+    assert [p["file"] for p in plan["inputs"]] == ["sc.toml", "field.toml"]
+    (tmp_path / "field.toml").write_text(scene + "\n[[buildings]]\ncentre_m = [150.0, 150.0]\n"
+                                         "size_m = [10.0, 10.0]\nheight_m = 20.0\n")
+    try:
+        skytrack.study(spec, out=out, resume=True)
+    except skytrack.ScenarioError as e:
+        assert "`field.toml` changed since the study was planned" in str(e)
+    else:
+        raise AssertionError("a study whose scene changed must not resume")
+    assert (out / "runs.csv").read_text() == (first.folder / "runs.csv").read_text()
