@@ -1,15 +1,17 @@
 //! `render_frame`: render + readback of colour and id images on a city-like scene (ground, a
 //! 3 × 3 block grid of buildings 10–60 m, one car), at 640×480 and 1280×720, with one and with
 //! three cameras per submission. Throughput is reported in frames (one camera image each).
+//! `start_up`: what a run pays before its first frame, with a device of its own or the shared one.
 //! `SKYTRACK_ADAPTER` (auto, vulkan, gl, or part of a name) picks the adapter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
+use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DMat3, DVec3, Vec3};
 use skytrack_render::{
-    AdapterChoice, BoxInstance, CameraView, Look, Renderer, Sensor, Sun, Surface,
+    AdapterChoice, BoxInstance, CameraView, Gpu, Look, Renderer, Sensor, Sun, Surface,
 };
 
 fn city() -> Vec<BoxInstance> {
@@ -225,5 +227,40 @@ fn realism(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, small, realism);
+/// What a rendered run pays before its first frame: a device of its own and the pipelines (as
+/// every run did before devices were shared), or the pipelines alone on the thread's shared
+/// device; and each with the first 640×480 frame (its slot, the city's buffers).
+fn start_up(c: &mut Criterion) {
+    let (choice, car) = (adapter_choice(), [car()]);
+    let mut group = c.benchmark_group("start_up");
+    group.sample_size(10);
+    let cam = camera(
+        DVec3::new(-27.5, -30.0, 50.0),
+        DVec3::new(-27.5, 0.0, 0.75),
+        640,
+        480,
+    );
+    let shared = Gpu::for_this_thread(&choice).unwrap_or_else(|e| panic!("{e}"));
+    let own = || Arc::new(Gpu::new(&choice).unwrap_or_else(|e| panic!("{e}")));
+    let renderer = |gpu: Arc<Gpu>| Renderer::on(gpu, Look::default()).unwrap();
+    let first_frame = |mut r: Renderer| {
+        r.set_static(&city());
+        let mut frames = Vec::new();
+        r.render(&[cam], &car, &mut frames).unwrap();
+        frames[0].ids[0]
+    };
+    group.bench_function("own_device", |b| b.iter(|| black_box(renderer(own()))));
+    group.bench_function("shared_device", |b| {
+        b.iter(|| black_box(renderer(Arc::clone(&shared))))
+    });
+    group.bench_function("own_device_first_frame", |b| {
+        b.iter(|| black_box(first_frame(renderer(own()))))
+    });
+    group.bench_function("shared_device_first_frame", |b| {
+        b.iter(|| black_box(first_frame(renderer(Arc::clone(&shared)))))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, small, realism, start_up);
 criterion_main!(benches);

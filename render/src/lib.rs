@@ -8,21 +8,24 @@
 //!
 //! - [`adapter`]: choosing and describing the adapter;
 //! - [`error`]: what can fail;
+//! - [`gpu`]: the adapter, device and queue, made once per thread and shared by its renderers;
 //! - [`look`]: the realism options (MSAA, sun and shadows, sky, textures, sensor noise; lens
 //!   distortion per camera), all off by default;
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
 //!   y down, z forward (docs/design.md, "Frames and units"), so that pixel centres match the
 //!   camera model's;
-//! - [`renderer`]: one device and pipeline, camera slots keyed by image size (targets and
+//! - [`renderer`]: pipelines on a shared device, camera slots keyed by image size (targets and
 //!   readback buffers reused), all cameras of a call in one submission.
 
 pub mod adapter;
 pub mod error;
+pub mod gpu;
 pub mod look;
 pub mod projection;
 pub mod renderer;
 
 pub use adapter::{AdapterChoice, AdapterReport};
 pub use error::RenderError;
+pub use gpu::Gpu;
 pub use look::{Look, Sensor, Sun};
 pub use renderer::{BoxInstance, CameraView, Frame, Renderer, Surface};

@@ -14,8 +14,9 @@ use std::sync::{Arc, Mutex};
 use glam::{DMat3, DVec3, Mat4, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
-use crate::adapter::{AdapterChoice, AdapterReport, select};
+use crate::adapter::{AdapterChoice, AdapterReport};
 use crate::error::RenderError;
+use crate::gpu::Gpu;
 use crate::look::Look;
 use crate::projection::{camera_from_world, clip_from_camera};
 
@@ -172,7 +173,15 @@ const SKY: wgpu::Color = wgpu::Color {
 };
 
 /// What each readback's `map_async` callback reported (`None`: not called yet).
-type MapResults = Arc<Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>>;
+type MapResults = Arc<(
+    Mutex<Vec<Option<Result<(), wgpu::BufferAsyncError>>>>,
+    std::sync::Condvar,
+)>;
+
+/// How long a readback may take to be reported after the device went idle. Another thread
+/// polling the same device may run this thread's callbacks, a moment after this thread's own
+/// poll returned.
+const MAP_REPORT_WAIT: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// The sizes a camera slot is made for: the output image, and the pinhole image rendered for it
 /// (larger than the output when a lens needs a margin).
@@ -560,19 +569,23 @@ fn colour_target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> 
 }
 
 impl Renderer {
-    /// Chooses an adapter and creates the device and the pipelines, every realism option off.
+    /// The pipelines on this thread's device for `choice`, every realism option off.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
         Self::with_look(choice, Look::default())
     }
 
-    /// Chooses an adapter and creates the device and the pipelines `look` needs.
+    /// The pipelines `look` needs on this thread's device for `choice` ([`Gpu::for_this_thread`]).
+    pub fn with_look(choice: &AdapterChoice, look: Look) -> Result<Self, RenderError> {
+        Self::on(Gpu::for_this_thread(choice)?, look)
+    }
+
+    /// Creates the pipelines `look` needs on `gpu` (shared with other renderers).
     // Exception to the 120-line rule: this file is split into passes by its own issue (the
     // renderer as passes); until then the device set-up, the slots and the frame are each one piece.
     #[allow(clippy::too_many_lines)]
-    pub fn with_look(choice: &AdapterChoice, look: Look) -> Result<Self, RenderError> {
+    pub fn on(gpu: Arc<Gpu>, look: Look) -> Result<Self, RenderError> {
         look.validate()?;
-        let (_instance, adapter) = select(choice)?;
-        let report = AdapterReport::of(&adapter.get_info());
+        let (adapter, report) = (&gpu.adapter, gpu.adapter().clone());
         let samples = look.samples();
         if samples > 1 {
             for format in [COLOUR_FORMAT, DEPTH_FORMAT] {
@@ -588,20 +601,8 @@ impl Renderer {
                 }
             }
         }
-        let limits = adapter.limits();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("skytrack"),
-            required_features: wgpu::Features::empty(),
-            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(limits.clone()),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|source| RenderError::Device {
-            adapter: report.name.clone(),
-            source,
-        })?;
-        let max_side = limits.max_texture_dimension_2d;
+        let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
+        let max_side = gpu.max_texture_side();
         if let Some(sun) = &look.sun
             && sun.shadow_map_px > max_side
         {
@@ -1278,10 +1279,15 @@ impl Renderer {
         ranges
     }
 
-    /// Maps the readback buffers of `slots` (after their copies were submitted) and waits.
+    /// Maps the readback buffers of `slots` (after their copies were submitted) and waits until
+    /// every mapping is reported — by this thread's poll, or by another thread's on a shared
+    /// device.
     fn map_readbacks(&self, slots: &[&CameraSlot]) -> Result<(), RenderError> {
-        // Each callback reports its result into `mapped`.
-        let mapped: MapResults = Arc::new(Mutex::new(vec![None; 2 * slots.len()]));
+        // Each callback reports its result into `mapped` and wakes the waiter.
+        let mapped: MapResults = Arc::new((
+            Mutex::new(vec![None; 2 * slots.len()]),
+            std::sync::Condvar::new(),
+        ));
         for (n, slot) in slots.iter().enumerate() {
             for (k, b) in [&slot.colour_readback, &slot.ids_readback]
                 .into_iter()
@@ -1289,21 +1295,25 @@ impl Renderer {
             {
                 let mapped = Arc::clone(&mapped);
                 b.slice(..).map_async(wgpu::MapMode::Read, move |result| {
-                    if let Ok(mut m) = mapped.lock() {
+                    let (lock, reported) = &*mapped;
+                    if let Ok(mut m) = lock.lock() {
                         m[2 * n + k] = Some(result);
                     }
+                    reported.notify_all();
                 });
             }
         }
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(RenderError::Poll)?;
-        let results = mapped
-            .lock()
-            .map_err(|_| RenderError::MapIncomplete)?
-            .clone();
-        for r in results {
-            r.ok_or(RenderError::MapIncomplete)?
+        let (lock, reported) = &*mapped;
+        let guard = lock.lock().map_err(|_| RenderError::MapIncomplete)?;
+        let (results, _) = reported
+            .wait_timeout_while(guard, MAP_REPORT_WAIT, |m| m.iter().any(Option::is_none))
+            .map_err(|_| RenderError::MapIncomplete)?;
+        for r in results.iter() {
+            r.clone()
+                .ok_or(RenderError::MapIncomplete)?
                 .map_err(RenderError::Map)?;
         }
         Ok(())
@@ -2267,6 +2277,36 @@ mod tests {
     }
 
     const LENS: [f64; 4] = [-0.28, 0.09, 0.0012, -0.0008];
+
+    /// Renderers on two threads sharing one device (one queue, each thread's poll able to run
+    /// the other's readback callbacks) each get exactly the frames a renderer alone gets.
+    #[test]
+    fn renderers_sharing_a_device_across_threads_get_their_own_frames() {
+        let cam = nadir(DVec3::new(0.0, 0.0, 50.0));
+        let cars = [
+            car(Vec3::new(-10.0, 5.0, 0.75), 0.2),
+            car(Vec3::new(12.0, -4.0, 0.75), 1.1),
+        ];
+        let alone: Vec<Frame> = cars
+            .iter()
+            .map(|c| render_one(Look::default(), &[ground()], cam, std::slice::from_ref(c)))
+            .collect();
+        let gpu = Arc::new(Gpu::new(&AdapterChoice::Auto).unwrap_or_else(|e| panic!("{e}")));
+        std::thread::scope(|scope| {
+            for (c, want) in cars.iter().zip(&alone) {
+                let gpu = Arc::clone(&gpu);
+                scope.spawn(move || {
+                    let mut r = Renderer::on(gpu, Look::default()).unwrap();
+                    r.set_static(&[ground()]);
+                    let mut frames = Vec::new();
+                    for _ in 0..12 {
+                        r.render(&[cam], std::slice::from_ref(c), &mut frames).unwrap();
+                        assert!(frames[0].ids == want.ids && frames[0].colour == want.colour);
+                    }
+                });
+            }
+        });
+    }
 
     #[test]
     fn a_strong_pincushion_lens_has_a_margin_where_newton_inverts_it() {
