@@ -225,6 +225,9 @@ impl PointInput {
                 PointInput::Scenario(Box::new((**s).clone().with_seed(seed)))
             }
             PointInput::Analytic(a) => {
+                // The truth does not depend on the seed: sampled once per point, shared by
+                // every seed's copy.
+                a.truth();
                 PointInput::Analytic(Box::new((**a).clone().with_seed(seed)))
             }
         }

@@ -87,7 +87,22 @@ fn incomplete_beta(x: f64, a: f64, b: f64) -> f64 {
 /// factor of a 95 % interval. Two-sided tail: I_{df/(df+t²)}(df/2, 1/2) = 0.05, solved by
 /// bisection (the tail falls monotonically in t).
 pub fn t_975(df: usize) -> f64 {
-    let df = df.max(1) as f64;
+    // Each df is solved once per process: a study's summary asks for the same few thousands of
+    // times, and 200 bisection steps of the continued fraction dominated it.
+    static SOLVED: std::sync::Mutex<Vec<(usize, f64)>> = std::sync::Mutex::new(Vec::new());
+    let df = df.max(1);
+    let mut solved = SOLVED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(&(_, t)) = solved.iter().find(|(d, _)| *d == df) {
+        return t;
+    }
+    let t = solve_t_975(df as f64);
+    solved.push((df, t));
+    t
+}
+
+fn solve_t_975(df: f64) -> f64 {
     let tail = |t: f64| incomplete_beta(df / (df + t * t), df / 2.0, 0.5);
     let (mut lo, mut hi) = (0.0, 1e3);
     for _ in 0..200 {
