@@ -5,9 +5,11 @@
 //! so that mutations of the shipped files reach the checks behind their references.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use crate::fit::{FitOptions, Track, fit_track};
 use crate::run::{Budget, Cost};
+use crate::study::spec::PlanEcho;
 
 /// The folder of the shipped assets (`assets/<sub>`), which fuzzed references resolve against.
 fn assets(sub: &str) -> PathBuf {
@@ -91,4 +93,33 @@ pub fn override_assignment(data: &[u8]) {
     };
     let path = assets("scenarios").join("default.toml");
     let _ = crate::scenario::load_file_with(&path, &[o]);
+}
+
+/// The study whose plan [`runs_csv`] reads journals against: two axes, three seeds, two trackers.
+pub const RUNS_CSV_STUDY: &str = r#"
+seeds = [1, 2, 3]
+[analytic]
+trackers = ["lqr", "dg2"]
+duration_s = 10.0
+[[axes]]
+key = "noise_var_m2"
+values = [0.5, 2.0]
+[[axes]]
+key = "class"
+values = ["cv", "aggressive"]
+"#;
+
+/// A study's `runs.csv` journal, read back as `--resume`, `merge` and `results` read it, against
+/// the plan of [`RUNS_CSV_STUDY`].
+pub fn runs_csv(data: &[u8]) {
+    static PLAN: OnceLock<Option<PlanEcho>> = OnceLock::new();
+    let plan = PLAN.get_or_init(|| {
+        crate::study::spec::load("runs.toml", RUNS_CSV_STUDY, Path::new("."), &Budget::default())
+            .ok()
+            .map(|p| p.echo)
+    });
+    let (Some(text), Some(echo)) = (text(data), plan) else {
+        return;
+    };
+    let _ = crate::study::runs::parse("runs.csv", text, echo);
 }

@@ -14,13 +14,14 @@ use skytrack::fuzzing;
 type Entry = fn(&[u8]);
 
 /// Each target and its entry point.
-const TARGETS: [(&str, Entry); 6] = [
+const TARGETS: [(&str, Entry); 7] = [
     ("scenario_toml", fuzzing::scenario_toml),
     ("scene_toml", fuzzing::scene_toml),
     ("study_toml", fuzzing::study_toml),
     ("results_toml", fuzzing::results_toml),
     ("fit_csv", fuzzing::fit_csv),
     ("override_assignment", fuzzing::override_assignment),
+    ("runs_csv", fuzzing::runs_csv),
 ];
 
 /// Replays every file under `fuzz/<set>/<target>/`; returns how many ran.
@@ -31,7 +32,12 @@ fn replay(set: &str, target: &str, entry: Entry) -> usize {
     };
     let mut n = 0;
     for e in entries.flatten() {
-        let data = std::fs::read(e.path()).unwrap();
+        let data = match std::fs::read(e.path()) {
+            Ok(data) => data,
+            // Removed since listed: a fuzzer running on the corpus replaced it.
+            Err(err) if err.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(err) => panic!("{}: {err}", e.path().display()),
+        };
         let caught = std::panic::catch_unwind(|| entry(&data));
         assert!(caught.is_ok(), "{target} panics on {}", e.path().display());
         n += 1;
