@@ -114,9 +114,14 @@ values = ["cv", "aggressive"]
 pub fn runs_csv(data: &[u8]) {
     static PLAN: OnceLock<Option<PlanEcho>> = OnceLock::new();
     let plan = PLAN.get_or_init(|| {
-        crate::study::spec::load("runs.toml", RUNS_CSV_STUDY, Path::new("."), &Budget::default())
-            .ok()
-            .map(|p| p.echo)
+        crate::study::spec::load(
+            "runs.toml",
+            RUNS_CSV_STUDY,
+            Path::new("."),
+            &Budget::default(),
+        )
+        .ok()
+        .map(|p| p.echo)
     });
     let (Some(text), Some(echo)) = (text(data), plan) else {
         return;

@@ -2300,7 +2300,8 @@ mod tests {
                     r.set_static(&[ground()]);
                     let mut frames = Vec::new();
                     for _ in 0..12 {
-                        r.render(&[cam], std::slice::from_ref(c), &mut frames).unwrap();
+                        r.render(&[cam], std::slice::from_ref(c), &mut frames)
+                            .unwrap();
                         assert!(frames[0].ids == want.ids && frames[0].colour == want.colour);
                     }
                 });

@@ -118,7 +118,8 @@ fn load_studies(
                 name: name.clone(),
                 dir,
                 file,
-                what: study::pins::difference(&echo, &plan.echo)
+                what: echo
+                    .difference(&plan.echo)
                     .unwrap_or_else(|| "written differently".into()),
             });
         }

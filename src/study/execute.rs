@@ -13,11 +13,11 @@ use rayon::prelude::*;
 use skytrack_render::AdapterChoice;
 
 use super::error::{StudyError, error_chain, io_err};
+use super::folder;
 use super::folder::{FAILED_CSV, PLAN_JSON, RUNS_CSV, SHARD_TXT, StudyOutcome, finalize};
 use super::runs::{self, RunRow};
 use super::spec::{Plan, PlanEcho, PointInput};
 use super::stats::FailedRun;
-use super::{folder, pins};
 use crate::output::write_atomic;
 use crate::run::summary::{TrackerSummary, summaries};
 use crate::run::{Budget, RunError, RunOptions, TrackerChoice, TrackerFactory};
@@ -359,7 +359,7 @@ fn prepare_folder(
             dir: dir.to_path_buf(),
             what: format!(
                 "its plan.json is not this study file's plan: {}",
-                pins::difference(&then, echo)
+                then.difference(echo)
                     .unwrap_or_else(|| "the program writes it differently".into())
             ),
         });

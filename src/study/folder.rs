@@ -11,7 +11,7 @@ use super::error::{StudyError, io_err};
 use super::runs::{self, RunRow};
 use super::spec::PlanEcho;
 use super::stats::{self, FailedRun, StudyStats};
-use super::{figures, pins, report};
+use super::{figures, report};
 use crate::output::{OutputError, write_atomic};
 
 /// What the study is (compared on resume and merge).
@@ -243,7 +243,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<StudyOutcome, StudyError> {
     for dir in dirs {
         let text = read_plan(dir)?;
         if text != plan_text {
-            let why = pins::difference(&echo, &parse_plan(dir, &text)?)
+            let why = echo
+                .difference(&parse_plan(dir, &text)?)
                 .unwrap_or_else(|| "written differently".into());
             return Err(StudyError::DifferentStudy {
                 dir: dir.clone(),

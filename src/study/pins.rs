@@ -1,15 +1,13 @@
 //! Inputs pinned by content: the files a study's runs read (its scenario and every scene a
 //! point loads), each with the SHA-256 of its bytes, so that a folder whose inputs changed is
-//! refused by `--resume`, `merge` and `results`, naming the file — and what else differs
-//! between two plans, named by its key.
+//! refused by `--resume`, `merge` and `results`, naming the file — and, for what else differs
+//! between two plans, the first key where it does.
 
 use std::path::{Component, Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
-
-use super::spec::PlanEcho;
 
 /// One input file and the hash of its bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,11 +44,11 @@ pub fn lexical(path: &Path) -> PathBuf {
     out.iter().collect()
 }
 
-/// How plan `now` differs from plan `then` (the one a folder holds), in words; `None` when the
-/// two are the same study. Input files come first, by name; then the first differing key.
-pub fn difference(then: &PlanEcho, now: &PlanEcho) -> Option<String> {
-    for old in &then.inputs {
-        match now.inputs.iter().find(|p| p.file == old.file) {
+/// How the inputs `now` differ from `then` (those a folder's plan pinned), in words; `None` when
+/// every file is the same, byte for byte.
+pub fn input_difference(then: &[PinnedFile], now: &[PinnedFile]) -> Option<String> {
+    for old in then {
+        match now.iter().find(|p| p.file == old.file) {
             Some(new) if new.sha256 != old.sha256 => {
                 return Some(format!(
                     "`{}` changed since the study was planned (sha256 {} then, {} now)",
@@ -63,14 +61,15 @@ pub fn difference(then: &PlanEcho, now: &PlanEcho) -> Option<String> {
             None => return Some(format!("`{}` is no longer an input of the study", old.file)),
         }
     }
-    if let Some(new) = now.inputs.iter().find(|p| !then.inputs.contains(p)) {
-        return Some(format!("`{}` is a new input of the study", new.file));
-    }
-    let (then, now) = (
-        serde_json::to_value(then).ok()?,
-        serde_json::to_value(now).ok()?,
-    );
-    first_difference(&then, &now, "").map(|(key, a, b)| {
+    now.iter()
+        .find(|p| !then.contains(p))
+        .map(|new| format!("`{}` is a new input of the study", new.file))
+}
+
+/// How the JSON value `now` differs from `then`, in words: the first key path where they differ
+/// and the two values there; `None` when they are equal.
+pub fn value_difference(then: &Value, now: &Value) -> Option<String> {
+    first_difference(then, now, "").map(|(key, a, b)| {
         format!(
             "`{key}` is {} in the folder's plan, {} in the study's plan now",
             clipped(&a),

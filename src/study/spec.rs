@@ -186,6 +186,19 @@ impl PlanEcho {
         value_text(&self.axes[a].values[self.points[point][a]])
     }
 
+    /// How plan `now` differs from this one (the plan a folder holds), in words; `None` when
+    /// they are the same study. Changed input files come first, by name; then the first key
+    /// that differs.
+    pub fn difference(&self, now: &PlanEcho) -> Option<String> {
+        pins::input_difference(&self.inputs, &now.inputs).or_else(|| {
+            let (then, now) = (
+                serde_json::to_value(self).ok()?,
+                serde_json::to_value(now).ok()?,
+            );
+            pins::value_difference(&then, &now)
+        })
+    }
+
     /// The axes grouped into dimensions: an axis with `zip` joins the group before it.
     pub fn dimensions(&self) -> Vec<Vec<usize>> {
         let mut dims: Vec<Vec<usize>> = Vec::new();
