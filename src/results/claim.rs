@@ -58,6 +58,10 @@ pub(super) fn paired(
             .filter(|r| c.rows().take(r))
         {
             let other = index.get(&(q, r.seed, r.uav, r.measurement.as_str(), versus));
+            // A seed's difference counts unless both points' seeds are one run repeated.
+            if !(l.counts(r) || other.is_some_and(|o| l.counts(o))) {
+                continue;
+            }
             if let (Some(a), Some(b)) = (r.metrics[m], other.and_then(|o| o.metrics[m])) {
                 if c.relative {
                     if b != 0.0 {

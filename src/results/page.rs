@@ -144,7 +144,7 @@ fn load_studies(
                 file,
             });
         }
-        studies.insert(name.clone(), Loaded { echo, rows });
+        studies.insert(name.clone(), Loaded::new(echo, rows));
     }
     Ok(studies)
 }

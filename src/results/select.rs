@@ -11,9 +11,50 @@ use crate::study::spec::PlanEcho;
 pub(super) struct Loaded {
     pub(super) echo: PlanEcho,
     pub(super) rows: Vec<RunRow>,
+    /// Per point: whether its seeds are one run repeated ([`one_run`]).
+    one_run: Vec<bool>,
+}
+
+/// Whether every seed of `point` gave the same run — the same rows, metric for metric, bit for
+/// bit (a setting without noise) — so that its seeds are one run, counted once. A point run
+/// with one seed is not "repeated".
+fn one_run(rows: &[RunRow], point: usize) -> bool {
+    let at: Vec<&RunRow> = rows.iter().filter(|r| r.point == point).collect();
+    let Some(first) = at.first().map(|r| r.seed) else {
+        return false;
+    };
+    let reference: Vec<&RunRow> = at.iter().copied().filter(|r| r.seed == first).collect();
+    let bits = |r: &RunRow| -> Vec<Option<u64>> {
+        r.metrics.iter().map(|m| m.map(f64::to_bits)).collect()
+    };
+    let same_run = |r: &RunRow| {
+        reference.iter().any(|q| {
+            (q.copy, &q.tracker, q.uav, &q.measurement)
+                == (r.copy, &r.tracker, r.uav, &r.measurement)
+                && bits(q) == bits(r)
+        })
+    };
+    at.len() > reference.len() && at.iter().all(|r| same_run(r))
 }
 
 impl Loaded {
+    /// A study's plan and rows.
+    pub(super) fn new(echo: PlanEcho, rows: Vec<RunRow>) -> Self {
+        let one_run = (0..echo.points.len()).map(|p| one_run(&rows, p)).collect();
+        Self {
+            echo,
+            rows,
+            one_run,
+        }
+    }
+
+    /// Whether row `r` counts: every row, except the repeats of a point whose seeds are one run
+    /// (there only the first seed's rows count, so that n is 1, not the seed count).
+    pub(super) fn counts(&self, r: &RunRow) -> bool {
+        !self.one_run.get(r.point).copied().unwrap_or(false)
+            || self.echo.seeds.first() == Some(&r.seed)
+    }
+
     /// The key path `key` stands for in this study's base (an analytic base's `rho` is
     /// `tracking.rho`); `None` when it is not a key path.
     pub(super) fn canonical(&self, key: &str) -> Option<KeyPath> {
@@ -161,7 +202,64 @@ pub(super) fn values(
     l.rows
         .iter()
         .filter(|r| points.contains(&r.point) && r.tracker == tracker)
-        .filter(|r| rows.take(r))
+        .filter(|r| rows.take(r) && l.counts(r))
         .filter_map(|r| r.metrics[m])
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::spec::Axis;
+
+    fn row(point: usize, seed: u64, error: f64) -> RunRow {
+        RunRow {
+            point,
+            seed,
+            copies: 1,
+            copy: 0,
+            tracker: "lqr".into(),
+            uav: 0,
+            target: 0,
+            measurement: "analytic".into(),
+            metrics: vec![Some(error), None],
+        }
+    }
+
+    #[test]
+    fn seeds_that_give_the_same_run_count_once() {
+        let echo = PlanEcho {
+            description: String::new(),
+            kind: "analytic".into(),
+            base: serde_json::Value::Null,
+            seeds: vec![1, 2, 3],
+            axes: vec![Axis {
+                key: "noise_var_m2".into(),
+                values: vec![0.0.into(), 1.0.into()],
+                zip: false,
+            }],
+            points: vec![vec![0], vec![1]],
+            external_trackers: Vec::new(),
+            inputs: Vec::new(),
+        };
+        // Point 0 (no noise): three seeds, one run. Point 1: three runs.
+        let rows = vec![
+            row(0, 1, 2.5),
+            row(0, 2, 2.5),
+            row(0, 3, 2.5),
+            row(1, 1, 2.5),
+            row(1, 2, 2.6),
+            row(1, 3, 2.4),
+        ];
+        let l = Loaded::new(echo, rows);
+        let counted: Vec<(usize, u64)> = l
+            .rows
+            .iter()
+            .filter(|r| l.counts(r))
+            .map(RunRow::run)
+            .collect();
+        assert_eq!(counted, [(0, 1), (1, 1), (1, 2), (1, 3)]);
+        assert_eq!(values(&l, &[0], "lqr", 0, Rows::default()), [2.5]);
+        assert_eq!(values(&l, &[1], "lqr", 0, Rows::default()).len(), 3);
+    }
 }
