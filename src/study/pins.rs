@@ -47,6 +47,13 @@ pub fn lexical(path: &Path) -> PathBuf {
 /// How the inputs `now` differ from `then` (those a folder's plan pinned), in words; `None` when
 /// every file is the same, byte for byte.
 pub fn input_difference(then: &[PinnedFile], now: &[PinnedFile]) -> Option<String> {
+    if then.is_empty() && !now.is_empty() {
+        return Some(
+            "the folder's plan pins no input files (an earlier skytrack wrote it), so what its \
+             runs read cannot be checked"
+                .into(),
+        );
+    }
     for old in then {
         match now.iter().find(|p| p.file == old.file) {
             Some(new) if new.sha256 != old.sha256 => {
