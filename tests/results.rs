@@ -82,6 +82,7 @@ expect = "lower"
 [[claims]]
 section = "c4"
 claim = "the baseline's eta is zero"
+after_held_out = true
 dissertation = "by definition"
 study = "s"
 metric = "eta_vs_lqr"
@@ -127,6 +128,10 @@ fn verdicts_follow_from_the_paired_intervals() {
     ] {
         assert!(page.contains(tally), "{tally} missing: {page}");
     }
+    // A row added after the held-out numbers were seen is marked, and the mark explained.
+    assert!(row("c4")[0].contains("the baseline's eta is zero † |"));
+    assert!(!row("c1")[0].contains('†'));
+    assert!(page.contains("Rows marked † were added"));
     // dg-alg2 beats the LQR by far on a cv target: reproduced, and its mirror image refuted.
     assert!(
         row("c1")[0].ends_with("| 8 | reproduced |"),

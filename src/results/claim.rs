@@ -187,9 +187,10 @@ pub(super) fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, 
         };
         lines.push((
             format!(
-                "| {} | {}{suffix} | {} | `{}` {label}: {}{target} | {} | {} |\n",
+                "| {} | {}{suffix}{} | {} | `{}` {label}: {}{target} | {} | {} |\n",
                 c.section,
                 c.claim,
+                if c.after_held_out { " †" } else { "" },
                 c.dissertation,
                 METRICS[m],
                 interval_text(&interval),

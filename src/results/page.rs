@@ -164,6 +164,12 @@ fn claims<'a>(
          this setting* when it straddles the boundary. Differences are paired by seed \
          (same measurement noise).\n\n",
     );
+    if spec.claims.iter().any(|c| c.after_held_out) {
+        out.push_str(
+            "Rows marked † were added, or their test was changed, after the held-out numbers \
+             were visible: read them as exploratory, not as tests fixed in advance.\n\n",
+        );
+    }
     let mut rows = String::new();
     // Section → counts of (reproduced, refuted, not reproduced), in first-seen order.
     let mut tally: Vec<(String, [usize; 3])> = Vec::new();

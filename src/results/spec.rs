@@ -151,6 +151,10 @@ pub(super) struct ClaimSpec {
     /// Only this measurement model's rows.
     #[serde(default)]
     pub(super) measurement: Option<String>,
+    /// The row was added (or its test changed) after the held-out numbers were visible: the
+    /// page marks it, so that it reads as exploratory rather than as a test fixed in advance.
+    #[serde(default)]
+    pub(super) after_held_out: bool,
 }
 
 impl ClaimSpec {
