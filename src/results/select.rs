@@ -11,36 +11,38 @@ use crate::study::spec::PlanEcho;
 pub(super) struct Loaded {
     pub(super) echo: PlanEcho,
     pub(super) rows: Vec<RunRow>,
-    /// Per point: whether its seeds are one run repeated ([`one_run`]).
-    one_run: Vec<bool>,
+    /// Per point: the seed whose rows alone count when its seeds are one run repeated
+    /// ([`one_run`]).
+    one_run: Vec<Option<u64>>,
 }
 
-/// Whether every seed of `point` gave the same run — the same rows, metric for metric, bit for
-/// bit (a setting without noise) — so that its seeds are one run, counted once. A point run
-/// with one seed is not "repeated".
-fn one_run(rows: &[RunRow], point: usize) -> bool {
-    let at: Vec<&RunRow> = rows.iter().filter(|r| r.point == point).collect();
-    let Some(first) = at.first().map(|r| r.seed) else {
-        return false;
-    };
+/// The first seed of a point's rows `at` when every seed gave the same run — the same rows,
+/// metric for metric, bit for bit (a setting without noise) — so that its seeds are one run,
+/// counted once; `None` otherwise, or for a point run with one seed.
+fn one_run(at: &[&RunRow]) -> Option<u64> {
+    let first = at.first()?.seed;
     let reference: Vec<&RunRow> = at.iter().copied().filter(|r| r.seed == first).collect();
-    let bits = |r: &RunRow| -> Vec<Option<u64>> {
-        r.metrics.iter().map(|m| m.map(f64::to_bits)).collect()
+    let same = |q: &RunRow, r: &RunRow| {
+        (q.copy, &q.tracker, q.uav, &q.measurement) == (r.copy, &r.tracker, r.uav, &r.measurement)
+            && q.metrics.len() == r.metrics.len()
+            && (q.metrics.iter().zip(&r.metrics))
+                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits))
     };
-    let same_run = |r: &RunRow| {
-        reference.iter().any(|q| {
-            (q.copy, &q.tracker, q.uav, &q.measurement)
-                == (r.copy, &r.tracker, r.uav, &r.measurement)
-                && bits(q) == bits(r)
-        })
-    };
-    at.len() > reference.len() && at.iter().all(|r| same_run(r))
+    let repeated =
+        at.len() > reference.len() && at.iter().all(|r| reference.iter().any(|q| same(q, r)));
+    repeated.then_some(first)
 }
 
 impl Loaded {
     /// A study's plan and rows.
     pub(super) fn new(echo: PlanEcho, rows: Vec<RunRow>) -> Self {
-        let one_run = (0..echo.points.len()).map(|p| one_run(&rows, p)).collect();
+        let mut at: Vec<Vec<&RunRow>> = vec![Vec::new(); echo.points.len()];
+        for r in &rows {
+            if let Some(point) = at.get_mut(r.point) {
+                point.push(r);
+            }
+        }
+        let one_run = at.iter().map(|rs| one_run(rs)).collect();
         Self {
             echo,
             rows,
@@ -49,10 +51,13 @@ impl Loaded {
     }
 
     /// Whether row `r` counts: every row, except the repeats of a point whose seeds are one run
-    /// (there only the first seed's rows count, so that n is 1, not the seed count).
+    /// (there only one seed's rows count, so that n is 1, not the seed count).
     pub(super) fn counts(&self, r: &RunRow) -> bool {
-        !self.one_run.get(r.point).copied().unwrap_or(false)
-            || self.echo.seeds.first() == Some(&r.seed)
+        self.one_run
+            .get(r.point)
+            .copied()
+            .flatten()
+            .is_none_or(|seed| seed == r.seed)
     }
 
     /// The key path `key` stands for in this study's base (an analytic base's `rho` is
