@@ -38,6 +38,7 @@ fn bench(c: &mut Criterion) {
         height: h,
         colour: vec![0; (w * h * 4) as usize],
         ids,
+        depth_m: Vec::new(),
     };
     let meta = FrameMeta {
         t_s: 1.0,

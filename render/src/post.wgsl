@@ -26,6 +26,8 @@ struct Post {
 // textures, which every backend can render to); made once per lens.
 @group(0) @binding(4) var lens_map_u: texture_2d<u32>;
 @group(0) @binding(5) var lens_map_v: texture_2d<u32>;
+// The rendered image's linear depth (f32 bits), when depth is asked for.
+@group(0) @binding(6) var scene_depth: texture_2d<u32>;
 
 fn distort(x: vec2<f32>) -> vec2<f32> {
     let k = post.distortion;
@@ -88,6 +90,40 @@ fn fs_lens_map(@builtin(position) pos: vec4<f32>) -> LensMapOut {
     let f = post.intrinsics.x;
     let src = post.scene_centre.xy + f * undistort((pos.xy - post.intrinsics.yz) / f);
     return LensMapOut(bitcast<u32>(src.x), bitcast<u32>(src.y));
+}
+
+// Where output pixel `pos` traces back to through the lens map, or none outside the rendered
+// image.
+fn traced(pos: vec4<f32>) -> vec2<i32> {
+    let p = vec2<i32>(pos.xy);
+    let src = vec2<f32>(
+        bitcast<f32>(textureLoad(lens_map_u, p, 0).r),
+        bitcast<f32>(textureLoad(lens_map_v, p, 0).r),
+    );
+    if (any(src < vec2<f32>(0.0)) || any(src >= vec2<f32>(textureDimensions(scene_ids)))) {
+        return vec2<i32>(-1);
+    }
+    return vec2<i32>(floor(src));
+}
+
+// The ids alone through the lens (no colour asked for).
+@fragment
+fn fs_post_ids(@builtin(position) pos: vec4<f32>) -> @location(0) u32 {
+    let src = traced(pos);
+    if (src.x < 0) {
+        return 0u;
+    }
+    return textureLoad(scene_ids, src, 0).r;
+}
+
+// The linear depth through the lens; +inf (its bits) outside the rendered image.
+@fragment
+fn fs_post_depth(@builtin(position) pos: vec4<f32>) -> @location(0) u32 {
+    let src = traced(pos);
+    if (src.x < 0) {
+        return 0x7f800000u;
+    }
+    return textureLoad(scene_depth, src, 0).r;
 }
 
 @fragment

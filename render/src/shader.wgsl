@@ -213,6 +213,20 @@ fn fs_id(i: VertexOut) -> @location(0) u32 {
     return i.id;
 }
 
+struct IdDepthOut {
+    @location(0) id: u32,
+    // The f32 bits of the depth along the optical axis (m).
+    @location(1) depth: u32,
+};
+
+// The id and the linear depth: the fragment's distance along the camera's z axis.
+@fragment
+fn fs_id_depth(i: VertexOut) -> IdDepthOut {
+    let axis = cam.world_from_camera[2].xyz;
+    let origin = cam.world_from_camera[3].xyz;
+    return IdDepthOut(i.id, bitcast<u32>(dot(i.world - origin, axis)));
+}
+
 fn sky_colour(pixel: vec2<f32>) -> vec3<f32> {
     let f = cam.intrinsics.x;
     let ray = normalize(vec3<f32>((pixel.x - cam.intrinsics.y) / f, (pixel.y - cam.intrinsics.z) / f, 1.0));

@@ -4,11 +4,10 @@
 //! bin, one thread. A tile's pixels are those of the camera rendered alone up to the rounding of
 //! the viewport's offset (an edge may fall on the other side of a pixel centre).
 
-use super::{
-    CameraSlot, CameraView, Frame, Lighting, RenderError, Renderer, SlotKey, TileDraw,
-    camera_uniform, read_back,
-};
-use crate::renderer::BoxInstance;
+use super::passes::TileDraw;
+use super::scene::{BoxInstance, CameraView, Frame, camera_uniform};
+use super::targets::{CameraSlot, SlotKey};
+use super::{RenderError, Renderer, readback};
 
 impl Renderer {
     /// Renders `scenes` as [`Renderer::render_scenes`] does, every camera in its tile of one
@@ -29,14 +28,10 @@ impl Renderer {
             return self.render_scenes(scenes, frames);
         };
         let sets: Vec<&[BoxInstance]> = scenes.iter().map(|(_, d)| *d).collect();
-        let ranges = self.upload_dynamic(&sets);
-        let (to_sun, _) = self.light(&[]);
-        let lighting = Lighting {
-            light: glam::Mat4::IDENTITY,
-            texel_m: 0.0,
-            to_sun,
-            flags: [0; 4],
-        };
+        let ranges = self
+            .instances
+            .upload_dynamic(&self.device, &self.queue, &sets);
+        let (lighting, _) = self.lighting(&[]);
         while self.tile_bindings.len() < cameras.len() {
             let binding = self.camera_binding();
             self.tile_bindings.push(binding);
@@ -72,12 +67,12 @@ impl Renderer {
                 instances: &ranges[*scene],
             })
             .collect();
-        let slot: &CameraSlot = &self.slots[g].1[0];
+        let slot: &CameraSlot = self.slots.get((g, 0));
         let mut encoder = self.device.create_command_encoder(&Default::default());
         self.encode_camera(&mut encoder, slot, &tiles);
         self.queue.submit([encoder.finish()]);
-        self.map_readbacks(&[slot])?;
-        read_back(slot, &mut self.atlas)?;
+        readback::map(&self.device, &[slot], self.images)?;
+        readback::read(slot, self.images, &mut self.atlas)?;
         frames.resize_with(cameras.len(), Frame::default);
         for (n, frame) in frames.iter_mut().enumerate() {
             cut(&self.atlas, layout.viewport(n), frame);
@@ -146,11 +141,19 @@ fn cut(atlas: &Frame, [x, y, w, h]: [u32; 4], frame: &mut Frame) {
     frame.height = h as u32;
     frame.colour.clear();
     frame.ids.clear();
+    frame.depth_m.clear();
     for row in y..y + h {
         let start = row * stride + x;
-        frame
-            .colour
-            .extend_from_slice(&atlas.colour[4 * start..4 * (start + w)]);
+        if !atlas.colour.is_empty() {
+            frame
+                .colour
+                .extend_from_slice(&atlas.colour[4 * start..4 * (start + w)]);
+        }
         frame.ids.extend_from_slice(&atlas.ids[start..start + w]);
+        if !atlas.depth_m.is_empty() {
+            frame
+                .depth_m
+                .extend_from_slice(&atlas.depth_m[start..start + w]);
+        }
     }
 }

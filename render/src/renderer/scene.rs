@@ -1,0 +1,311 @@
+//! What is drawn and from where: boxes (their GPU form and the instance buffer that holds the
+//! static ones first, then each call's moving ones), cameras, the images a camera returns, and
+//! the per-camera uniform the scene shader reads.
+
+use glam::{DMat3, DVec3, Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+use super::targets::SlotKey;
+use crate::projection::{camera_from_world, clip_from_camera};
+
+/// How a box's surface is shaded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Surface {
+    /// Flat colour with Lambert shading.
+    #[default]
+    Plain,
+    /// The ground: a faint 10 m grid on top of the colour (asphalt with textures on).
+    Grid,
+    /// A building: plain, or a facade with windows and a roof with textures on.
+    Facade,
+}
+
+/// One box to draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxInstance {
+    /// Centre in ENU (m).
+    pub centre: Vec3,
+    /// Half extents along the box's own x, y, z (m).
+    pub half_extents: Vec3,
+    /// Rotation about z, counter-clockwise from east (rad).
+    pub yaw_ccw_from_east_rad: f32,
+    /// Linear RGB colour in [0, 1].
+    pub colour: [f32; 3],
+    /// Object id written to the id image (0 is reserved for "nothing").
+    pub id: u32,
+    /// Surface shading.
+    pub surface: Surface,
+}
+
+/// A camera to render from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraView {
+    /// Image width (px).
+    pub width_px: u32,
+    /// Image height (px).
+    pub height_px: u32,
+    /// Optical centre in ENU (m).
+    pub position: DVec3,
+    /// Rotation from the optical frame (x right, y down, z forward) to ENU.
+    pub world_from_camera: DMat3,
+    /// Focal length (px).
+    pub focal_px: f64,
+    /// Principal point (px).
+    pub centre_px: [f64; 2],
+    /// Brown–Conrady lens distortion [k1, k2, p1, p2] (OpenCV's convention); zeros: a pinhole.
+    pub distortion: [f64; 4],
+}
+
+/// One camera's images.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Frame {
+    /// Width (px).
+    pub width: u32,
+    /// Height (px).
+    pub height: u32,
+    /// RGBA8, row-major from the top-left, no padding; empty when colour was not asked for
+    /// ([`super::Images`]).
+    pub colour: Vec<u8>,
+    /// Object id per pixel (0: nothing), row-major from the top-left.
+    pub ids: Vec<u32>,
+    /// Depth per pixel along the optical axis (m; +∞ where nothing was hit), row-major from
+    /// the top-left; empty unless depth was asked for ([`super::Images`]).
+    pub depth_m: Vec<f32>,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(super) struct Vertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(super) struct GpuInstance {
+    centre: [f32; 3],
+    half_extents: [f32; 3],
+    yaw: f32,
+    colour: [f32; 3],
+    id: u32,
+    surface: u32,
+}
+
+impl From<&BoxInstance> for GpuInstance {
+    fn from(b: &BoxInstance) -> Self {
+        Self {
+            centre: b.centre.to_array(),
+            half_extents: b.half_extents.to_array(),
+            yaw: b.yaw_ccw_from_east_rad,
+            colour: b.colour,
+            id: b.id,
+            surface: match b.surface {
+                Surface::Plain => 0,
+                Surface::Grid => 1,
+                Surface::Facade => 2,
+            },
+        }
+    }
+}
+
+/// 36 vertices of the cube [−1, 1]³ with outward normals.
+fn cube_vertices() -> Vec<Vertex> {
+    let faces: [([f32; 3], [f32; 3], [f32; 3]); 6] = [
+        ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+        ([-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+        ([0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+    ];
+    let mut out = Vec::with_capacity(36);
+    for (n, u, v) in faces {
+        let n = Vec3::from(n);
+        let (u, v) = (Vec3::from(u), Vec3::from(v));
+        let corner = |a: f32, b: f32| Vertex {
+            position: (n + u * a + v * b).to_array(),
+            normal: n.to_array(),
+        };
+        for (a, b) in [
+            (-1.0, -1.0),
+            (1.0, -1.0),
+            (1.0, 1.0),
+            (-1.0, -1.0),
+            (1.0, 1.0),
+            (-1.0, 1.0),
+        ] {
+            out.push(corner(a, b));
+        }
+    }
+    out
+}
+
+/// The cube's vertices and the instance buffer: the static boxes first (uploaded once by
+/// `set_static`), then each call's moving boxes.
+pub(super) struct Instances {
+    pub(super) cube: wgpu::Buffer,
+    pub(super) buffer: wgpu::Buffer,
+    capacity: usize,
+    statics: Vec<GpuInstance>,
+    /// Bounds (min, max) of the static boxes that cast shadows.
+    pub(super) static_bounds: Option<(Vec3, Vec3)>,
+}
+
+impl Instances {
+    pub(super) fn new(device: &wgpu::Device) -> Self {
+        let capacity = 256;
+        Self {
+            cube: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cube"),
+                contents: bytemuck::cast_slice(&cube_vertices()),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+            buffer: instance_buffer(device, capacity),
+            capacity,
+            statics: Vec::new(),
+            static_bounds: None,
+        }
+    }
+
+    /// How many static boxes there are.
+    pub(super) fn n_static(&self) -> usize {
+        self.statics.len()
+    }
+
+    /// Replaces the static boxes.
+    pub(super) fn set_static(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        boxes: &[BoxInstance],
+    ) {
+        self.statics = boxes.iter().map(GpuInstance::from).collect();
+        self.static_bounds = bounds(boxes.iter().filter(|b| b.surface != Surface::Grid));
+        self.reserve(device, queue, self.statics.len());
+        queue.write_buffer(&self.buffer, 0, bytemuck::cast_slice(&self.statics));
+    }
+
+    /// Grows the buffer to hold `n` instances, re-uploading the static ones.
+    fn reserve(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, n: usize) {
+        if n > self.capacity {
+            self.capacity = n.next_power_of_two();
+            self.buffer = instance_buffer(device, self.capacity);
+            queue.write_buffer(&self.buffer, 0, bytemuck::cast_slice(&self.statics));
+        }
+    }
+
+    /// Uploads each scene's moving boxes after the static ones; returns each scene's instance
+    /// ranges: the static boxes', then its own.
+    pub(super) fn upload_dynamic(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        dynamic: &[&[BoxInstance]],
+    ) -> Vec<[std::ops::Range<u32>; 2]> {
+        let n_static = self.statics.len();
+        let mut ranges = Vec::with_capacity(dynamic.len());
+        let mut end = n_static as u32;
+        for d in dynamic {
+            ranges.push([0..n_static as u32, end..end + d.len() as u32]);
+            end += d.len() as u32;
+        }
+        let total = end as usize;
+        self.reserve(device, queue, total);
+        if total > n_static {
+            let moving: Vec<GpuInstance> = dynamic
+                .iter()
+                .flat_map(|d| d.iter().map(GpuInstance::from))
+                .collect();
+            let offset = (n_static * std::mem::size_of::<GpuInstance>()) as u64;
+            queue.write_buffer(&self.buffer, offset, bytemuck::cast_slice(&moving));
+        }
+        ranges
+    }
+
+    /// Binds the cube and the instances as vertex buffers 0 and 1.
+    pub(super) fn bind<'p>(&self, pass: &mut wgpu::RenderPass<'p>) {
+        pass.set_vertex_buffer(0, self.cube.slice(..));
+        pass.set_vertex_buffer(1, self.buffer.slice(..));
+    }
+}
+
+fn instance_buffer(device: &wgpu::Device, n: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("instances"),
+        size: (n * std::mem::size_of::<GpuInstance>()) as u64,
+        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// The axis-aligned bounds of boxes (their bounding spheres' boxes, so turned boxes fit).
+pub(super) fn bounds<'a>(boxes: impl Iterator<Item = &'a BoxInstance>) -> Option<(Vec3, Vec3)> {
+    boxes.fold(None, |acc, b| {
+        let r = b.half_extents.truncate().length();
+        let e = Vec3::new(r, r, b.half_extents.z);
+        let (lo, hi) = (b.centre - e, b.centre + e);
+        Some(match acc {
+            Some((a, c)) => (lo.min(a), hi.max(c)),
+            None => (lo, hi),
+        })
+    })
+}
+
+/// `Camera` of shader.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(super) struct CameraUniform {
+    pub(super) clip_from_world: [f32; 16],
+    pub(super) world_from_camera: [f32; 16],
+    pub(super) light_from_world: [f32; 16],
+    pub(super) intrinsics: [f32; 4],
+    pub(super) to_sun: [f32; 4],
+    pub(super) flags: [u32; 4],
+}
+
+/// The light every camera of a submission shares: the shadow map's matrix and texel size, the
+/// direction to the sun, the shader's flags.
+pub(super) struct Lighting {
+    pub(super) light: Mat4,
+    pub(super) texel_m: f32,
+    pub(super) to_sun: Vec3,
+    pub(super) flags: [u32; 4],
+}
+
+/// The uniform of camera `cam` drawn into a slot of `key`'s sizes with its principal point at
+/// `scene_centre`; `offset` (px) is where its image starts in the target (a tile's corner), for
+/// the shaders that read the fragment's position.
+pub(super) fn camera_uniform(
+    cam: &CameraView,
+    key: &SlotKey,
+    scene_centre: [f64; 2],
+    lighting: &Lighting,
+    offset: [f64; 2],
+) -> CameraUniform {
+    let clip = clip_from_camera(
+        key.scene_width,
+        key.scene_height,
+        cam.focal_px,
+        scene_centre,
+    ) * camera_from_world(cam.world_from_camera, cam.position);
+    let r = cam.world_from_camera.as_mat3();
+    CameraUniform {
+        clip_from_world: clip.as_mat4().to_cols_array(),
+        world_from_camera: Mat4::from_cols(
+            r.x_axis.extend(0.0),
+            r.y_axis.extend(0.0),
+            r.z_axis.extend(0.0),
+            cam.position.as_vec3().extend(1.0),
+        )
+        .to_cols_array(),
+        light_from_world: lighting.light.to_cols_array(),
+        intrinsics: [
+            cam.focal_px as f32,
+            (scene_centre[0] + offset[0]) as f32,
+            (scene_centre[1] + offset[1]) as f32,
+            lighting.texel_m,
+        ],
+        to_sun: lighting.to_sun.extend(0.0).to_array(),
+        flags: lighting.flags,
+    }
+}
