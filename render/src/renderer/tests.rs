@@ -755,3 +755,189 @@ fn tiled_cameras_see_what_they_see_alone() {
     r.render_scenes(&scenes, &mut alone).unwrap();
     assert_eq!(tiled, alone);
 }
+
+/// `cam` rendered over `boxes` (and `moving`) with `look`, giving `images`.
+fn render_images(
+    look: Look,
+    images: Images,
+    (boxes, moving): (&[BoxInstance], &[BoxInstance]),
+    cams: &[CameraView],
+) -> Vec<Frame> {
+    let mut r = Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
+    r.set_static(boxes);
+    r.set_images(images);
+    let mut frames = Vec::new();
+    r.render(cams, moving, &mut frames)
+        .unwrap_or_else(|e| panic!("{e}"));
+    frames
+}
+
+#[test]
+fn ids_alone_are_the_colour_frame_s_ids_under_every_look_and_lens() {
+    let (boxes, car, cam) = street_scene();
+    let lens = CameraView {
+        distortion: LENS,
+        ..cam
+    };
+    let sensor_only = Look {
+        sensor: Some(crate::look::Sensor::default()),
+        ..Look::default()
+    };
+    for look in [Look::default(), Look::all_on(), sensor_only] {
+        let scene = (boxes.as_slice(), std::slice::from_ref(&car));
+        let both = render_images(look.clone(), Images::default(), scene, &[cam, lens]);
+        let ids = render_images(look.clone(), Images::IDS, scene, &[cam, lens]);
+        for (b, i) in both.iter().zip(&ids) {
+            assert!(i.colour.is_empty() && i.depth_m.is_empty());
+            assert_eq!(b.colour.len(), (W * H * 4) as usize);
+            assert!(b.ids == i.ids, "ids differ under {look:?}");
+            assert!(i.ids.contains(&car.id) && i.ids.contains(&1000));
+        }
+    }
+}
+
+/// Depth along the optical axis of the ray through pinhole pixel (u, v) (centre at +0.5) to
+/// the ground plane z = 0, written out: the ray's camera z component is 1.
+fn ground_depth(cam: &CameraView, scene_centre: [f64; 2], (u, v): (f64, f64)) -> f64 {
+    let ray = DVec3::new(
+        (u + 0.5 - scene_centre[0]) / cam.focal_px,
+        (v + 0.5 - scene_centre[1]) / cam.focal_px,
+        1.0,
+    );
+    -cam.position.z / (cam.world_from_camera * ray).z
+}
+
+#[test]
+fn depth_is_the_distance_along_the_optical_axis_and_infinite_on_the_sky() {
+    let (boxes, car, cam) = street_scene();
+    // Tilted up to the horizon: the top rows see the sky.
+    let level = CameraView {
+        world_from_camera: DMat3::from_cols(
+            DVec3::X,
+            DVec3::new(0.0, -0.2, -1.0).normalize(),
+            DVec3::new(0.0, 1.0, -0.2).normalize(),
+        ),
+        ..cam
+    };
+    let images = Images {
+        colour: true,
+        depth: true,
+    };
+    for look in [Look::default(), Look::all_on()] {
+        let scene = (boxes.as_slice(), std::slice::from_ref(&car));
+        let frames = render_images(look.clone(), images, scene, &[cam, level]);
+        let plain = render_images(look.clone(), Images::default(), scene, &[cam, level]);
+        for (f, (p, c)) in frames.iter().zip(plain.iter().zip([cam, level])) {
+            assert!(
+                f.ids == p.ids && f.colour == p.colour,
+                "depth changes nothing else"
+            );
+            assert_eq!(f.depth_m.len(), (W * H) as usize);
+            let (mut ground, mut worst) = (0, 0.0f64);
+            for (i, (&id, &d)) in f.ids.iter().zip(&f.depth_m).enumerate() {
+                let (u, v) = ((i % W as usize) as f64, (i / W as usize) as f64);
+                match id {
+                    0 => assert_eq!(d, f32::INFINITY, "sky at ({u}, {v})"),
+                    1 => {
+                        let want = ground_depth(&c, c.centre_px, (u, v));
+                        worst = worst.max((f64::from(d) - want).abs() / want);
+                        ground += 1;
+                    }
+                    _ => assert!(d.is_finite() && d > 0.0),
+                }
+            }
+            assert!(ground > 10_000, "{ground} ground pixels");
+            assert!(
+                worst < 1e-4,
+                "relative depth error {worst:.2e} on the ground"
+            );
+        }
+        assert!(frames[1].ids.contains(&0), "the level camera sees the sky");
+    }
+}
+
+#[test]
+fn depth_through_a_lens_is_the_pinhole_depth_where_the_ray_lands() {
+    let (boxes, car, cam) = street_scene();
+    let lens = CameraView {
+        distortion: LENS,
+        ..cam
+    };
+    let [mx, my] = lens_margin(&lens).unwrap();
+    let scene_centre = [
+        cam.centre_px[0] + f64::from(mx),
+        cam.centre_px[1] + f64::from(my),
+    ];
+    let depth = Images {
+        colour: false,
+        depth: true,
+    };
+    let scene = (boxes.as_slice(), std::slice::from_ref(&car));
+    let f = &render_images(Look::default(), depth, scene, &[lens])[0];
+    let ids = &render_images(Look::default(), Images::IDS, scene, &[lens])[0];
+    assert!(f.ids == ids.ids && f.colour.is_empty());
+    let (mut ground, mut off) = (0, 0);
+    for (i, (&id, &d)) in f.ids.iter().zip(&f.depth_m).enumerate() {
+        if id != 1 {
+            continue;
+        }
+        let (u, v) = ((i % W as usize) as f64 + 0.5, (i / W as usize) as f64 + 0.5);
+        let xd = [
+            (u - cam.centre_px[0]) / cam.focal_px,
+            (v - cam.centre_px[1]) / cam.focal_px,
+        ];
+        let x = undistort(&LENS, xd);
+        let src = (
+            (scene_centre[0] + cam.focal_px * x[0]).floor(),
+            (scene_centre[1] + cam.focal_px * x[1]).floor(),
+        );
+        let want = ground_depth(&cam, scene_centre, src);
+        ground += 1;
+        if (f64::from(d) - want).abs() > 1e-4 * want {
+            off += 1;
+        }
+    }
+    // The lens map is traced in f32 on the device: a pixel whose ray lands on a pixel edge
+    // may take its neighbour.
+    assert!(
+        ground > 10_000 && off * 200 < ground,
+        "{off} of {ground} ground pixels off"
+    );
+}
+
+#[test]
+fn tiled_cameras_give_ids_and_depth_alone_as_they_give_them_with_colour() {
+    let (boxes, car_box, cam) = street_scene();
+    let cams: Vec<CameraView> = (0..3)
+        .map(|i| CameraView {
+            width_px: 160,
+            height_px: 120,
+            focal_px: cam.focal_px / 4.0,
+            centre_px: [80.0, 60.0],
+            position: cam.position + DVec3::new(3.0 * i as f64, 0.0, 0.0),
+            ..cam
+        })
+        .collect();
+    let scenes: Vec<(&[CameraView], &[BoxInstance])> = cams
+        .iter()
+        .map(|c| (std::slice::from_ref(c), std::slice::from_ref(&car_box)))
+        .collect();
+    let mut r = renderer(&AdapterChoice::Auto);
+    r.set_static(&boxes);
+    let (mut with_colour, mut alone) = (Vec::new(), Vec::new());
+    r.set_images(Images {
+        colour: true,
+        depth: true,
+    });
+    r.render_tiled(&scenes, &mut with_colour).unwrap();
+    r.set_images(Images {
+        colour: false,
+        depth: true,
+    });
+    r.render_tiled(&scenes, &mut alone).unwrap();
+    for (c, a) in with_colour.iter().zip(&alone) {
+        assert!(a.colour.is_empty() && c.colour.len() == 160 * 120 * 4);
+        assert!(c.ids == a.ids && c.depth_m == a.depth_m);
+        assert_eq!(a.depth_m.len(), 160 * 120);
+    }
+}
