@@ -785,8 +785,8 @@ fn ids_alone_are_the_colour_frame_s_ids_under_every_look_and_lens() {
     };
     for look in [Look::default(), Look::all_on(), sensor_only] {
         let scene = (boxes.as_slice(), std::slice::from_ref(&car));
-        let both = render_images(look.clone(), Images::default(), scene, &[cam, lens]);
-        let ids = render_images(look.clone(), Images::IDS, scene, &[cam, lens]);
+        let both = render_images(look, Images::default(), scene, &[cam, lens]);
+        let ids = render_images(look, Images::IDS, scene, &[cam, lens]);
         for (b, i) in both.iter().zip(&ids) {
             assert!(i.colour.is_empty() && i.depth_m.is_empty());
             assert_eq!(b.colour.len(), (W * H * 4) as usize);
@@ -825,8 +825,8 @@ fn depth_is_the_distance_along_the_optical_axis_and_infinite_on_the_sky() {
     };
     for look in [Look::default(), Look::all_on()] {
         let scene = (boxes.as_slice(), std::slice::from_ref(&car));
-        let frames = render_images(look.clone(), images, scene, &[cam, level]);
-        let plain = render_images(look.clone(), Images::default(), scene, &[cam, level]);
+        let frames = render_images(look, images, scene, &[cam, level]);
+        let plain = render_images(look, Images::default(), scene, &[cam, level]);
         for (f, (p, c)) in frames.iter().zip(plain.iter().zip([cam, level])) {
             assert!(
                 f.ids == p.ids && f.colour == p.colour,
