@@ -69,7 +69,7 @@ impl FrameSink for KeepFrames {
             index,
             t_s: meta.t_s,
             frame: frame.clone(),
-            with_ids: kinds == FrameKinds::Ids,
+            with_ids: kinds.ids(),
             camera: meta.camera,
         });
         Ok(())

@@ -59,7 +59,9 @@ pub struct RunArgs {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Save each UAV's camera frames as frames/uav{j}/{k:06}.png; `--frames ids` also saves the
-    /// per-object id images (16-bit PNG) under frames/uav{j}/ids/.
+    /// per-object id images (16-bit PNG) under frames/uav{j}/ids/; `--frames depth` also saves
+    /// those and the depth along the optical axis (m, 32-bit float TIFF) under
+    /// frames/uav{j}/depth/.
     #[arg(long, num_args = 0..=1, default_missing_value = "colour", conflicts_with = "analytic")]
     frames: Option<FrameKinds>,
     /// Frames per second of simulated time, in (0, 1000] (default: one per control period).

@@ -55,3 +55,89 @@ pub fn encode_png(
         })?;
     Ok(png)
 }
+
+/// An uncompressed little-endian baseline TIFF of one 32-bit float channel (SampleFormat 3,
+/// one strip): `width` × `height` samples, row-major from the top-left. OpenCV
+/// (`IMREAD_UNCHANGED`), tifffile and Pillow read it as float32.
+pub fn encode_float_tiff(width: u32, height: u32, samples: &[f32]) -> Vec<u8> {
+    const SHORT: u16 = 3;
+    const LONG: u16 = 4;
+    // Header (8 bytes), the IFD (entry count, 10 entries, next-IFD offset), 2 bytes of padding
+    // so that the samples start 4-byte aligned.
+    const ENTRIES: u16 = 10;
+    let data_offset = 8 + 2 + 12 * u32::from(ENTRIES) + 4 + 2;
+    let bytes = 4 * width * height;
+    let entries: [(u16, u16, u32); ENTRIES as usize] = [
+        (256, LONG, width),       // ImageWidth
+        (257, LONG, height),      // ImageLength
+        (258, SHORT, 32),         // BitsPerSample
+        (259, SHORT, 1),          // Compression: none
+        (262, SHORT, 1),          // PhotometricInterpretation: BlackIsZero
+        (273, LONG, data_offset), // StripOffsets
+        (277, SHORT, 1),          // SamplesPerPixel
+        (278, LONG, height),      // RowsPerStrip
+        (279, LONG, bytes),       // StripByteCounts
+        (339, SHORT, 3),          // SampleFormat: IEEE float
+    ];
+    let mut out = Vec::with_capacity(data_offset as usize + bytes as usize);
+    out.extend_from_slice(b"II");
+    out.extend_from_slice(&42u16.to_le_bytes());
+    out.extend_from_slice(&8u32.to_le_bytes());
+    out.extend_from_slice(&ENTRIES.to_le_bytes());
+    for (tag, kind, value) in entries {
+        out.extend_from_slice(&tag.to_le_bytes());
+        out.extend_from_slice(&kind.to_le_bytes());
+        out.extend_from_slice(&1u32.to_le_bytes());
+        // A SHORT value sits in the first two bytes of the field.
+        out.extend_from_slice(&value.to_le_bytes());
+    }
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&[0, 0]);
+    for v in samples {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_float_tiff_has_its_samples_where_its_strip_offset_says() {
+        let samples = [0.5f32, 1.0, f32::INFINITY, -2.0, 3.25, 1e-3];
+        let tiff = encode_float_tiff(3, 2, &samples);
+        let u16_at = |i: usize| u16::from_le_bytes([tiff[i], tiff[i + 1]]);
+        let u32_at =
+            |i: usize| u32::from_le_bytes([tiff[i], tiff[i + 1], tiff[i + 2], tiff[i + 3]]);
+        assert_eq!(&tiff[..4], b"II\x2a\x00");
+        let ifd = u32_at(4) as usize;
+        let n = usize::from(u16_at(ifd));
+        let field = |tag: u16| {
+            (0..n)
+                .map(|k| ifd + 2 + 12 * k)
+                .find(|&e| u16_at(e) == tag)
+                .map(|e| {
+                    if u16_at(e + 2) == 3 {
+                        u32::from(u16_at(e + 8))
+                    } else {
+                        u32_at(e + 8)
+                    }
+                })
+        };
+        assert_eq!((field(256), field(257)), (Some(3), Some(2)));
+        assert_eq!(
+            (field(258), field(339), field(259)),
+            (Some(32), Some(3), Some(1))
+        );
+        let start = field(273).unwrap() as usize;
+        assert_eq!(start % 4, 0);
+        assert_eq!(field(279), Some(24));
+        assert_eq!(tiff.len(), start + 24);
+        let back: Vec<f32> = tiff[start..]
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        assert_eq!(back, samples);
+    }
+}

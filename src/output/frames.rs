@@ -1,5 +1,6 @@
 //! Image sequences on disk: `frames/uav{j}/{n:06}.png` (colour) and, with ids,
-//! `frames/uav{j}/ids/{n:06}.png` (16-bit grey), with the sequence's camera metadata and
+//! `frames/uav{j}/ids/{n:06}.png` (16-bit grey), with depth `frames/uav{j}/depth/{n:06}.tiff`
+//! (32-bit float metres along the optical axis, uncompressed TIFF), with the sequence's camera metadata and
 //! ground-truth labels in `frames/uav{j}/coco.json` ([`super::coco`]) and, in the MOTChallenge
 //! format, `frames/uav{j}/gt/gt.txt` with `seqinfo.ini` ([`super::mot`]) — rewritten every
 //! [`COCO_EVERY`] frames and at the end, so a run that fails keeps the labels of all but its
@@ -18,7 +19,7 @@ use std::collections::BTreeMap;
 
 use super::coco::CocoSequence;
 use super::error::OutputError;
-use super::files::{encode_png, write_atomic};
+use super::files::{encode_float_tiff, encode_png, write_atomic};
 use crate::run::{FrameKinds, FrameMeta, FrameSink, SinkError};
 
 enum Job {
@@ -31,6 +32,12 @@ enum Job {
         width: u32,
         height: u32,
         ids: Vec<u16>,
+    },
+    Depth {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        depth_m: Vec<f32>,
     },
 }
 
@@ -84,6 +91,15 @@ fn work(jobs: Receiver<Job>) -> Result<usize, OutputError> {
                 let bytes: Vec<u8> = ids.iter().flat_map(|v| v.to_ne_bytes()).collect();
                 let png = encode_png(&path, width, height, &bytes, image::ExtendedColorType::L16)?;
                 (path, png)
+            }
+            Job::Depth {
+                path,
+                width,
+                height,
+                depth_m,
+            } => {
+                let tiff = encode_float_tiff(width, height, &depth_m);
+                (path, tiff)
             }
         };
         if let Some(dir) = path.parent() {
@@ -193,7 +209,15 @@ impl FrameSink for FrameWriter {
                 self.write_labels(uav, seq).map_err(FrameWriteError::from)?;
             }
         }
-        if kinds == FrameKinds::Ids {
+        if kinds.depth() {
+            self.send(Job::Depth {
+                path: dir.join("depth").join(format!("{index:06}.tiff")),
+                width: frame.width,
+                height: frame.height,
+                depth_m: frame.depth_m.clone(),
+            })?;
+        }
+        if kinds.ids() {
             // Ids above 65535 saturate; the scene's ids stay far below.
             let ids = frame
                 .ids

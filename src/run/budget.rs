@@ -147,7 +147,7 @@ impl Cost {
             }
             let per_uav = frames_per_uav(s.duration_s(), s.ts_s(), rate);
             let images = per_uav.saturating_mul(s.uavs.len() as u64);
-            let files_per_image = if kinds == FrameKinds::Ids { 2 } else { 1 };
+            let files_per_image = kinds.files_per_image() as u64;
             cost.images = cost.images.saturating_add(images);
             cost.frame_files = images.saturating_mul(files_per_image);
         }

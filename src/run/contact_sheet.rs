@@ -38,9 +38,14 @@ impl ContactSheet {
         }
     }
 
+    /// Whether step `k` is one of the chosen steps (its frame needs colour).
+    pub fn wants(&self, k: usize) -> bool {
+        self.wanted.contains(&k)
+    }
+
     /// Keeps step `k`'s frame (scaled to a tile, marked) if it is one of the chosen steps.
     pub fn offer(&mut self, k: usize, frame: &Frame, detection: Option<&Detection>) {
-        if !self.wanted.contains(&k) || frame.width == 0 {
+        if !self.wants(k) || frame.colour.is_empty() {
             return;
         }
         let (w, h) = (frame.width as usize, frame.height as usize);

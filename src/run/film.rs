@@ -2,13 +2,14 @@
 //! due in the period and hands them, with what each shows, to the frame sink.
 
 use nalgebra::{Vector2, Vector3};
+use skytrack_render::Images;
 use skytrack_sim::visibility::{Camera, line_of_sight};
 use skytrack_sim::world::{VEHICLE_SIZE_M, VehicleRef, World};
 use skytrack_vision::camera::GimbalAngles;
 
 use super::error::RunError;
 use super::fleet::{Fleet, Rendering};
-use super::frames::{FrameKinds, FrameMeta, FrameRequest, TargetInFrame};
+use super::frames::{FrameMeta, FrameRequest, TargetInFrame};
 use super::options::RunOptions;
 use super::scene_render::{DISTRACTOR_ID_BASE, TARGET_ID_BASE, camera_view, vehicle_boxes};
 use crate::scenario::{Scenario, UavSetup};
@@ -115,6 +116,10 @@ impl FilmRoll {
                 views.push(camera_view(&pos, &c.gimbal.angles, &u.intrinsics));
                 metas.push(frame_meta(world, u, pos, c.gimbal.angles, [v[0], v[1]], tf));
             }
+            r.renderer.set_images(Images {
+                colour: true,
+                depth: request.kinds.depth(),
+            });
             r.renderer
                 .render(&views, &vehicle_boxes(world, s), &mut r.frames)
                 .map_err(RunError::Render)?;
@@ -124,11 +129,7 @@ impl FilmRoll {
                     .sink
                     .frame(j, next_frame, frame, request.kinds, meta)
                     .map_err(RunError::Frames)?;
-                self.images += if request.kinds == FrameKinds::Ids {
-                    2
-                } else {
-                    1
-                };
+                self.images += request.kinds.files_per_image();
             }
             self.next_frame += 1;
         }

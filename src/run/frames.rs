@@ -14,11 +14,31 @@ pub enum FrameKinds {
     Colour,
     /// Colour frames and 16-bit id images.
     Ids,
+    /// Colour frames, 16-bit id images and depth images: metres along the optical axis as
+    /// 32-bit floats (+∞ where nothing was hit), in uncompressed TIFF.
+    Depth,
+}
+
+impl FrameKinds {
+    /// Whether the id images are saved.
+    pub fn ids(self) -> bool {
+        self != Self::Colour
+    }
+
+    /// Whether the depth images are saved.
+    pub fn depth(self) -> bool {
+        self == Self::Depth
+    }
+
+    /// Files saved per camera image.
+    pub fn files_per_image(self) -> usize {
+        1 + usize::from(self.ids()) + usize::from(self.depth())
+    }
 }
 
 impl std::str::FromStr for FrameKinds {
     type Err = String;
-    /// `colour` or `ids`.
+    /// `colour`, `ids` or `depth`.
     fn from_str(s: &str) -> Result<Self, String> {
         crate::config::parse_name(s)
     }
@@ -29,8 +49,9 @@ pub type SinkError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Where saved frames go.
 pub trait FrameSink {
-    /// Takes frame number `index` of UAV `uav`: its colour image, and with
-    /// [`FrameKinds::Ids`] its id image too, with what the frame shows (`meta`).
+    /// Takes frame number `index` of UAV `uav`: its colour image, its id image too with
+    /// [`FrameKinds::Ids`], and its depth image too with [`FrameKinds::Depth`], with what the
+    /// frame shows (`meta`).
     fn frame(
         &self,
         uav: usize,

@@ -29,7 +29,7 @@ use std::borrow::Borrow;
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use skytrack_control::team::TeamConsensus;
-use skytrack_render::{BoxInstance, CameraView, Frame, Renderer};
+use skytrack_render::{BoxInstance, CameraView, Frame, Images, Renderer};
 use skytrack_sim::motion::TargetState;
 use skytrack_sim::visibility::{Camera, ideal_fov, line_of_sight};
 
@@ -48,7 +48,7 @@ use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
 use super::record::{RunRecord, SensedStep, TeamReport, Visibility};
 use super::scene_render::{camera_view, static_boxes, vehicle_boxes};
-use crate::scenario::{MeasurementModel, Scenario, Team, TrackerKind};
+use crate::scenario::{DetectorKind, MeasurementModel, Scenario, Team, TrackerKind};
 
 /// Runs the scenario. Checks the budget first; renders only if a model or the frames need it.
 pub fn scenario(s: &Scenario, options: &RunOptions) -> Result<RunRecord, RunError> {
@@ -71,6 +71,9 @@ pub struct ScenarioRun<S: Borrow<Scenario>> {
     /// One noise stream per UAV, drawn every step whether or not the target is seen.
     rngs: Vec<StdRng>,
     sheet: Option<ContactSheet>,
+    /// Whether every step's frames need colour (a colour or external detector); otherwise only
+    /// the contact sheet's steps render colour, and the rest ids alone.
+    colour_every_step: bool,
     truth: Vec<Vec<TargetState>>,
     /// One protocol per team (a target's UAVs) and measurement model.
     teams: Vec<(MeasurementModel, Team, TeamConsensus)>,
@@ -123,6 +126,8 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
                 .models()
                 .contains(&MeasurementModel::Rendered)
                 .then(|| ContactSheet::new(steps)),
+            colour_every_step: options.detector.is_some()
+                || sc.uavs.iter().any(|u| u.detector == DetectorKind::Colour),
             truth: vec![Vec::with_capacity(steps); sc.targets.len()],
             drops: sc.streams().message_drops(),
             film_roll: frames.map(|request| FilmRoll {
@@ -212,6 +217,7 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         };
         let view = camera_view(&camera.position, &camera.attitude, &camera.intrinsics);
         let mut frames = Vec::with_capacity(1);
+        r.renderer.set_images(Images::default());
         r.renderer
             .render(
                 &[view],
@@ -277,6 +283,11 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         point_gimbals(&mut self.fleet, s, &now);
         sense_visibility(&mut self.fleet, s, &self.world, &now)?;
         if let Some(r) = &mut self.rendering {
+            let colour = self.colour_every_step || self.sheet.as_ref().is_some_and(|c| c.wants(k));
+            r.renderer.set_images(Images {
+                colour,
+                depth: false,
+            });
             render_views(&mut self.fleet, s, &self.world, r)?;
         }
         let measured = measure_all(
