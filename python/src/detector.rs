@@ -71,6 +71,14 @@ pub fn id_image<'py>(py: Python<'py>, frame: &Frame) -> PyResult<Bound<'py, PyAn
     Ok(PyArray1::from_vec(py, ids).reshape([h, w])?.into_any())
 }
 
+/// A frame's depth image (H×W float32, metres along the optical axis).
+pub fn depth_image<'py>(py: Python<'py>, frame: &Frame) -> PyResult<Bound<'py, PyAny>> {
+    let (h, w) = (frame.height as usize, frame.width as usize);
+    Ok(PyArray1::from_slice(py, &frame.depth_m)
+        .reshape([h, w])?
+        .into_any())
+}
+
 /// A camera as Python sees it: `K`, `distortion`, `world_from_camera` and the gimbal angles
 /// (numpy arrays made by the package's Python side).
 pub fn camera_dict<'py>(py: Python<'py>, camera: &Camera) -> PyResult<Bound<'py, PyAny>> {

@@ -10,7 +10,7 @@ use skytrack::run::{FrameKinds, FrameMeta, FrameSink, SinkError};
 use skytrack_render::Frame;
 use skytrack_sim::visibility::Camera;
 
-use crate::detector::{camera_dict, id_image, rgb_image};
+use crate::detector::{camera_dict, depth_image, id_image, rgb_image};
 
 /// One saved frame.
 pub struct Kept {
@@ -19,12 +19,14 @@ pub struct Kept {
     t_s: f64,
     frame: Frame,
     with_ids: bool,
+    with_depth: bool,
     camera: Camera,
 }
 
 impl Kept {
     /// The frame as Python sees it: `uav`, `index`, `t_s`, `colour` (H×W×3 uint8), `ids`
-    /// (H×W uint16, with `frames="ids"`) and `camera`.
+    /// (H×W uint16, with `frames="ids"` or `"depth"`), `depth` (H×W float32 metres along the
+    /// optical axis, +inf on the sky, with `frames="depth"`) and `camera`.
     pub fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("uav", self.uav)?;
@@ -33,6 +35,9 @@ impl Kept {
         d.set_item("colour", rgb_image(py, &self.frame)?)?;
         if self.with_ids {
             d.set_item("ids", id_image(py, &self.frame)?)?;
+        }
+        if self.with_depth {
+            d.set_item("depth", depth_image(py, &self.frame)?)?;
         }
         d.set_item("camera", camera_dict(py, &self.camera)?)?;
         Ok(d)
@@ -70,6 +75,7 @@ impl FrameSink for KeepFrames {
             t_s: meta.t_s,
             frame: frame.clone(),
             with_ids: kinds.ids(),
+            with_depth: kinds.depth(),
             camera: meta.camera,
         });
         Ok(())

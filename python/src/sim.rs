@@ -12,9 +12,9 @@ use pyo3::types::PyDict;
 use skytrack::run::scenario::ScenarioRun;
 use skytrack::run::{AnyRun, RunOptions, TrackerChoice, UavCopy};
 use skytrack::scenario::Scenario;
-use skytrack_render::AdapterChoice;
+use skytrack_render::{AdapterChoice, Images};
 
-use crate::detector::{camera_dict, id_image, rgb_image};
+use crate::detector::{camera_dict, depth_image, id_image, rgb_image};
 use crate::errors::{Kind, no_panic, raise};
 use crate::run::{Interrupts, PyRun, adapter_choice, flying, input_for, run_error};
 use crate::scenario::PyScenario;
@@ -475,23 +475,36 @@ impl PySim {
     }
 
     /// What UAV `uav`'s camera sees now (its first copy's, or copy `copy`'s): `colour`
-    /// (H×W×3 uint8), `ids` (H×W uint16) and `camera`.
-    #[pyo3(signature = (uav=0, copy=None))]
+    /// (H×W×3 uint8), `ids` (H×W uint16), with `depth=True` `depth` (H×W float32, metres along
+    /// the optical axis, +inf on the sky), and `camera`.
+    #[pyo3(signature = (uav=0, copy=None, depth=false))]
     fn render<'py>(
         &self,
         py: Python<'py>,
         uav: usize,
         copy: Option<usize>,
+        depth: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         no_panic(py, || {
             self.with_loop(py, |l| {
                 let (r, index) = self.camera_copy(py, l, uav, copy)?;
                 let (frame, camera) = py
-                    .detach(|| r.render(index))
+                    .detach(|| {
+                        r.render(
+                            index,
+                            Images {
+                                colour: true,
+                                depth,
+                            },
+                        )
+                    })
                     .map_err(|e| run_error(py, &e, &self.interrupts))?;
                 let d = PyDict::new(py);
                 d.set_item("colour", rgb_image(py, &frame)?)?;
                 d.set_item("ids", id_image(py, &frame)?)?;
+                if depth {
+                    d.set_item("depth", depth_image(py, &frame)?)?;
+                }
                 d.set_item("camera", camera_dict(py, &camera)?)?;
                 Ok(d)
             })

@@ -108,3 +108,44 @@ def test_frames_with_out_are_also_written_as_files(tmp_path):
     run = skytrack.run(s, seed=1, frames="colour", out=tmp_path)
     pngs = sorted((run.folder / "frames" / "uav0").glob("*.png"))
     assert len(pngs) == len(run.frames) == 2
+
+
+def _ground_depth(camera, shape):
+    """Depth along the optical axis of each pixel centre's ray to the ground plane z = 0,
+    written out from the camera's K and world_from_camera (the ray's camera z is 1)."""
+    k, pose = camera["K"], camera["world_from_camera"]
+    v, u = np.mgrid[0 : shape[0], 0 : shape[1]] + 0.5
+    rays = np.stack([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], np.ones_like(u)], -1)
+    down = rays @ pose[:3, :3].T
+    return -pose[2, 3] / down[..., 2]
+
+
+def test_depth_frames_match_their_tiff_files_and_the_ground_plane(tmp_path):
+    import cv2
+
+    s = skytrack.Scenario.default().set("duration_s", 4)
+    run = skytrack.run(s, seed=1, frames="depth", out=tmp_path)
+    assert len(run.frames) == 2
+    for f in run.frames:
+        depth = f["depth"]
+        assert depth.dtype == np.float32 and depth.shape == (480, 640)
+        path = run.folder / "frames" / f"uav{f['uav']}" / "depth" / f"{f['index']:06}.tiff"
+        on_disk = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        assert on_disk.dtype == np.float32 and np.array_equal(on_disk, depth)
+        ids = f["ids"]
+        assert np.all(np.isinf(depth[ids == 0])) and np.all(np.isfinite(depth[ids != 0]))
+        ground = ids == 1
+        assert ground.sum() > 10_000
+        want = _ground_depth(f["camera"], depth.shape)
+        np.testing.assert_allclose(depth[ground], want[ground], rtol=1e-4)
+
+
+def test_sim_render_gives_depth_when_asked():
+    sim = skytrack.Sim(skytrack.Scenario.default(), seed=1)
+    sim.step()
+    plain = sim.render()
+    view = sim.render(depth=True)
+    assert "depth" not in plain and np.array_equal(plain["ids"], view["ids"])
+    ground = view["ids"] == 1
+    want = _ground_depth(view["camera"], view["depth"].shape)
+    np.testing.assert_allclose(view["depth"][ground], want[ground], rtol=1e-4)

@@ -205,8 +205,9 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         )
     }
 
-    /// Renders what copy `index`'s camera sees now (starting a renderer if the run has none).
-    pub fn render(&mut self, index: usize) -> Result<(Frame, Camera), RunError> {
+    /// Renders `images` of what copy `index`'s camera sees now (starting a renderer if the
+    /// run has none).
+    pub fn render(&mut self, index: usize, images: Images) -> Result<(Frame, Camera), RunError> {
         let camera = self.camera(index).ok_or(RunError::NoCopy { index })?;
         let r = match self.rendering.take() {
             Some(r) => self.rendering.insert(r),
@@ -217,7 +218,7 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         };
         let view = camera_view(&camera.position, &camera.attitude, &camera.intrinsics);
         let mut frames = Vec::with_capacity(1);
-        r.renderer.set_images(Images::default());
+        r.renderer.set_images(images);
         r.renderer
             .render(
                 &[view],
