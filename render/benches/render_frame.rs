@@ -1,6 +1,8 @@
 //! `render_frame`: render + readback of colour and id images on a city-like scene (ground, a
 //! 3 × 3 block grid of buildings 10–60 m, one car), at 640×480 and 1280×720, with one and with
-//! three cameras per submission. Throughput is reported in frames (one camera image each).
+//! three cameras per submission, each with colour and ids, ids alone, and with depth. Throughput
+//! is reported in frames (one camera image each). `render_floor`: an empty id frame, the
+//! adapter's floor.
 //! `start_up`: what a run pays before its first frame, with a device of its own or the shared one.
 //! `SKYTRACK_ADAPTER` (auto, vulkan, gl, or part of a name) picks the adapter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
@@ -11,7 +13,7 @@ use std::sync::Arc;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DMat3, DVec3, Vec3};
 use skytrack_render::{
-    AdapterChoice, BoxInstance, CameraView, Gpu, Look, Renderer, Sensor, Sun, Surface,
+    AdapterChoice, BoxInstance, CameraView, Gpu, Images, Look, Renderer, Sensor, Sun, Surface,
 };
 
 fn city() -> Vec<BoxInstance> {
@@ -92,16 +94,55 @@ fn bench(c: &mut Criterion) {
             camera(DVec3::new(-60.0, 20.0, 80.0), target, w, h),
         ];
         let mut frames = Vec::new();
+        let images = [
+            ("", Images::default()),
+            ("_ids", Images::IDS),
+            (
+                "_depth",
+                Images {
+                    colour: true,
+                    depth: true,
+                },
+            ),
+            (
+                "_ids_depth",
+                Images {
+                    colour: false,
+                    depth: true,
+                },
+            ),
+        ];
         for n in [1usize, 3] {
             group.throughput(Throughput::Elements(n as u64));
-            group.bench_function(format!("{w}x{h}_{n}cam"), |b| {
-                b.iter(|| {
-                    r.render(&cams[..n], &car, &mut frames).unwrap();
-                    black_box(frames[0].ids[0])
-                })
-            });
+            for (name, images) in images {
+                r.set_images(images);
+                group.bench_function(format!("{w}x{h}_{n}cam{name}"), |b| {
+                    b.iter(|| {
+                        r.render(&cams[..n], &car, &mut frames).unwrap();
+                        black_box(frames[0].ids[0])
+                    })
+                });
+            }
         }
     }
+    group.finish();
+}
+
+/// The floor of a frame on this adapter: clearing an empty 640×480 id target and reading it
+/// back, nothing drawn.
+fn floor(c: &mut Criterion) {
+    let mut group = c.benchmark_group("render_floor");
+    group.throughput(Throughput::Elements(1));
+    let mut r = Renderer::new(&adapter_choice()).unwrap_or_else(|e| panic!("{e}"));
+    r.set_images(Images::IDS);
+    let cam = camera(DVec3::new(0.0, 0.0, 50.0), DVec3::ZERO, 640, 480);
+    let mut frames = Vec::new();
+    group.bench_function("640x480_empty_ids", |b| {
+        b.iter(|| {
+            r.render(&[cam], &[], &mut frames).unwrap();
+            black_box(frames[0].ids[0])
+        })
+    });
     group.finish();
 }
 
@@ -223,6 +264,16 @@ fn realism(c: &mut Criterion) {
                 black_box(frames[0].ids[0])
             })
         });
+        if name == "all" {
+            // What the realism options cost a frame that asks for ids alone: nothing.
+            r.set_images(Images::IDS);
+            group.bench_function("640x480_all_ids", |b| {
+                b.iter(|| {
+                    r.render(&[cam], &car, &mut frames).unwrap();
+                    black_box(frames[0].ids[0])
+                })
+            });
+        }
     }
     group.finish();
 }
@@ -262,5 +313,5 @@ fn start_up(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, small, realism, start_up);
+criterion_group!(benches, bench, floor, small, realism, start_up);
 criterion_main!(benches);

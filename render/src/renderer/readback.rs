@@ -88,6 +88,14 @@ pub(super) fn map(
     Ok(())
 }
 
+/// `bytes` as the words they hold, in place, where the host is little-endian and they are
+/// aligned.
+fn as_words(bytes: &[u8]) -> Option<&[u32]> {
+    bytemuck::try_cast_slice(bytes)
+        .ok()
+        .filter(|_| cfg!(target_endian = "little"))
+}
+
 /// Copies a slot's mapped readback buffers for `images` into `frame` (dropping the row
 /// padding; the images not asked for left empty) and unmaps them.
 pub(super) fn read(
@@ -106,6 +114,8 @@ pub(super) fn read(
     frame.ids.clear();
     frame.depth_m.clear();
     let word = |c: &[u8]| [c[0], c[1], c[2], c[3]];
+    // Rows start 256-byte aligned in a mapping aligned to at least 8 bytes: on a little-endian
+    // host the words are cast in place, otherwise decoded one by one.
     let [colour, ids, depth] = slot.outputs(images);
     for (k, output) in [colour, ids, depth].into_iter().enumerate() {
         let Some((_, buffer)) = output else { continue };
@@ -118,12 +128,20 @@ pub(super) fn read(
                 let bytes = &data[r * row..r * row + w * 4];
                 match k {
                     0 => frame.colour.extend_from_slice(bytes),
-                    1 => frame
-                        .ids
-                        .extend(bytes.chunks_exact(4).map(|c| u32::from_le_bytes(word(c)))),
-                    _ => frame
-                        .depth_m
-                        .extend(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(word(c)))),
+                    1 => match as_words(bytes) {
+                        Some(words) => frame.ids.extend_from_slice(words),
+                        None => frame
+                            .ids
+                            .extend(bytes.chunks_exact(4).map(|c| u32::from_le_bytes(word(c)))),
+                    },
+                    _ => match as_words(bytes) {
+                        Some(words) => frame
+                            .depth_m
+                            .extend(words.iter().map(|&w| f32::from_bits(w))),
+                        None => frame
+                            .depth_m
+                            .extend(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(word(c)))),
+                    },
                 }
             }
         }
