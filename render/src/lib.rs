@@ -1,7 +1,8 @@
 //! `skytrack-render`: the headless wgpu renderer.
 //!
 //! Draws boxes — the ground slab, buildings, target vehicles — seen from pinhole cameras into
-//! off-screen colour (RGBA8) and per-object id (R32Uint) targets and reads both back to the CPU.
+//! off-screen colour (RGBA8), per-object id (R32Uint) and, when asked, linear depth targets and
+//! reads them back to the CPU.
 //! No window, no surface, no display server: a real GPU when there is one, otherwise Mesa's CPU
 //! drivers (Vulkan lavapipe or GL llvmpipe). The crate takes plain geometry (glam types) and
 //! knows nothing of Rapier.
@@ -14,8 +15,9 @@
 //! - [`projection`]: the clip matrix of a pinhole camera in the optical convention x right,
 //!   y down, z forward (docs/design.md, "Frames and units"), so that pixel centres match the
 //!   camera model's;
-//! - [`renderer`]: pipelines on a shared device, camera slots keyed by image size (targets and
-//!   readback buffers reused), all cameras of a call in one submission.
+//! - [`renderer`]: the renderer as passes (shadow, colour, ids and depth, post, lens map) on a
+//!   shared device, camera slots keyed by image size (targets and readback buffers reused), all
+//!   cameras of a call in one submission, and only the images asked for ([`Images`]).
 
 pub mod adapter;
 pub mod error;
