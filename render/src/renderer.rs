@@ -2,13 +2,13 @@
 //! camera into its slot's targets by a sequence of passes, and read back. This file is the
 //! facade; the pieces live beside it:
 //!
-//! - [`scene`]: boxes, cameras, frames, the instance buffer and the camera uniform;
-//! - [`pipelines`]: shaders, layouts and the pipelines a [`Look`] needs;
-//! - [`bindings`]: what the bind groups share (noise, samplers, shadow map, placeholders);
-//! - [`targets`]: camera slots keyed by image size and lens, made on first use and reused;
-//! - [`lens`]: the lens model and the margin a distorted camera needs;
-//! - [`passes`]: shadow, colour, ids (and depth), post, lens map;
-//! - [`readback`]: the copies, the mapping of every buffer of a call, the unpadding;
+//! - `scene`: boxes, cameras, frames, the instance buffer and the camera uniform;
+//! - `pipelines`: shaders, layouts and the pipelines a [`Look`] needs;
+//! - `bindings`: what the bind groups share (noise, samplers, shadow map, placeholders);
+//! - `targets`: camera slots keyed by image size and lens, made on first use and reused;
+//! - `lens`: the lens model and the margin a distorted camera needs;
+//! - `passes`: shadow, colour, ids (and depth), post, lens map;
+//! - `readback`: the copies, the mapping of every buffer of a call, the unpadding;
 //! - `tiles`: many small cameras in the tiles of one pass.
 //!
 //! Every camera of a call is encoded into one command buffer and submitted once; only the
