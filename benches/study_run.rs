@@ -1,6 +1,9 @@
 //! `study_run`: what a study does per run of the analytic loop — the 60 s Table 3.1 run (30
 //! steps, cv target, lqr + kf + dg-alg1 + dg-alg2 on the same measurements), then the per-copy
 //! summaries its runs.csv rows are made from. Runs per second per core = 1 / time.
+//! `scenario_run_default`: the main job's loop — the embedded default scenario run end to end
+//! (physics, 180 rendered camera images, detection, four trackers), no files written;
+//! throughput in images.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a bench failure
 
 use std::hint::black_box;
@@ -27,5 +30,20 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+fn main_job(c: &mut Criterion) {
+    let s = skytrack::scenario::load_default().unwrap();
+    let options = RunOptions::default();
+    let images = skytrack::run::scenario::scenario(&s, &options)
+        .unwrap()
+        .images_rendered;
+    let mut group = c.benchmark_group("scenario_run_default");
+    group.sample_size(10);
+    group.throughput(criterion::Throughput::Elements(images as u64));
+    group.bench_function("loop", |b| {
+        b.iter(|| black_box(skytrack::run::scenario::scenario(&s, &options).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, main_job);
 criterion_main!(benches);
