@@ -26,8 +26,25 @@ values = [0.3, 1.0]
 
 const RESULTS: &str = r#"
 title = "Test results"
+min_effects = { mean_error_m = 0.1 }
 [studies]
 s = "s.toml"
+
+[[headline]]
+claim = "dg-lqr"
+reproduced = "the data-guided tracker beats the LQR"
+refuted = "the data-guided tracker loses to the LQR"
+mixed = "the data-guided tracker beats the LQR in {reproduced} of {cells} cells"
+no_practical_effect = "the data-guided tracker and the LQR do equally well"
+not_reproduced = "the data-guided tracker and the LQR cannot be told apart"
+
+[[headline]]
+claim = "lqr-dg"
+reproduced = "the LQR beats the data-guided tracker"
+refuted = "the LQR never beats it"
+mixed = "the LQR beats it in {reproduced} of {cells} cells"
+no_practical_effect = "the LQR does as well"
+not_reproduced = "the LQR cannot be told apart"
 
 [[tuning]]
 studies = ["s"]
@@ -46,6 +63,7 @@ trackers = ["lqr", "dg-alg2"]
 where = { rho = 0.3 }
 
 [[claims]]
+id = "dg-lqr"
 section = "c1"
 claim = "dg beats lqr"
 dissertation = "yes"
@@ -57,6 +75,7 @@ versus = "lqr"
 expect = "lower"
 
 [[claims]]
+id = "lqr-dg"
 section = "c2"
 claim = "lqr beats dg"
 dissertation = "no"
@@ -88,6 +107,18 @@ study = "s"
 metric = "eta_vs_lqr"
 tracker = "lqr"
 expect = "nonnegative"
+
+[[claims]]
+section = "c5"
+claim = "dg beats lqr by more than a kilometre"
+dissertation = "no one says so"
+study = "s"
+where = { class = "cv", rho = 0.3 }
+metric = "mean_error_m"
+tracker = "dg-alg2"
+versus = "lqr"
+expect = "lower"
+min_effect = 1000.0
 "#;
 
 /// mean_error_m per (class, rho, seed, tracker) from runs.csv.
@@ -115,23 +146,59 @@ fn errors(csv: &str) -> HashMap<(String, String, String, String), f64> {
 fn verdicts_follow_from_the_paired_intervals() {
     let dir = temp_dir("results");
     let page = study_and_page(&dir);
+    // The cells of section `section`'s claim: the rows of its table under its bold title.
     let row = |section: &str| {
         page.lines()
-            .filter(|l| l.starts_with(&format!("| {section} |")) && l.contains("(claimed"))
+            .skip_while(|l| !l.starts_with(&format!("**{section} — ")))
+            .skip(4)
+            .take_while(|l| l.starts_with('|'))
             .collect::<Vec<_>>()
     };
-    // The tally: one line per section with its verdict counts.
+    // The claim's row in the table of claims (the tally's row comes first).
+    let summary = |section: &str| {
+        page.lines()
+            .filter(|l| l.starts_with(&format!("| {section} | ")))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no summary row of {section}: {page}"))
+    };
+    // The tally counts claims, one verdict each: §, claims, reproduced, refuted, no practical
+    // effect, not reproduced, mixed.
     for tally in [
-        "| c1 | 1 | 0 | 0 |",
-        "| c2 | 0 | 1 | 0 |",
-        "| c4 | 1 | 0 | 0 |",
+        "| c1 | 1 | 1 | 0 | 0 | 0 | 0 |",
+        "| c2 | 1 | 0 | 1 | 0 | 0 | 0 |",
+        "| c4 | 1 | 1 | 0 | 0 | 0 | 0 |",
+        "| c5 | 1 | 0 | 0 | 1 | 0 | 0 |",
     ] {
         assert!(page.contains(tally), "{tally} missing: {page}");
     }
-    // A row added after the held-out numbers were seen is marked, and the mark explained.
-    assert!(row("c4")[0].contains("the baseline's eta is zero † |"));
-    assert!(!row("c1")[0].contains('†'));
-    assert!(page.contains("Rows marked † were added"));
+    // One verdict per claim, with its number of cells.
+    assert!(
+        summary("c1").ends_with("| 1 | reproduced |"),
+        "{}",
+        summary("c1")
+    );
+    // A claim added after the held-out numbers were seen is marked, and the mark explained.
+    assert!(summary("c4").contains("the baseline's eta is zero † |"));
+    assert!(!summary("c1").contains('†'));
+    assert!(page.contains("Claims marked † were added"));
+    // The minimum effect moves the claimed boundary; a difference inside it is no effect.
+    assert!(
+        row("c1")[0].contains("(claimed < -0.100)"),
+        "{}",
+        row("c1")[0]
+    );
+    assert!(
+        row("c5")[0].ends_with("| 8 | no practical effect |"),
+        "{}",
+        row("c5")[0]
+    );
+    // The summary sentence is chosen by the verdicts, the loss first.
+    assert!(
+        page.contains(
+            "**In short:** The LQR never beats it; the data-guided tracker beats the LQR.\n"
+        ),
+        "{page}"
+    );
     // dg-alg2 beats the LQR by far on a cv target: reproduced, and its mirror image refuted.
     assert!(
         row("c1")[0].ends_with("| 8 | reproduced |"),
@@ -174,7 +241,7 @@ fn verdicts_follow_from_the_paired_intervals() {
             .collect();
         let mean = diffs.iter().sum::<f64>() / 8.0;
         let shown = format!("{mean:.2}");
-        assert!(line.contains(&format!("(class = {class})")), "{line}");
+        assert!(line.starts_with(&format!("| class = {class} |")), "{line}");
         assert!(
             line.contains(&format!("with rho = 1.0: {shown}")),
             "{line} vs {shown}"
@@ -333,7 +400,11 @@ fn counts_medians_feasibility_and_thresholds_above() {
         assert_eq!(shown, median, "N = {n}");
     }
     // N = 15 < 21 diverges on every seed, N = 40 on none: `above 0.5` reproduced, then refuted.
-    assert!(page.contains("| d1 | 1 | 1 | 0 |"), "{page}");
+    assert!(page.contains("| d1 | 1 | 0 | 0 | 0 | 0 | 1 |"), "{page}");
+    assert!(
+        page.contains("| mixed: 1 reproduced, 1 **refuted** |"),
+        "{page}"
+    );
     // Only N = 40 converges on every seed: the one feasible configuration, and the default.
     assert!(
         page.contains("(1 of 2). 1 configurations ranked")
@@ -370,6 +441,7 @@ values = ["operators", "data"]
 
 const TEAM_RESULTS: &str = r#"
 title = "Team test results"
+relative_min_effect = 0.02
 [studies]
 t = "t.toml"
 
@@ -418,7 +490,8 @@ fn relative_claims_for_one_uav_are_the_mean_ratio_of_its_pairs() {
     let mean = ratios.iter().sum::<f64>() / 6.0;
     let line = page
         .lines()
-        .find(|l| l.starts_with("| r1 | the team") && l.contains("(claimed"))
+        .skip_while(|l| !l.starts_with("**r1 — the team"))
+        .find(|l| l.contains("(claimed"))
         .unwrap();
     assert!(
         line.contains("(dg-alg2-team − dg-alg2) / dg-alg2, uav 2: "),

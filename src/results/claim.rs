@@ -1,5 +1,7 @@
-//! `[[claims]]`: one row per claim of the text, a paired difference or a metric against a
-//! threshold with n and its 95 % interval, and the verdict that follows from the interval.
+//! `[[claims]]`: per claim of the text, one cell per value of its `each` axis — a paired
+//! difference or a metric against a threshold with n and its 95 % interval, and the verdict that
+//! follows from the interval and the claim's minimum effect — and the claim's one verdict over
+//! its cells.
 
 use super::select::{Loaded, axis_values, matching, same, to_json, values};
 use super::spec::{ClaimSpec, Expect};
@@ -82,19 +84,67 @@ pub(super) enum Verdict {
     Reproduced = 0,
     Refuted = 1,
     NotReproduced = 2,
+    /// The whole interval lies within the minimum effect of the boundary (and not wholly on
+    /// the other side of it).
+    NoPracticalEffect = 3,
 }
 
 impl Verdict {
-    fn text(self) -> &'static str {
+    pub(super) const ALL: [Verdict; 4] = [
+        Verdict::Reproduced,
+        Verdict::Refuted,
+        Verdict::NoPracticalEffect,
+        Verdict::NotReproduced,
+    ];
+
+    pub(super) fn text(self) -> &'static str {
         match self {
             Verdict::Reproduced => "reproduced",
             Verdict::Refuted => "**refuted**",
             Verdict::NotReproduced => "not reproduced in this setting",
+            Verdict::NoPracticalEffect => "no practical effect",
+        }
+    }
+
+    /// The verdict of an interval [lo, hi] on a claim of `expect` against `boundary`, with
+    /// minimum effect `min_effect` (0: none). A claimed direction needs the interval wholly
+    /// beyond the minimum effect; an interval wholly on the other side of the boundary refutes
+    /// it, however small; one wholly within the minimum effect shows no practical effect.
+    pub(super) fn of(expect: Expect, [lo, hi]: [f64; 2], boundary: f64, min_effect: f64) -> Self {
+        let within = min_effect > 0.0 && lo >= boundary - min_effect && hi <= boundary + min_effect;
+        let (claimed_side, other_side) = match expect {
+            Expect::Lower => (hi < boundary - min_effect, lo > boundary),
+            Expect::Higher => (lo > boundary + min_effect, hi < boundary),
+            Expect::Below => (hi < boundary, lo > boundary),
+            Expect::Above => (lo > boundary, hi < boundary),
+            Expect::Nonnegative => (lo >= boundary, hi < boundary),
+        };
+        if claimed_side {
+            Verdict::Reproduced
+        } else if other_side {
+            Verdict::Refuted
+        } else if within {
+            Verdict::NoPracticalEffect
+        } else {
+            Verdict::NotReproduced
         }
     }
 }
 
-pub(super) fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, Verdict)>, String> {
+/// A claim's one verdict over its cells: theirs when they all agree, otherwise mixed.
+pub(super) fn overall(cells: &[Verdict]) -> Option<Verdict> {
+    let first = *cells.first()?;
+    cells.iter().all(|&v| v == first).then_some(first)
+}
+
+/// The cells of claim `c` on metric `m`: one table row and verdict per value of its `each`
+/// axis. `min_effect` applies to `lower`/`higher` claims without a threshold.
+pub(super) fn claim(
+    c: &ClaimSpec,
+    l: &Loaded,
+    m: usize,
+    min_effect: f64,
+) -> Result<Vec<(String, Verdict)>, String> {
     let base = matching(l, &c.filter)?;
     if base.is_empty() {
         return Err("`where` matches no point of the study".into());
@@ -167,31 +217,23 @@ pub(super) fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, 
             }
             (_, t) => t.unwrap_or(0.0),
         };
-        let [lo, hi] = interval.ci95.unwrap_or([interval.mean, interval.mean]);
-        let (claimed_side, other_side) = match c.expect {
-            Expect::Lower | Expect::Below => (hi < boundary, lo > boundary),
-            Expect::Higher | Expect::Above => (lo > boundary, hi < boundary),
-            Expect::Nonnegative => (lo >= boundary, hi < boundary),
-        };
-        let verdict = if claimed_side {
-            Verdict::Reproduced
-        } else if other_side {
-            Verdict::Refuted
-        } else {
-            Verdict::NotReproduced
-        };
+        let ci = interval.ci95.unwrap_or([interval.mean, interval.mean]);
+        let verdict = Verdict::of(c.expect, ci, boundary, min_effect);
         let target = match c.expect {
-            Expect::Lower | Expect::Below => format!(" (claimed < {})", num(boundary)),
-            Expect::Higher | Expect::Above => format!(" (claimed > {})", num(boundary)),
+            Expect::Lower | Expect::Below => format!(" (claimed < {})", num(boundary - min_effect)),
+            Expect::Higher | Expect::Above => {
+                format!(" (claimed > {})", num(boundary + min_effect))
+            }
             Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
+        };
+        let cell = if suffix.is_empty() {
+            "—".to_string()
+        } else {
+            suffix.trim().trim_matches(['(', ')']).to_string()
         };
         lines.push((
             format!(
-                "| {} | {}{suffix}{} | {} | `{}` {label}: {}{target} | {} | {} |\n",
-                c.section,
-                c.claim,
-                if c.after_held_out { " †" } else { "" },
-                c.dissertation,
+                "| {cell} | `{}` {label}: {}{target} | {} | {} |\n",
                 METRICS[m],
                 interval_text(&interval),
                 interval.n,
@@ -201,4 +243,50 @@ pub(super) fn claim(c: &ClaimSpec, l: &Loaded, m: usize) -> Result<Vec<(String, 
         ));
     }
     Ok(lines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_minimum_effect_separates_real_effects_from_negligible_ones() {
+        let lower = |ci| Verdict::of(Expect::Lower, ci, 0.0, 0.1);
+        assert_eq!(lower([-0.5, -0.2]), Verdict::Reproduced);
+        // Wholly below zero but not beyond δ: real, and too small to matter.
+        assert_eq!(lower([-0.08, -0.01]), Verdict::NoPracticalEffect);
+        assert_eq!(lower([-0.05, 0.05]), Verdict::NoPracticalEffect);
+        // Wholly above zero refutes a claimed decrease however small.
+        assert_eq!(lower([0.01, 0.05]), Verdict::Refuted);
+        // Straddling δ: the data cannot say whether the effect matters.
+        assert_eq!(lower([-0.3, -0.05]), Verdict::NotReproduced);
+        assert_eq!(lower([-0.3, 0.2]), Verdict::NotReproduced);
+        let higher = |ci| Verdict::of(Expect::Higher, ci, 0.0, 0.02);
+        assert_eq!(higher([0.03, 0.1]), Verdict::Reproduced);
+        assert_eq!(higher([-0.2, -0.1]), Verdict::Refuted);
+        assert_eq!(higher([0.0, 0.015]), Verdict::NoPracticalEffect);
+        // Without a minimum effect the rule is the interval's side alone, and an exact tie is
+        // not reproduced.
+        assert_eq!(
+            Verdict::of(Expect::Lower, [-1e-9, -1e-9], 0.0, 0.0),
+            Verdict::Reproduced
+        );
+        assert_eq!(
+            Verdict::of(Expect::Lower, [0.0, 0.0], 0.0, 0.0),
+            Verdict::NotReproduced
+        );
+        assert_eq!(
+            Verdict::of(Expect::Below, [0.2, 0.4], 0.5, 0.0),
+            Verdict::Reproduced
+        );
+    }
+
+    #[test]
+    fn a_claim_s_verdict_is_its_cells_when_they_agree() {
+        use Verdict::*;
+        assert_eq!(overall(&[Reproduced, Reproduced]), Some(Reproduced));
+        assert_eq!(overall(&[Reproduced, Refuted]), None);
+        assert_eq!(overall(&[NoPracticalEffect]), Some(NoPracticalEffect));
+        assert_eq!(overall(&[]), None);
+    }
 }

@@ -1,7 +1,7 @@
 //! The page: the studies loaded and checked against their files as they stand, then the
 //! sections of the results file in order.
 
-use super::claim::claim;
+use super::claim::{Verdict, claim, overall};
 use super::table::table;
 use super::tuning::tuning;
 use std::collections::HashMap;
@@ -10,7 +10,7 @@ use std::path::Path;
 
 use super::error::ResultsError;
 use super::select::Loaded;
-use super::spec::{ResultsFile, read_spec};
+use super::spec::{ClaimSpec, Expect, HeadlineSpec, ResultsFile, read_spec};
 use crate::study::runs::{METRICS, RunRow};
 use crate::study::{self, StudyError};
 
@@ -40,7 +40,17 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
         })
     };
 
+    let (claims_text, verdicts) = if spec.claims.is_empty() {
+        (String::new(), HashMap::new())
+    } else {
+        claims(&spec, &get, &metric_index, &entry)?
+    };
     let mut out = format!("# {}\n\n", spec.title);
+    if !spec.headline.is_empty() {
+        let sentence = headline(&spec.headline, &verdicts)
+            .map_err(|(i, e)| entry(format!("headline[{i}]"), e))?;
+        let _ = writeln!(out, "**In short:** {sentence}\n");
+    }
     if !spec.intro.is_empty() {
         out.push_str(spec.intro.trim_end());
         out.push_str("\n\n");
@@ -77,9 +87,7 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
         let m = metric_index(&t.metric, what())?;
         out.push_str(&table(t, l, m).map_err(|e| entry(what(), e))?);
     }
-    if !spec.claims.is_empty() {
-        out.push_str(&claims(&spec, &get, &metric_index, &entry)?);
-    }
+    out.push_str(&claims_text);
     Ok(out)
 }
 
@@ -149,54 +157,209 @@ fn load_studies(
     Ok(studies)
 }
 
-/// The claims section: the tally per section of the text, then one row per claim.
+/// A claim's verdict over its cells (`None`: mixed) and its cells' counts by [`Verdict`].
+type ClaimVerdict = (Option<Verdict>, [usize; 4]);
+
+/// The minimum effect claim `c` is judged with: its own, else the file's for its metric (or
+/// for relative claims); only `lower`/`higher` claims without a threshold take one, and they
+/// must have one.
+fn min_effect_of(c: &ClaimSpec, spec: &ResultsFile) -> Result<f64, String> {
+    let takes = matches!(c.expect, Expect::Lower | Expect::Higher) && c.threshold.is_none();
+    let stated = c.min_effect.or(if c.relative {
+        spec.relative_min_effect
+    } else {
+        spec.min_effects.get(&c.metric).copied()
+    });
+    match (takes, c.min_effect, stated) {
+        (false, Some(_), _) => Err(
+            "`min_effect` is for `lower`/`higher` claims without a `threshold` (a threshold is \
+             its own practical boundary)"
+                .into(),
+        ),
+        (false, _, _) => Ok(0.0),
+        (true, _, Some(d)) if d.is_finite() && d >= 0.0 => Ok(d),
+        (true, _, Some(d)) => Err(format!(
+            "minimum effect: expected a finite number ≥ 0, got {d}"
+        )),
+        (true, _, None) => Err(format!(
+            "a `{}` claim needs a minimum effect: set `min_effect`, or {} at the top of the file",
+            if c.expect == Expect::Lower {
+                "lower"
+            } else {
+                "higher"
+            },
+            if c.relative {
+                "`relative_min_effect`".to_string()
+            } else {
+                format!("`min_effects.{}`", c.metric)
+            }
+        )),
+    }
+}
+
+fn verdict_text(v: Option<Verdict>, counts: &[usize; 4]) -> String {
+    match v {
+        Some(v) => v.text().to_string(),
+        None => format!(
+            "mixed: {}",
+            Verdict::ALL
+                .iter()
+                .filter(|&&v| counts[v as usize] > 0)
+                .map(|&v| format!("{} {}", counts[v as usize], v.text()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// The claims section: one verdict per claim of the text (with a tally of claims per section),
+/// then each claim's cells; and each claim's verdict by its `id`.
 fn claims<'a>(
     spec: &ResultsFile,
     get: &dyn Fn(&str, String) -> Result<&'a Loaded, ResultsError>,
     metric_index: &dyn Fn(&str, String) -> Result<usize, ResultsError>,
     entry: &dyn Fn(String, String) -> ResultsError,
-) -> Result<String, ResultsError> {
+) -> Result<(String, HashMap<String, ClaimVerdict>), ResultsError> {
     let mut out = String::new();
     out.push_str("## Claims of the chapter\n\n");
     out.push_str(
-        "Verdicts follow from the 95 % interval alone: *reproduced* when it lies wholly on \
-         the claimed side, *refuted* when it lies wholly on the other, *not reproduced in \
-         this setting* when it straddles the boundary. Differences are paired by seed \
-         (same measurement noise).\n\n",
+        "A cell's verdict follows from its 95 % interval and the claim's minimum effect δ \
+         (stated per claim; 0 where the claim names its own threshold): *reproduced* when the \
+         interval lies wholly beyond δ on the claimed side, *refuted* when it lies wholly on \
+         the other side of the boundary (however small the effect), *no practical effect* when \
+         it lies wholly within δ of the boundary, and *not reproduced in this setting* \
+         otherwise. A claim's verdict is its cells' verdict when they all agree, and *mixed* \
+         (with the counts) when they do not. Differences are paired by seed (same measurement \
+         noise).\n\n",
     );
     if spec.claims.iter().any(|c| c.after_held_out) {
         out.push_str(
-            "Rows marked † were added, or their test was changed, after the held-out numbers \
+            "Claims marked † were added, or their test was changed, after the held-out numbers \
              were visible: read them as exploratory, not as tests fixed in advance.\n\n",
         );
     }
-    let mut rows = String::new();
-    // Section → counts of (reproduced, refuted, not reproduced), in first-seen order.
-    let mut tally: Vec<(String, [usize; 3])> = Vec::new();
+    let mut summary = String::new();
+    let mut cells = String::new();
+    let mut by_id = HashMap::new();
+    // Section → counts of claims by verdict (reproduced, refuted, no effect, not reproduced,
+    // mixed), in first-seen order.
+    let mut tally: Vec<(String, [usize; 5])> = Vec::new();
     for (i, c) in spec.claims.iter().enumerate() {
         let what = || format!("claims[{i}]");
         let l = get(&c.study, what())?;
         let m = metric_index(&c.metric, what())?;
-        for (line, verdict) in claim(c, l, m).map_err(|e| entry(what(), e))? {
-            rows.push_str(&line);
-            let slot = match tally.iter().position(|(s, _)| *s == c.section) {
-                Some(p) => p,
-                None => {
-                    tally.push((c.section.clone(), [0; 3]));
-                    tally.len() - 1
-                }
-            };
-            tally[slot].1[verdict as usize] += 1;
+        let min_effect = min_effect_of(c, spec).map_err(|e| entry(what(), e))?;
+        let lines = claim(c, l, m, min_effect).map_err(|e| entry(what(), e))?;
+        let verdicts: Vec<Verdict> = lines.iter().map(|(_, v)| *v).collect();
+        let mut counts = [0; 4];
+        for v in &verdicts {
+            counts[*v as usize] += 1;
+        }
+        let verdict = overall(&verdicts);
+        let mark = if c.after_held_out { " †" } else { "" };
+        let effect = if min_effect > 0.0 {
+            format!(" (δ = {})", super::text::num(min_effect))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            summary,
+            "| {} | {}{mark} | {} | {} | {} |",
+            c.section,
+            c.claim,
+            c.dissertation,
+            verdicts.len(),
+            verdict_text(verdict, &counts)
+        );
+        let _ = writeln!(
+            cells,
+            "**{} — {}{mark}**{effect}\n\n| cell | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|",
+            c.section, c.claim
+        );
+        for (line, _) in &lines {
+            cells.push_str(line);
+        }
+        cells.push('\n');
+        let slot = match tally.iter().position(|(s, _)| *s == c.section) {
+            Some(p) => p,
+            None => {
+                tally.push((c.section.clone(), [0; 5]));
+                tally.len() - 1
+            }
+        };
+        tally[slot].1[verdict.map_or(4, |v| v as usize)] += 1;
+        if let Some(id) = &c.id
+            && by_id.insert(id.clone(), (verdict, counts)).is_some()
+        {
+            return Err(entry(
+                what(),
+                format!("`id = {id:?}` is used by another claim"),
+            ));
         }
     }
     out.push_str(
-        "| § | reproduced | refuted | not reproduced in this setting |\n|---|---|---|---|\n",
+        "| § | claims | reproduced | refuted | no practical effect | not reproduced in this \
+         setting | mixed |\n|---|---|---|---|---|---|---|\n",
     );
-    for (section, [a, b, c]) in &tally {
-        let _ = writeln!(out, "| {section} | {a} | {b} | {c} |");
+    for (section, [a, b, n, e, x]) in &tally {
+        let _ = writeln!(
+            out,
+            "| {section} | {} | {a} | {b} | {e} | {n} | {x} |",
+            a + b + n + e + x
+        );
     }
-    out.push_str("\n| § | claim | dissertation | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|---|---|\n");
-    out.push_str(&rows);
-    out.push('\n');
-    Ok(out)
+    out.push_str("\n| § | claim | dissertation | cells | verdict |\n|---|---|---|---|---|\n");
+    out.push_str(&summary);
+    out.push_str("\n### The cells of each claim\n\n");
+    out.push_str(&cells);
+    Ok((out, by_id))
+}
+
+/// The summary sentence: one part per `[[headline]]` entry, chosen by its claim's verdict —
+/// the parts whose claim was refuted (wholly or in part) first — joined into one sentence.
+fn headline(
+    parts: &[HeadlineSpec],
+    verdicts: &HashMap<String, ClaimVerdict>,
+) -> Result<String, (usize, String)> {
+    let mut chosen = Vec::new();
+    for (i, h) in parts.iter().enumerate() {
+        let (verdict, counts) = verdicts
+            .get(&h.claim)
+            .ok_or_else(|| (i, format!("no claim has `id = {:?}`", h.claim)))?;
+        let template = match verdict {
+            Some(Verdict::Reproduced) => &h.reproduced,
+            Some(Verdict::Refuted) => &h.refuted,
+            Some(Verdict::NoPracticalEffect) => &h.no_practical_effect,
+            Some(Verdict::NotReproduced) => &h.not_reproduced,
+            None => &h.mixed,
+        };
+        let text = template
+            .replace(
+                "{reproduced}",
+                &counts[Verdict::Reproduced as usize].to_string(),
+            )
+            .replace("{refuted}", &counts[Verdict::Refuted as usize].to_string())
+            .replace(
+                "{no_practical_effect}",
+                &counts[Verdict::NoPracticalEffect as usize].to_string(),
+            )
+            .replace(
+                "{not_reproduced}",
+                &counts[Verdict::NotReproduced as usize].to_string(),
+            )
+            .replace("{cells}", &counts.iter().sum::<usize>().to_string());
+        chosen.push((counts[Verdict::Refuted as usize] == 0, text));
+    }
+    // Stable: the losses first, otherwise in the file's order.
+    chosen.sort_by_key(|(no_loss, _)| *no_loss);
+    let mut sentence = chosen
+        .into_iter()
+        .map(|(_, t)| t)
+        .collect::<Vec<_>>()
+        .join("; ");
+    if let Some(first) = sentence.get(..1) {
+        sentence = first.to_uppercase() + &sentence[1..];
+    }
+    sentence.push('.');
+    Ok(sentence)
 }

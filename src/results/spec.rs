@@ -1,5 +1,6 @@
 //! The results file (TOML, e.g. `assets/results/ch3.toml`): the studies it names, and its
-//! `[[tuning]]`, `[[tables]]` and `[[claims]]` entries.
+//! `[[tuning]]`, `[[tables]]`, `[[claims]]` and `[[headline]]` entries, and the minimum effects
+//! its verdicts use.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -25,6 +26,30 @@ pub(super) struct ResultsFile {
     pub(super) tables: Vec<TableSpec>,
     #[serde(default)]
     pub(super) claims: Vec<ClaimSpec>,
+    /// Metric → the smallest difference that counts as an effect for `lower`/`higher` claims
+    /// without a threshold (in the metric's unit); a claim's `min_effect` overrides it.
+    #[serde(default)]
+    pub(super) min_effects: BTreeMap<String, f64>,
+    /// The same for `relative` claims, as a share (0.02: 2 %).
+    #[serde(default)]
+    pub(super) relative_min_effect: Option<f64>,
+    /// The sentences of the page's summary, one per claim named, chosen by its verdict.
+    #[serde(default)]
+    pub(super) headline: Vec<HeadlineSpec>,
+}
+
+/// One part of the page's summary sentence: the claim it reports (by `id`) and what to say
+/// for each verdict it may get. `{reproduced}`, `{refuted}`, `{cells}` … are replaced by the
+/// claim's counts of cells.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct HeadlineSpec {
+    pub(super) claim: String,
+    pub(super) reproduced: String,
+    pub(super) refuted: String,
+    pub(super) mixed: String,
+    pub(super) no_practical_effect: String,
+    pub(super) not_reproduced: String,
 }
 
 #[derive(Debug, Deserialize)]
@@ -123,6 +148,9 @@ pub(super) enum Expect {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct ClaimSpec {
+    /// A name for `[[headline]]` entries to refer to the claim by.
+    #[serde(default)]
+    pub(super) id: Option<String>,
     pub(super) section: String,
     pub(super) claim: String,
     pub(super) dissertation: String,
@@ -142,6 +170,10 @@ pub(super) struct ClaimSpec {
     pub(super) expect: Expect,
     #[serde(default)]
     pub(super) threshold: Option<f64>,
+    /// The smallest difference that counts as an effect (`lower`/`higher` without a
+    /// threshold); by default the file's `min_effects` for the metric.
+    #[serde(default)]
+    pub(super) min_effect: Option<f64>,
     /// Compare (tracker − versus) / versus per pair instead of the difference.
     #[serde(default)]
     pub(super) relative: bool,
