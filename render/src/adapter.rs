@@ -90,16 +90,41 @@ fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (device, backend)
 }
 
-/// The instance and the chosen adapter. `WGPU_BACKEND` (e.g. `gl`, `vulkan`) restricts the
-/// backends searched, as wgpu documents.
-pub(crate) fn select(
+/// The instances made so far, by the backends they search: made once each and kept for the
+/// life of the process. Creating and destroying instances on several threads at once — each
+/// loads and unloads the drivers (the Vulkan loader's ICDs, EGL) — corrupted the heap now and
+/// then (about one 2-thread rendered study in 15 aborted at exit); one instance per backend set,
+/// made under this lock, never is.
+static INSTANCES: std::sync::Mutex<Vec<(wgpu::Backends, wgpu::Instance)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// Runs `f` on the process's instance for `choice` (made on first use), holding the lock that
+/// serialises driver set-up across threads.
+pub(crate) fn with_instance<T>(
     choice: &AdapterChoice,
-) -> Result<(wgpu::Instance, wgpu::Adapter), RenderError> {
+    f: impl FnOnce(&wgpu::Instance) -> T,
+) -> Result<T, RenderError> {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
     if let AdapterChoice::Backend(b) = choice {
         desc.backends = wgpu::Backends::from(*b);
     }
-    let instance = wgpu::Instance::new(desc);
+    let mut instances = INSTANCES.lock().map_err(|_| RenderError::Poisoned)?;
+    let at = match instances.iter().position(|(b, _)| *b == desc.backends) {
+        Some(at) => at,
+        None => {
+            instances.push((desc.backends, wgpu::Instance::new(desc)));
+            instances.len() - 1
+        }
+    };
+    Ok(f(&instances[at].1))
+}
+
+/// The chosen adapter on `instance`. `WGPU_BACKEND` (e.g. `gl`, `vulkan`) restricts the
+/// backends searched, as wgpu documents.
+pub(crate) fn select(
+    instance: &wgpu::Instance,
+    choice: &AdapterChoice,
+) -> Result<wgpu::Adapter, RenderError> {
     let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
     let found: Vec<String> = adapters
         .iter()
@@ -118,7 +143,7 @@ pub(crate) fn select(
     });
     adapters.sort_by_key(|a| rank(&a.get_info()));
     match adapters.into_iter().next() {
-        Some(a) => Ok((instance, a)),
+        Some(a) => Ok(a),
         None if found.is_empty() => Err(RenderError::NoAdapter {
             wanted: choice.to_string(),
         }),

@@ -73,6 +73,9 @@ pub enum RenderError {
         /// Why.
         reason: String,
     },
+    /// The lock that serialises driver set-up was poisoned by a panic on another thread.
+    #[error("the graphics set-up is unusable after a failure on another thread")]
+    Poisoned,
     /// The adapter lacks something an option needs.
     #[error("{what} is not supported on {adapter}")]
     Unsupported {

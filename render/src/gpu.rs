@@ -13,7 +13,7 @@
 use std::cell::RefCell;
 use std::sync::Arc;
 
-use crate::adapter::{AdapterChoice, AdapterReport, select};
+use crate::adapter::{AdapterChoice, AdapterReport, select, with_instance};
 use crate::error::RenderError;
 
 /// An adapter, its device and its queue.
@@ -30,9 +30,14 @@ thread_local! {
 }
 
 impl Gpu {
-    /// Chooses an adapter and creates a device of its own on it.
+    /// Chooses an adapter and creates a device of its own on it, one thread at a time, on the
+    /// process's one instance for the choice's backends.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
-        let (_instance, adapter) = select(choice)?;
+        with_instance(choice, |instance| Self::on(instance, choice))?
+    }
+
+    fn on(instance: &wgpu::Instance, choice: &AdapterChoice) -> Result<Self, RenderError> {
+        let adapter = select(instance, choice)?;
         let report = AdapterReport::of(&adapter.get_info());
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -69,6 +74,16 @@ impl Gpu {
         let gpu = Arc::new(Self::new(choice)?);
         MADE.with_borrow_mut(|made| made.push((choice.clone(), Arc::clone(&gpu))));
         Ok(gpu)
+    }
+
+    /// Lets go of this thread's devices: each is destroyed once the renderers using it are
+    /// gone. A worker thread calls this before it ends: a thread's own destructors may still be
+    /// running when a scoped pool's join returns, and a device destroyed while the process
+    /// exits races the drivers' exit handlers (a corrupted heap, about one 2-thread rendered
+    /// study in 30).
+    pub fn release_this_thread() {
+        let made = MADE.with_borrow_mut(std::mem::take);
+        drop(made);
     }
 
     /// The adapter, as reported.

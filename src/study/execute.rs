@@ -229,33 +229,41 @@ pub fn run_study(
         failed: done_failed.len(),
     });
 
-    // No more threads than runs to do: a thread without a run is only a cost to start.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs.clamp(1, todo.len().clamp(1, MAX_JOBS)))
-        .build()
-        .map_err(StudyError::Threads)?;
-    pool.install(|| {
-        todo.par_iter().for_each(|&j| {
-            if options.cancel.load(Ordering::Relaxed) {
-                return;
-            }
-            let (point, seed) = echo.run(j);
-            let run_options = RunOptions {
-                adapter: options.adapter.clone(),
-                budget: options.budget,
-                cancel: Some(Arc::clone(&options.cancel)),
-                ..RunOptions::default()
-            };
-            let result = run_one(&plan.inputs[point], seed, &run_options, &options.external);
-            if matches!(result, Err(RunError::Interrupted { .. })) {
-                return;
-            }
-            let Ok(mut journal) = journal.lock() else {
-                return;
-            };
-            journal.record(dir, echo, (point, seed), result, mine.len(), options);
+    // No more threads than runs to do: a thread without a run is only a cost to start. The
+    // pool is scoped, and each thread destroys its graphics device before it ends, so that no
+    // device is torn down while the process exits: a pool that outlived its work did that, and
+    // the drivers' exit handlers then corrupted the heap in about one 2-thread rendered study
+    // in 25.
+    let threads = options.jobs.clamp(1, todo.len().clamp(1, MAX_JOBS));
+    let scoped = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .exit_handler(|_| skytrack_render::Gpu::release_this_thread())
+        .build_scoped(rayon::ThreadBuilder::run, |pool| {
+            pool.install(|| {
+                todo.par_iter().for_each(|&j| {
+                    if options.cancel.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let (point, seed) = echo.run(j);
+                    let run_options = RunOptions {
+                        adapter: options.adapter.clone(),
+                        budget: options.budget,
+                        cancel: Some(Arc::clone(&options.cancel)),
+                        ..RunOptions::default()
+                    };
+                    let result =
+                        run_one(&plan.inputs[point], seed, &run_options, &options.external);
+                    if matches!(result, Err(RunError::Interrupted { .. })) {
+                        return;
+                    }
+                    let Ok(mut journal) = journal.lock() else {
+                        return;
+                    };
+                    journal.record(dir, echo, (point, seed), result, mine.len(), options);
+                });
+            })
         });
-    });
+    scoped.map_err(StudyError::Threads)?;
     let journal = journal
         .into_inner()
         .map_err(|_| StudyError::WorkerPanicked)?;
@@ -279,7 +287,7 @@ pub fn run_study(
         failed,
         shard_text,
         Some(folder::Timing {
-            threads: pool.current_num_threads(),
+            threads,
             runs: ran,
             wall_s: started.elapsed().as_secs_f64(),
         }),
