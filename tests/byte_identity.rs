@@ -48,7 +48,7 @@ fn check_run(golden: &toml::Table, entry: &str, dir: &Path) {
 
 /// The `--set` arguments that say what each golden analytic file says.
 const ANALYTIC: [(&str, &[&str]); 4] = [
-    ("analytic-defaults", &[]),
+    ("analytic-defaults", &["--set", "tracking.snapshots=3"]),
     (
         "analytic-nonlinear",
         &[
@@ -93,6 +93,8 @@ const ANALYTIC: [(&str, &[&str]); 4] = [
             "target_max_speed_mps=18",
             "--set",
             "consensus.method=edge",
+            "--set",
+            "tracking.snapshots=3",
         ],
     ),
     (
@@ -114,6 +116,8 @@ const ANALYTIC: [(&str, &[&str]); 4] = [
             "ts_s=1",
             "--duration",
             "300",
+            "--set",
+            "tracking.snapshots=3",
         ],
     ),
 ];

@@ -67,6 +67,12 @@ pub(super) struct TuningSpec {
     pub(super) feasible: Option<Feasible>,
     /// The keys whose combination is a configuration; every other axis makes the cells.
     pub(super) configuration: Vec<String>,
+    /// Rank only the points with these values (a ranking given, say, m = 10).
+    #[serde(default, rename = "where")]
+    pub(super) filter: toml::Table,
+    /// What the ranking is called on the page (default: the tracker).
+    #[serde(default)]
+    pub(super) title: Option<String>,
     /// The shipped defaults of the configuration keys, to check against the winner.
     pub(super) defaults: toml::Table,
     /// How many of the best configurations to list.

@@ -2,7 +2,7 @@
 //! a baseline's — the rule that chose the shipped defaults, applied to training seeds.
 
 use super::error::ResultsError;
-use super::select::{Loaded, to_json};
+use super::select::{Loaded, matching, to_json};
 use super::spec::TuningSpec;
 use super::text::{num, text};
 use std::collections::BTreeMap;
@@ -30,7 +30,8 @@ pub(super) fn tuning<'a>(
                 return Err(entry(what(), format!("study `{name}` has no `{key}`")));
             }
         }
-        accumulate(&mut acc, t, l, m, f);
+        let points = matching(l, &t.filter).map_err(|e| entry(what(), e))?;
+        accumulate(&mut acc, t, l, (m, f), &points);
     }
     let ranked = acc.len();
     let mut scores = rank(&acc, t);
@@ -71,9 +72,19 @@ pub(super) fn tuning<'a>(
 /// feasibility metric.
 type Acc = BTreeMap<String, BTreeMap<String, [(f64, usize); 3]>>;
 
-/// Adds the rows of study `l` to `acc`: metric `m` (and the feasibility metric `f`) of the
-/// tracker and of the baseline, by configuration and cell.
-fn accumulate(acc: &mut Acc, t: &TuningSpec, l: &Loaded, m: usize, f: Option<usize>) {
+/// Adds the rows of study `l` at `points` to `acc`: metric `m` (and the feasibility metric `f`)
+/// of the tracker and of the baseline, by configuration and cell.
+fn accumulate(
+    acc: &mut Acc,
+    t: &TuningSpec,
+    l: &Loaded,
+    (m, f): (usize, Option<usize>),
+    points: &[usize],
+) {
+    let mut taken = vec![false; l.echo.points.len()];
+    for &p in points {
+        taken[p] = true;
+    }
     let cell_axes: Vec<usize> = (0..l.echo.axes.len())
         .filter(|&a| !t.configuration.iter().any(|k| l.axis(k) == Some(a)))
         .collect();
@@ -99,7 +110,7 @@ fn accumulate(acc: &mut Acc, t: &TuningSpec, l: &Loaded, m: usize, f: Option<usi
             (config, cell)
         })
         .collect();
-    for r in &l.rows {
+    for r in l.rows.iter().filter(|r| taken[r.point]) {
         let is_tracker = r.tracker == t.tracker;
         if !is_tracker && t.baseline.as_ref() != Some(&r.tracker) {
             continue;
@@ -163,7 +174,10 @@ fn ranking(
     ranked: usize,
     defaults: &str,
 ) -> String {
-    let mut out = format!("### `{}`\n\n", t.tracker);
+    let mut out = match &t.title {
+        Some(title) => format!("### {title}\n\n"),
+        None => format!("### `{}`\n\n", t.tracker),
+    };
     let score = match &t.baseline {
         Some(b) => format!(
             "mean `{}` of `{}` ÷ that of `{b}` in the same cell",

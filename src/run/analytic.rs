@@ -600,9 +600,11 @@ mod tests {
         };
         let rec = analytic(&setup(&allowed), &RunOptions::default()).unwrap();
         let q = rec.copies[0].qlearning.clone().unwrap();
+        // With the target model learned at the default m = 4, the first policy still tracks
+        // (gain error 0.78) and the second leaves the state unbounded.
         assert_eq!(
             (q.status, q.iteration),
-            (LearnerOutcome::Diverged, 1),
+            (LearnerOutcome::Diverged, 2),
             "{q:?}"
         );
         assert!(q.underdetermined, "{q:?}");

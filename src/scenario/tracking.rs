@@ -79,13 +79,14 @@ pub struct TrackingSpec {
 impl Default for TrackingSpec {
     fn default() -> Self {
         // The data-guided, Kalman and IMM defaults were chosen on training seeds, each by the
-        // same rule (assets/studies/ch3-tuning-*.toml; docs/results.md, "Tuning"). The
-        // dissertation's Table 3.1 has m = 10 and leaves ρ open (ρ = 1 is no forgetting). The
+        // same rule (assets/studies/ch3-tuning-*.toml; docs/results.md, "Tuning"), the
+        // data-guided grid inside the text's domain m ≥ n = 4 (§3.2.1). The dissertation's
+        // Table 3.1 has m = 10 and 15 and leaves ρ open (ρ = 1 is no forgetting). The
         // Q-learning estimator and reference filter were chosen the same way on the chapter-4
         // setting (assets/studies/ch4-tuning-noise.toml; docs/results-ch4.md); N, σ_e, β and γ
         // are the text's.
         Self {
-            snapshots: 3,
+            snapshots: 4,
             rho: 0.3,
             stable: false,
             affine: false,
