@@ -119,6 +119,12 @@ tracker = "dg-alg2"
 versus = "lqr"
 expect = "lower"
 min_effect = 1000.0
+
+[[figures]]
+study = "s"
+plot = "mean_error_m-vs-class.png"
+file = "errors.png"
+caption = "Errors by class"
 "#;
 
 /// mean_error_m per (class, rho, seed, tracker) from runs.csv.
@@ -191,6 +197,15 @@ fn verdicts_follow_from_the_paired_intervals() {
         row("c5")[0].ends_with("| 8 | no practical effect |"),
         "{}",
         row("c5")[0]
+    );
+    // The figure is the study's plot, copied beside the page and shown there.
+    assert!(
+        page.contains("![Errors by class](figures/errors.png)"),
+        "{page}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("figures/errors.png")).unwrap(),
+        std::fs::read(dir.join("studies/s/plots/mean_error_m-vs-class.png")).unwrap()
     );
     // The summary sentence is chosen by the verdicts, the loss first.
     assert!(
@@ -566,6 +581,18 @@ fn bad_entries_and_stale_studies_are_refused(dir: &Path) {
             "uav",
             (table, format!("{table}\nuav = 99")),
             &["tables[0]", "uav = 99", "its UAVs: 0"][..],
+        ),
+        (
+            "figure",
+            (
+                "plot = \"mean_error_m-vs-class.png\"",
+                "plot = \"mean_error_m-vs-nothing.png\"".to_string(),
+            ),
+            &[
+                "figures[0]",
+                "has no plot `mean_error_m-vs-nothing.png`",
+                "mean_error_m-vs-rho.png",
+            ][..],
         ),
         (
             "threshold",

@@ -75,13 +75,48 @@ pub fn run(args: &ResultsArgs, signals: &Signals) -> Result<(), Failure> {
     let page = skytrack::results::generate(&args.spec, &args.studies).map_err(refused)?;
     match &args.out {
         Some(path) => {
-            skytrack::output::write_atomic(path, page.as_bytes()).map_err(|e| Failure {
-                error: e.into(),
-                code: 1,
+            write_figures(path, &page.figures)?;
+            skytrack::output::write_atomic(path, page.markdown.as_bytes()).map_err(|e| {
+                Failure {
+                    error: e.into(),
+                    code: 1,
+                }
             })?;
             eprintln!("wrote {}", path.display());
         }
-        None => print!("{page}"),
+        None => {
+            if !page.figures.is_empty() {
+                eprintln!(
+                    "the page shows {} figure(s): give --out to write them beside it",
+                    page.figures.len()
+                );
+            }
+            print!("{}", page.markdown);
+        }
+    }
+    Ok(())
+}
+
+/// Copies the page's figures to `figures/` beside `page`.
+fn write_figures(
+    page: &std::path::Path,
+    figures: &[(std::path::PathBuf, String)],
+) -> Result<(), Failure> {
+    let dir = page
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join("figures");
+    let failed = |error: anyhow::Error| Failure { error, code: 1 };
+    if !figures.is_empty() {
+        std::fs::create_dir_all(&dir).map_err(|e| {
+            failed(anyhow::Error::new(e).context(format!("creating {}", dir.display())))
+        })?;
+    }
+    for (source, name) in figures {
+        let bytes = std::fs::read(source).map_err(|e| {
+            failed(anyhow::Error::new(e).context(format!("reading {}", source.display())))
+        })?;
+        skytrack::output::write_atomic(&dir.join(name), &bytes).map_err(|e| failed(e.into()))?;
     }
     Ok(())
 }

@@ -31,5 +31,5 @@ pub mod text;
 pub mod tuning;
 
 pub use error::ResultsError;
-pub use page::generate;
+pub use page::{Page, generate};
 pub use spec::study_files;

@@ -14,10 +14,20 @@ use super::spec::{ClaimSpec, Expect, HeadlineSpec, ResultsFile, read_spec};
 use crate::study::runs::{METRICS, RunRow};
 use crate::study::{self, StudyError};
 
+/// A generated page: its Markdown, and the figures it shows — each a study's plot to copy to
+/// `figures/<name>` beside the page.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Page {
+    /// The page.
+    pub markdown: String,
+    /// (the plot in its study folder, the copy's file name under `figures/`).
+    pub figures: Vec<(std::path::PathBuf, String)>,
+}
+
 /// Generates the page from the results file `spec_path`, reading study `name` from
 /// `studies_dir/name`. Every study folder must hold the whole plan of its study file as the
-/// file and the program's defaults stand now. Returns the Markdown.
-pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsError> {
+/// file and the program's defaults stand now.
+pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<Page, ResultsError> {
     let (file_name, spec) = read_spec(spec_path)?;
     let spec_dir = spec_path.parent().unwrap_or(Path::new("."));
     let entry = |entry: String, message: String| ResultsError::Entry {
@@ -88,7 +98,12 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<String, ResultsE
         out.push_str(&table(t, l, m).map_err(|e| entry(what(), e))?);
     }
     out.push_str(&claims_text);
-    Ok(out)
+    let figures = figures(&spec, studies_dir, &mut out)
+        .map_err(|(i, e)| entry(format!("figures[{i}]"), e))?;
+    Ok(Page {
+        markdown: out,
+        figures,
+    })
 }
 
 pub(super) fn seed_text(seeds: &[u64]) -> String {
@@ -362,4 +377,70 @@ fn headline(
     }
     sentence.push('.');
     Ok(sentence)
+}
+
+/// The figures section: each figure's plot checked to exist in its study folder and shown from
+/// `figures/<file>`; returns what to copy.
+fn figures(
+    spec: &ResultsFile,
+    studies_dir: &Path,
+    out: &mut String,
+) -> Result<Vec<(std::path::PathBuf, String)>, (usize, String)> {
+    let mut copies: Vec<(std::path::PathBuf, String)> = Vec::new();
+    if !spec.figures.is_empty() {
+        out.push_str("## Figures\n\n");
+    }
+    for (i, f) in spec.figures.iter().enumerate() {
+        if !spec.studies.contains_key(&f.study) {
+            return Err((i, format!("no study `{}` in [studies]", f.study)));
+        }
+        let plain = |s: &str| {
+            !s.starts_with('.')
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+        };
+        if !plain(&f.file) || !f.file.ends_with(".png") {
+            return Err((
+                i,
+                format!(
+                    "`file = {:?}`: expected a file name of letters, digits, `_`, `-` and `.`, ending in `.png`",
+                    f.file
+                ),
+            ));
+        }
+        if copies.iter().any(|(_, name)| *name == f.file) {
+            return Err((
+                i,
+                format!("`file = {:?}` is used by another figure", f.file),
+            ));
+        }
+        let plots = studies_dir.join(&f.study).join("plots");
+        let source = plots.join(&f.plot);
+        if !plain(&f.plot) || !source.is_file() {
+            let mut have: Vec<String> = std::fs::read_dir(&plots)
+                .map(|d| {
+                    d.filter_map(Result::ok)
+                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .collect()
+                })
+                .unwrap_or_default();
+            have.sort();
+            return Err((
+                i,
+                format!(
+                    "study `{}` has no plot `{}`; its plots: {}",
+                    f.study,
+                    f.plot,
+                    have.join(", ")
+                ),
+            ));
+        }
+        let _ = writeln!(
+            out,
+            "![{}](figures/{})\n\n*{}* (from `{}`, `plots/{}`)\n",
+            f.caption, f.file, f.caption, f.study, f.plot
+        );
+        copies.push((source, f.file.clone()));
+    }
+    Ok(copies)
 }

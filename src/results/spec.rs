@@ -36,6 +36,21 @@ pub(super) struct ResultsFile {
     /// The sentences of the page's summary, one per claim named, chosen by its verdict.
     #[serde(default)]
     pub(super) headline: Vec<HeadlineSpec>,
+    /// Plots of the studies shown on the page, copied beside it.
+    #[serde(default)]
+    pub(super) figures: Vec<FigureSpec>,
+}
+
+/// A figure: one of a study's plots (`<study folder>/plots/<plot>`), copied to
+/// `figures/<file>` beside the page and shown there with its caption.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FigureSpec {
+    pub(super) study: String,
+    pub(super) plot: String,
+    /// The copy's file name: letters, digits, `_`, `-`, `.`, ending in `.png`.
+    pub(super) file: String,
+    pub(super) caption: String,
 }
 
 /// One part of the page's summary sentence: the claim it reports (by `id`) and what to say
