@@ -1,6 +1,7 @@
 //! Nothing changes for users except what is added: the shipped scenarios that render nothing,
-//! the analytic loop and the cheap shipped studies write the very bytes they wrote before
-//! configuration became data (`tests/golden/hashes.toml`, made by the version before it). The
+//! the analytic loop and the cheap shipped studies write the very bytes of
+//! `tests/golden/hashes.toml` — made by the version before configuration became data, and
+//! re-made only where a later version changed an output on purpose (the file says which). The
 //! analytic runs are given three ways that must agree: as an analytic spec file, as the same
 //! values by `--set`, and — through the hashes — as the flags of that version.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test failure

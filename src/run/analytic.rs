@@ -272,6 +272,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
                 .into_iter()
                 .collect(),
             external_detector: None,
+            footprints_m: vec![setup.footprint_radius_m; n],
         }
     }
 }

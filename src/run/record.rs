@@ -322,6 +322,8 @@ pub struct RunRecord {
     pub teams: Vec<TeamReport>,
     /// The external detector that replaced the scenario's on rendered copies, by name.
     pub external_detector: Option<String>,
+    /// Each UAV's camera footprint radius c(h) (2.5) (m), by UAV index.
+    pub footprints_m: Vec<f64>,
 }
 
 /// A team's graph and what its exchanges did.

@@ -364,6 +364,11 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
             contact_sheet: self.sheet,
             transient_steps: s.transient_steps,
             external_detector: self.options.detector.as_ref().map(|d| d.name().to_string()),
+            footprints_m: s
+                .uavs
+                .iter()
+                .map(|u| u.fov.footprint_radius_m(u.altitude_m))
+                .collect(),
             teams: self
                 .teams
                 .into_iter()

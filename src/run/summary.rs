@@ -93,6 +93,38 @@ impl GapStats {
     }
 }
 
+/// Whether the target stayed in view: measured after it was first measured, and inside the
+/// camera footprint c(h) (2.5).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TargetLoss {
+    /// The first step with a measurement (acquisition); `None`: never measured.
+    pub acquired_step: Option<usize>,
+    /// Share of the steps after acquisition without a measurement; `None` when there are none.
+    pub unmeasured_after_acquisition_share: Option<f64>,
+    /// The first step k with d_k > c(h); `None`: the target never left the footprint.
+    pub first_outside_footprint_step: Option<usize>,
+    /// The target left the footprint and d_k < c(h) never held again: lost for good.
+    pub lost: bool,
+}
+
+impl TargetLoss {
+    /// From each step's "measured" mask and d_k, with footprint radius `footprint_m`.
+    pub fn of(measured: &[bool], errors_m: &[f64], footprint_m: f64) -> Self {
+        let acquired_step = measured.iter().position(|&m| m);
+        let after = acquired_step.map(|k| &measured[k + 1..]);
+        let first_outside_footprint_step = errors_m.iter().position(|&d| d > footprint_m);
+        Self {
+            acquired_step,
+            unmeasured_after_acquisition_share: after
+                .filter(|a| !a.is_empty())
+                .map(|a| a.iter().filter(|&&m| !m).count() as f64 / a.len() as f64),
+            first_outside_footprint_step,
+            lost: first_outside_footprint_step
+                .is_some_and(|k| errors_m[k + 1..].iter().all(|&d| d >= footprint_m)),
+        }
+    }
+}
+
 /// Relative performance η (3.26) from realised closed-loop costs: (J_LQR − J) / J_LQR.
 /// Positive: the tracker did better than the LQR baseline on the same run.
 pub fn relative_performance(cost_lqr: f64, cost: f64) -> Option<f64> {
@@ -215,6 +247,8 @@ pub struct TrackerSummary {
     pub speed_saturated_steps: usize,
     /// Measurement availability for this copy.
     pub measurements: GapStats,
+    /// Whether the target stayed in view (the UAV's footprint c(h)).
+    pub target_loss: TargetLoss,
     /// ‖ȳ_k − p_t‖ over the steps with a measurement: the error of the measurements themselves.
     pub measurement_error: ErrorStats,
     /// Visibility by model (scenario runs).
@@ -325,6 +359,7 @@ impl TrackerSummary {
             .filter_map(|(s, tr)| s.measurement.map(|m| (m - tr.position).norm()))
             .collect();
         let vis: Vec<Visibility> = t.steps.iter().filter_map(|s| s.visibility).collect();
+        let errors: Vec<f64> = t.steps.iter().map(|s| s.error_m).collect();
         let mut gap_reasons: Vec<GapReasonCount> = Vec::new();
         for reason in t.steps.iter().filter_map(|s| s.gap) {
             match gap_reasons.iter_mut().find(|g| g.reason == reason.name()) {
@@ -340,7 +375,7 @@ impl TrackerSummary {
             uav: t.uav,
             target: t.target,
             gating: t.gating.map(|g| g.name()),
-            error: ErrorStats::of(&t.steps.iter().map(|s| s.error_m).collect::<Vec<_>>()),
+            error: ErrorStats::of(&errors),
             error_after_transient: (t.steps.len() > record.transient_steps).then(|| {
                 let late: Vec<f64> = t.steps[record.transient_steps..]
                     .iter()
@@ -353,6 +388,15 @@ impl TrackerSummary {
             accel_saturated_steps: t.steps.iter().filter(|s| s.accel_saturated).count(),
             speed_saturated_steps: t.steps.iter().filter(|s| s.speed_saturated).count(),
             measurements: GapStats::of(&mask),
+            target_loss: TargetLoss::of(
+                &mask,
+                &errors,
+                record
+                    .footprints_m
+                    .get(t.uav)
+                    .copied()
+                    .unwrap_or(f64::INFINITY),
+            ),
             measurement_error: ErrorStats::of(&measurement_errors),
             visibility: VisibilitySummary::of(&vis),
             data_guided: t.data_guided.clone(),
@@ -422,6 +466,33 @@ mod tests {
         assert_eq!(g.measured_steps, 4);
         assert!((g.measured_share - 0.4).abs() < 1e-15);
         assert_eq!(GapStats::of(&[true; 5]).count, 0);
+    }
+
+    #[test]
+    fn target_loss_by_hand() {
+        // Measured from step 2; of the 5 steps after it, 2 unmeasured. d leaves c = 10 m at
+        // step 3 and comes back at step 5: not lost. Then it leaves for good at step 6.
+        let measured = [false, false, true, true, false, true, false, true];
+        let d = [5.0, 8.0, 9.0, 11.0, 12.0, 4.0, 10.5, 20.0];
+        let loss = TargetLoss::of(&measured, &d, 10.0);
+        assert_eq!(loss.acquired_step, Some(2));
+        assert_eq!(loss.unmeasured_after_acquisition_share, Some(2.0 / 5.0));
+        assert_eq!(loss.first_outside_footprint_step, Some(3));
+        assert!(!loss.lost);
+        let gone = TargetLoss::of(
+            &measured,
+            &[5.0, 11.0, 12.0, 10.0, 30.0, 12.0, 11.0, 20.0],
+            10.0,
+        );
+        // Back to exactly c(h) is not back inside (d_k < c(h) is inside).
+        assert!(gone.lost);
+        let never = TargetLoss::of(&[false; 3], &[1.0; 3], 10.0);
+        assert_eq!(
+            (never.acquired_step, never.first_outside_footprint_step),
+            (None, None)
+        );
+        assert_eq!(never.unmeasured_after_acquisition_share, None);
+        assert!(!never.lost);
     }
 
     #[test]
@@ -565,6 +636,7 @@ mod tests {
             external_detector: None,
             transient_steps: 0,
             teams: Vec::new(),
+            footprints_m: vec![30.0; 2],
         };
         let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
         // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.

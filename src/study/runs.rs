@@ -11,7 +11,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 38] = [
+pub const METRICS: [&str; 41] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -50,6 +50,9 @@ pub const METRICS: [&str; 38] = [
     "colour_recall",
     "colour_wrong_associations",
     "colour_geolocation_error_m",
+    "unmeasured_after_acquisition_share",
+    "first_outside_footprint_step",
+    "target_lost",
 ];
 
 /// Intervals whose gain error runs.csv holds (the `qlearning_log10_gain_error_after_j`).
@@ -136,6 +139,9 @@ impl RunRow {
             colour
                 .filter(|c| c.correct > 0)
                 .map(|c| c.correct_geolocation_error.mean_m),
+            t.target_loss.unmeasured_after_acquisition_share,
+            t.target_loss.first_outside_footprint_step.map(|k| k as f64),
+            Some(f64::from(u8::from(t.target_loss.lost))),
         ]);
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
