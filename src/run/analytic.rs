@@ -615,4 +615,45 @@ mod tests {
         );
         assert!(q.gain_errors.iter().all(|e| e.is_finite()), "{q:?}");
     }
+
+    /// The noise-bias correction (3.8) is logged per feed-forward update: on the cv target at the
+    /// tuned settings it is skipped on every fit (the first-order correction is not small there),
+    /// on the controlled linear target with m = 10 it runs on every one, and it never runs when
+    /// it is off.
+    #[test]
+    fn the_noise_correction_is_logged_where_it_ran() {
+        use crate::scenario::TargetClass;
+        let updates = |class, noise_var_m2, tracking: TrackingSpec| {
+            let spec = AnalyticSpec {
+                class,
+                noise_var_m2,
+                trackers: vec![TrackerKind::Dg2],
+                tracking,
+                ..AnalyticSpec::default()
+            };
+            let rec = analytic(&setup(&spec), &RunOptions::default()).unwrap();
+            let dg = rec.copies[0].data_guided.clone().unwrap();
+            (dg.feedforward_updates, dg.noise_corrected_updates)
+        };
+        let (all, corrected) = updates(TargetClass::Cv, 4.0, TrackingSpec::default());
+        assert!(
+            all > 0 && corrected == 0,
+            "{all} updates, {corrected} corrected"
+        );
+        let long = TrackingSpec {
+            snapshots: 10,
+            rho: 1.0,
+            ..TrackingSpec::default()
+        };
+        let (all, corrected) = updates(TargetClass::Linear, 9.0, long.clone());
+        assert!(
+            all > 0 && corrected == all,
+            "{all} updates, {corrected} corrected"
+        );
+        let off = TrackingSpec {
+            noise_correction: false,
+            ..long
+        };
+        assert_eq!(updates(TargetClass::Linear, 9.0, off).1, 0);
+    }
 }

@@ -208,12 +208,14 @@ impl AnyTracker {
             feedforward_updates,
             failures,
             augmented_steps,
+            noise_corrected_updates,
         } = t.stats();
         let op = t.augmented().map(|a| &a.operator);
         Some(DataGuidedReport {
             feedforward_updates,
             failures,
             augmented_steps,
+            noise_corrected_updates,
             operator: op.map(|o| {
                 o.matrix
                     .row_iter()

@@ -156,6 +156,9 @@ pub struct DataGuidedReport {
     pub failures: usize,
     /// Steps the augmented law commanded.
     pub augmented_steps: usize,
+    /// Of the feed-forward updates, those whose operator carried the noise-bias correction
+    /// (3.8): 0 where it is off, or skipped on every fit.
+    pub noise_corrected_updates: usize,
     /// The operator in the loop at the end (row-major), if any.
     pub operator: Option<Vec<Vec<f64>>>,
     /// Its eigenvalues [re, im].

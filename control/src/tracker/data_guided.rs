@@ -48,6 +48,9 @@ pub struct DataGuidedStats {
     pub failures: usize,
     /// Steps on which the augmented law (not the warm-up LQR) gave the command.
     pub augmented_steps: usize,
+    /// Of the feed-forward updates, those whose operator carried the noise-bias correction
+    /// (3.8) — it is skipped where the first-order correction is not small (see `dmd`).
+    pub noise_corrected_updates: usize,
 }
 
 /// The data-guided augmented LQR.
@@ -174,8 +177,8 @@ impl DataGuidedTracker {
             Agreed::Sums { gram, cross } => learner.adopt_sums(gram, cross)?,
         }
         let law = AugmentedDesign::new(&self.design, learner.operator()?)?;
+        self.count_update(&law);
         self.control = Some(law);
-        self.stats.feedforward_updates += 1;
         self.holding = match adoption {
             Adoption::Restart { hold } => {
                 self.learner = learner;
@@ -209,11 +212,17 @@ impl DataGuidedTracker {
             .and_then(|op| AugmentedDesign::new(&self.design, op))
         {
             Ok(d) => {
+                self.count_update(&d);
                 self.control = Some(d);
-                self.stats.feedforward_updates += 1;
             }
             Err(_) => self.stats.failures += 1,
         }
+    }
+
+    /// Counts a feed-forward update with `law`'s operator.
+    fn count_update(&mut self, law: &AugmentedDesign) {
+        self.stats.feedforward_updates += 1;
+        self.stats.noise_corrected_updates += usize::from(law.operator.noise_corrected);
     }
 }
 
