@@ -335,11 +335,29 @@ impl Shaders {
     }
 
     /// A full-screen pass of post.wgsl's `fs` into `formats`, through a lens or not, with the
-    /// sensor (`sensor`) or not.
+    /// sensor (`sensor`) or not, on the post pass's bind group.
     fn post(
         &self,
         device: &wgpu::Device,
         fs: &str,
+        formats: &[wgpu::TextureFormat],
+        lens_sensor: (bool, bool),
+    ) -> wgpu::RenderPipeline {
+        self.screen(device, (&self.post_layout, fs), formats, lens_sensor)
+    }
+
+    /// The pass that draws a lens map (its own bind group: the lens uniform alone).
+    fn lens_map(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
+        let formats = [FLOAT_BITS_FORMAT, FLOAT_BITS_FORMAT];
+        let layout = (&self.lens_layout, "fs_lens_map");
+        self.screen(device, layout, &formats, (true, false))
+    }
+
+    /// A full-screen pass of post.wgsl's `fs` on `layout`.
+    fn screen(
+        &self,
+        device: &wgpu::Device,
+        (layout, fs): (&wgpu::PipelineLayout, &str),
         formats: &[wgpu::TextureFormat],
         (lens, sensor): (bool, bool),
     ) -> wgpu::RenderPipeline {
@@ -358,11 +376,6 @@ impl Shaders {
             colour: &colour,
             depth: None,
             samples: 1,
-        };
-        let layout = if fs == "fs_lens_map" {
-            &self.lens_layout
-        } else {
-            &self.post_layout
         };
         pipeline(device, layout, &stage, false, targets)
     }
@@ -397,7 +410,6 @@ impl Pipelines {
         let layouts = Layouts::new(device);
         let shaders = Shaders::new(device, &layouts, look);
         let both = [COLOUR_FORMAT, ID_FORMAT];
-        let lens_map = [FLOAT_BITS_FORMAT, FLOAT_BITS_FORMAT];
         Self {
             boxes: shaders.boxes(device),
             ids: (look.samples() > 1).then(|| shaders.ids(device, false)),
@@ -407,7 +419,7 @@ impl Pipelines {
             post: [false, true].map(|lens| shaders.post(device, "fs_post", &both, (lens, true))),
             post_ids: None,
             post_depth: None,
-            lens_map: shaders.post(device, "fs_lens_map", &lens_map, (true, false)),
+            lens_map: shaders.lens_map(device),
             layouts,
             shaders,
         }
