@@ -25,7 +25,9 @@ use crate::run::{FrameKinds, FrameMeta, FrameSink, SinkError};
 enum Job {
     Colour {
         path: PathBuf,
-        frame: Frame,
+        width: u32,
+        height: u32,
+        rgba: Vec<u8>,
     },
     Ids {
         path: PathBuf,
@@ -71,14 +73,13 @@ fn work(jobs: Receiver<Job>) -> Result<usize, OutputError> {
     let mut written = 0;
     for job in jobs {
         let (path, png) = match job {
-            Job::Colour { path, frame } => {
-                let png = encode_png(
-                    &path,
-                    frame.width,
-                    frame.height,
-                    &frame.colour,
-                    image::ExtendedColorType::Rgba8,
-                )?;
+            Job::Colour {
+                path,
+                width,
+                height,
+                rgba,
+            } => {
+                let png = encode_png(&path, width, height, &rgba, image::ExtendedColorType::Rgba8)?;
                 (path, png)
             }
             Job::Ids {
@@ -231,9 +232,13 @@ impl FrameSink for FrameWriter {
                 ids,
             })?;
         }
+        // Only the colour goes to the writer: the ids and depth were queued above, in their
+        // own encodings.
         self.send(Job::Colour {
             path: dir.join(format!("{index:06}.png")),
-            frame: frame.clone(),
+            width: frame.width,
+            height: frame.height,
+            rgba: frame.colour.clone(),
         })?;
         Ok(())
     }

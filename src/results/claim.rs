@@ -158,10 +158,10 @@ pub(super) fn claim(
                     .copied()
                     .filter(|&p| l.value(p, key).is_some_and(|x| same(&x, v)))
                     .collect();
-                (format!(" ({key} = {})", text(v)), pts)
+                (format!("{key} = {}", text(v)), pts)
             })
             .collect(),
-        None => vec![(String::new(), base)],
+        None => vec![("—".to_string(), base)],
     };
     let comparing = c.versus.is_some() || !c.versus_where.is_empty();
     if comparing != matches!(c.expect, Expect::Lower | Expect::Higher) {
@@ -171,7 +171,7 @@ pub(super) fn claim(
         return Err("`relative` compares with `versus` or `versus_where`".into());
     }
     let mut lines = Vec::new();
-    for (suffix, points) in groups {
+    for (cell, points) in groups {
         let (sample, label) = if comparing {
             let other = match (&c.versus, c.versus_where.is_empty()) {
                 (Some(v), true) => v.clone(),
@@ -225,11 +225,6 @@ pub(super) fn claim(
                 format!(" (claimed > {})", num(boundary + min_effect))
             }
             Expect::Nonnegative => " (claimed ≥ 0)".to_string(),
-        };
-        let cell = if suffix.is_empty() {
-            "—".to_string()
-        } else {
-            suffix.trim().trim_matches(['(', ')']).to_string()
         };
         lines.push((
             format!(

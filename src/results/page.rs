@@ -390,33 +390,11 @@ fn figures(
     if !spec.figures.is_empty() {
         out.push_str("## Figures\n\n");
     }
+    // The names were checked when the file was read (`spec::parse_spec`).
     for (i, f) in spec.figures.iter().enumerate() {
-        if !spec.studies.contains_key(&f.study) {
-            return Err((i, format!("no study `{}` in [studies]", f.study)));
-        }
-        let plain = |s: &str| {
-            !s.starts_with('.')
-                && s.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
-        };
-        if !plain(&f.file) || !f.file.ends_with(".png") {
-            return Err((
-                i,
-                format!(
-                    "`file = {:?}`: expected a file name of letters, digits, `_`, `-` and `.`, ending in `.png`",
-                    f.file
-                ),
-            ));
-        }
-        if copies.iter().any(|(_, name)| *name == f.file) {
-            return Err((
-                i,
-                format!("`file = {:?}` is used by another figure", f.file),
-            ));
-        }
         let plots = studies_dir.join(&f.study).join("plots");
         let source = plots.join(&f.plot);
-        if !plain(&f.plot) || !source.is_file() {
+        if !source.is_file() {
             let mut have: Vec<String> = std::fs::read_dir(&plots)
                 .map(|d| {
                     d.filter_map(Result::ok)

@@ -228,22 +228,54 @@ pub fn parse(name: &str, text: &str) -> Result<(), ResultsError> {
     parse_spec(crate::config::Document::parse(name, text)?).map(|_| ())
 }
 
+/// A file or folder name that stays where it is put: letters, digits, `_`, `-` and `.`, not
+/// starting with `.`.
+fn plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+}
+
 fn parse_spec(doc: crate::config::Document) -> Result<(String, ResultsFile), ResultsError> {
     let spec: ResultsFile = doc.typed()?;
+    let refuse = |entry: String, message: String| ResultsError::Entry {
+        file: doc.name().to_string(),
+        entry,
+        message,
+    };
     // A study's name is its folder's name under `--studies`, never a path out of it.
     for name in spec.studies.keys() {
-        let plain = name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
-        if !plain || name.starts_with('.') || name.is_empty() {
-            return Err(ResultsError::Entry {
-                file: doc.name().to_string(),
-                entry: format!("studies.{name:?}"),
-                message: "a study's name is a folder name: letters, digits, `_`, `-` and `.`, \
-                          not starting with `.`"
+        if !plain_name(name) {
+            return Err(refuse(
+                format!("studies.{name:?}"),
+                "a study's name is a folder name: letters, digits, `_`, `-` and `.`, not \
+                 starting with `.`"
                     .into(),
-            });
+            ));
         }
+    }
+    for (i, f) in spec.figures.iter().enumerate() {
+        let message = if !spec.studies.contains_key(&f.study) {
+            format!("no study `{}` in [studies]", f.study)
+        } else if !plain_name(&f.file) || !f.file.ends_with(".png") {
+            format!(
+                "`file = {:?}`: expected a file name of letters, digits, `_`, `-` and `.`, \
+                 ending in `.png`",
+                f.file
+            )
+        } else if spec.figures[..i].iter().any(|g| g.file == f.file) {
+            format!("`file = {:?}` is used by another figure", f.file)
+        } else if !plain_name(&f.plot) {
+            format!(
+                "`plot = {:?}`: expected the name of a file in the study's plots/",
+                f.plot
+            )
+        } else {
+            continue;
+        };
+        return Err(refuse(format!("figures[{i}]"), message));
     }
     Ok((doc.name().to_string(), spec))
 }

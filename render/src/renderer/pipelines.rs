@@ -278,27 +278,33 @@ impl Shaders {
 
     /// The boxes' colour pass (with the ids when single-sampled).
     fn boxes(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
-        let fs = if self.samples > 1 {
-            "fs_colour"
-        } else {
-            "fs_main"
-        };
-        let stage = self.scene_stage("vs_main", Some(fs));
-        self.main_targets(depth_state(true, wgpu::CompareFunction::Less), |t| {
-            pipeline(device, &self.camera_layout, &stage, true, t)
-        })
+        let depth = depth_state(true, wgpu::CompareFunction::Less);
+        self.colour_pass(device, ("vs_main", ["fs_main", "fs_colour"]), depth, true)
     }
 
     /// The sky, behind every box.
     fn sky(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
-        let fs = if self.samples > 1 {
-            "fs_sky_colour"
-        } else {
-            "fs_sky"
-        };
-        let stage = self.scene_stage("vs_screen", Some(fs));
-        self.main_targets(depth_state(false, wgpu::CompareFunction::LessEqual), |t| {
-            pipeline(device, &self.camera_layout, &stage, false, t)
+        let depth = depth_state(false, wgpu::CompareFunction::LessEqual);
+        self.colour_pass(
+            device,
+            ("vs_screen", ["fs_sky", "fs_sky_colour"]),
+            depth,
+            false,
+        )
+    }
+
+    /// A pipeline of the colour pass: `vs` with the single-sampled or the multisampled fragment
+    /// entry point of `fs`; `boxes` as in [`pipeline`].
+    fn colour_pass(
+        &self,
+        device: &wgpu::Device,
+        (vs, fs): (&str, [&str; 2]),
+        depth: wgpu::DepthStencilState,
+        boxes: bool,
+    ) -> wgpu::RenderPipeline {
+        let stage = self.scene_stage(vs, Some(fs[usize::from(self.samples > 1)]));
+        self.main_targets(depth, |t| {
+            pipeline(device, &self.camera_layout, &stage, boxes, t)
         })
     }
 

@@ -88,12 +88,31 @@ pub(super) fn map(
     Ok(())
 }
 
-/// `bytes` as the words they hold, in place, where the host is little-endian and they are
-/// aligned.
-fn as_words(bytes: &[u8]) -> Option<&[u32]> {
-    bytemuck::try_cast_slice(bytes)
-        .ok()
-        .filter(|_| cfg!(target_endian = "little"))
+/// The little-endian words of `bytes`.
+fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
+    bytes
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+}
+
+/// Calls `each` on the first `h` rows of the mapped `buffer` — `row_bytes` of each `padded`-byte
+/// row — then unmaps it.
+fn rows(
+    buffer: &wgpu::Buffer,
+    (row_bytes, h, padded): (usize, usize, usize),
+    mut each: impl FnMut(&[u8]),
+) -> Result<(), RenderError> {
+    {
+        let data = buffer
+            .slice(..)
+            .get_mapped_range()
+            .map_err(RenderError::MappedRange)?;
+        for r in 0..h {
+            each(&data[r * padded..r * padded + row_bytes]);
+        }
+    }
+    buffer.unmap();
+    Ok(())
 }
 
 /// Copies a slot's mapped readback buffers for `images` into `frame` (dropping the row
@@ -103,8 +122,8 @@ pub(super) fn read(
     images: Images,
     frame: &mut Frame,
 ) -> Result<(), RenderError> {
-    let (w, h, row) = (
-        slot.key.width as usize,
+    let shape = (
+        slot.key.width as usize * 4,
         slot.key.height as usize,
         slot.padded_row_bytes as usize,
     );
@@ -113,39 +132,17 @@ pub(super) fn read(
     frame.colour.clear();
     frame.ids.clear();
     frame.depth_m.clear();
-    let word = |c: &[u8]| [c[0], c[1], c[2], c[3]];
-    // Rows start 256-byte aligned in a mapping aligned to at least 8 bytes: on a little-endian
-    // host the words are cast in place, otherwise decoded one by one.
     let [colour, ids, depth] = slot.outputs(images);
-    for (k, output) in [colour, ids, depth].into_iter().enumerate() {
-        let Some((_, buffer)) = output else { continue };
-        {
-            let data = buffer
-                .slice(..)
-                .get_mapped_range()
-                .map_err(RenderError::MappedRange)?;
-            for r in 0..h {
-                let bytes = &data[r * row..r * row + w * 4];
-                match k {
-                    0 => frame.colour.extend_from_slice(bytes),
-                    1 => match as_words(bytes) {
-                        Some(words) => frame.ids.extend_from_slice(words),
-                        None => frame
-                            .ids
-                            .extend(bytes.chunks_exact(4).map(|c| u32::from_le_bytes(word(c)))),
-                    },
-                    _ => match as_words(bytes) {
-                        Some(words) => frame
-                            .depth_m
-                            .extend(words.iter().map(|&w| f32::from_bits(w))),
-                        None => frame
-                            .depth_m
-                            .extend(bytes.chunks_exact(4).map(|c| f32::from_le_bytes(word(c)))),
-                    },
-                }
-            }
-        }
-        buffer.unmap();
+    if let Some((_, buffer)) = colour {
+        rows(buffer, shape, |r| frame.colour.extend_from_slice(r))?;
+    }
+    if let Some((_, buffer)) = ids {
+        rows(buffer, shape, |r| frame.ids.extend(words(r)))?;
+    }
+    if let Some((_, buffer)) = depth {
+        rows(buffer, shape, |r| {
+            frame.depth_m.extend(words(r).map(f32::from_bits))
+        })?;
     }
     Ok(())
 }

@@ -308,12 +308,7 @@ fn street_scene() -> (Vec<BoxInstance>, BoxInstance, CameraView) {
 }
 
 fn render_one(look: Look, boxes: &[BoxInstance], cam: CameraView, moving: &[BoxInstance]) -> Frame {
-    let mut r = Renderer::with_look(&AdapterChoice::Auto, look).unwrap_or_else(|e| panic!("{e}"));
-    r.set_static(boxes);
-    let mut frames = Vec::new();
-    r.render(&[cam], moving, &mut frames)
-        .unwrap_or_else(|e| panic!("{e}"));
-    frames.swap_remove(0)
+    render_images(look, Images::default(), (boxes, moving), &[cam]).swap_remove(0)
 }
 
 #[test]
