@@ -131,11 +131,6 @@ fn frames_and_id_images_are_written_per_uav_at_the_frame_rate() {
     let text = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/default.toml"))
         .unwrap()
         .replace("duration_s = 90.0", "duration_s = 4.0")
-        // Start in the car's street, so that it is in view from the first frame.
-        .replace(
-            "start = [0.0, -60.0, 0.0, 0.0]",
-            "start = [-27.5, -60.0, 0.0, 0.0]",
-        )
         .replace(
             "trackers = [\"lqr\", \"kf\", \"dg1\", \"dg2\"]",
             "trackers = [\"lqr\"]",

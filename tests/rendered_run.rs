@@ -207,7 +207,7 @@ fn the_main_job_runs_from_any_folder_and_writes_its_pictures() {
     }
     let s = summary(&dir);
     assert_eq!(s["scenario_file"], "<embedded default scenario>");
-    assert_eq!(s["steps"], 45);
+    assert_eq!(s["steps"], 90);
     assert!(
         s["renderer"]["adapter"]
             .as_str()
@@ -215,7 +215,7 @@ fn the_main_job_runs_from_any_folder_and_writes_its_pictures() {
     );
     // Progress went to stderr, the table to stdout.
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("step 45/45"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("step 90/90"));
     for tracker in ["lqr", "kf", "dg-alg1", "dg-alg2"] {
         assert!(stdout.contains(tracker), "{stdout}");
     }
@@ -229,6 +229,28 @@ fn the_main_job_runs_from_any_folder_and_writes_its_pictures() {
         rows.iter()
             .filter(|r| r[col("measured")] == "1")
             .all(|r| r[col("gap_reason")].is_empty())
+    );
+    // What the scenario's header promises: every copy acquires the car in its first frame, the
+    // LQR never loses it, and the Kalman filter and Algorithm 2 lose it behind a building
+    // (inside the ideal field of view) and find it again.
+    let measured = |tracker: &str| -> Vec<bool> {
+        rows.iter()
+            .filter(|r| r[col("tracker")] == tracker)
+            .map(|r| r[col("measured")] == "1")
+            .collect()
+    };
+    for tracker in ["lqr", "kf", "dg-alg1", "dg-alg2"] {
+        assert!(measured(tracker)[0], "{tracker} misses the first frame");
+    }
+    assert!(measured("lqr").iter().all(|m| *m));
+    for tracker in ["kf", "dg-alg2"] {
+        let m = measured(tracker);
+        let reacquired = m.windows(2).filter(|w| !w[0] && w[1]).count();
+        assert!(reacquired >= 1, "{tracker}: {m:?}");
+    }
+    assert!(
+        gaps.iter()
+            .any(|r| r[col("ideal_fov")] == "1" && r[col("line_of_sight")] == "0")
     );
     let sheet = image::open(dir.join("contact_sheet.png")).unwrap();
     assert!(sheet.width() > 1000 && sheet.height() > 400);

@@ -108,12 +108,7 @@ fn a_short_rendered_run_is_deterministic() {
     let base = temp_dir("determinism");
     let text = std::fs::read_to_string(format!("{ROOT}/assets/scenarios/default.toml"))
         .unwrap()
-        .replace("duration_s = 90.0", "duration_s = 20.0")
-        // Start in the car's street, so that it is seen from the first steps.
-        .replace(
-            "start = [0.0, -60.0, 0.0, 0.0]",
-            "start = [-27.5, -60.0, 0.0, 0.0]",
-        );
+        .replace("duration_s = 90.0", "duration_s = 20.0");
     let path = base.join("short.toml");
     std::fs::write(&path, text).unwrap();
     let scenario = path.to_str().unwrap();
@@ -123,11 +118,11 @@ fn a_short_rendered_run_is_deterministic() {
     assert!(read(&a, "steps.csv") == read(&b, "steps.csv"));
     assert!(read(&a, "summary.json") == read(&b, "summary.json"));
     let s = summary(&a);
-    assert_eq!(s["steps"], 10);
+    assert_eq!(s["steps"], 20);
     let measured = s["trackers"][0]["measurements"]["measured_steps"]
         .as_u64()
         .unwrap();
-    assert!(measured >= 5, "{measured} measurements: the noise matters");
+    assert!(measured >= 10, "{measured} measurements: the noise matters");
     // A different seed changes the noise, hence the log.
     let c = run(&base, &["run", scenario, "--out", "c", "--seed", "2"]);
     assert!(read(&a, "steps.csv") != read(&c, "steps.csv"));

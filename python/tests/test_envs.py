@@ -21,6 +21,8 @@ custom = example("custom_tracker")
 learn = example("learn_track")
 
 CITY_LOS = {"measurement": "line_of_sight"}
+# Handed off 35 m east of the car's street: the car is hidden until the UAV finds it.
+CITY_LOS_FAR = {"measurement": "line_of_sight", "uavs[0].start": [0.0, -60.0, 0.0, 0.0]}
 CITY_FAST = {"measurement": "line_of_sight", "ts_s": 0.5, "duration_s": 20.0}
 
 
@@ -264,8 +266,8 @@ def test_bad_actions_are_action_errors():
 
 def test_info_says_what_the_camera_could_see():
     """Under the line-of-sight model a measurement comes exactly when the ray-traced line of
-    sight is clear; the car passes behind buildings, so both happen."""
-    env = TrackEnv(overrides=CITY_LOS)
+    sight is clear; the car starts behind buildings, so both happen."""
+    env = TrackEnv(overrides=CITY_LOS_FAR)
     policy = lqr_policy(env.scenario, env)
     obs, _ = env.reset(seed=1)
     seen = {"line_of_sight": set(), "gap_reason": set()}

@@ -52,7 +52,7 @@ def test_a_failed_set_leaves_the_scenario_as_it_was():
     s = skytrack.Scenario.default()
     with pytest.raises(errors.ScenarioError):
         s.set("uavs[0].altitude_m", -5)
-    assert s.overrides == [] and s.to_dict()["uavs"][0]["altitude_m"] == 50.0
+    assert s.overrides == [] and s.to_dict()["uavs"][0]["altitude_m"] == 60.0
 
 
 def test_an_index_out_of_range():

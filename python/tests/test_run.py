@@ -44,8 +44,8 @@ def test_out_writes_the_usual_folder(tmp_path):
 
 def test_set_equals_the_same_edit_in_the_toml():
     text = (REPO / "assets" / "scenarios" / "default.toml").read_text()
-    assert "altitude_m = 50.0" in text
-    edited = skytrack.Scenario.from_toml(text.replace("altitude_m = 50.0", "altitude_m = 70.0"),
+    assert "altitude_m = 60.0" in text
+    edited = skytrack.Scenario.from_toml(text.replace("altitude_m = 60.0", "altitude_m = 70.0"),
                                          base_dir=REPO / "assets" / "scenarios")
     by_set = skytrack.Scenario.default().set("uavs[0].altitude_m", 70)
     by_dict = skytrack.Scenario.default(overrides={"uavs[0].altitude_m": 70.0})
@@ -71,12 +71,12 @@ def test_analytic_keywords_equal_a_spec_file(tmp_path):
 
 def test_scenario_reads_back_what_it_is():
     s = skytrack.Scenario.default()
-    assert s.kind == "scenario" and s.uavs == 1 and s.steps == 45 and s.ts_s == 2.0
+    assert s.kind == "scenario" and s.uavs == 1 and s.steps == 90 and s.ts_s == 1.0
     assert s.measurement_models == ["rendered"]
     s.set("duration_s", 10).set("seed", 9)
-    assert s.steps == 5 and s.seed == 9
+    assert s.steps == 10 and s.seed == 9
     assert s.overrides == [("duration_s", "10"), ("seed", "9")]
-    assert s.to_dict()["uavs"][0]["altitude_m"] == 50.0
+    assert s.to_dict()["uavs"][0]["altitude_m"] == 60.0
     a = skytrack.Scenario.analytic(**{"class": "aggressive"})
     assert a.kind == "analytic" and a.to_dict()["class"] == "aggressive"
 
@@ -90,24 +90,24 @@ def test_numpy_values_are_accepted_as_overrides():
 def test_frames_come_back_as_images_with_their_camera():
     s = skytrack.Scenario.default().set("duration_s", 30)
     run = skytrack.run(s, seed=1, frames="ids")
-    assert len(run.frames) == 15
+    assert len(run.frames) == 30
     f = run.frames[1]
     assert f["colour"].shape == (480, 640, 3) and f["colour"].dtype == np.uint8
     assert f["ids"].shape == (480, 640) and f["ids"].dtype == np.uint16
     k = f["camera"]["K"]
     assert k.shape == (3, 3) and k[2, 2] == 1.0 and k[0, 2] == 320.0
     assert f["camera"]["world_from_camera"].shape == (4, 4)
-    # The UAV flies at 50 m: the camera's height.
-    assert f["camera"]["world_from_camera"][2, 3] == pytest.approx(50.0)
-    # The car (id 2) is in the id image once the camera finds it (from step 12 on).
-    assert any((fr["ids"] == 2).sum() > 20 for fr in run.frames)
+    # The UAV flies at 60 m: the camera's height.
+    assert f["camera"]["world_from_camera"][2, 3] == pytest.approx(60.0)
+    # The car (id 2) is in the id image from the first frame: the gimbal starts on the cue.
+    assert (run.frames[0]["ids"] == 2).sum() > 20
 
 
 def test_frames_with_out_are_also_written_as_files(tmp_path):
     s = skytrack.Scenario.default().set("duration_s", 4)
     run = skytrack.run(s, seed=1, frames="colour", out=tmp_path)
     pngs = sorted((run.folder / "frames" / "uav0").glob("*.png"))
-    assert len(pngs) == len(run.frames) == 2
+    assert len(pngs) == len(run.frames) == 4
 
 
 def _ground_depth(camera, shape):
@@ -125,7 +125,7 @@ def test_depth_frames_match_their_tiff_files_and_the_ground_plane(tmp_path):
 
     s = skytrack.Scenario.default().set("duration_s", 4)
     run = skytrack.run(s, seed=1, frames="depth", out=tmp_path)
-    assert len(run.frames) == 2
+    assert len(run.frames) == 4
     for f in run.frames:
         depth = f["depth"]
         assert depth.dtype == np.float32 and depth.shape == (480, 640)

@@ -63,8 +63,8 @@ def test_reset_is_told_about_its_copy():
     scenario = skytrack.Scenario.default().set("measurement", ["line_of_sight", "always"])
     skytrack.run(scenario.set("duration_s", 4), trackers=["lqr", Recorder()])
     assert [i["measurement_model"] for i in seen] == ["line_of_sight", "always"]
-    assert seen[0]["ts_s"] == 2.0 and seen[0]["uav"] == 0
-    assert list(seen[0]["start"]) == [0.0, -60.0, 0.0, 0.0]
+    assert seen[0]["ts_s"] == 1.0 and seen[0]["uav"] == 0
+    assert list(seen[0]["start"]) == [-27.5, -45.0, 0.0, 0.0]
 
 
 def test_every_copy_is_its_own_object_with_its_own_clock():
@@ -81,7 +81,8 @@ def test_every_copy_is_its_own_object_with_its_own_clock():
 
     scenario = skytrack.Scenario.default().set("measurement", ["line_of_sight", "always"])
     run = skytrack.run(scenario.set("duration_s", 6), trackers=[Clock()])
-    assert times == {"line_of_sight": [0.0, 2.0, 4.0], "always": [0.0, 2.0, 4.0]}
+    clock = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+    assert times == {"line_of_sight": clock, "always": clock}
     assert set(run.steps.tracker) == {"Clock"}
 
 

@@ -157,13 +157,13 @@ fn square_bounds(
     ))
 }
 
-/// The chart of a top-down view.
-type TopDown<'a, 'b> =
+/// A chart with two real axes (the top-down view, the error against time).
+type XyChart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Each copy's path and start, and — once per distinct gap mask — where it had no measurement.
 fn draw_copies(
-    chart: &mut TopDown,
+    chart: &mut XyChart,
     series: &[UavSeries],
     target: &[Vector2<f64>],
 ) -> Result<(), PlotError> {
@@ -297,8 +297,8 @@ fn draw_trajectories(
     Ok(())
 }
 
-/// Tracking error d_k against time for each copy, with the first copy's steps without
-/// measurement shaded.
+/// Tracking error d_k against time for each copy, with a × in the copy's colour on every step
+/// it had no measurement.
 pub fn errors(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
     draw_png(path, (1000, 560), |root| draw_errors(root, title, record))
 }
@@ -317,11 +317,6 @@ fn draw_errors(
     {
         root.fill(&WHITE).map_err(err)?;
         let t_end = times_s.last().copied().unwrap_or(1.0).max(1e-9);
-        let dt = if times_s.len() > 1 {
-            times_s[1] - times_s[0]
-        } else {
-            1.0
-        };
         let y_max = series
             .iter()
             .flat_map(|s| s.errors.iter().copied())
@@ -346,26 +341,6 @@ fn draw_errors(
             .label_style((FONT_FAMILY, 14))
             .draw()
             .map_err(err)?;
-        if let Some(first) = series.first() {
-            let shade = RGBColor(255, 200, 200).mix(0.6).filled();
-            let spans: Vec<(f64, f64)> = times_s
-                .iter()
-                .zip(&first.measured)
-                .filter(|(_, m)| !**m)
-                .map(|(t, _)| ((t - dt / 2.0).max(0.0), (t + dt / 2.0).min(t_end)))
-                .collect();
-            if !spans.is_empty() {
-                chart
-                    .draw_series(
-                        spans
-                            .iter()
-                            .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, y_max)], shade)),
-                    )
-                    .map_err(err)?
-                    .label(format!("no measurement · {}", first.label))
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade));
-            }
-        }
         for (i, s) in series.iter().enumerate() {
             let c = colour(i);
             chart
@@ -382,6 +357,7 @@ fn draw_errors(
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
+            draw_gap_marks(&mut chart, &times_s, s, c)?;
         }
         chart
             .configure_series_labels()
@@ -393,5 +369,30 @@ fn draw_errors(
             .map_err(err)?;
         root.present().map_err(err)?;
     }
+    Ok(())
+}
+
+/// A × on copy `s`'s error curve at each step without a measurement, labelled once if any.
+fn draw_gap_marks(
+    chart: &mut XyChart,
+    times_s: &[f64],
+    s: &UavSeries,
+    c: RGBColor,
+) -> Result<(), PlotError> {
+    let gaps: Vec<(f64, f64)> = times_s
+        .iter()
+        .zip(&s.errors)
+        .zip(&s.measured)
+        .filter(|((_, e), m)| !**m && e.is_finite())
+        .map(|((t, e), _)| (*t, *e))
+        .collect();
+    if gaps.is_empty() {
+        return Ok(());
+    }
+    chart
+        .draw_series(gaps.iter().map(|&p| Cross::new(p, 5, c.stroke_width(2))))
+        .map_err(err)?
+        .label(format!("no measurement · {}", s.label))
+        .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(2)));
     Ok(())
 }

@@ -24,8 +24,11 @@ pub(super) struct CameraCopy {
 }
 
 /// Process noise q of the association gate's constant-velocity model (m²/s³): enough for a
-/// car turning a street corner between two frames a second apart.
-pub(super) const GATE_PROCESS_NOISE: f64 = 10.0;
+/// car turning a street corner at 8 m/s between two frames a second apart (a prediction up to
+/// about 8 m off; q/3 = 13 m² of the one-step position variance admits it). Measured on the
+/// default scenario: q = 10 rejected the car on 11 of 90 frames, every one at a corner; 40
+/// rejects none.
+pub(super) const GATE_PROCESS_NOISE: f64 = 40.0;
 /// Control periods without an association after which the gate's track counts as lost and the
 /// largest blob is taken again.
 pub(super) const GATE_MAX_COAST_STEPS: usize = 5;
