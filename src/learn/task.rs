@@ -461,7 +461,7 @@ fn footprint_radius_m(input: &RunInput, uav: usize) -> f64 {
             .uavs
             .get(uav)
             .map_or(0.0, |u| u.fov.footprint_radius_m(u.altitude_m)),
-        RunInput::Analytic(a) => a.footprint_radius_m,
+        RunInput::Analytic(a) => a.footprints_m.get(uav).copied().unwrap_or(0.0),
     }
 }
 

@@ -195,8 +195,8 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
             .enumerate()
             .map(|(i, c)| {
                 let x = c.state();
-                let in_view =
-                    (Vector2::new(x[0], x[1]) - s.position).norm() < setup.footprint_radius_m;
+                let footprint_m = setup.footprints_m[i / self.per_uav];
+                let in_view = (Vector2::new(x[0], x[1]) - s.position).norm() < footprint_m;
                 match self.streams[i / self.per_uav][k] {
                     Ok(_) if setup.fov_gating && !in_view => Err(GapReason::NotVisible),
                     other => other,
@@ -272,7 +272,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
                 .into_iter()
                 .collect(),
             external_detector: None,
-            footprints_m: vec![setup.footprint_radius_m; n],
+            footprints_m: setup.footprints_m.clone(),
         }
     }
 }
@@ -325,7 +325,7 @@ mod tests {
             trackers: vec![TrackerKind::Lqr, TrackerKind::Kf],
             ..AnalyticSpec::default()
         };
-        let footprint = setup(&config).footprint_radius_m;
+        let footprint = setup(&config).footprints_m[0];
         let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
         for copy in &rec.copies {
             let mut inside = 0;
@@ -347,6 +347,51 @@ mod tests {
         };
         let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
         assert!(rec.copies[0].steps.iter().all(|s| s.measurement.is_some()));
+    }
+
+    #[test]
+    fn each_team_uav_is_gated_by_its_own_footprint() {
+        // Two UAVs at 20 m and 200 m (c(h) = h tan 30° = 11.5 m and 115.5 m), waiting 44.7 m
+        // from the target's start: the high one measures from the first step, the low one only
+        // once the target is within its own, smaller footprint.
+        let config = AnalyticSpec {
+            class: TargetClass::Cv,
+            fov_gating: true,
+            uav_start: [40.0, 20.0, 0.0, 0.0],
+            trackers: vec![TrackerKind::Lqr],
+            team_noise_var_m2: vec![0.0, 0.0],
+            team_altitude_m: vec![20.0, 200.0],
+            ..AnalyticSpec::default()
+        };
+        let s = setup(&config);
+        let want = [20.0, 200.0].map(|h: f64| h * 30f64.to_radians().tan());
+        for (c, w) in s.footprints_m.iter().zip(want) {
+            assert!((c - w).abs() < 1e-12, "{c} vs {w}");
+        }
+        let rec = analytic(&s, &RunOptions::default()).unwrap();
+        assert_eq!(rec.footprints_m, s.footprints_m);
+        for (copy, footprint) in rec.copies.iter().zip(want) {
+            for st in &copy.steps {
+                assert_eq!(
+                    st.measurement.is_some(),
+                    st.error_m < footprint,
+                    "{}",
+                    st.error_m
+                );
+            }
+        }
+        assert!(rec.copies[1].steps[0].measurement.is_some());
+        assert!(rec.copies[0].steps[0].measurement.is_none());
+        // One altitude per UAV, or none.
+        let bad = AnalyticSpec {
+            team_altitude_m: vec![60.0],
+            ..config
+        };
+        let err = AnalyticSetup::try_from(bad).unwrap_err().to_string();
+        assert!(
+            err.contains("team_altitude_m") && err.contains("(2)"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -173,6 +173,9 @@ pub struct AnalyticSpec {
     /// Share of steps each team UAV has no measurement, drawn independently per UAV and step
     /// (occlusion stand-in); 0 for none.
     pub team_gap_share: f64,
+    /// Each team UAV's altitude h (m), one per entry of `team_noise_var_m2` (Table 5.1 flies
+    /// 60, 70 and 90 m); empty: every UAV at `altitude_m`. It sets each UAV's footprint c(h).
+    pub team_altitude_m: Vec<f64>,
     /// Tracker tuning, as a scenario's `[tracking]`.
     pub tracking: TrackingSpec,
     /// How `dg2-team`'s copies agree, as a scenario's `[consensus]`.
@@ -199,6 +202,7 @@ impl Default for AnalyticSpec {
             trackers: TrackerKind::defaults(),
             team_noise_var_m2: Vec::new(),
             team_gap_share: 0.0,
+            team_altitude_m: Vec::new(),
             tracking: TrackingSpec::default(),
             consensus: ConsensusSpec::default(),
         }
@@ -275,10 +279,10 @@ pub struct AnalyticSetup {
     pub trackers: Vec<TrackerKind>,
     /// Steps without measurement (inclusive ranges).
     pub gaps: Vec<(usize, usize)>,
-    /// Measure only inside the footprint c(h), of radius `footprint_radius_m`.
+    /// Measure only inside each UAV's footprint c(h), of radius `footprints_m`.
     pub fov_gating: bool,
-    /// c(h) (m).
-    pub footprint_radius_m: f64,
+    /// Each UAV's c(h) (m), in the order of `uavs`.
+    pub footprints_m: Vec<f64>,
     /// Share of steps each UAV misses at random.
     pub gap_share: f64,
     /// Steps of the transient: the m snapshots before the data-guided law may act.
@@ -334,6 +338,15 @@ impl AnalyticSpec {
             vec![self.noise_var_m2]
         } else {
             self.team_noise_var_m2.clone()
+        }
+    }
+
+    /// h of each UAV: the team's, or every UAV at `altitude_m`.
+    pub fn uav_altitudes_m(&self) -> Vec<f64> {
+        if self.team_altitude_m.is_empty() {
+            vec![self.altitude_m; self.uav_noise_vars().len()]
+        } else {
+            self.team_altitude_m.clone()
         }
     }
 
@@ -416,6 +429,21 @@ impl AnalyticSpec {
             self.team_gap_share,
             [0.0, 0.95],
             "a share of steps",
+        )?;
+        need(
+            self.team_altitude_m.is_empty()
+                || (self.team_altitude_m.len() == self.team_noise_var_m2.len()
+                    && self
+                        .team_altitude_m
+                        .iter()
+                        .all(|h| within(*h, [1.0, 10_000.0]))),
+            "team_altitude_m",
+            format!(
+                "expected one altitude in [1, 10000] m per entry of team_noise_var_m2 ({}), got \
+                 {:?}",
+                self.team_noise_var_m2.len(),
+                self.team_altitude_m
+            ),
         )
     }
 }
@@ -463,13 +491,15 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
             min_altitude_m: 0.0,
             max_altitude_m: f64::INFINITY,
         };
-        let footprint_radius_m = fov.footprint_radius_m(spec.altitude_m);
+        let footprints_m: Vec<f64> = spec
+            .uav_altitudes_m()
+            .iter()
+            .map(|&h| fov.footprint_radius_m(h))
+            .collect();
         let uavs = vars
             .iter()
-            .map(|&v| {
-                let params = tuning.for_uav(v, footprint_radius_m, spec.target_max_speed_mps);
-                (v, params)
-            })
+            .zip(&footprints_m)
+            .map(|(&v, &c)| (v, tuning.for_uav(v, c, spec.target_max_speed_mps)))
             .collect();
         let motion = spec
             .class
@@ -488,7 +518,7 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
             trackers: spec.trackers.clone(),
             gaps: spec.gaps.clone(),
             fov_gating: spec.fov_gating,
-            footprint_radius_m,
+            footprints_m,
             gap_share: spec.team_gap_share,
             transient_steps: tuning.snapshots(),
             consensus,
@@ -567,6 +597,10 @@ impl Serialize for AnalyticEcho<'_> {
         m.serialize_entry("trackers", &a.trackers)?;
         m.serialize_entry("team_noise_var_m2", &a.team_noise_var_m2)?;
         m.serialize_entry("team_gap_share", &a.team_gap_share)?;
+        // Written only when set, so that files of runs without it keep their bytes.
+        if !a.team_altitude_m.is_empty() {
+            m.serialize_entry("team_altitude_m", &a.team_altitude_m)?;
+        }
         m.serialize_entry("consensus", &a.consensus)?;
         m.end()
     }
@@ -594,8 +628,13 @@ mod tests {
                 ..TrackingSpec::default()
             },
             noise_var_m2: 4.0,
+            team_noise_var_m2: vec![1.0, 4.0],
+            team_altitude_m: vec![60.0, 70.0],
             ..AnalyticSpec::default()
         };
+        // Without team altitudes the key is left out, as files written before it had it.
+        let plain = serde_json::to_value(AnalyticEcho(&AnalyticSpec::default())).unwrap();
+        assert!(plain.get("team_altitude_m").is_none());
         let echo = serde_json::to_value(AnalyticEcho(&spec)).unwrap();
         let nested = serde_json::to_value(&spec).unwrap();
         let (echo, nested) = (echo.as_object().unwrap(), nested.as_object().unwrap());
