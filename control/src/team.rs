@@ -52,6 +52,53 @@ pub enum Method {
     Edge,
 }
 
+/// N_h of Algorithm 5: how often the team exchanges.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Horizon {
+    /// After every this many control steps (k + 1 a multiple of N_h).
+    Steps(usize),
+    /// Every `horizon_s` seconds of a loop sampled every `ts_s`: after the first step at or
+    /// past each multiple of `horizon_s` (N_h = 5 s at T_s = 2 s exchanges at 6, 10, 16, 20 s…).
+    Seconds {
+        /// N_h (s).
+        horizon_s: f64,
+        /// T_s (s).
+        ts_s: f64,
+    },
+}
+
+impl Horizon {
+    /// Whether the team exchanges after control step k (at t = (k + 1) T_s).
+    pub fn exchanges_after(self, k: usize) -> bool {
+        match self {
+            Self::Steps(n) => (k + 1).is_multiple_of(n),
+            Self::Seconds { horizon_s, ts_s } => {
+                // (The 1e-9 keeps an exact multiple, 10 s at 2 s, from rounding down.)
+                let periods = |j: usize| (j as f64 * ts_s / horizon_s + 1e-9).floor();
+                periods(k + 1) > periods(k)
+            }
+        }
+    }
+
+    /// Refuses a horizon of no steps or of a time that is not positive and finite.
+    fn check(self) -> Result<(), ControlError> {
+        let ok = match self {
+            Self::Steps(n) => n > 0,
+            Self::Seconds { horizon_s, ts_s } => {
+                horizon_s.is_finite() && horizon_s > 0.0 && ts_s.is_finite() && ts_s > 0.0
+            }
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(ControlError::InvalidParameter {
+                name: "horizon",
+                reason: format!("N_h must be at least one step or a positive time; got {self:?}"),
+            })
+        }
+    }
+}
+
 /// A team's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeamConfig {
@@ -61,8 +108,8 @@ pub struct TeamConfig {
     pub method: Method,
     /// ε or k_I; `None`: 2/(λ₂ + λ_N), halved for the per-edge method.
     pub step: Option<f64>,
-    /// N_h: an exchange every this many steps.
-    pub horizon_steps: usize,
+    /// N_h: when the team exchanges.
+    pub horizon: Horizon,
     /// Hold the agreed law until the next exchange instead of refining.
     pub hold: bool,
     /// Exchanges a message is late by (dynamic and per-edge methods).
@@ -131,12 +178,7 @@ impl TeamConsensus {
                 ),
             });
         }
-        if config.horizon_steps == 0 {
-            return Err(ControlError::InvalidParameter {
-                name: "horizon",
-                reason: "N_h must be at least one step".into(),
-            });
-        }
+        config.horizon.check()?;
         if let Method::Static { rounds: 0 } = config.method {
             return Err(ControlError::InvalidParameter {
                 name: "rounds",
@@ -248,7 +290,7 @@ impl TeamConsensus {
                 m.release();
             }
         }
-        if !(k + 1).is_multiple_of(self.config.horizon_steps) {
+        if !self.config.horizon.exchanges_after(k) {
             return Ok(());
         }
         // Members with a model take part; with the average and static methods the others sit
@@ -471,7 +513,7 @@ mod tests {
             fusion,
             method,
             step: None,
-            horizon_steps: 1,
+            horizon: Horizon::Steps(1),
             hold: false,
             delay_exchanges: 0,
         }
@@ -564,9 +606,37 @@ mod tests {
     }
 
     #[test]
+    fn a_horizon_in_seconds_exchanges_at_the_first_step_past_each_multiple() {
+        // N_h = 5 s at T_s = 2 s: after steps 2, 4, 7, 9, 12, 14 (t = 6, 10, 16, 20, 26, 30 s).
+        let five = Horizon::Seconds {
+            horizon_s: 5.0,
+            ts_s: 2.0,
+        };
+        let after: Vec<usize> = (0..15).filter(|&k| five.exchanges_after(k)).collect();
+        assert_eq!(after, [2, 4, 7, 9, 12, 14]);
+        // A whole number of periods is the same schedule as that many steps.
+        let six = Horizon::Seconds {
+            horizon_s: 6.0,
+            ts_s: 2.0,
+        };
+        for k in 0..100 {
+            assert_eq!(six.exchanges_after(k), Horizon::Steps(3).exchanges_after(k));
+        }
+        assert!(Horizon::Steps(0).check().is_err());
+        assert!(
+            Horizon::Seconds {
+                horizon_s: 0.0,
+                ts_s: 2.0
+            }
+            .check()
+            .is_err()
+        );
+    }
+
+    #[test]
     fn exchanges_come_every_horizon_and_wait_for_every_model() {
         let config = TeamConfig {
-            horizon_steps: 3,
+            horizon: Horizon::Steps(3),
             hold: true,
             ..every_step(Fusion::Operators, Method::Average)
         };
@@ -586,7 +656,7 @@ mod tests {
         // is not.
         let delayed = TeamConfig {
             method: Method::Dynamic,
-            horizon_steps: 1,
+            horizon: Horizon::Steps(1),
             delay_exchanges: 1,
             ..config
         };

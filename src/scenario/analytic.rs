@@ -464,6 +464,7 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
             .map_err(|e| e.within(&tracking))?;
         let consensus =
             Consensus::try_from(&spec.consensus).map_err(|e| e.within(&consensus_key))?;
+        let consensus = consensus.sampled_every(spec.ts_s);
         let vars = spec.uav_noise_vars();
         consensus
             .check_leave(vars.len())

@@ -56,7 +56,9 @@ impl TryFrom<ScenarioInput> for Scenario {
         tuning
             .check_samples(&spec.trackers)
             .map_err(under("tracking"))?;
-        let consensus = Consensus::try_from(&spec.consensus).map_err(under("consensus"))?;
+        let consensus = Consensus::try_from(&spec.consensus)
+            .map_err(under("consensus"))?
+            .sampled_every(spec.ts_s);
         let targets = spec
             .targets
             .iter()

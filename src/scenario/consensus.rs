@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 use skytrack_control::ControlError;
 use skytrack_control::consensus::Graph;
-use skytrack_control::team::{Fusion, Method, TeamConfig, TeamConsensus};
+use skytrack_control::team::{Fusion, Horizon, Method, TeamConfig, TeamConsensus};
 
 use crate::config::Invalid;
 use crate::config::check::{count, need};
@@ -31,6 +31,10 @@ pub struct ConsensusSpec {
     pub step: Option<f64>,
     /// N_h: an exchange every this many control steps.
     pub horizon_steps: usize,
+    /// N_h in seconds instead (Figs 5.7–5.8 use 5 s): an exchange at the first control step at
+    /// or past each multiple of it. Give this or `horizon_steps`, not both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon_s: Option<f64>,
     /// Hold the agreed law until the next exchange (default: refine it from each UAV's own
     /// later measurements).
     pub hold: bool,
@@ -58,6 +62,7 @@ impl Default for ConsensusSpec {
             edges: None,
             step: None,
             horizon_steps: 1,
+            horizon_s: None,
             hold: false,
             weights: WeightsSpec::InverseVariance,
             drop_probability: 0.0,
@@ -143,6 +148,8 @@ pub struct Consensus {
     pub symmetric_drops: bool,
     /// (UAV, control step) of every departure.
     pub leave: Vec<(usize, usize)>,
+    /// N_h in seconds, when given so; [`Consensus::sampled_every`] turns it into the schedule.
+    horizon_s: Option<f64>,
 }
 
 impl TryFrom<&ConsensusSpec> for Consensus {
@@ -165,6 +172,21 @@ impl TryFrom<&ConsensusSpec> for Consensus {
         )?;
         count("rounds", spec.rounds, [1, 1000], "rounds per exchange")?;
         count("horizon_steps", spec.horizon_steps, [1, 100_000], "steps")?;
+        if let Some(h) = spec.horizon_s {
+            need(
+                h.is_finite() && h > 0.0 && h <= 1e6,
+                "horizon_s",
+                format!("expected a time in (0, 1000000] s, got {h}"),
+            )?;
+            need(
+                spec.horizon_steps == 1,
+                "horizon_s",
+                format!(
+                    "give N_h once: horizon_s = {h} and horizon_steps = {} both set it",
+                    spec.horizon_steps
+                ),
+            )?;
+        }
         Ok(Self {
             config: TeamConfig {
                 fusion: match spec.fusion {
@@ -180,7 +202,7 @@ impl TryFrom<&ConsensusSpec> for Consensus {
                     MethodSpec::Edge => Method::Edge,
                 },
                 step: spec.step,
-                horizon_steps: spec.horizon_steps,
+                horizon: Horizon::Steps(spec.horizon_steps),
                 hold: spec.hold,
                 delay_exchanges: spec.delay_exchanges,
             },
@@ -192,11 +214,21 @@ impl TryFrom<&ConsensusSpec> for Consensus {
             drop_probability: spec.drop_probability,
             symmetric_drops: spec.symmetric_drops,
             leave: spec.leave.iter().map(|&[uav, step]| (uav, step)).collect(),
+            horizon_s: spec.horizon_s,
         })
     }
 }
 
 impl Consensus {
+    /// The settings of a loop sampled every `ts_s`: an N_h given in seconds becomes its schedule
+    /// of control steps.
+    pub fn sampled_every(mut self, ts_s: f64) -> Self {
+        if let Some(horizon_s) = self.horizon_s {
+            self.config.horizon = Horizon::Seconds { horizon_s, ts_s };
+        }
+        self
+    }
+
     /// Refuses a departure of a UAV that is not one of the `uavs` UAVs.
     pub fn check_leave(&self, uavs: usize) -> Result<(), Invalid> {
         match self.leave.iter().find(|(uav, _)| *uav >= uavs) {
