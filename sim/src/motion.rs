@@ -14,7 +14,7 @@
 //!
 //! [`TargetMotion::sample`] integrates the command directly (RK4) for the analytic closed loop.
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// A motion class and its parameters (SI units, ENU).
 #[derive(Debug, Clone, PartialEq)]
@@ -284,6 +284,23 @@ impl TargetMotion {
         }
     }
 
+    /// The operator 𝒜 with p_{k+1} = 𝒜 p_k of the positions sampled every `ts_s`, where one
+    /// exists: the spiral about the origin, 𝒜 = e^{G T_s} = e^{−λ T_s} R(ω T_s). (About any other
+    /// centre the map is affine, and no 2 × 2 operator is exact.)
+    pub fn sampled_operator(&self, ts_s: f64) -> Option<Matrix2<f64>> {
+        match self.class {
+            MotionClass::Linear {
+                centre,
+                decay_per_s,
+                turn_rate_rad_s,
+            } if centre == Vector2::zeros() => {
+                let (s, c) = (turn_rate_rad_s * ts_s).sin_cos();
+                Some(Matrix2::new(c, -s, s, c) * (-decay_per_s * ts_s).exp())
+            }
+            _ => None,
+        }
+    }
+
     /// The true state every `ts_s` seconds for `steps` samples, from t = 0, by RK4.
     pub fn sample(&self, ts_s: f64, steps: usize) -> Vec<TargetState> {
         let substeps = (ts_s / INTEGRATION_DT_S).ceil().max(1.0) as usize;
@@ -343,6 +360,16 @@ mod tests {
         let s = m.sample(ts, 31);
         let (sn, c) = 0.08f64.sin_cos();
         let a = nalgebra::Matrix2::new(c, -sn, sn, c) * 0.99;
+        assert!((m.sampled_operator(ts).unwrap() - a).norm() < 1e-12);
+        let off_centre = TargetMotion {
+            class: MotionClass::Linear {
+                centre: Vector2::new(1.0, 0.0),
+                decay_per_s: 0.01,
+                turn_rate_rad_s: 0.04,
+            },
+            ..m.clone()
+        };
+        assert!(off_centre.sampled_operator(ts).is_none());
         let mut p = Vector2::new(150.0, 20.0);
         for st in &s {
             assert!((st.position - p).norm() < 1e-7, "{} vs {p}", st.position);

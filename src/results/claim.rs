@@ -4,10 +4,11 @@
 //! its cells.
 
 use super::select::{Loaded, axis_values, matching, same, to_json, values};
-use super::spec::{ClaimSpec, Expect};
+use super::spec::{ClaimSpec, ConsensusRateSpec, Expect};
 use super::text::{interval_text, num, text};
 use crate::study::runs::METRICS;
 use crate::study::stats::Interval;
+use skytrack_control::consensus::Graph;
 use std::collections::HashMap;
 
 /// The paired differences tracker − versus, matched by seed, UAV and measurement model.
@@ -240,6 +241,53 @@ pub(super) fn claim(
     Ok(lines)
 }
 
+/// The cells of closed-form claim `c`: per step, the contraction factor of I − k_I L off the
+/// consensus mode on the named graph, and whether it is below 1.
+pub(super) fn consensus_rate(c: &ConsensusRateSpec) -> Result<Vec<(String, Verdict)>, String> {
+    let graph = match c.graph.as_str() {
+        "path" => Graph::path(c.agents),
+        "ring" => Graph::ring(c.agents),
+        "complete" => Graph::complete(c.agents),
+        "star" => Graph::star(c.agents),
+        other => {
+            return Err(format!(
+                "`graph`: expected path, ring, complete or star, got {other:?}"
+            ));
+        }
+    }
+    .map_err(|e| format!("`graph` over {} agents: {e}", c.agents))?;
+    if c.agents < 2 || c.steps.is_empty() || !c.steps.iter().all(|k| k.is_finite() && *k > 0.0) {
+        return Err(format!(
+            "expected two or more `agents` and positive finite `steps`, got {} agents and {:?}",
+            c.agents, c.steps
+        ));
+    }
+    // The first eigenvalue is the consensus mode's 0.
+    let spectrum: Vec<String> = graph.spectrum()[1..].iter().map(|&l| num(l)).collect();
+    Ok(c.steps
+        .iter()
+        .map(|&step| {
+            let rate = graph.rate(step);
+            let verdict = if rate < 1.0 {
+                Verdict::Reproduced
+            } else {
+                Verdict::Refuted
+            };
+            let line = format!(
+                "| k_I = {} | max \\|1 − k_I λ\\| over L's eigenvalues λ ≠ 0 of {} ({}): {} \
+                 (claimed < 1; 2/λ_N = {}) | closed form | {} |\n",
+                num(step),
+                c.graph,
+                spectrum.join(", "),
+                num(rate),
+                num(2.0 / graph.lambda_max()),
+                verdict.text()
+            );
+            (line, verdict)
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -274,6 +322,39 @@ mod tests {
             Verdict::of(Expect::Below, [0.2, 0.4], 0.5, 0.0),
             Verdict::Reproduced
         );
+    }
+
+    #[test]
+    fn a_consensus_step_converges_exactly_when_its_closed_form_rate_is_below_one() {
+        // P3's Laplacian has eigenvalues 0, 1, 3: k_I = 0.5 contracts by max(|1 − 0.5|,
+        // |1 − 1.5|) = 0.5; k_I = 1 and 1.5 expand by 2 and 3.5 (2/λ_N = 2/3).
+        let spec = |graph: &str, steps: Vec<f64>| ConsensusRateSpec {
+            id: None,
+            section: "5.7".into(),
+            claim: "converges".into(),
+            dissertation: "—".into(),
+            graph: graph.into(),
+            agents: 3,
+            steps,
+            after_held_out: false,
+        };
+        let cells = consensus_rate(&spec("path", vec![0.5, 1.0, 1.5])).unwrap();
+        let verdicts: Vec<Verdict> = cells.iter().map(|(_, v)| *v).collect();
+        assert_eq!(
+            verdicts,
+            [Verdict::Reproduced, Verdict::Refuted, Verdict::Refuted]
+        );
+        assert!(
+            cells[1]
+                .0
+                .contains("of path (1.000, 3.00): 2.00 (claimed < 1; 2/λ_N = 0.667)"),
+            "{}",
+            cells[1].0
+        );
+        assert!(cells[2].0.contains(": 3.50 "), "{}", cells[2].0);
+        let err = consensus_rate(&spec("tree", vec![1.0])).unwrap_err();
+        assert!(err.contains("`graph`") && err.contains("tree"), "{err}");
+        assert!(consensus_rate(&spec("path", vec![-1.0])).is_err());
     }
 
     #[test]

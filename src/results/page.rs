@@ -1,7 +1,7 @@
 //! The page: the studies loaded and checked against their files as they stand, then the
 //! sections of the results file in order.
 
-use super::claim::{Verdict, claim, overall};
+use super::claim::{Verdict, claim, consensus_rate, overall};
 use super::table::table;
 use super::tuning::tuning;
 use std::collections::HashMap;
@@ -227,6 +227,79 @@ fn verdict_text(v: Option<Verdict>, counts: &[usize; 4]) -> String {
     }
 }
 
+/// What the claims section shows of one claim.
+struct ClaimRow<'a> {
+    id: Option<&'a str>,
+    section: &'a str,
+    claim: &'a str,
+    dissertation: &'a str,
+    after_held_out: bool,
+    min_effect: f64,
+}
+
+/// The claims section as it is built: the summary table's rows, each claim's cells, the tally
+/// of claims per section by verdict (reproduced, refuted, not reproduced, no practical effect,
+/// mixed; sections in first-seen order), and each claim's verdict by its `id`.
+#[derive(Default)]
+struct ClaimSections {
+    summary: String,
+    cells: String,
+    tally: Vec<(String, [usize; 5])>,
+    by_id: HashMap<String, ClaimVerdict>,
+}
+
+impl ClaimSections {
+    fn add(&mut self, c: &ClaimRow, lines: &[(String, Verdict)]) -> Result<(), String> {
+        let verdicts: Vec<Verdict> = lines.iter().map(|(_, v)| *v).collect();
+        let mut counts = [0; 4];
+        for v in &verdicts {
+            counts[*v as usize] += 1;
+        }
+        let verdict = overall(&verdicts);
+        let mark = if c.after_held_out { " †" } else { "" };
+        let effect = if c.min_effect > 0.0 {
+            format!(" (δ = {})", super::text::num(c.min_effect))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            self.summary,
+            "| {} | {}{mark} | {} | {} | {} |",
+            c.section,
+            c.claim,
+            c.dissertation,
+            verdicts.len(),
+            verdict_text(verdict, &counts)
+        );
+        let _ = writeln!(
+            self.cells,
+            "**{} — {}{mark}**{effect}\n\n| cell | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|",
+            c.section, c.claim
+        );
+        for (line, _) in lines {
+            self.cells.push_str(line);
+        }
+        self.cells.push('\n');
+        let slot = match self.tally.iter().position(|(s, _)| s == c.section) {
+            Some(p) => p,
+            None => {
+                self.tally.push((c.section.to_string(), [0; 5]));
+                self.tally.len() - 1
+            }
+        };
+        self.tally[slot].1[verdict.map_or(4, |v| v as usize)] += 1;
+        if let Some(id) = c.id
+            && self
+                .by_id
+                .insert(id.to_string(), (verdict, counts))
+                .is_some()
+        {
+            return Err(format!("`id = {id:?}` is used by another claim"));
+        }
+        Ok(())
+    }
+}
+
 /// The claims section: one verdict per claim of the text (with a tally of claims per section),
 /// then each claim's cells; and each claim's verdict by its `id`.
 fn claims<'a>(
@@ -253,65 +326,42 @@ fn claims<'a>(
              were visible: read them as exploratory, not as tests fixed in advance.\n\n",
         );
     }
-    let mut summary = String::new();
-    let mut cells = String::new();
-    let mut by_id = HashMap::new();
-    // Section → counts of claims by verdict (reproduced, refuted, no effect, not reproduced,
-    // mixed), in first-seen order.
-    let mut tally: Vec<(String, [usize; 5])> = Vec::new();
+    let mut sections = ClaimSections::default();
     for (i, c) in spec.claims.iter().enumerate() {
         let what = || format!("claims[{i}]");
         let l = get(&c.study, what())?;
         let m = metric_index(&c.metric, what())?;
         let min_effect = min_effect_of(c, spec).map_err(|e| entry(what(), e))?;
         let lines = claim(c, l, m, min_effect).map_err(|e| entry(what(), e))?;
-        let verdicts: Vec<Verdict> = lines.iter().map(|(_, v)| *v).collect();
-        let mut counts = [0; 4];
-        for v in &verdicts {
-            counts[*v as usize] += 1;
-        }
-        let verdict = overall(&verdicts);
-        let mark = if c.after_held_out { " †" } else { "" };
-        let effect = if min_effect > 0.0 {
-            format!(" (δ = {})", super::text::num(min_effect))
-        } else {
-            String::new()
+        let row = ClaimRow {
+            id: c.id.as_deref(),
+            section: &c.section,
+            claim: &c.claim,
+            dissertation: &c.dissertation,
+            after_held_out: c.after_held_out,
+            min_effect,
         };
-        let _ = writeln!(
-            summary,
-            "| {} | {}{mark} | {} | {} | {} |",
-            c.section,
-            c.claim,
-            c.dissertation,
-            verdicts.len(),
-            verdict_text(verdict, &counts)
-        );
-        let _ = writeln!(
-            cells,
-            "**{} — {}{mark}**{effect}\n\n| cell | measured: mean [95 % CI] | n | verdict |\n|---|---|---|---|",
-            c.section, c.claim
-        );
-        for (line, _) in &lines {
-            cells.push_str(line);
-        }
-        cells.push('\n');
-        let slot = match tally.iter().position(|(s, _)| *s == c.section) {
-            Some(p) => p,
-            None => {
-                tally.push((c.section.clone(), [0; 5]));
-                tally.len() - 1
-            }
-        };
-        tally[slot].1[verdict.map_or(4, |v| v as usize)] += 1;
-        if let Some(id) = &c.id
-            && by_id.insert(id.clone(), (verdict, counts)).is_some()
-        {
-            return Err(entry(
-                what(),
-                format!("`id = {id:?}` is used by another claim"),
-            ));
-        }
+        sections.add(&row, &lines).map_err(|e| entry(what(), e))?;
     }
+    for (i, c) in spec.consensus_rates.iter().enumerate() {
+        let what = || format!("consensus_rates[{i}]");
+        let lines = consensus_rate(c).map_err(|e| entry(what(), e))?;
+        let row = ClaimRow {
+            id: c.id.as_deref(),
+            section: &c.section,
+            claim: &c.claim,
+            dissertation: &c.dissertation,
+            after_held_out: c.after_held_out,
+            min_effect: 0.0,
+        };
+        sections.add(&row, &lines).map_err(|e| entry(what(), e))?;
+    }
+    let ClaimSections {
+        summary,
+        cells,
+        tally,
+        by_id,
+    } = sections;
     out.push_str(
         "| § | claims | reproduced | refuted | no practical effect | not reproduced in this \
          setting | mixed |\n|---|---|---|---|---|---|---|\n",

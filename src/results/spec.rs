@@ -26,6 +26,9 @@ pub(super) struct ResultsFile {
     pub(super) tables: Vec<TableSpec>,
     #[serde(default)]
     pub(super) claims: Vec<ClaimSpec>,
+    /// Claims decided in closed form: whether a consensus step converges on a graph.
+    #[serde(default)]
+    pub(super) consensus_rates: Vec<ConsensusRateSpec>,
     /// Metric → the smallest difference that counts as an effect for `lower`/`higher` claims
     /// without a threshold (in the metric's unit); a claim's `min_effect` overrides it.
     #[serde(default)]
@@ -217,6 +220,27 @@ impl ClaimSpec {
             measurement: self.measurement.as_deref(),
         }
     }
+}
+
+/// A claim decided from the graph's spectrum rather than by a study: that the iteration
+/// I − k_I L of (5.6)/(5.9), with unit weights as (5.5) prints them, converges at each step k_I —
+/// it does when max |1 − k_I λ_i| over the non-zero Laplacian eigenvalues is below 1.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ConsensusRateSpec {
+    #[serde(default)]
+    pub(super) id: Option<String>,
+    pub(super) section: String,
+    pub(super) claim: String,
+    pub(super) dissertation: String,
+    /// `path`, `ring`, `complete` or `star`.
+    pub(super) graph: String,
+    /// Agents on it.
+    pub(super) agents: usize,
+    /// The steps k_I claimed to converge.
+    pub(super) steps: Vec<f64>,
+    #[serde(default)]
+    pub(super) after_held_out: bool,
 }
 
 pub(super) fn read_spec(spec_path: &Path) -> Result<(String, ResultsFile), ResultsError> {

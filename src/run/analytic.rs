@@ -10,7 +10,7 @@
 
 use std::borrow::Borrow;
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 use rand::RngExt;
 use rand::rngs::StdRng;
 use skytrack_control::Measurement;
@@ -23,7 +23,7 @@ use super::error::RunError;
 use super::external::TrackerChoice;
 use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
-use super::record::{GapReason, RunRecord, SensedStep, TeamReport};
+use super::record::{CopyRecord, GapReason, RunRecord, SensedStep, TeamReport};
 use crate::scenario::TrackerKind;
 use crate::scenario::analytic::AnalyticSetup;
 
@@ -257,9 +257,14 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
         let setup = self.setup.borrow();
         let n = setup.uavs.len();
         let truth = self.truth[..self.k.min(self.truth.len())].to_vec();
+        let exact = setup.motion.sampled_operator(setup.ts_s);
         RunRecord {
             truth: vec![truth],
-            copies: self.copies.into_iter().map(UavCopy::finish).collect(),
+            copies: self
+                .copies
+                .into_iter()
+                .map(|c| with_operator_error(c.finish(), exact.as_ref()))
+                .collect(),
             buildings: Vec::new(),
             adapter: None,
             images_rendered: 0,
@@ -275,6 +280,20 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
             footprints_m: setup.footprints_m.clone(),
         }
     }
+}
+
+/// `copy` with its data-guided operator's distance to the target's `exact` one, where both
+/// exist and have the same shape.
+fn with_operator_error(mut copy: CopyRecord, exact: Option<&Matrix2<f64>>) -> CopyRecord {
+    if let (Some(report), Some(exact)) = (copy.data_guided.as_mut(), exact) {
+        report.operator_error = report.operator.as_ref().and_then(|rows| {
+            (rows.len() == 2 && rows.iter().all(|r| r.len() == 2)).then(|| {
+                let learned = Matrix2::new(rows[0][0], rows[0][1], rows[1][0], rows[1][1]);
+                (learned - exact).norm()
+            })
+        });
+    }
+    copy
 }
 
 #[cfg(test)]
@@ -347,6 +366,43 @@ mod tests {
         };
         let rec = analytic(&setup(&config), &RunOptions::default()).unwrap();
         assert!(rec.copies[0].steps.iter().all(|s| s.measurement.is_some()));
+    }
+
+    #[test]
+    fn the_operator_error_is_measured_where_the_target_has_an_exact_operator() {
+        // The spiral about the origin without noise: p_{k+1} = 0.99 R(0.08) p_k exactly, and
+        // m = 10 snapshots without forgetting learn it (to the fit's rounding). About its shipped
+        // centre the map is affine: no operator to compare with.
+        let about_origin = AnalyticSpec {
+            class: TargetClass::Spiral,
+            noise_var_m2: 0.0,
+            world_offset_m: [-350.0, -280.0],
+            trackers: vec![TrackerKind::Dg2],
+            tracking: TrackingSpec {
+                snapshots: 10,
+                rho: 1.0,
+                ..TrackingSpec::default()
+            },
+            ..AnalyticSpec::default()
+        };
+        let rec = analytic(&setup(&about_origin), &RunOptions::default()).unwrap();
+        let report = rec.copies[0].data_guided.as_ref().unwrap();
+        let rows = report.operator.as_ref().unwrap();
+        let (sn, c) = 0.08f64.sin_cos();
+        let exact = Matrix2::new(c, -sn, sn, c) * 0.99;
+        let learned = Matrix2::new(rows[0][0], rows[0][1], rows[1][0], rows[1][1]);
+        let error = report.operator_error.unwrap();
+        assert!((error - (learned - exact).norm()).abs() < 1e-12);
+        assert!(error < 1e-6, "{error}");
+        let off = AnalyticSpec {
+            world_offset_m: [0.0, 0.0],
+            ..about_origin
+        };
+        let rec = analytic(&setup(&off), &RunOptions::default()).unwrap();
+        assert_eq!(
+            rec.copies[0].data_guided.as_ref().unwrap().operator_error,
+            None
+        );
     }
 
     #[test]

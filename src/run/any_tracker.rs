@@ -224,6 +224,7 @@ impl AnyTracker {
             }),
             eigenvalues: op.map(|o| o.eigenvalues.iter().map(|l| [l.re, l.im]).collect()),
             spectral_radius: op.map(|o| o.spectral_radius),
+            operator_error: None,
         })
     }
 }

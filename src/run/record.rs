@@ -165,6 +165,10 @@ pub struct DataGuidedReport {
     pub eigenvalues: Option<Vec<[f64; 2]>>,
     /// Its spectral radius.
     pub spectral_radius: Option<f64>,
+    /// ‖𝒜̂ − 𝒜‖_F of that operator against the target's exact one, where the target has one
+    /// (the spiral about the origin, position observable): the bias (3.8) corrects.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operator_error: Option<f64>,
 }
 
 /// Where a Q-learner ended, as `summary.json` names it.

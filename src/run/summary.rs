@@ -249,6 +249,11 @@ pub struct TrackerSummary {
     pub measurements: GapStats,
     /// Whether the target stayed in view (the UAV's footprint c(h)).
     pub target_loss: TargetLoss,
+    /// Average minimum error (Figs 5.5–5.6, 5.9): the mean over steps of the smallest d_k among
+    /// the UAVs flying this tracker on this target under this measurement model — how close the
+    /// closest of them is. Only where two or more such UAVs fly.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_error_among_uavs_m: Option<f64>,
     /// ‖ȳ_k − p_t‖ over the steps with a measurement: the error of the measurements themselves.
     pub measurement_error: ErrorStats,
     /// Visibility by model (scenario runs).
@@ -397,6 +402,7 @@ impl TrackerSummary {
                     .copied()
                     .unwrap_or(f64::INFINITY),
             ),
+            min_error_among_uavs_m: min_error_among_uavs(copy, record),
             measurement_error: ErrorStats::of(&measurement_errors),
             visibility: VisibilitySummary::of(&vis),
             data_guided: t.data_guided.clone(),
@@ -424,6 +430,29 @@ impl TrackerSummary {
         }
         self
     }
+}
+
+/// The mean over steps of min_j d_k^j over the copies of `copy`'s tracker, target and
+/// measurement model (one per UAV); `None` when `copy` is the only one.
+fn min_error_among_uavs(copy: &CopyRecord, record: &RunRecord) -> Option<f64> {
+    let peers: Vec<&CopyRecord> = record
+        .copies
+        .iter()
+        .filter(|o| o.tracker == copy.tracker && o.target == copy.target && o.gating == copy.gating)
+        .collect();
+    if peers.len() < 2 {
+        return None;
+    }
+    let steps = peers.iter().map(|p| p.steps.len()).min().unwrap_or(0);
+    let minima: Vec<f64> = (0..steps)
+        .map(|k| {
+            peers
+                .iter()
+                .map(|p| p.steps[k].error_m)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    (!minima.is_empty()).then(|| minima.iter().sum::<f64>() / minima.len() as f64)
 }
 
 /// Per-copy metrics of a whole run, in the record's order; η pairs every copy with the
@@ -641,5 +670,62 @@ mod tests {
         let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
         // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.
         assert_eq!(eta, [Some(0.0), Some(0.6), Some(0.0), Some(-1.0), None]);
+    }
+
+    /// `c` with one step per error, nothing else recorded.
+    fn with_errors(mut c: CopyRecord, errors_m: &[f64]) -> CopyRecord {
+        use super::super::record::StepRecord;
+        use nalgebra::{Vector2, Vector4};
+        c.steps = errors_m
+            .iter()
+            .map(|&error_m| StepRecord {
+                uav: Vector4::zeros(),
+                measurement: None,
+                measurement_covariance: None,
+                gap: None,
+                visibility: None,
+                detection: None,
+                colour: None,
+                commanded: Vector2::zeros(),
+                applied: Vector2::zeros(),
+                accel_saturated: false,
+                speed_saturated: false,
+                estimate: None,
+                error_m,
+            })
+            .collect();
+        c
+    }
+
+    #[test]
+    fn the_average_minimum_error_takes_the_closest_uav_of_each_tracker_per_step() {
+        use crate::scenario::MeasurementModel::IdealFov;
+        let lqr = |uav, e: &[f64]| with_errors(copy(TrackerKind::Lqr, uav, Some(IdealFov), 1.0), e);
+        let dg = |uav, e: &[f64]| with_errors(copy(TrackerKind::Dg2, uav, Some(IdealFov), 1.0), e);
+        let record = RunRecord {
+            truth: vec![Vec::new()],
+            copies: vec![
+                lqr(0, &[3.0, 1.0, 4.0]),
+                lqr(1, &[2.0, 5.0, 0.0]),
+                lqr(2, &[9.0, 9.0, 9.0]),
+                dg(0, &[1.0, 1.0, 1.0]),
+            ],
+            buildings: Vec::new(),
+            adapter: None,
+            images_rendered: 0,
+            frame_images: 0,
+            contact_sheet: None,
+            external_detector: None,
+            transient_steps: 0,
+            teams: Vec::new(),
+            footprints_m: vec![30.0; 3],
+        };
+        let m: Vec<Option<f64>> = summaries(&record)
+            .iter()
+            .map(|s| s.min_error_among_uavs_m)
+            .collect();
+        // The LQR's minima per step are 2, 1, 0 (mean 1) on every LQR copy; the one dg copy
+        // flies alone.
+        assert_eq!(m, [Some(1.0), Some(1.0), Some(1.0), None]);
     }
 }

@@ -69,6 +69,11 @@ pub struct TrackingSpec {
     pub qlearning_discount: f64,
     /// Q-learning: steps with a reference before the learner takes samples.
     pub qlearning_settle_steps: usize,
+    /// Q-learning: ε, exploration stops once ‖K_{j+1} − K_j‖_F < ε (Table 4.1 prints 10⁻⁴).
+    /// Written out only when it is not the default 10⁻⁶, so that files of runs without it keep
+    /// their bytes.
+    #[serde(skip_serializing_if = "is_default_stop_tolerance")]
+    pub qlearning_stop_tolerance: f64,
     /// Q-learning: the acceleration noise spectral density of the `qlearning` tracker's
     /// reference Kalman filter (m²/s³). Its innovations are process noise to the learner, so it
     /// is far smoother than the tracking filter's: the default suits a constant-velocity target
@@ -107,8 +112,17 @@ impl Default for TrackingSpec {
             qlearning_discount: 0.99,
             qlearning_settle_steps: 10,
             qlearning_reference_noise: 1e-8,
+            qlearning_stop_tolerance: DEFAULT_STOP_TOLERANCE,
         }
     }
+}
+
+/// ε of the Q-learner unless a file sets it.
+const DEFAULT_STOP_TOLERANCE: f64 = 1e-6;
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_default_stop_tolerance(e: &f64) -> bool {
+    *e == DEFAULT_STOP_TOLERANCE
 }
 
 /// The Q-learner's estimator, as files name it.
@@ -217,6 +231,12 @@ impl Tuning {
             [1e-8, 1e4],
             "a spectral density (m²/s³)",
         )?;
+        range(
+            "qlearning_stop_tolerance",
+            t.qlearning_stop_tolerance,
+            [1e-12, 10.0],
+            "a gain change ε",
+        )?;
         count(
             "qlearning_settle_steps",
             t.qlearning_settle_steps,
@@ -322,6 +342,7 @@ impl Tuning {
                 // A relative state of 1 km (position and velocity error together) means the
                 // learned policy has lost the target: diverged, back to K₁.
                 max_state_norm: 1000.0,
+                stop_tolerance: t.qlearning_stop_tolerance,
                 ..QLearningConfig::default()
             },
             // K₁ = −[0.05 I, 0.3 I], stabilising for the UAV model at Ts up to 2 s.

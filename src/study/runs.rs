@@ -11,7 +11,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 41] = [
+pub const METRICS: [&str; 43] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -53,6 +53,8 @@ pub const METRICS: [&str; 41] = [
     "unmeasured_after_acquisition_share",
     "first_outside_footprint_step",
     "target_lost",
+    "min_error_among_uavs_m",
+    "operator_error",
 ];
 
 /// Intervals whose gain error runs.csv holds (the `qlearning_log10_gain_error_after_j`).
@@ -142,6 +144,8 @@ impl RunRow {
             t.target_loss.unmeasured_after_acquisition_share,
             t.target_loss.first_outside_footprint_step.map(|k| k as f64),
             Some(f64::from(u8::from(t.target_loss.lost))),
+            t.min_error_among_uavs_m,
+            t.data_guided.as_ref().and_then(|d| d.operator_error),
         ]);
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
