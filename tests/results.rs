@@ -125,6 +125,12 @@ study = "s"
 plot = "mean_error_m-vs-class.png"
 file = "errors.png"
 caption = "Errors by class"
+
+[[run_figures]]
+analytic = { class = "linear", noise_var_m2 = 1.0, seed = 3, trackers = ["lqr", "dg2"] }
+plot = "trajectories.png"
+file = "one-run.png"
+caption = "One run"
 "#;
 
 /// mean_error_m per (class, rho, seed, tracker) from runs.csv.
@@ -271,8 +277,44 @@ fn verdicts_follow_from_the_paired_intervals() {
         "{page}"
     );
 
+    the_run_figure_is_the_plot_of_the_same_run(&dir, &page);
+    // (Before the stale-study checks, which change the study file.)
+    bad_run_figures_are_refused(&dir);
     bad_entries_and_stale_studies_are_refused(&dir);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A run figure is the very plot `skytrack run --analytic` draws for the same spec.
+fn the_run_figure_is_the_plot_of_the_same_run(dir: &Path, page: &str) {
+    assert!(page.contains("![One run](figures/one-run.png)"), "{page}");
+    let by_hand = skytrack_in(
+        dir,
+        &[
+            "run",
+            "--analytic",
+            "--set",
+            "class=linear",
+            "--set",
+            "noise_var_m2=1",
+            "--seed",
+            "3",
+            "--trackers",
+            "lqr,dg2",
+            "--out",
+            "by-hand",
+        ],
+    );
+    assert!(by_hand.status.success());
+    let run_dir = std::fs::read_dir(dir.join("by-hand"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    assert_eq!(
+        std::fs::read(dir.join("figures/one-run.png")).unwrap(),
+        std::fs::read(run_dir.join("trajectories.png")).unwrap()
+    );
 }
 
 /// `skytrack results r.toml --studies studies --run --out page.md` in `dir`; the page.
@@ -606,14 +648,7 @@ fn bad_entries_and_stale_studies_are_refused(dir: &Path) {
             ][..],
         ),
     ] {
-        assert!(RESULTS.contains(from), "{name}");
-        std::fs::write(dir.join("bad.toml"), RESULTS.replace(from, &to)).unwrap();
-        let out = skytrack_in(dir, &["results", "bad.toml", "--studies", "studies"]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-        for n in needles {
-            assert!(err.contains(n), "{name}: {n} not in {err}");
-        }
+        refused_with(dir, name, from, &to, needles);
     }
     // A study named like a path out of --studies is refused before anything runs.
     std::fs::write(
@@ -664,4 +699,45 @@ fn bad_entries_and_stale_studies_are_refused(dir: &Path) {
     let out = skytrack_in(dir, &["results", "r.toml", "--studies", "nowhere"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("study `s`"));
+}
+
+/// A run figure with a plot runs do not draw, or a spec with a bad key: refused, naming the
+/// entry and what was expected.
+fn bad_run_figures_are_refused(dir: &Path) {
+    for (name, (from, to), needles) in [
+        (
+            "run figure plot",
+            (
+                "plot = \"trajectories.png\"",
+                "plot = \"cost.png\"".to_string(),
+            ),
+            &[
+                "run_figures[0]",
+                "expected one of trajectories.png, error.png",
+            ][..],
+        ),
+        (
+            "run figure spec",
+            (
+                "class = \"linear\"",
+                "class = \"linear\", altitud_m = 3".to_string(),
+            ),
+            &["run_figures[0]", "altitud_m"][..],
+        ),
+    ] {
+        refused_with(dir, name, from, &to, needles);
+    }
+}
+
+/// The results file with `from` replaced by `to` is refused (exit 2) with every needle in its
+/// message (case `name`).
+fn refused_with(dir: &Path, name: &str, from: &str, to: &str, needles: &[&str]) {
+    assert!(RESULTS.contains(from), "{name}");
+    std::fs::write(dir.join("bad.toml"), RESULTS.replace(from, to)).unwrap();
+    let out = skytrack_in(dir, &["results", "bad.toml", "--studies", "studies"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{name}: {n} not in {err}");
+    }
 }

@@ -18,12 +18,16 @@
 //!   alone: *reproduced*, *refuted*, or *not reproduced in this setting* (the interval straddles
 //!   the claim's boundary).
 //!
+//! - `[[figures]]`: a study's plots, copied beside the page; `[[run_figures]]`: a plot of one
+//!   analytic run the page makes itself (trajectories, which studies do not keep).
+//!
 //! Every number on the page comes from the rows read back; the page holds no clock or path, so
 //! the same study folders always give the same bytes.
 
 pub mod claim;
 pub mod error;
 pub mod page;
+pub mod run_figures;
 pub mod select;
 pub mod spec;
 pub mod table;

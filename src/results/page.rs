@@ -2,6 +2,7 @@
 //! sections of the results file in order.
 
 use super::claim::{Verdict, claim, consensus_rate, overall};
+use super::run_figures::run_figures;
 use super::table::table;
 use super::tuning::tuning;
 use std::collections::HashMap;
@@ -98,8 +99,12 @@ pub fn generate(spec_path: &Path, studies_dir: &Path) -> Result<Page, ResultsErr
         out.push_str(&table(t, l, m).map_err(|e| entry(what(), e))?);
     }
     out.push_str(&claims_text);
-    let figures = figures(&spec, studies_dir, &mut out)
+    let mut figures = figures(&spec, studies_dir, &mut out)
         .map_err(|(i, e)| entry(format!("figures[{i}]"), e))?;
+    figures.extend(
+        run_figures(&spec.run_figures, &file_name, studies_dir, &mut out)
+            .map_err(|(i, e)| entry(format!("run_figures[{i}]"), e))?,
+    );
     Ok(Page {
         markdown: out,
         figures,
@@ -437,7 +442,7 @@ fn figures(
     out: &mut String,
 ) -> Result<Vec<(std::path::PathBuf, String)>, (usize, String)> {
     let mut copies: Vec<(std::path::PathBuf, String)> = Vec::new();
-    if !spec.figures.is_empty() {
+    if !spec.figures.is_empty() || !spec.run_figures.is_empty() {
         out.push_str("## Figures\n\n");
     }
     // The names were checked when the file was read (`spec::parse_spec`).

@@ -42,6 +42,9 @@ pub(super) struct ResultsFile {
     /// Plots of the studies shown on the page, copied beside it.
     #[serde(default)]
     pub(super) figures: Vec<FigureSpec>,
+    /// Plots of single analytic runs the page makes itself.
+    #[serde(default)]
+    pub(super) run_figures: Vec<RunFigureSpec>,
 }
 
 /// A figure: one of a study's plots (`<study folder>/plots/<plot>`), copied to
@@ -52,6 +55,20 @@ pub(super) struct FigureSpec {
     pub(super) study: String,
     pub(super) plot: String,
     /// The copy's file name: letters, digits, `_`, `-`, `.`, ending in `.png`.
+    pub(super) file: String,
+    pub(super) caption: String,
+}
+
+/// The plots a run figure may show.
+pub(super) const RUN_PLOTS: [&str; 2] = ["trajectories.png", "error.png"];
+
+/// A figure of one analytic run: its spec (as a study's `[analytic]` table), the plot to show
+/// (`trajectories.png` or `error.png`), the copy's file name and a caption.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RunFigureSpec {
+    pub(super) analytic: toml::Table,
+    pub(super) plot: String,
     pub(super) file: String,
     pub(super) caption: String,
 }
@@ -300,6 +317,28 @@ fn parse_spec(doc: crate::config::Document) -> Result<(String, ResultsFile), Res
             continue;
         };
         return Err(refuse(format!("figures[{i}]"), message));
+    }
+    for (i, f) in spec.run_figures.iter().enumerate() {
+        let taken = spec.figures.iter().any(|g| g.file == f.file)
+            || spec.run_figures[..i].iter().any(|g| g.file == f.file);
+        let message = if !plain_name(&f.file) || !f.file.ends_with(".png") {
+            format!(
+                "`file = {:?}`: expected a file name of letters, digits, `_`, `-` and `.`, \
+                 ending in `.png`",
+                f.file
+            )
+        } else if taken {
+            format!("`file = {:?}` is used by another figure", f.file)
+        } else if !RUN_PLOTS.contains(&f.plot.as_str()) {
+            format!(
+                "`plot = {:?}`: expected one of {}",
+                f.plot,
+                RUN_PLOTS.join(", ")
+            )
+        } else {
+            continue;
+        };
+        return Err(refuse(format!("run_figures[{i}]"), message));
     }
     Ok((doc.name().to_string(), spec))
 }

@@ -254,6 +254,10 @@ pub struct TrackerSummary {
     /// closest of them is. Only where two or more such UAVs fly.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min_error_among_uavs_m: Option<f64>,
+    /// Time to converge (Fig 3.11): the t_k from which d_k < [`SETTLED_ERROR_M`] holds to the
+    /// end of the run; `None` when the last step is not below it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_time_s: Option<f64>,
     /// ‖ȳ_k − p_t‖ over the steps with a measurement: the error of the measurements themselves.
     pub measurement_error: ErrorStats,
     /// Visibility by model (scenario runs).
@@ -403,6 +407,7 @@ impl TrackerSummary {
                     .unwrap_or(f64::INFINITY),
             ),
             min_error_among_uavs_m: min_error_among_uavs(copy, record),
+            settling_time_s: settling_step(&errors).and_then(|k| truth.get(k).map(|s| s.t_s)),
             measurement_error: ErrorStats::of(&measurement_errors),
             visibility: VisibilitySummary::of(&vis),
             data_guided: t.data_guided.clone(),
@@ -430,6 +435,20 @@ impl TrackerSummary {
         }
         self
     }
+}
+
+/// The error below which a run counts as converged for its settling time (m).
+pub const SETTLED_ERROR_M: f64 = 0.1;
+
+/// The first step from which every d_k is below [`SETTLED_ERROR_M`]; `None` when the last is not.
+fn settling_step(errors_m: &[f64]) -> Option<usize> {
+    // A NaN error counts as not settled.
+    let below = |d: f64| d.partial_cmp(&SETTLED_ERROR_M) == Some(std::cmp::Ordering::Less);
+    let settled = match errors_m.iter().rposition(|&d| !below(d)) {
+        Some(last_above) => last_above + 1,
+        None => 0,
+    };
+    (settled < errors_m.len()).then_some(settled)
 }
 
 /// The mean over steps of min_j d_k^j over the copies of `copy`'s tracker, target and
@@ -522,6 +541,16 @@ mod tests {
         );
         assert_eq!(never.unmeasured_after_acquisition_share, None);
         assert!(!never.lost);
+    }
+
+    #[test]
+    fn the_settling_step_is_where_the_error_stays_below_10_cm() {
+        assert_eq!(settling_step(&[5.0, 0.05, 0.2, 0.09, 0.0]), Some(3));
+        assert_eq!(settling_step(&[0.01, 0.02]), Some(0));
+        // Not settled at the end, or NaN: no settling time.
+        assert_eq!(settling_step(&[0.01, 0.5]), None);
+        assert_eq!(settling_step(&[0.01, f64::NAN, 0.01]), Some(2));
+        assert_eq!(settling_step(&[]), None);
     }
 
     #[test]

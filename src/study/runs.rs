@@ -11,7 +11,7 @@ use crate::run::summary::TrackerSummary;
 
 /// The metrics of a row, in column order. Empty cells are metrics a copy does not have (η for
 /// a run without the baseline, visibility for analytic runs, …).
-pub const METRICS: [&str; 43] = [
+pub const METRICS: [&str; 44] = [
     "mean_error_m",
     "rms_error_m",
     "max_error_m",
@@ -55,6 +55,7 @@ pub const METRICS: [&str; 43] = [
     "target_lost",
     "min_error_among_uavs_m",
     "operator_error",
+    "settling_time_s",
 ];
 
 /// Intervals whose gain error runs.csv holds (the `qlearning_log10_gain_error_after_j`).
@@ -146,6 +147,7 @@ impl RunRow {
             Some(f64::from(u8::from(t.target_loss.lost))),
             t.min_error_among_uavs_m,
             t.data_guided.as_ref().and_then(|d| d.operator_error),
+            t.settling_time_s,
         ]);
         debug_assert_eq!(metrics.len(), METRICS.len());
         Self {
