@@ -112,17 +112,15 @@ impl Default for TrackingSpec {
             qlearning_discount: 0.99,
             qlearning_settle_steps: 10,
             qlearning_reference_noise: 1e-8,
-            qlearning_stop_tolerance: DEFAULT_STOP_TOLERANCE,
+            qlearning_stop_tolerance: QLearningConfig::default().stop_tolerance,
         }
     }
 }
 
-/// ε of the Q-learner unless a file sets it.
-const DEFAULT_STOP_TOLERANCE: f64 = 1e-6;
-
+/// Whether ε is the learner's own default (then the echo leaves it out).
 #[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
 fn is_default_stop_tolerance(e: &f64) -> bool {
-    *e == DEFAULT_STOP_TOLERANCE
+    *e == QLearningConfig::default().stop_tolerance
 }
 
 /// The Q-learner's estimator, as files name it.
