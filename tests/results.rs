@@ -724,6 +724,14 @@ fn bad_run_figures_are_refused(dir: &Path) {
             ),
             &["run_figures[0]", "altitud_m"][..],
         ),
+        (
+            "run figure budget",
+            (
+                "class = \"linear\"",
+                "class = \"linear\", duration_s = 10000000.0".to_string(),
+            ),
+            &["run_figures[0]", "copy-steps"][..],
+        ),
     ] {
         refused_with(dir, name, from, &to, needles);
     }

@@ -244,6 +244,16 @@ pub(super) fn claim(
 /// The cells of closed-form claim `c`: per step, the contraction factor of I − k_I L off the
 /// consensus mode on the named graph, and whether it is below 1.
 pub(super) fn consensus_rate(c: &ConsensusRateSpec) -> Result<Vec<(String, Verdict)>, String> {
+    // As many agents as a team may have (64), and at least two to agree.
+    if !(2..=64).contains(&c.agents)
+        || c.steps.is_empty()
+        || !c.steps.iter().all(|k| k.is_finite() && *k > 0.0)
+    {
+        return Err(format!(
+            "expected 2–64 `agents` and positive finite `steps`, got {} agents and {:?}",
+            c.agents, c.steps
+        ));
+    }
     let graph = match c.graph.as_str() {
         "path" => Graph::path(c.agents),
         "ring" => Graph::ring(c.agents),
@@ -256,12 +266,6 @@ pub(super) fn consensus_rate(c: &ConsensusRateSpec) -> Result<Vec<(String, Verdi
         }
     }
     .map_err(|e| format!("`graph` over {} agents: {e}", c.agents))?;
-    if c.agents < 2 || c.steps.is_empty() || !c.steps.iter().all(|k| k.is_finite() && *k > 0.0) {
-        return Err(format!(
-            "expected two or more `agents` and positive finite `steps`, got {} agents and {:?}",
-            c.agents, c.steps
-        ));
-    }
     // The first eigenvalue is the consensus mode's 0.
     let spectrum: Vec<String> = graph.spectrum()[1..].iter().map(|&l| num(l)).collect();
     Ok(c.steps
@@ -355,6 +359,11 @@ mod tests {
         let err = consensus_rate(&spec("tree", vec![1.0])).unwrap_err();
         assert!(err.contains("`graph`") && err.contains("tree"), "{err}");
         assert!(consensus_rate(&spec("path", vec![-1.0])).is_err());
+        let huge = ConsensusRateSpec {
+            agents: 1_000_000_000,
+            ..spec("path", vec![1.0])
+        };
+        assert!(consensus_rate(&huge).unwrap_err().contains("2–64"));
     }
 
     #[test]

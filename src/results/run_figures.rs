@@ -9,7 +9,7 @@ use super::spec::RunFigureSpec;
 use crate::config::Document;
 use crate::output::outputs::RunOf;
 use crate::output::plot;
-use crate::run::RunOptions;
+use crate::run::{Cost, RunOptions};
 use crate::scenario::analytic;
 
 /// Runs each entry's analytic spec and draws its plot into `<studies_dir>/figure-runs/<file>`;
@@ -50,7 +50,13 @@ fn draw(f: &RunFigureSpec, name: &str, path: &Path) -> Result<(), String> {
     let text = toml::to_string(&f.analytic).map_err(|e| e.to_string())?;
     let doc = Document::parse(name, &text).map_err(|e| e.to_string())?;
     let setup = analytic::from_document(doc, &[]).map_err(|e| e.to_string())?;
-    let record = crate::run::analytic(&setup, &RunOptions::default()).map_err(|e| e.to_string())?;
+    // The default budget of `skytrack run`: a figure's run is one run, not a study.
+    let options = RunOptions::default();
+    options
+        .budget
+        .check(&Cost::of_analytic(&setup))
+        .map_err(|e| e.to_string())?;
+    let record = crate::run::analytic(&setup, &options).map_err(|e| e.to_string())?;
     let title = RunOf::Analytic(&setup).title();
     match f.plot.as_str() {
         "trajectories.png" => plot::trajectories(path, &title, &record),
