@@ -205,7 +205,7 @@ fn realism(c: &mut Criterion) {
     let (choice, car) = (adapter_choice(), [car()]);
     let lens = [-0.28, 0.09, 0.0012, -0.0008];
     let off = Look::default();
-    let options: [(&str, Look, bool); 8] = [
+    let options: [(&str, Look, bool); 9] = [
         ("off", off, false),
         (
             "msaa4",
@@ -242,6 +242,20 @@ fn realism(c: &mut Criterion) {
         ),
         ("lens", off, true),
         ("all", Look::all_on(), true),
+        // MuJoCo's default look: 4× MSAA and a 4096² shadow map (its peer's `render` without
+        // `--shadows 0 --msaa 0`), for the side-by-side figure.
+        (
+            "mujoco_default",
+            Look {
+                msaa_samples: 4,
+                sun: Some(Sun {
+                    shadow_map_px: 4096,
+                    ..Sun::default()
+                }),
+                ..off
+            },
+            false,
+        ),
     ];
     let mut group = c.benchmark_group("render_realism");
     group.throughput(Throughput::Elements(1));
