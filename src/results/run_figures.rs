@@ -28,27 +28,25 @@ pub(super) fn run_figures(
     let mut copies = Vec::new();
     for (i, f) in specs.iter().enumerate() {
         let path = dir.join(&f.file);
-        draw(f, &format!("{file_name} run_figures[{i}].analytic"), &path).map_err(|e| (i, e))?;
+        let text = toml::to_string(&f.analytic).map_err(|e| (i, e.to_string()))?;
+        let name = format!("{file_name} run_figures[{i}].analytic");
+        draw(&text, &name, &f.plot, &path).map_err(|e| (i, e))?;
         let _ = writeln!(
             out,
             "![{}](figures/{})\n\n*{}* (one analytic run made by the page: `{}`)\n",
             f.caption,
             f.file,
             f.caption,
-            toml::to_string(&f.analytic)
-                .unwrap_or_default()
-                .trim()
-                .replace('\n', "; ")
+            text.trim().replace('\n', "; ")
         );
         copies.push((path, f.file.clone()));
     }
     Ok(copies)
 }
 
-/// Runs `f`'s spec (errors located in `name`) and writes its plot to `path`.
-fn draw(f: &RunFigureSpec, name: &str, path: &Path) -> Result<(), String> {
-    let text = toml::to_string(&f.analytic).map_err(|e| e.to_string())?;
-    let doc = Document::parse(name, &text).map_err(|e| e.to_string())?;
+/// Runs the analytic spec `text` (errors located in `name`) and writes its `plot` to `path`.
+fn draw(text: &str, name: &str, plot: &str, path: &Path) -> Result<(), String> {
+    let doc = Document::parse(name, text).map_err(|e| e.to_string())?;
     let setup = analytic::from_document(doc, &[]).map_err(|e| e.to_string())?;
     // The default budget of `skytrack run`: a figure's run is one run, not a study.
     let options = RunOptions::default();
@@ -58,7 +56,7 @@ fn draw(f: &RunFigureSpec, name: &str, path: &Path) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let record = crate::run::analytic(&setup, &options).map_err(|e| e.to_string())?;
     let title = RunOf::Analytic(&setup).title();
-    match f.plot.as_str() {
+    match plot {
         "trajectories.png" => plot::trajectories(path, &title, &record),
         _ => plot::errors(path, &title, &record),
     }

@@ -617,7 +617,7 @@ mod tests {
     #[test]
     fn colour_scores_by_hand() {
         use super::super::record::{Associated, ColourOutcome, StepRecord};
-        use nalgebra::{Vector2, Vector4};
+        use nalgebra::Vector2;
         // Truth at the origin throughout; per step (visible in the id image, what was chosen,
         // the measurement): 1. target at (3, 4); 2. distractor 2 at (10, 0); 3. hidden, clutter
         // chosen at (0, 7); 4. visible, nothing chosen; 5. target at (0, 1); 6. not scored.
@@ -636,12 +636,7 @@ mod tests {
         let mut c = copy(TrackerKind::Kf, 0, None, 0.0);
         for (visible, associated, m) in outcomes {
             c.steps.push(StepRecord {
-                uav: Vector4::zeros(),
-                measurement: m.map(Vector2::from),
-                measurement_covariance: None,
-                gap: None,
-                visibility: None,
-                detection: None,
+                measurement: m.map(nalgebra::Vector2::from),
                 colour: visible.map(|v| ColourOutcome {
                     truth_pixels: if v { 50 } else { 0 },
                     truth_visible: v,
@@ -649,12 +644,7 @@ mod tests {
                     associated,
                     distance2: None,
                 }),
-                commanded: Vector2::zeros(),
-                applied: Vector2::zeros(),
-                accel_saturated: false,
-                speed_saturated: false,
-                estimate: None,
-                error_m: 0.0,
+                ..bare_step(0.0)
             });
         }
         let truth = vec![
@@ -677,15 +667,52 @@ mod tests {
     #[test]
     fn eta_pairs_each_copy_with_its_own_baseline() {
         use crate::scenario::MeasurementModel::{IdealFov, Rendered};
-        let record = RunRecord {
-            truth: vec![Vec::new()],
-            copies: vec![
+        let record = analytic_record(
+            vec![
                 copy(TrackerKind::Lqr, 0, Some(IdealFov), 100.0),
                 copy(TrackerKind::Dg2, 0, Some(IdealFov), 40.0),
                 copy(TrackerKind::Lqr, 1, Some(IdealFov), 10.0),
                 copy(TrackerKind::Dg2, 1, Some(IdealFov), 20.0),
                 copy(TrackerKind::Dg2, 0, Some(Rendered), 50.0),
             ],
+            2,
+        );
+        let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
+        // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.
+        assert_eq!(eta, [Some(0.0), Some(0.6), Some(0.0), Some(-1.0), None]);
+    }
+
+    /// A step with this d_k and nothing else recorded.
+    fn bare_step(error_m: f64) -> super::super::record::StepRecord {
+        use nalgebra::{Vector2, Vector4};
+        super::super::record::StepRecord {
+            uav: Vector4::zeros(),
+            measurement: None,
+            measurement_covariance: None,
+            gap: None,
+            visibility: None,
+            detection: None,
+            colour: None,
+            commanded: Vector2::zeros(),
+            applied: Vector2::zeros(),
+            accel_saturated: false,
+            speed_saturated: false,
+            estimate: None,
+            error_m,
+        }
+    }
+
+    /// `c` with one step per error, nothing else recorded.
+    fn with_errors(mut c: CopyRecord, errors_m: &[f64]) -> CopyRecord {
+        c.steps = errors_m.iter().map(|&e| bare_step(e)).collect();
+        c
+    }
+
+    /// A record of these copies of `uavs` UAVs and nothing else (no truth, no scene).
+    fn analytic_record(copies: Vec<CopyRecord>, uavs: usize) -> RunRecord {
+        RunRecord {
+            truth: vec![Vec::new()],
+            copies,
             buildings: Vec::new(),
             adapter: None,
             images_rendered: 0,
@@ -694,36 +721,8 @@ mod tests {
             external_detector: None,
             transient_steps: 0,
             teams: Vec::new(),
-            footprints_m: vec![30.0; 2],
-        };
-        let eta: Vec<Option<f64>> = summaries(&record).iter().map(|s| s.eta_vs_lqr).collect();
-        // (100 − 40)/100, (10 − 20)/10 for UAV 1, none where no baseline flew that model.
-        assert_eq!(eta, [Some(0.0), Some(0.6), Some(0.0), Some(-1.0), None]);
-    }
-
-    /// `c` with one step per error, nothing else recorded.
-    fn with_errors(mut c: CopyRecord, errors_m: &[f64]) -> CopyRecord {
-        use super::super::record::StepRecord;
-        use nalgebra::{Vector2, Vector4};
-        c.steps = errors_m
-            .iter()
-            .map(|&error_m| StepRecord {
-                uav: Vector4::zeros(),
-                measurement: None,
-                measurement_covariance: None,
-                gap: None,
-                visibility: None,
-                detection: None,
-                colour: None,
-                commanded: Vector2::zeros(),
-                applied: Vector2::zeros(),
-                accel_saturated: false,
-                speed_saturated: false,
-                estimate: None,
-                error_m,
-            })
-            .collect();
-        c
+            footprints_m: vec![30.0; uavs],
+        }
     }
 
     #[test]
@@ -731,24 +730,15 @@ mod tests {
         use crate::scenario::MeasurementModel::IdealFov;
         let lqr = |uav, e: &[f64]| with_errors(copy(TrackerKind::Lqr, uav, Some(IdealFov), 1.0), e);
         let dg = |uav, e: &[f64]| with_errors(copy(TrackerKind::Dg2, uav, Some(IdealFov), 1.0), e);
-        let record = RunRecord {
-            truth: vec![Vec::new()],
-            copies: vec![
+        let record = analytic_record(
+            vec![
                 lqr(0, &[3.0, 1.0, 4.0]),
                 lqr(1, &[2.0, 5.0, 0.0]),
                 lqr(2, &[9.0, 9.0, 9.0]),
                 dg(0, &[1.0, 1.0, 1.0]),
             ],
-            buildings: Vec::new(),
-            adapter: None,
-            images_rendered: 0,
-            frame_images: 0,
-            contact_sheet: None,
-            external_detector: None,
-            transient_steps: 0,
-            teams: Vec::new(),
-            footprints_m: vec![30.0; 3],
-        };
+            3,
+        );
         let m: Vec<Option<f64>> = summaries(&record)
             .iter()
             .map(|s| s.min_error_among_uavs_m)

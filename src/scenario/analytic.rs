@@ -463,8 +463,7 @@ impl TryFrom<AnalyticSpec> for AnalyticSetup {
             .check_samples(&spec.trackers)
             .map_err(|e| e.within(&tracking))?;
         let consensus =
-            Consensus::try_from(&spec.consensus).map_err(|e| e.within(&consensus_key))?;
-        let consensus = consensus.sampled_every(spec.ts_s);
+            Consensus::of(&spec.consensus, spec.ts_s).map_err(|e| e.within(&consensus_key))?;
         let vars = spec.uav_noise_vars();
         consensus
             .check_leave(vars.len())

@@ -56,9 +56,7 @@ impl TryFrom<ScenarioInput> for Scenario {
         tuning
             .check_samples(&spec.trackers)
             .map_err(under("tracking"))?;
-        let consensus = Consensus::try_from(&spec.consensus)
-            .map_err(under("consensus"))?
-            .sampled_every(spec.ts_s);
+        let consensus = Consensus::of(&spec.consensus, spec.ts_s).map_err(under("consensus"))?;
         let targets = spec
             .targets
             .iter()

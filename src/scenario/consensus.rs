@@ -148,14 +148,12 @@ pub struct Consensus {
     pub symmetric_drops: bool,
     /// (UAV, control step) of every departure.
     pub leave: Vec<(usize, usize)>,
-    /// N_h in seconds, when given so; [`Consensus::sampled_every`] turns it into the schedule.
-    horizon_s: Option<f64>,
 }
 
-impl TryFrom<&ConsensusSpec> for Consensus {
-    type Error = Invalid;
-
-    fn try_from(spec: &ConsensusSpec) -> Result<Self, Invalid> {
+impl Consensus {
+    /// The checked settings of `spec` for a loop sampled every `ts_s` (an N_h given in seconds
+    /// becomes its schedule of control steps).
+    pub fn of(spec: &ConsensusSpec, ts_s: f64) -> Result<Self, Invalid> {
         need(
             (0.0..1.0).contains(&spec.drop_probability),
             "drop_probability",
@@ -202,7 +200,10 @@ impl TryFrom<&ConsensusSpec> for Consensus {
                     MethodSpec::Edge => Method::Edge,
                 },
                 step: spec.step,
-                horizon: Horizon::Steps(spec.horizon_steps),
+                horizon: match spec.horizon_s {
+                    Some(horizon_s) => Horizon::Seconds { horizon_s, ts_s },
+                    None => Horizon::Steps(spec.horizon_steps),
+                },
                 hold: spec.hold,
                 delay_exchanges: spec.delay_exchanges,
             },
@@ -214,19 +215,7 @@ impl TryFrom<&ConsensusSpec> for Consensus {
             drop_probability: spec.drop_probability,
             symmetric_drops: spec.symmetric_drops,
             leave: spec.leave.iter().map(|&[uav, step]| (uav, step)).collect(),
-            horizon_s: spec.horizon_s,
         })
-    }
-}
-
-impl Consensus {
-    /// The settings of a loop sampled every `ts_s`: an N_h given in seconds becomes its schedule
-    /// of control steps.
-    pub fn sampled_every(mut self, ts_s: f64) -> Self {
-        if let Some(horizon_s) = self.horizon_s {
-            self.config.horizon = Horizon::Seconds { horizon_s, ts_s };
-        }
-        self
     }
 
     /// Refuses a departure of a UAV that is not one of the `uavs` UAVs.
