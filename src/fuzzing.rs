@@ -35,7 +35,10 @@ pub fn scenario_toml(data: &[u8]) {
 pub fn scene_toml(data: &[u8]) {
     let Some(text) = text(data) else { return };
     if let Ok(doc) = crate::config::Document::parse("fuzz.toml", text) {
-        let _ = crate::scenario::scene::scene_from_document(&doc);
+        let _ = crate::scenario::scene::scene_from_document(
+            &doc,
+            &crate::scenario::scene::GeoJsonDir::Embedded,
+        );
     }
 }
 

@@ -30,4 +30,4 @@ pub use adapter::{AdapterChoice, AdapterReport};
 pub use error::RenderError;
 pub use gpu::Gpu;
 pub use look::{Look, Sensor, Sun};
-pub use renderer::{BoxInstance, CameraView, Frame, Images, Renderer, Surface};
+pub use renderer::{BoxInstance, CameraView, Frame, Images, MeshInstance, Renderer, Surface};

@@ -29,7 +29,7 @@ use std::sync::Arc;
 
 use glam::Mat4;
 
-pub use scene::{BoxInstance, CameraView, Frame, Surface};
+pub use scene::{BoxInstance, CameraView, Frame, MeshInstance, Surface};
 
 use crate::adapter::{AdapterChoice, AdapterReport};
 use crate::error::RenderError;
@@ -193,6 +193,12 @@ impl Renderer {
         self.instances.set_static(&self.device, &self.queue, boxes);
     }
 
+    /// Sets the triangle meshes drawn in every frame (buildings of any shape), beside the
+    /// static boxes.
+    pub fn set_static_meshes(&mut self, meshes: &[MeshInstance]) {
+        self.instances.set_static_meshes(&self.device, meshes);
+    }
+
     /// A camera's uniform buffer and bind group.
     fn camera_binding(&self) -> (wgpu::Buffer, wgpu::BindGroup) {
         self.shared
@@ -349,7 +355,9 @@ impl Renderer {
         frames: &mut Vec<Frame>,
     ) -> Result<(), RenderError> {
         let lens = cameras.iter().any(|c| c.distortion != [0.0; 4]);
-        self.pipelines.prepare(&self.device, self.images, lens);
+        let mesh = self.instances.has_mesh();
+        self.pipelines
+            .prepare(&self.device, self.images, (lens, mesh));
         let assigned = self.assign_slots(cameras)?;
         let ranges = self
             .instances
@@ -365,7 +373,8 @@ impl Renderer {
             (&self.shared.shadow, &self.pipelines.shadow, shadow)
         {
             let instances = (&self.instances, total as u32);
-            map.encode(&self.queue, &mut encoder, pipeline, instances, &uniform);
+            let pipelines = (pipeline, self.pipelines.mesh.shadow.as_ref());
+            map.encode(&self.queue, &mut encoder, pipelines, instances, &uniform);
         }
         for (n, (cam, &at)) in cameras.iter().zip(&assigned).enumerate() {
             let slot = self.slots.get(at);

@@ -2,6 +2,9 @@
 //!
 //! - [`motion`]: the target motion classes — the commanded planar velocity of a ground vehicle
 //!   (docs/design.md, "Motion classes"), which the analytic closed loop integrates directly;
+//! - [`footprint`]: buildings of any footprint — polygons with holes extruded to prisms;
+//! - [`prism_bvh`]: line of sight through thousands of prisms, exact, behind a BVH;
+//! - [`geojson`]: footprints and streets read from GeoJSON, lon/lat projected to metres;
 //! - [`scene`]: city scenes (ground, buildings, routes) and their validation;
 //! - [`world`]: the Rapier world — buildings as static colliders, vehicles servoed to their
 //!   motion class;
@@ -9,7 +12,10 @@
 //! - [`fixed_array`]: strict reading of fixed-length arrays in scene and scenario files.
 
 pub mod fixed_array;
+pub mod footprint;
+pub mod geojson;
 pub mod motion;
+pub mod prism_bvh;
 pub mod scene;
 pub mod visibility;
 pub mod world;

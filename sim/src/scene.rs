@@ -4,11 +4,16 @@
 //! Buildings are boxes standing on the ground (footprint centre and size in metres, height,
 //! yaw). A `city_grid` table generates a block grid of buildings with streets between them,
 //! heights drawn from a seeded generator. Routes are named waypoint polylines (vehicles follow
-//! them with `MotionClass::Route`).
+//! them with `MotionClass::Route`). A `[geojson]` table names a GeoJSON file of footprints and
+//! streets ([`crate::geojson`]); whoever loads the scene reads that file and hands its text to
+//! [`Scene::add_geojson`], which adds its buildings as prisms ([`crate::footprint`]).
 
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
+
+use crate::footprint::Prism;
+use crate::geojson::{self, Coordinates, GeoJsonError, Reading, Street};
 
 /// A scene as written in its TOML file.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -28,6 +33,55 @@ pub struct Scene {
     /// Street routes.
     #[serde(default)]
     pub routes: Vec<Route>,
+    /// Buildings (and streets) from a GeoJSON file.
+    #[serde(default)]
+    pub geojson: Option<GeoJsonSource>,
+    /// The GeoJSON file's buildings, once [`Scene::add_geojson`] read it.
+    #[serde(skip)]
+    pub prisms: Vec<Prism>,
+    /// The GeoJSON file's streets, once [`Scene::add_geojson`] read it.
+    #[serde(skip)]
+    pub streets: Vec<Street>,
+}
+
+/// The `[geojson]` table: a GeoJSON file of building footprints and streets, and how to read it.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeoJsonSource {
+    /// The file, relative to the scene file.
+    pub file: String,
+    /// `lonlat` (WGS84 degrees, projected about the origin) or `metres` (the scene's frame).
+    #[serde(default)]
+    pub coordinates: CoordinateKind,
+    /// [longitude, latitude] of the scene origin (degrees); the centre of the data's bounding
+    /// box when left out. Only with `coordinates = "lonlat"`.
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
+    pub origin_lonlat_deg: Option<[f64; 2]>,
+    /// Storey height for `building:levels` (m).
+    #[serde(default = "default_storey_height_m")]
+    pub storey_height_m: f64,
+    /// Height of a building with neither `height` nor `building:levels` (m).
+    #[serde(default = "default_building_height_m")]
+    pub default_height_m: f64,
+}
+
+/// How a GeoJSON file's coordinates read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoordinateKind {
+    /// WGS84 longitude and latitude (degrees), as RFC 7946 says.
+    #[default]
+    Lonlat,
+    /// East and north (m) in the scene's frame.
+    Metres,
+}
+
+fn default_storey_height_m() -> f64 {
+    3.0
+}
+
+fn default_building_height_m() -> f64 {
+    10.0
 }
 
 /// A box-shaped building.
@@ -171,7 +225,8 @@ impl Scene {
                 "expected an angle in [-360, 360] degrees",
             )?;
         }
-        let mut count = self.buildings.len();
+        self.validate_geojson()?;
+        let mut count = self.buildings.len() + self.prisms.len();
         if let Some(g) = &self.city_grid {
             check(
                 coordinates(&g.origin_m),
@@ -250,6 +305,85 @@ impl Scene {
                 format!("route name `{}` is used twice", r.name),
             )?;
         }
+        Ok(())
+    }
+
+    fn validate_geojson(&self) -> Result<(), SceneError> {
+        let Some(g) = &self.geojson else {
+            return Ok(());
+        };
+        check(
+            !g.file.trim().is_empty(),
+            "geojson.file",
+            "expected a file name",
+        )?;
+        check(
+            within(g.storey_height_m, [1.0, 10.0]),
+            "geojson.storey_height_m",
+            "expected a storey height in [1, 10] m",
+        )?;
+        check(
+            within(
+                g.default_height_m,
+                [MIN_BUILDING_SIZE_M, MAX_BUILDING_HEIGHT_M],
+            ),
+            "geojson.default_height_m",
+            format!("expected a height in [{MIN_BUILDING_SIZE_M}, {MAX_BUILDING_HEIGHT_M}] m"),
+        )?;
+        if let Some([lon, lat]) = g.origin_lonlat_deg {
+            check(
+                g.coordinates == CoordinateKind::Lonlat,
+                "geojson.origin_lonlat_deg",
+                "an origin is for `coordinates = \"lonlat\"` only",
+            )?;
+            check(
+                (-180.0..=180.0).contains(&lon) && (-85.0..=85.0).contains(&lat),
+                "geojson.origin_lonlat_deg",
+                "expected [longitude in [-180, 180], latitude in [-85, 85]] degrees",
+            )?;
+        }
+        let m = MAX_COORDINATE_M;
+        for (i, p) in self.prisms.iter().enumerate() {
+            let b = p.footprint.bounds();
+            check(
+                coordinates(&b),
+                "geojson.file",
+                format!("building {i} of the file reaches beyond ±{m} m of the origin"),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Reads the `[geojson]` table's file, given as `text`: its buildings become
+    /// [`Scene::prisms`] and its streets [`Scene::streets`]. A scene without the table takes
+    /// nothing.
+    pub fn add_geojson(&mut self, text: &str) -> Result<(), GeoJsonError> {
+        let Some(g) = &self.geojson else {
+            return Ok(());
+        };
+        let reading = Reading {
+            coordinates: match g.coordinates {
+                CoordinateKind::Lonlat => Coordinates::LonLat {
+                    origin_deg: g.origin_lonlat_deg,
+                },
+                CoordinateKind::Metres => Coordinates::Metres,
+            },
+            storey_height_m: g.storey_height_m,
+            default_height_m: g.default_height_m,
+            height_range_m: [MIN_BUILDING_SIZE_M, MAX_BUILDING_HEIGHT_M],
+        };
+        let city = geojson::read(text, &reading)?;
+        if city.buildings.len() > MAX_BUILDINGS {
+            return Err(GeoJsonError {
+                at: "features".into(),
+                reason: format!(
+                    "{} buildings; a scene may hold at most {MAX_BUILDINGS}",
+                    city.buildings.len()
+                ),
+            });
+        }
+        self.prisms = city.buildings;
+        self.streets = city.streets;
         Ok(())
     }
 
@@ -343,6 +477,9 @@ mod tests {
                 seed: 3,
             }),
             routes: vec![],
+            geojson: None,
+            prisms: vec![],
+            streets: vec![],
         }
     }
 

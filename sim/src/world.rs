@@ -14,12 +14,17 @@
 //! collide with the ground and the buildings but with no other vehicle (a collision group), so
 //! they never push a target off its path, and they never block a line of sight.
 //!
+//! Prism buildings (from GeoJSON) are static triangle meshes of their exact surface in Rapier,
+//! and a [`PrismBvh`] of their own answers line of sight in f64.
+//!
 //! Positions are f32 inside Rapier and f64 outside. Time advances by whole physics steps.
 
 use nalgebra::{Vector2, Vector3};
 use rapier3d::prelude::*;
 
+use crate::footprint::Prism;
 use crate::motion::{TargetMotion, TargetState};
+use crate::prism_bvh::PrismBvh;
 use crate::scene::{Building, Scene, SceneError};
 
 /// Vehicle box size [length, width, height] (m).
@@ -164,6 +169,7 @@ pub struct World {
     physics: PhysicsWorld,
     occluders: Option<Occluders>,
     buildings: Vec<Building>,
+    prisms: PrismBvh,
     vehicles: Vec<Vehicle>,
     /// Distractor vehicles.
     traffic: Vec<Vehicle>,
@@ -225,6 +231,9 @@ impl World {
                 ),
             );
         }
+        for p in &scene.prisms {
+            insert_prism(&mut physics, p)?;
+        }
         // Targets meet everything but traffic; traffic meets fixed colliders only.
         let target_groups = InteractionGroups::new(
             Group::ALL,
@@ -249,6 +258,7 @@ impl World {
             physics,
             occluders,
             buildings,
+            prisms: PrismBvh::new(scene.prisms.clone()),
             vehicles,
             traffic,
             dt_s,
@@ -269,6 +279,11 @@ impl World {
     /// All buildings (explicit and generated).
     pub fn buildings(&self) -> &[Building] {
         &self.buildings
+    }
+
+    /// The prism buildings (from the scene's GeoJSON), in file order.
+    pub fn prisms(&self) -> &[Prism] {
+        self.prisms.prisms()
     }
 
     /// Number of target vehicles.
@@ -398,7 +413,8 @@ impl World {
             })
     }
 
-    /// Whether a building (any fixed collider) blocks the segment from `from` to `to`.
+    /// Whether a building (the ground, a box or a prism) blocks the segment from `from` to
+    /// `to`.
     pub fn segment_blocked(&self, from: &Vector3<f64>, to: &Vector3<f64>) -> bool {
         let d = to - from;
         let len = d.norm();
@@ -407,19 +423,46 @@ impl World {
         }
         // Stop a hair short of the end point so the target's own surface never counts.
         let dir = d / len;
-        match &self.occluders {
+        let boxes = match &self.occluders {
             Some(o) => o.blocks(from, &dir, len - 1e-3),
             None => self.segment_blocked_bvh(from, &dir, len - 1e-3),
-        }
+        };
+        let (a, b) = ([from[0], from[1], from[2]], [to[0], to[1], to[2]]);
+        boxes || self.prisms.blocks(a, b, (len - 1e-3) / len)
     }
 
-    /// The same test through the physics engine's BVH (f32).
+    /// The same test through the physics engine's BVH (f32), for the ground and the boxes.
     fn segment_blocked_bvh(&self, from: &Vector3<f64>, dir: &Vector3<f64>, len: f64) -> bool {
         let ray = Ray::new(v3(from), v3(dir));
+        let boxes_only = |_: ColliderHandle, c: &Collider| c.shape().as_trimesh().is_none();
         self.physics
-            .cast_ray(&ray, len as f32, true, QueryFilter::only_fixed())
+            .cast_ray(
+                &ray,
+                len as f32,
+                true,
+                QueryFilter::only_fixed().predicate(&boxes_only),
+            )
             .is_some()
     }
+}
+
+/// Adds a prism as a fixed triangle mesh of its closed surface.
+fn insert_prism(physics: &mut PhysicsWorld, prism: &Prism) -> Result<(), SceneError> {
+    let triangles = prism.triangles(true);
+    let vertices = triangles
+        .iter()
+        .flatten()
+        .map(|p| Vector::new(p[0] as f32, p[1] as f32, p[2] as f32))
+        .collect();
+    let indices = (0..triangles.len() as u32)
+        .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+        .collect();
+    let collider = ColliderBuilder::trimesh(vertices, indices).map_err(|e| SceneError {
+        field: "geojson.file".into(),
+        reason: format!("a building's surface is not a valid mesh: {e}"),
+    })?;
+    physics.insert(RigidBodyBuilder::fixed(), collider);
+    Ok(())
 }
 
 /// Adds a vehicle box at its motion's start, on the ground, facing its initial velocity.
@@ -572,6 +615,9 @@ mod tests {
             buildings,
             city_grid: None,
             routes: vec![],
+            geojson: None,
+            prisms: vec![],
+            streets: vec![],
         }
     }
 

@@ -259,7 +259,7 @@ impl Task {
         };
         let mut r =
             Renderer::with_look(&self.adapter, run.scenario().look()).map_err(TaskError::Render)?;
-        r.set_static(&run.static_boxes());
+        run.set_statics(&mut r);
         Ok(Some(r))
     }
 

@@ -246,7 +246,7 @@ fn draw_trajectories(
             .draw()
             .map_err(err)?;
         let inside =
-            |c: &[Vector2<f64>; 4]| c.iter().any(|p| xr.contains(&p[0]) && yr.contains(&p[1]));
+            |c: &Vec<Vector2<f64>>| c.iter().any(|p| xr.contains(&p[0]) && yr.contains(&p[1]));
         let grey = RGBColor(170, 170, 170);
         let shown: Vec<_> = buildings.iter().filter(|c| inside(c)).collect();
         if !shown.is_empty() {

@@ -312,8 +312,9 @@ pub struct RunRecord {
     pub truth: Vec<Vec<TargetState>>,
     /// One entry per UAV copy, ordered by measurement model, then UAV, then tracker.
     pub copies: Vec<CopyRecord>,
-    /// Building footprints (scenario runs), for the plot.
-    pub buildings: Vec<[Vector2<f64>; 4]>,
+    /// Building footprints' outer rings (scenario runs): the boxes' corners, then the prisms'
+    /// rings, for the plot.
+    pub buildings: Vec<Vec<Vector2<f64>>>,
     /// The adapter that rendered, if anything was rendered.
     pub adapter: Option<AdapterReport>,
     /// Camera images rendered (measurements and saved frames).

@@ -47,7 +47,7 @@ use super::measure::{Measured, measure_all};
 use super::noise::{draw_drops, gaussian};
 use super::options::RunOptions;
 use super::record::{RunRecord, SensedStep, TeamReport, Visibility};
-use super::scene_render::{camera_view, static_boxes, vehicle_boxes};
+use super::scene_render::{camera_view, set_statics, vehicle_boxes};
 use crate::scenario::{DetectorKind, MeasurementModel, Scenario, Team, TrackerKind};
 
 /// Runs the scenario. Checks the budget first; renders only if a model or the frames need it.
@@ -247,9 +247,9 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         Some(camera_view(&camera.position, &camera.attitude, &intrinsics))
     }
 
-    /// The ground and buildings as the renderer's static boxes.
-    pub fn static_boxes(&self) -> Vec<BoxInstance> {
-        static_boxes(&self.scenario().scene, &self.world)
+    /// Sets `renderer`'s static scene to this run's: boxes and prism meshes.
+    pub fn set_statics(&self, renderer: &mut Renderer) {
+        set_statics(renderer, &self.scenario().scene, &self.world);
     }
 
     /// The vehicles (targets and traffic) where they are now, as the renderer's moving boxes.
@@ -354,7 +354,18 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
         RunRecord {
             truth: self.truth,
             copies: self.fleet.finish(),
-            buildings: self.world.buildings().iter().map(|b| b.corners()).collect(),
+            buildings: self
+                .world
+                .buildings()
+                .iter()
+                .map(|b| b.corners().to_vec())
+                .chain(
+                    self.world
+                        .prisms()
+                        .iter()
+                        .map(|p| p.footprint.outer().to_vec()),
+                )
+                .collect(),
             adapter: self
                 .rendering
                 .as_ref()
@@ -399,7 +410,7 @@ fn start_renderer(
                 source,
             })?;
     }
-    renderer.set_static(&static_boxes(&s.scene, world));
+    set_statics(&mut renderer, &s.scene, world);
     Ok(Rendering {
         renderer,
         frames: Vec::new(),

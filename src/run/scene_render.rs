@@ -1,10 +1,11 @@
-//! The world as the renderer sees it: the ground and buildings as static boxes, the vehicles
+//! The world as the renderer sees it: the ground and box buildings as static boxes, prism
+//! buildings as static meshes, the vehicles
 //! where they are now, and a UAV camera's view from its position, gimbal and intrinsics. This is
 //! where the simulator's types meet the renderer's (the two crates do not know each other).
 
 use glam::{DMat3, DVec3, Vec3};
 use nalgebra::Vector3;
-use skytrack_render::{BoxInstance, CameraView, Surface};
+use skytrack_render::{BoxInstance, CameraView, MeshInstance, Renderer, Surface};
 use skytrack_sim::scene::Scene;
 use skytrack_sim::world::{VEHICLE_SIZE_M, World};
 
@@ -20,7 +21,7 @@ pub const TARGET_ID_BASE: u32 = 2;
 pub const DISTRACTOR_ID_BASE: u32 = 500;
 /// Distractor ids span `DISTRACTOR_ID_BASE … DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN − 1`.
 pub const DISTRACTOR_ID_SPAN: u32 = crate::scenario::MAX_DISTRACTORS as u32;
-/// Id of building b is `BUILDING_ID_BASE + b`.
+/// Id of building b is `BUILDING_ID_BASE + b`: the boxes first, then the prisms in file order.
 pub const BUILDING_ID_BASE: u32 = 1000;
 const _: () = assert!(DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN <= BUILDING_ID_BASE);
 
@@ -54,6 +55,33 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
         });
     }
     out
+}
+
+/// The prism buildings (from the scene's GeoJSON) as static meshes, their ids after the
+/// boxes'.
+pub fn static_meshes(world: &World) -> Vec<MeshInstance> {
+    let first = BUILDING_ID_BASE + world.buildings().len() as u32;
+    world
+        .prisms()
+        .iter()
+        .enumerate()
+        .map(|(j, p)| MeshInstance {
+            triangles: p
+                .triangles(false)
+                .iter()
+                .map(|t| t.map(|v| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32)))
+                .collect(),
+            colour: [0.80, 0.76, 0.70],
+            id: first + j as u32,
+            surface: Surface::Facade,
+        })
+        .collect()
+}
+
+/// Sets what `renderer` draws in every frame: the ground and the buildings, boxes and meshes.
+pub fn set_statics(renderer: &mut Renderer, scene: &Scene, world: &World) {
+    renderer.set_static(&static_boxes(scene, world));
+    renderer.set_static_meshes(&static_meshes(world));
 }
 
 /// The target vehicles and the distractors where they are now.

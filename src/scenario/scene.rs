@@ -1,6 +1,9 @@
 //! The scene a scenario names: a shipped one (`open`, `city`, embedded in the binary) or a scene
 //! file relative to the scenario, parsed and validated, every error located in the scene file
-//! (or, when the file cannot be read, at the scenario's `scene` key).
+//! (or, when the file cannot be read, at the scenario's `scene` key). A scene's `[geojson]`
+//! file is read beside the scene file (a shipped scene's beside it in the binary), at most
+//! [`MAX_GEOJSON_BYTES`], and its refusals are located at `geojson.file` with the feature and
+//! member at fault.
 
 use std::path::{Path, PathBuf};
 
@@ -9,10 +12,63 @@ use skytrack_sim::scene::Scene;
 use crate::config::{self, ConfigError, Document, Invalid, KeyPath, clip};
 
 /// The shipped scenes, by the names scenarios give them.
-const EMBEDDED_SCENES: [(&str, &str); 2] = [
+const EMBEDDED_SCENES: [(&str, &str); 3] = [
     ("open", include_str!("../../assets/scenes/open.toml")),
     ("city", include_str!("../../assets/scenes/city.toml")),
+    (
+        "district",
+        include_str!("../../assets/scenes/district.toml"),
+    ),
 ];
+
+/// The GeoJSON files the shipped scenes name, by file name.
+const EMBEDDED_GEOJSON: [(&str, &str); 1] = [(
+    "district.geojson",
+    include_str!("../../assets/scenes/district.geojson"),
+)];
+
+/// Largest GeoJSON file read (bytes): a 10 000-building city extract is a few MiB.
+pub const MAX_GEOJSON_BYTES: u64 = 64 << 20;
+
+/// Where a scene's GeoJSON file is looked for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum GeoJsonDir {
+    /// Among the shipped GeoJSON files (a shipped scene).
+    Embedded,
+    /// In this folder (a scene file's).
+    Folder(PathBuf),
+}
+
+/// The GeoJSON file a scene's `[geojson]` table names: its display name and its text.
+pub fn geojson_text(file: &str, dir: &GeoJsonDir) -> Result<(String, String), Invalid> {
+    let key = KeyPath::root().key("geojson").key("file");
+    match dir {
+        GeoJsonDir::Embedded => EMBEDDED_GEOJSON
+            .iter()
+            .find(|(n, _)| *n == file)
+            .map(|(n, text)| (format!("<embedded {n}>"), (*text).to_string()))
+            .ok_or_else(|| {
+                let names: Vec<&str> = EMBEDDED_GEOJSON.iter().map(|(n, _)| *n).collect();
+                Invalid::new(
+                    key,
+                    format!("a shipped scene's GeoJSON is one of {names:?}"),
+                )
+            }),
+        GeoJsonDir::Folder(folder) => {
+            let path = folder.join(file);
+            let name = clip(&path.display().to_string());
+            config::source::read_text(&path, MAX_GEOJSON_BYTES)
+                .map(|text| (name.clone(), text))
+                .map_err(|e| {
+                    Invalid::new(
+                        key,
+                        format!("cannot read GeoJSON file {name} (relative to the scene file)"),
+                    )
+                    .caused_by(e)
+                })
+        }
+    }
+}
 
 /// Where a scenario's scene comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -45,31 +101,46 @@ pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Sc
     if scene_ref.trim().is_empty() {
         return Err(scenario.invalid(Invalid::new(key, "name `open` or `city`, or a scene file")));
     }
-    let doc = match scene_source(scene_ref, dir) {
-        SceneSource::Embedded { name, text } => Document::parse(&name, text)?,
-        SceneSource::File(path) => config::read_document(&path).map_err(|e| match e {
-            ConfigError::Read { source, .. } => scenario.invalid(
-                Invalid::new(
-                    key,
-                    format!(
-                        "cannot read scene file {} (name `open` or `city`, or a scene file \
+    let (doc, geojson_dir) = match scene_source(scene_ref, dir) {
+        SceneSource::Embedded { name, text } => {
+            (Document::parse(&name, text)?, GeoJsonDir::Embedded)
+        }
+        SceneSource::File(path) => (
+            config::read_document(&path).map_err(|e| match e {
+                ConfigError::Read { source, .. } => scenario.invalid(
+                    Invalid::new(
+                        key,
+                        format!(
+                            "cannot read scene file {} (name `open` or `city`, or a scene file \
                              relative to this scenario)",
-                        clip(&path.display().to_string())
-                    ),
-                )
-                .caused_by(source),
-            ),
-            located => located,
-        })?,
+                            clip(&path.display().to_string())
+                        ),
+                    )
+                    .caused_by(source),
+                ),
+                located => located,
+            })?,
+            GeoJsonDir::Folder(path.parent().map(Path::to_path_buf).unwrap_or_default()),
+        ),
     };
-    scene_from_document(&doc)
+    scene_from_document(&doc, &geojson_dir)
 }
 
-/// The scene a scene document describes, validated, its errors located in it.
-pub fn scene_from_document(doc: &Document) -> Result<Scene, ConfigError> {
-    let scene: Scene = doc.typed()?;
-    scene
-        .validate()
-        .map_err(|e| doc.invalid(Invalid::at(&e.field, e.reason)))?;
+/// The scene a scene document describes, its GeoJSON file (if any) read from `geojson_dir`,
+/// validated, its errors located in it.
+pub fn scene_from_document(doc: &Document, geojson_dir: &GeoJsonDir) -> Result<Scene, ConfigError> {
+    let mut scene: Scene = doc.typed()?;
+    let invalid = |e: skytrack_sim::scene::SceneError| doc.invalid(Invalid::at(&e.field, e.reason));
+    scene.validate().map_err(invalid)?;
+    if let Some(g) = &scene.geojson {
+        let (name, text) = geojson_text(&g.file, geojson_dir).map_err(|e| doc.invalid(e))?;
+        scene.add_geojson(&text).map_err(|e| {
+            doc.invalid(Invalid::new(
+                KeyPath::root().key("geojson").key("file"),
+                format!("in {name}, {}: {}", e.at, e.reason),
+            ))
+        })?;
+        scene.validate().map_err(invalid)?;
+    }
     Ok(scene)
 }

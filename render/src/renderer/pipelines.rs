@@ -2,7 +2,7 @@
 //! specialised by override constants, so that an option that is off costs nothing; those only
 //! some calls use (the depth pass, the id-only lens pass) are made on first use.
 
-use super::scene::{GpuInstance, Vertex};
+use super::scene::{GpuInstance, MeshVertex, Vertex};
 use crate::look::Look;
 
 pub(super) const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -111,13 +111,24 @@ struct Stage<'a> {
     constants: &'a [(&'a str, f64)],
 }
 
-/// A pipeline of `stage`; `boxes` selects the instanced cube vertex layout, otherwise a
-/// full-screen triangle with no vertex buffers.
+/// What a pipeline's vertices are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Geometry {
+    /// The instanced cube: vertex buffer 0 the cube, 1 the box instances.
+    Boxes,
+    /// Static triangle meshes: one vertex buffer carrying every attribute per vertex, with the
+    /// box placement set to the identity (the same shader entry points).
+    Mesh,
+    /// A full-screen triangle, no vertex buffers.
+    Screen,
+}
+
+/// A pipeline of `stage` drawing `geometry`.
 fn pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     stage: &Stage,
-    boxes: bool,
+    geometry: Geometry,
     targets: Targets,
 ) -> wgpu::RenderPipeline {
     let options = wgpu::PipelineCompilationOptions {
@@ -140,6 +151,16 @@ fn pipeline(
             attributes: &instance_attrs,
         }),
     ];
+    let mesh_attrs = wgpu::vertex_attr_array![
+        0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x3, 4 => Float32,
+        5 => Float32x3, 6 => Uint32, 7 => Uint32
+    ];
+    let mesh = [Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<MeshVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &mesh_attrs,
+    })];
+    let solid = geometry != Geometry::Screen;
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(stage.fs.unwrap_or(stage.vs)),
         layout: Some(layout),
@@ -147,10 +168,14 @@ fn pipeline(
             module: stage.module,
             entry_point: Some(stage.vs),
             compilation_options: options.clone(),
-            buffers: if boxes { &buffers } else { &[] },
+            buffers: match geometry {
+                Geometry::Boxes => &buffers,
+                Geometry::Mesh => &mesh,
+                Geometry::Screen => &[],
+            },
         },
         primitive: wgpu::PrimitiveState {
-            cull_mode: boxes.then_some(wgpu::Face::Back),
+            cull_mode: solid.then_some(wgpu::Face::Back),
             front_face: wgpu::FrontFace::Ccw,
             ..Default::default()
         },
@@ -276,10 +301,15 @@ impl Shaders {
         })
     }
 
-    /// The boxes' colour pass (with the ids when single-sampled).
-    fn boxes(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
+    /// The colour pass of `geometry` (with the ids when single-sampled).
+    fn boxes(&self, device: &wgpu::Device, geometry: Geometry) -> wgpu::RenderPipeline {
         let depth = depth_state(true, wgpu::CompareFunction::Less);
-        self.colour_pass(device, ("vs_main", ["fs_main", "fs_colour"]), depth, true)
+        self.colour_pass(
+            device,
+            ("vs_main", ["fs_main", "fs_colour"]),
+            depth,
+            geometry,
+        )
     }
 
     /// The sky, behind every box.
@@ -289,27 +319,27 @@ impl Shaders {
             device,
             ("vs_screen", ["fs_sky", "fs_sky_colour"]),
             depth,
-            false,
+            Geometry::Screen,
         )
     }
 
     /// A pipeline of the colour pass: `vs` with the single-sampled or the multisampled fragment
-    /// entry point of `fs`; `boxes` as in [`pipeline`].
+    /// entry point of `fs`, drawing `geometry`.
     fn colour_pass(
         &self,
         device: &wgpu::Device,
         (vs, fs): (&str, [&str; 2]),
         depth: wgpu::DepthStencilState,
-        boxes: bool,
+        geometry: Geometry,
     ) -> wgpu::RenderPipeline {
         let stage = self.scene_stage(vs, Some(fs[usize::from(self.samples > 1)]));
         self.main_targets(depth, |t| {
-            pipeline(device, &self.camera_layout, &stage, boxes, t)
+            pipeline(device, &self.camera_layout, &stage, geometry, t)
         })
     }
 
-    /// The shadow map's depth, biased against acne.
-    fn shadow(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
+    /// The shadow map's depth of `geometry`, biased against acne.
+    fn shadow(&self, device: &wgpu::Device, geometry: Geometry) -> wgpu::RenderPipeline {
         let depth = wgpu::DepthStencilState {
             bias: wgpu::DepthBiasState {
                 constant: 2,
@@ -324,11 +354,11 @@ impl Shaders {
             samples: 1,
         };
         let stage = self.scene_stage("vs_shadow", None);
-        pipeline(device, &self.shadow_layout, &stage, true, targets)
+        pipeline(device, &self.shadow_layout, &stage, geometry, targets)
     }
 
-    /// The single-sampled id pass of the boxes: ids alone, or ids and linear depth (`depth`).
-    fn ids(&self, device: &wgpu::Device, depth: bool) -> wgpu::RenderPipeline {
+    /// The single-sampled id pass of `geometry`: ids alone, or ids and linear depth (`depth`).
+    fn ids(&self, device: &wgpu::Device, depth: bool, geometry: Geometry) -> wgpu::RenderPipeline {
         let ids_only = [colour_target(ID_FORMAT)];
         let with_depth = [colour_target(ID_FORMAT), colour_target(FLOAT_BITS_FORMAT)];
         let targets = Targets {
@@ -337,7 +367,7 @@ impl Shaders {
             samples: 1,
         };
         let stage = self.scene_stage("vs_main", Some(if depth { "fs_id_depth" } else { "fs_id" }));
-        pipeline(device, &self.camera_layout, &stage, true, targets)
+        pipeline(device, &self.camera_layout, &stage, geometry, targets)
     }
 
     /// A full-screen pass of post.wgsl's `fs` into `formats`, through a lens or not, with the
@@ -383,8 +413,18 @@ impl Shaders {
             depth: None,
             samples: 1,
         };
-        pipeline(device, layout, &stage, false, targets)
+        pipeline(device, layout, &stage, Geometry::Screen, targets)
     }
+}
+
+/// The twins of the box pipelines that draw static meshes, made once a scene has meshes (and
+/// each, like its box twin, only when a call needs it).
+#[derive(Default)]
+pub(super) struct MeshPipelines {
+    pub(super) colour: Option<wgpu::RenderPipeline>,
+    pub(super) ids: Option<wgpu::RenderPipeline>,
+    pub(super) ids_depth: Option<wgpu::RenderPipeline>,
+    pub(super) shadow: Option<wgpu::RenderPipeline>,
 }
 
 /// The pipelines of one look.
@@ -408,6 +448,8 @@ pub(super) struct Pipelines {
     pub(super) post_depth: Option<wgpu::RenderPipeline>,
     /// Draws a lens map.
     pub(super) lens_map: wgpu::RenderPipeline,
+    /// The mesh twins of `boxes`, `ids`, `ids_depth` and `shadow`.
+    pub(super) mesh: MeshPipelines,
 }
 
 impl Pipelines {
@@ -417,28 +459,35 @@ impl Pipelines {
         let shaders = Shaders::new(device, &layouts, look);
         let both = [COLOUR_FORMAT, ID_FORMAT];
         Self {
-            boxes: shaders.boxes(device),
-            ids: (look.samples() > 1).then(|| shaders.ids(device, false)),
+            boxes: shaders.boxes(device, Geometry::Boxes),
+            ids: (look.samples() > 1).then(|| shaders.ids(device, false, Geometry::Boxes)),
             ids_depth: None,
             sky: look.sky.then(|| shaders.sky(device)),
-            shadow: look.sun.map(|_| shaders.shadow(device)),
+            shadow: look.sun.map(|_| shaders.shadow(device, Geometry::Boxes)),
             post: [false, true].map(|lens| shaders.post(device, "fs_post", &both, (lens, true))),
             post_ids: None,
             post_depth: None,
             lens_map: shaders.lens_map(device),
+            mesh: MeshPipelines::default(),
             layouts,
             shaders,
         }
     }
 
-    /// Makes the pipelines `images` needs (`lens`: through a lens) that are made on first use.
-    pub(super) fn prepare(&mut self, device: &wgpu::Device, images: super::Images, lens: bool) {
+    /// Makes the pipelines `images` needs (`lens`: through a lens; `mesh`: the scene has static
+    /// meshes) that are made on first use.
+    pub(super) fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        images: super::Images,
+        (lens, mesh): (bool, bool),
+    ) {
         let shaders = &self.shaders;
         if !images.colour && self.ids.is_none() {
-            self.ids = Some(shaders.ids(device, false));
+            self.ids = Some(shaders.ids(device, false, Geometry::Boxes));
         }
         if images.depth && self.ids_depth.is_none() {
-            self.ids_depth = Some(shaders.ids(device, true));
+            self.ids_depth = Some(shaders.ids(device, true, Geometry::Boxes));
         }
         let through_lens = |fs, format| shaders.post(device, fs, &[format], (true, false));
         if lens && !images.colour && self.post_ids.is_none() {
@@ -446,6 +495,25 @@ impl Pipelines {
         }
         if lens && images.depth && self.post_depth.is_none() {
             self.post_depth = Some(through_lens("fs_post_depth", FLOAT_BITS_FORMAT));
+        }
+        if mesh {
+            self.prepare_mesh(device);
+        }
+    }
+
+    /// Makes the mesh twin of every box pipeline there is.
+    fn prepare_mesh(&mut self, device: &wgpu::Device) {
+        let (s, m) = (&self.shaders, &mut self.mesh);
+        let g = Geometry::Mesh;
+        m.colour.get_or_insert_with(|| s.boxes(device, g));
+        if self.ids.is_some() && m.ids.is_none() {
+            m.ids = Some(s.ids(device, false, g));
+        }
+        if self.ids_depth.is_some() && m.ids_depth.is_none() {
+            m.ids_depth = Some(s.ids(device, true, g));
+        }
+        if self.shadow.is_some() && m.shadow.is_none() {
+            m.shadow = Some(s.shadow(device, g));
         }
     }
 }

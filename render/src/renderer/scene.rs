@@ -1,6 +1,7 @@
 //! What is drawn and from where: boxes (their GPU form and the instance buffer that holds the
-//! static ones first, then each call's moving ones), cameras, the images a camera returns, and
-//! the per-camera uniform the scene shader reads.
+//! static ones first, then each call's moving ones), static triangle meshes (buildings of any
+//! shape, every attribute per vertex), cameras, the images a camera returns, and the per-camera
+//! uniform the scene shader reads.
 
 use glam::{DMat3, DVec3, Mat4, Vec3};
 use wgpu::util::DeviceExt;
@@ -32,6 +33,19 @@ pub struct BoxInstance {
     /// Linear RGB colour in [0, 1].
     pub colour: [f32; 3],
     /// Object id written to the id image (0 is reserved for "nothing").
+    pub id: u32,
+    /// Surface shading.
+    pub surface: Surface,
+}
+
+/// A static triangle mesh to draw: a building of any shape.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshInstance {
+    /// Its triangles in ENU (m), each counter-clockwise seen from outside.
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Linear RGB colour in [0, 1].
+    pub colour: [f32; 3],
+    /// Object id written to the id image.
     pub id: u32,
     /// Surface shading.
     pub surface: Surface,
@@ -91,6 +105,14 @@ pub(super) struct GpuInstance {
     surface: u32,
 }
 
+fn surface_code(surface: Surface) -> u32 {
+    match surface {
+        Surface::Plain => 0,
+        Surface::Grid => 1,
+        Surface::Facade => 2,
+    }
+}
+
 impl From<&BoxInstance> for GpuInstance {
     fn from(b: &BoxInstance) -> Self {
         Self {
@@ -99,13 +121,44 @@ impl From<&BoxInstance> for GpuInstance {
             yaw: b.yaw_ccw_from_east_rad,
             colour: b.colour,
             id: b.id,
-            surface: match b.surface {
-                Surface::Plain => 0,
-                Surface::Grid => 1,
-                Surface::Facade => 2,
-            },
+            surface: surface_code(b.surface),
         }
     }
+}
+
+/// A mesh vertex: a cube vertex and a box instance in one, the placement the identity (centre
+/// 0, half extents 1, yaw 0), so that the box shaders draw it unchanged.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(super) struct MeshVertex {
+    vertex: Vertex,
+    instance: GpuInstance,
+}
+
+/// The vertices of `meshes`, three per triangle, each with its triangle's normal.
+fn mesh_vertices(meshes: &[MeshInstance]) -> Vec<MeshVertex> {
+    let mut out = Vec::new();
+    for m in meshes {
+        let instance = GpuInstance {
+            centre: [0.0; 3],
+            half_extents: [1.0; 3],
+            yaw: 0.0,
+            colour: m.colour,
+            id: m.id,
+            surface: surface_code(m.surface),
+        };
+        for [a, b, c] in &m.triangles {
+            let normal = (*b - *a).cross(*c - *a).normalize_or_zero().to_array();
+            out.extend([a, b, c].map(|p| MeshVertex {
+                vertex: Vertex {
+                    position: p.to_array(),
+                    normal,
+                },
+                instance,
+            }));
+        }
+    }
+    out
 }
 
 /// 36 vertices of the cube [−1, 1]³ with outward normals.
@@ -147,8 +200,14 @@ pub(super) struct Instances {
     pub(super) buffer: wgpu::Buffer,
     capacity: usize,
     statics: Vec<GpuInstance>,
-    /// Bounds (min, max) of the static boxes that cast shadows.
+    /// Bounds (min, max) of the static boxes and meshes that cast shadows.
     pub(super) static_bounds: Option<(Vec3, Vec3)>,
+    /// Bounds of the static boxes alone.
+    box_bounds: Option<(Vec3, Vec3)>,
+    /// The static meshes' vertices and their count.
+    mesh: Option<(wgpu::Buffer, u32)>,
+    /// Bounds of the static meshes.
+    mesh_bounds: Option<(Vec3, Vec3)>,
 }
 
 impl Instances {
@@ -164,6 +223,50 @@ impl Instances {
             capacity,
             statics: Vec::new(),
             static_bounds: None,
+            box_bounds: None,
+            mesh: None,
+            mesh_bounds: None,
+        }
+    }
+
+    /// Replaces the static meshes.
+    pub(super) fn set_static_meshes(&mut self, device: &wgpu::Device, meshes: &[MeshInstance]) {
+        let vertices = mesh_vertices(meshes);
+        self.mesh = (!vertices.is_empty()).then(|| {
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("static meshes"),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            (buffer, vertices.len() as u32)
+        });
+        self.mesh_bounds = meshes
+            .iter()
+            .filter(|m| m.surface != Surface::Grid)
+            .flat_map(|m| m.triangles.iter().flatten())
+            .fold(None, |acc, &p| {
+                Some(acc.map_or((p, p), |(lo, hi): (Vec3, Vec3)| (lo.min(p), hi.max(p))))
+            });
+        self.static_bounds = union(self.box_bounds, self.mesh_bounds);
+    }
+
+    /// Whether there are static meshes.
+    pub(super) fn has_mesh(&self) -> bool {
+        self.mesh.is_some()
+    }
+
+    /// Draws the static meshes with `pipeline` (which must be a mesh pipeline), then binds the
+    /// boxes' buffers again.
+    pub(super) fn draw_mesh(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        pipeline: &wgpu::RenderPipeline,
+    ) {
+        if let Some((buffer, n)) = &self.mesh {
+            pass.set_pipeline(pipeline);
+            pass.set_vertex_buffer(0, buffer.slice(..));
+            pass.draw(0..*n, 0..1);
+            self.bind(pass);
         }
     }
 
@@ -180,7 +283,8 @@ impl Instances {
         boxes: &[BoxInstance],
     ) {
         self.statics = boxes.iter().map(GpuInstance::from).collect();
-        self.static_bounds = bounds(boxes.iter().filter(|b| b.surface != Surface::Grid));
+        self.box_bounds = bounds(boxes.iter().filter(|b| b.surface != Surface::Grid));
+        self.static_bounds = union(self.box_bounds, self.mesh_bounds);
         self.reserve(device, queue, self.statics.len());
         queue.write_buffer(&self.buffer, 0, bytemuck::cast_slice(&self.statics));
     }
@@ -249,6 +353,14 @@ pub(super) fn bounds<'a>(boxes: impl Iterator<Item = &'a BoxInstance>) -> Option
             None => (lo, hi),
         })
     })
+}
+
+/// The box holding both (either may be absent).
+fn union(a: Option<(Vec3, Vec3)>, b: Option<(Vec3, Vec3)>) -> Option<(Vec3, Vec3)> {
+    match (a, b) {
+        (Some((l, h)), Some((m, k))) => Some((l.min(m), h.max(k))),
+        (a, b) => a.or(b),
+    }
 }
 
 /// `Camera` of shader.wgsl.

@@ -27,6 +27,9 @@ impl Renderer {
         let Some(layout) = self.tile_layout(&cameras) else {
             return self.render_scenes(scenes, frames);
         };
+        let mesh = self.instances.has_mesh();
+        self.pipelines
+            .prepare(&self.device, self.images, (false, mesh));
         let sets: Vec<&[BoxInstance]> = scenes.iter().map(|(_, d)| *d).collect();
         let ranges = self
             .instances

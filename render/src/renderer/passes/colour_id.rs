@@ -30,5 +30,6 @@ pub(in crate::renderer) fn encode(
         ],
     };
     let mut pass = begin_pass(encoder, "frame", &colour, scratch_depth(&slot.depth_view));
-    draw_boxes(&mut pass, instances, tiles, &p.boxes, p.sky.as_ref());
+    let pipelines = (&p.boxes, p.mesh.colour.as_ref());
+    draw_boxes(&mut pass, instances, tiles, pipelines, p.sky.as_ref());
 }

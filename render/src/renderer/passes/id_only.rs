@@ -22,12 +22,14 @@ pub(in crate::renderer) fn encode(
     tiles: &[TileDraw<'_>],
 ) {
     let depth = slot.depth.as_ref().filter(|_| images.depth);
-    let pipeline = match depth {
-        Some(_) => p.ids_depth.as_ref(),
-        None if !images.colour || slot.msaa_view.is_some() => p.ids.as_ref(),
-        None => None,
+    let pipelines = match depth {
+        Some(_) => (p.ids_depth.as_ref(), p.mesh.ids_depth.as_ref()),
+        None if !images.colour || slot.msaa_view.is_some() => (p.ids.as_ref(), p.mesh.ids.as_ref()),
+        None => (None, None),
     };
-    let Some(pipeline) = pipeline else { return };
+    let (Some(pipeline), mesh) = pipelines else {
+        return;
+    };
     let far = wgpu::Color {
         r: FAR_BITS,
         g: 0.0,
@@ -42,5 +44,5 @@ pub(in crate::renderer) fn encode(
     colour.extend(depth.map(|d| attachment(&d.scene.view, None, far)));
     let depth_buffer = slot.id_depth_view.as_ref().unwrap_or(&slot.depth_view);
     let mut pass = begin_pass(encoder, "ids", &colour, scratch_depth(depth_buffer));
-    draw_boxes(&mut pass, instances, tiles, pipeline, None);
+    draw_boxes(&mut pass, instances, tiles, (pipeline, mesh), None);
 }

@@ -68,12 +68,13 @@ pub(super) struct TileDraw<'a> {
     pub(super) instances: &'a [std::ops::Range<u32>; 2],
 }
 
-/// Draws every tile's boxes with `pipeline`, then (if given) the sky behind them.
+/// Draws every tile's boxes with `pipeline` and the static meshes with `mesh` (its mesh twin,
+/// when the scene has meshes), then (if given) the sky behind them.
 pub(super) fn draw_boxes(
     pass: &mut wgpu::RenderPass,
     instances: &Instances,
     tiles: &[TileDraw<'_>],
-    pipeline: &wgpu::RenderPipeline,
+    (pipeline, mesh): (&wgpu::RenderPipeline, Option<&wgpu::RenderPipeline>),
     sky: Option<&wgpu::RenderPipeline>,
 ) {
     instances.bind(pass);
@@ -86,6 +87,9 @@ pub(super) fn draw_boxes(
         pass.set_bind_group(0, tile.bind_group, &[]);
         for range in tile.instances {
             pass.draw(0..36, range.clone());
+        }
+        if let Some(mesh) = mesh {
+            instances.draw_mesh(pass, mesh);
         }
         if let Some(sky) = sky {
             pass.set_pipeline(sky);

@@ -57,12 +57,12 @@ impl ShadowMap {
     }
 
     /// Records the shadow pass with the light's clip matrix `light`, drawing the first
-    /// `total` instances.
+    /// `total` instances (and the static meshes with `mesh`).
     pub(in crate::renderer) fn encode(
         &self,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
-        pipeline: &wgpu::RenderPipeline,
+        (pipeline, mesh): (&wgpu::RenderPipeline, Option<&wgpu::RenderPipeline>),
         (instances, total): (&Instances, u32),
         uniform: &CameraUniform,
     ) {
@@ -86,6 +86,9 @@ impl ShadowMap {
         pass.set_bind_group(0, &self.bind_group, &[]);
         instances.bind(&mut pass);
         pass.draw(0..36, 0..total);
+        if let Some(mesh) = mesh {
+            instances.draw_mesh(&mut pass, mesh);
+        }
     }
 }
 
