@@ -1,5 +1,7 @@
 //! `sim_step`: one control period (Ts = 2 s, 120 physics steps of 1/60 s) of the city scene with
-//! one car on a route, plus both visibility models for three UAV cameras.
+//! one car on a route, plus both visibility models for three UAV cameras; line-of-sight rays
+//! per second over the box city and over a city of 5 000 prism footprints; loading a
+//! 10 000-footprint GeoJSON file into a world.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
 use std::hint::black_box;
@@ -119,5 +121,134 @@ fn rays(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, rays);
+/// A GeoJSON FeatureCollection (metres) of `side`² irregular footprints on a 25 m lattice:
+/// jittered pentagons, every third an L-shaped hexagon, heights 4–80 m.
+fn lattice_city(side: usize) -> String {
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut features = Vec::with_capacity(side * side);
+    let half = side as f64 * 12.5;
+    for i in 0..side {
+        for j in 0..side {
+            let (x, y) = (i as f64 * 25.0 - half, j as f64 * 25.0 - half);
+            let mut r = || 4.0 + next() * 5.0;
+            let ring: Vec<[f64; 2]> = if (i + j) % 3 == 0 {
+                let (a, b) = (r(), r());
+                vec![
+                    [x - a, y - b],
+                    [x + a, y - b],
+                    [x + a, y],
+                    [x, y],
+                    [x, y + b],
+                    [x - a, y + b],
+                ]
+            } else {
+                vec![
+                    [x - r(), y - r()],
+                    [x + r(), y - r()],
+                    [x + r() * 0.3 + 2.0, y],
+                    [x + r(), y + r()],
+                    [x - r(), y + r()],
+                ]
+            };
+            let mut coords: Vec<String> = ring
+                .iter()
+                .map(|p| format!("[{:.3},{:.3}]", p[0], p[1]))
+                .collect();
+            coords.push(coords[0].clone());
+            features.push(format!(
+                r#"{{"type":"Feature","properties":{{"height":{:.1}}},"geometry":{{"type":"Polygon","coordinates":[[{}]]}}}}"#,
+                4.0 + next() * 76.0,
+                coords.join(",")
+            ));
+        }
+    }
+    format!(
+        r#"{{"type":"FeatureCollection","features":[{}]}}"#,
+        features.join(",")
+    )
+}
+
+fn lattice_scene(side: usize) -> Scene {
+    let mut scene: Scene = toml::from_str(
+        "name = \"lattice\"\nground_size_m = [4000.0, 4000.0]\n[geojson]\nfile = \"x\"\ncoordinates = \"metres\"\n",
+    )
+    .unwrap();
+    scene.add_geojson(&lattice_city(side)).unwrap();
+    scene
+}
+
+/// Line-of-sight rays per second through 5 041 prisms: from UAVs at 30–120 m anywhere over the
+/// city to ground points within 100 m of them horizontally, as a camera looks at a car.
+fn prism_rays(c: &mut Criterion) {
+    use criterion::Throughput;
+    let world = World::new(&lattice_scene(71), &[], 1.0 / 60.0).unwrap();
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..4096)
+        .map(|_| {
+            let from = Vector3::new(
+                next() * 1700.0 - 850.0,
+                next() * 1700.0 - 850.0,
+                30.0 + next() * 90.0,
+            );
+            let to = Vector3::new(
+                from[0] + next() * 200.0 - 100.0,
+                from[1] + next() * 200.0 - 100.0,
+                0.75,
+            );
+            (from, to)
+        })
+        .collect();
+    let blocked = segments
+        .iter()
+        .filter(|(a, b)| world.segment_blocked(a, b))
+        .count();
+    eprintln!(
+        "line_of_sight_rays/prisms_5041: {blocked} of {} segments blocked",
+        segments.len()
+    );
+    let mut group = c.benchmark_group("line_of_sight_rays");
+    group.throughput(Throughput::Elements(segments.len() as u64));
+    group.bench_function("prisms_5041", |b| {
+        b.iter(|| {
+            black_box(
+                segments
+                    .iter()
+                    .filter(|(a, b)| world.segment_blocked(a, b))
+                    .count(),
+            )
+        })
+    });
+    group.finish();
+}
+
+/// Reading a 10 000-footprint GeoJSON file (parse, validate, project) and building its world
+/// (Rapier meshes and the line-of-sight hierarchy).
+fn geojson_load(c: &mut Criterion) {
+    let text = lattice_city(100);
+    let base = lattice_scene(1);
+    let mut group = c.benchmark_group("geojson_load");
+    group.sample_size(10);
+    group.bench_function("footprints_10000", |b| {
+        b.iter(|| {
+            let mut scene = base.clone();
+            scene.add_geojson(&text).unwrap();
+            black_box(World::new(&scene, &[], 1.0 / 60.0).unwrap().prisms().len())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, rays, prism_rays, geojson_load);
 criterion_main!(benches);

@@ -226,7 +226,7 @@ impl Footprint {
         let mut outer = clean_ring(outer, 0)?;
         check_simple(&outer, 0)?;
         let area = twice_signed_area(&outer) / 2.0;
-        if !(area.abs() >= MIN_FOOTPRINT_AREA_M2) {
+        if area.abs() < MIN_FOOTPRINT_AREA_M2 {
             return Err(FootprintError::TooSmall {
                 ring: 0,
                 area_m2: area.abs(),
@@ -241,7 +241,7 @@ impl Footprint {
             let mut h = clean_ring(hole, ring)?;
             check_simple(&h, ring)?;
             let area = twice_signed_area(&h) / 2.0;
-            if !(area.abs() >= MIN_FOOTPRINT_AREA_M2) {
+            if area.abs() < MIN_FOOTPRINT_AREA_M2 {
                 return Err(FootprintError::TooSmall {
                     ring,
                     area_m2: area.abs(),

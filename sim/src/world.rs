@@ -682,6 +682,113 @@ mod tests {
         assert!(worst < 0.05, "worst deviation {worst} m over 60 s");
     }
 
+    /// A scene of prisms only: an L, a courtyard block and a rotated octagon.
+    fn prism_scene() -> Scene {
+        use crate::footprint::Footprint;
+        let l = [
+            [0.0, 0.0],
+            [40.0, 0.0],
+            [40.0, 10.0],
+            [10.0, 10.0],
+            [10.0, 40.0],
+            [0.0, 40.0],
+        ];
+        let outer = [
+            [-60.0, -60.0],
+            [-20.0, -60.0],
+            [-20.0, -20.0],
+            [-60.0, -20.0],
+        ];
+        let hole = vec![
+            [-50.0, -50.0],
+            [-50.0, -30.0],
+            [-30.0, -30.0],
+            [-30.0, -50.0],
+        ];
+        let octagon: Vec<[f64; 2]> = (0..8)
+            .map(|k| {
+                let a = 0.3 + k as f64 * std::f64::consts::FRAC_PI_4;
+                [50.0 + 12.0 * a.cos(), -40.0 + 12.0 * a.sin()]
+            })
+            .collect();
+        let mut s = scene(vec![]);
+        s.prisms = vec![
+            Prism {
+                footprint: Footprint::new(&l, &[]).unwrap(),
+                height_m: 25.0,
+            },
+            Prism {
+                footprint: Footprint::new(&outer, &[hole]).unwrap(),
+                height_m: 18.0,
+            },
+            Prism {
+                footprint: Footprint::new(&octagon, &[]).unwrap(),
+                height_m: 70.0,
+            },
+        ];
+        s
+    }
+
+    #[test]
+    fn the_exact_prism_test_agrees_with_the_physics_trimesh() {
+        // Parry's ray cast against the prisms' triangle meshes (f32) is an implementation
+        // independent of the polygon test; they may differ only where a ray grazes a surface.
+        let w = World::new(&prism_scene(), &[], 1.0 / 60.0).unwrap();
+        let mut state: u64 = 99;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut blocked, mut differ) = (0, 0);
+        let n = 20_000;
+        for _ in 0..n {
+            let from = Vector3::new(
+                next() * 200.0 - 100.0,
+                next() * 200.0 - 100.0,
+                0.5 + next() * 100.0,
+            );
+            let to = Vector3::new(
+                next() * 200.0 - 100.0,
+                next() * 200.0 - 100.0,
+                0.5 + next() * 30.0,
+            );
+            let d = to - from;
+            let len = d.norm();
+            let exact = w.segment_blocked(&from, &to);
+            let ray = Ray::new(v3(&from), v3(&(d / len)));
+            let meshes = |_: ColliderHandle, c: &Collider| c.shape().as_trimesh().is_some();
+            let filter = QueryFilter::only_fixed().predicate(&meshes);
+            let physics = w
+                .physics
+                .cast_ray(&ray, (len - 1e-3) as f32, true, filter)
+                .is_some();
+            blocked += usize::from(exact);
+            differ += usize::from(exact != physics);
+        }
+        assert!(
+            blocked > n / 10 && blocked < n * 9 / 10,
+            "{blocked} of {n} blocked"
+        );
+        assert!(differ <= n / 1000, "{differ} of {n} segments disagree");
+    }
+
+    #[test]
+    fn a_vehicle_stops_at_a_prism_wall() {
+        // 8 m/s east along y = 5 into the L's long arm, whose west face is at x = 0.
+        let t = vec![motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::new(8.0, 0.0),
+            },
+            Vector2::new(-30.0, 5.0),
+        )];
+        let mut world = World::new(&prism_scene(), &t, 1.0 / 60.0).unwrap();
+        world.advance_to(10.0);
+        let x = world.target_state(0).unwrap().position[0];
+        assert!(x < -2.25 + 0.05 && x > -10.0, "x = {x}");
+    }
+
     #[test]
     fn a_vehicle_stops_at_a_wall_instead_of_passing_through() {
         let wall = Building {

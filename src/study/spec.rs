@@ -23,8 +23,9 @@ use crate::config::document::{SetError, resolved_table};
 use crate::config::{self, ConfigError, Document, Invalid, KeyPath, Origin, Override, clip};
 use crate::run::{Budget, Cost};
 use crate::scenario::analytic::{self, AnalyticEcho};
-use crate::scenario::scene::{self, SceneSource};
+use crate::scenario::scene::{self, GeoJsonDir, SceneSource};
 use crate::scenario::{self, AnalyticSetup, AnalyticSpec, Scenario, ScenarioSpec};
+use skytrack_sim::scene::Scene;
 
 /// Most runs (points × seeds) one study may plan.
 pub const MAX_STUDY_RUNS: usize = 1_000_000;
@@ -373,14 +374,38 @@ fn pinned_inputs(
     scenes.dedup();
     let beside = written.parent().unwrap_or(Path::new(""));
     for scene in scenes {
-        pinned.push(match scene::scene_source(scene, dir) {
-            SceneSource::Embedded { name, text } => PinnedFile::new(name, text.as_bytes()),
+        let (file, text, geojson_dir) = match scene::scene_source(scene, dir) {
+            SceneSource::Embedded { name, text } => (
+                PinnedFile::new(name, text.as_bytes()),
+                text.to_string(),
+                GeoJsonDir::Embedded,
+            ),
             SceneSource::File(path) => {
                 let text = config::read_file(&path, config::MAX_CONFIG_BYTES)
                     .map_err(SpecError::Scenario)?;
-                PinnedFile::new(name(&beside.join(scene)), text.as_bytes())
+                let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                let file = PinnedFile::new(name(&beside.join(scene)), text.as_bytes());
+                (file, text, GeoJsonDir::Folder(folder))
             }
-        });
+        };
+        pinned.push(file);
+        // The scene's GeoJSON file, named as seen from the study file's folder.
+        if let Some(g) = toml::from_str::<Scene>(&text).ok().and_then(|s| s.geojson) {
+            let (shown, geojson) = scene::geojson_text(&g.file, &geojson_dir).map_err(|e| {
+                SpecError::Scenario(ConfigError::at(
+                    Origin::Default(format!("scene {scene}")),
+                    e,
+                ))
+            })?;
+            let shown = match &geojson_dir {
+                GeoJsonDir::Embedded => shown,
+                GeoJsonDir::Folder(_) => {
+                    let scene_folder = Path::new(scene).parent().unwrap_or(Path::new(""));
+                    name(&beside.join(scene_folder).join(&g.file))
+                }
+            };
+            pinned.push(PinnedFile::new(shown, geojson.as_bytes()));
+        }
     }
     Ok(pinned)
 }
