@@ -42,6 +42,41 @@ pub fn scene_toml(data: &[u8]) {
     }
 }
 
+/// A GeoJSON file of a scene (read as metres, and as longitude/latitude): its buildings
+/// validated, triangulated and built into a world with line-of-sight queries through them.
+pub fn geojson(data: &[u8]) {
+    use skytrack_sim::scene::{CoordinateKind, GeoJsonSource, Scene};
+    let Some(text) = text(data) else { return };
+    for coordinates in [CoordinateKind::Metres, CoordinateKind::Lonlat] {
+        let mut scene = Scene {
+            name: "fuzz".into(),
+            ground_size_m: [2000.0, 2000.0],
+            buildings: Vec::new(),
+            city_grid: None,
+            routes: Vec::new(),
+            geojson: Some(GeoJsonSource {
+                file: "fuzz.geojson".into(),
+                coordinates,
+                origin_lonlat_deg: None,
+                storey_height_m: 3.0,
+                default_height_m: 10.0,
+            }),
+            prisms: Vec::new(),
+            streets: Vec::new(),
+        };
+        if scene.add_geojson(text).is_err() {
+            continue;
+        }
+        if let Ok(world) = skytrack_sim::world::World::new(&scene, &[], 0.01) {
+            for p in world.prisms() {
+                let [x0, y0, x1, y1] = p.footprint.bounds();
+                let top = nalgebra::Vector3::new(x0, y0, p.height_m + 1.0);
+                let _ = world.segment_blocked(&top, &nalgebra::Vector3::new(x1, y1, 0.5));
+            }
+        }
+    }
+}
+
 /// A study file: parsed and planned, every point built and checked against the run budget.
 pub fn study_toml(data: &[u8]) {
     let Some(text) = text(data) else { return };

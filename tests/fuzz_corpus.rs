@@ -14,9 +14,10 @@ use skytrack::fuzzing;
 type Entry = fn(&[u8]);
 
 /// Each target and its entry point.
-const TARGETS: [(&str, Entry); 7] = [
+const TARGETS: [(&str, Entry); 8] = [
     ("scenario_toml", fuzzing::scenario_toml),
     ("scene_toml", fuzzing::scene_toml),
+    ("geojson", fuzzing::geojson),
     ("study_toml", fuzzing::study_toml),
     ("results_toml", fuzzing::results_toml),
     ("fit_csv", fuzzing::fit_csv),

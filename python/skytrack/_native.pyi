@@ -60,6 +60,10 @@ class Scenario:
         """A copy with the overrides applied."""
     def to_dict(self) -> Dict[str, Any]:
         """The resolved input with every default, as ``summary.json`` echoes it."""
+    def footprints(self) -> List[Dict[str, Any]]:
+        """The GeoJSON buildings in the scene's frame: ``outer`` (N, 2), ``holes``, ``height_m``."""
+    def segments_blocked(self, starts: "np.ndarray", ends: "np.ndarray") -> "np.ndarray":
+        """Whether a building blocks each segment (rows of (N, 3) arrays), as line of sight tests it."""
     @property
     def overrides(self) -> List[Tuple[str, str]]: ...
     @property

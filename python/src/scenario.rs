@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use skytrack::config::{self, ConfigError, Document, KeyPath, Origin, Override};
@@ -380,6 +381,81 @@ impl PyScenario {
             Input::Scenario(s) => s.models().iter().map(|m| m.name()).collect(),
             Input::Analytic(_) => Vec::new(),
         }
+    }
+
+    /// The scene's buildings from its GeoJSON file, in file order, in the scene's frame: dicts
+    /// of `outer` (N, 2; east, north m, counter-clockwise, not closed), `holes` (a list of
+    /// (M, 2), clockwise) and `height_m`. Empty for the analytic loop and box-only scenes.
+    fn footprints<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let Input::Scenario(s) = &self.input else {
+            return Ok(Vec::new());
+        };
+        let ring = |r: &[nalgebra::Vector2<f64>]| -> PyResult<Bound<'py, PyAny>> {
+            let flat: Vec<f64> = r.iter().flat_map(|p| [p[0], p[1]]).collect();
+            Ok(PyArray1::from_vec(py, flat)
+                .reshape([r.len(), 2])?
+                .into_any())
+        };
+        s.scene
+            .prisms
+            .iter()
+            .map(|p| {
+                let d = PyDict::new(py);
+                d.set_item("outer", ring(p.footprint.outer())?)?;
+                let holes: Vec<_> = p
+                    .footprint
+                    .holes()
+                    .iter()
+                    .map(|h| ring(h))
+                    .collect::<PyResult<_>>()?;
+                d.set_item("holes", holes)?;
+                d.set_item("height_m", p.height_m)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Whether a building (the ground, a box or a prism) blocks each segment from `starts[i]`
+    /// to `ends[i]` ((N, 3) arrays, ENU m), by the line-of-sight test runs use (which stops
+    /// 1 mm short of the end): a bool array (N,).
+    fn segments_blocked<'py>(
+        &self,
+        py: Python<'py>,
+        starts: PyReadonlyArray2<'py, f64>,
+        ends: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let Input::Scenario(s) = &self.input else {
+            return Err(raise(
+                py,
+                Kind::Scenario,
+                "the analytic loop has no buildings".into(),
+                None,
+            ));
+        };
+        let (a, b) = (starts.as_array(), ends.as_array());
+        if a.ncols() != 3 || a.shape() != b.shape() {
+            return Err(raise(
+                py,
+                Kind::Scenario,
+                format!(
+                    "starts and ends must both be (N, 3); got {:?} and {:?}",
+                    a.shape(),
+                    b.shape()
+                ),
+                None,
+            ));
+        }
+        let blocked = no_panic(py, || {
+            let world = skytrack_sim::world::World::new(&s.scene, &[], 0.01)
+                .map_err(|e| raise(py, Kind::Scenario, e.to_string(), None))?;
+            let v = |m: &numpy::ndarray::ArrayView2<'_, f64>, i: usize| {
+                nalgebra::Vector3::new(m[[i, 0]], m[[i, 1]], m[[i, 2]])
+            };
+            Ok((0..a.nrows())
+                .map(|i| world.segment_blocked(&v(&a, i), &v(&b, i)))
+                .collect::<Vec<bool>>())
+        })?;
+        Ok(PyArray1::from_vec(py, blocked))
     }
 
     /// The resolved input, every default filled in, as a dict (what `summary.json` echoes).

@@ -5,6 +5,7 @@
 //! - [`footprint`]: buildings of any footprint — polygons with holes extruded to prisms;
 //! - [`prism_bvh`]: line of sight through thousands of prisms, exact, behind a BVH;
 //! - [`geojson`]: footprints and streets read from GeoJSON, lon/lat projected to metres;
+//! - [`streets`]: the GeoJSON streets as a graph, shortest routes along it;
 //! - [`scene`]: city scenes (ground, buildings, routes) and their validation;
 //! - [`world`]: the Rapier world — buildings as static colliders, vehicles servoed to their
 //!   motion class;
@@ -17,5 +18,6 @@ pub mod geojson;
 pub mod motion;
 pub mod prism_bvh;
 pub mod scene;
+pub mod streets;
 pub mod visibility;
 pub mod world;

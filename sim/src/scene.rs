@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::footprint::Prism;
 use crate::geojson::{self, Coordinates, GeoJsonError, Reading, Street};
+use crate::streets::StreetNetwork;
 
 /// A scene as written in its TOML file.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -129,9 +130,15 @@ pub struct CityGrid {
 pub struct Route {
     /// Name that scenarios refer to.
     pub name: String,
-    /// Waypoints [east, north] (m), in driving order.
-    #[serde(deserialize_with = "crate::fixed_array::exact_each")]
+    /// Waypoints [east, north] (m), in driving order; filled in from `along_streets` when that
+    /// is given instead.
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_each")]
     pub waypoints_m: Vec<[f64; 2]>,
+    /// Points [east, north] (m) to drive through in order along the scene's GeoJSON streets,
+    /// by the shortest path between consecutive ones, each snapped to its nearest street node
+    /// ([`Scene::route_along_streets`]); instead of `waypoints_m`.
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_each")]
+    pub along_streets: Vec<[f64; 2]>,
     /// Drive back to the first waypoint and go round again.
     #[serde(default)]
     pub closed: bool,
@@ -284,10 +291,24 @@ impl Scene {
                 format!("routes[{i}].name"),
                 "expected a non-empty name",
             )?;
+            if !r.along_streets.is_empty() {
+                check(
+                    (2..=MAX_ROUTE_WAYPOINTS).contains(&r.along_streets.len())
+                        && r.along_streets.iter().all(|w| coordinates(w)),
+                    format!("routes[{i}].along_streets"),
+                    format!(
+                        "expected 2 to {MAX_ROUTE_WAYPOINTS} points within ±{m} m to drive through"
+                    ),
+                )?;
+                // Not yet routed along the streets: nothing more to check.
+                if r.waypoints_m.is_empty() {
+                    continue;
+                }
+            }
             check(
                 (2..=MAX_ROUTE_WAYPOINTS).contains(&r.waypoints_m.len()),
                 format!("routes[{i}].waypoints_m"),
-                format!("a route needs 2 to {MAX_ROUTE_WAYPOINTS} waypoints"),
+                format!("a route needs 2 to {MAX_ROUTE_WAYPOINTS} waypoints (or `along_streets`)"),
             )?;
             check(
                 r.waypoints_m.iter().all(|w| coordinates(w)),
@@ -384,6 +405,47 @@ impl Scene {
         }
         self.prisms = city.buildings;
         self.streets = city.streets;
+        Ok(())
+    }
+
+    /// Fills in the waypoints of every route given `along_streets`, by shortest paths on the
+    /// GeoJSON streets. A route given both is refused, as is one the streets do not connect.
+    pub fn route_along_streets(&mut self) -> Result<(), SceneError> {
+        let network = StreetNetwork::new(&self.streets);
+        for (i, r) in self.routes.iter_mut().enumerate() {
+            if r.along_streets.is_empty() {
+                continue;
+            }
+            let field = format!("routes[{i}].along_streets");
+            check(
+                r.waypoints_m.is_empty(),
+                &field,
+                "give `waypoints_m` or `along_streets`, not both",
+            )?;
+            check(
+                !network.is_empty(),
+                &field,
+                "the scene has no streets (LineStrings tagged `highway` in its GeoJSON file)",
+            )?;
+            let via: Vec<Vector2<f64>> = r
+                .along_streets
+                .iter()
+                .map(|p| Vector2::new(p[0], p[1]))
+                .collect();
+            let path = network.route(&via, r.closed).map_err(|leg| SceneError {
+                field: field.clone(),
+                reason: format!(
+                    "the streets do not connect point {leg} to point {}",
+                    (leg + 1) % via.len()
+                ),
+            })?;
+            check(
+                path.len() >= 2,
+                &field,
+                "the points snap to one street node; give points further apart",
+            )?;
+            r.waypoints_m = path.iter().map(|p| [p[0], p[1]]).collect();
+        }
         Ok(())
     }
 
@@ -573,6 +635,7 @@ mod tests {
         s.routes.push(Route {
             name: "r".into(),
             waypoints_m: vec![[0.0, 0.0], [0.0, 0.0]],
+            along_streets: vec![],
             closed: false,
         });
         assert_eq!(s.validate().unwrap_err().field, "routes[0].waypoints_m");

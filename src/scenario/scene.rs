@@ -140,7 +140,8 @@ pub fn scene_from_document(doc: &Document, geojson_dir: &GeoJsonDir) -> Result<S
                 format!("in {name}, {}: {}", e.at, e.reason),
             ))
         })?;
-        scene.validate().map_err(invalid)?;
     }
+    scene.route_along_streets().map_err(invalid)?;
+    scene.validate().map_err(invalid)?;
     Ok(scene)
 }

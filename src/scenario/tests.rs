@@ -132,3 +132,92 @@ fn shipped_scenarios_load() {
     assert!(n >= 4);
     load_default().unwrap();
 }
+
+#[test]
+fn the_district_routes_follow_its_streets() {
+    // The street nodes, in metres, as make_district.py generates them (rounded to 1 cm): the
+    // loop round the four central blocks and the middle avenue.
+    let inner_loop = [
+        [-53.84, -95.52],
+        [9.56, -76.03],
+        [97.15, -56.88],
+        [81.6, 14.71],
+        [66.38, 85.44],
+        [-14.86, 64.6],
+        [-84.55, 55.51],
+        [-62.0, -15.66],
+    ];
+    let crosstown = [
+        [54.58, -221.69],
+        [31.86, -152.42],
+        [9.56, -76.03],
+        [8.0, -7.44],
+        [-14.86, 64.6],
+        [-34.59, 133.28],
+        [-47.94, 216.89],
+    ];
+    let text = MINIMAL
+        .replace("scene = \"open\"", "scene = \"district\"")
+        .replace("start_m = [0.0, 0.0]", "start_m = [-53.84, -95.52]");
+    let s = load("s.toml", &text, Path::new(".")).unwrap();
+    assert_eq!(s.scene.prisms.len(), 54);
+    for (name, want) in [
+        ("inner-loop", &inner_loop[..]),
+        ("crosstown", &crosstown[..]),
+    ] {
+        let got = &s.scene.route(name).unwrap().waypoints_m;
+        assert_eq!(got.len(), want.len(), "{name}: {got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                (g[0] - w[0]).abs() < 0.01 && (g[1] - w[1]).abs() < 0.01,
+                "{name}: {g:?} vs {w:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_route_along_streets_needs_streets_and_connected_points() {
+    let dir = std::env::temp_dir().join(format!("skytrack-streets-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let geojson = r#"{"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"highway": "residential"},
+         "geometry": {"type": "LineString", "coordinates": [[0, 0], [100, 0], [100, 100]]}},
+        {"type": "Feature", "properties": {"highway": "residential"},
+         "geometry": {"type": "LineString", "coordinates": [[300, 300], [400, 300]]}}]}"#;
+    std::fs::write(dir.join("streets.geojson"), geojson).unwrap();
+    let scene = |routes: &str| {
+        format!(
+            "name = \"s\"\nground_size_m = [1000.0, 1000.0]\n[geojson]\nfile = \"streets.geojson\"\n\
+             coordinates = \"metres\"\n{routes}"
+        )
+    };
+    let load_scene = |text: String| {
+        std::fs::write(dir.join("scene.toml"), text).unwrap();
+        let doc = crate::config::read_document(&dir.join("scene.toml")).unwrap();
+        scene::scene_from_document(&doc, &scene::GeoJsonDir::Folder(dir.clone()))
+    };
+    let ok = load_scene(scene(
+        "[[routes]]\nname = \"r\"\nalong_streets = [[1.0, 1.0], [99.0, 98.0]]\n",
+    ))
+    .unwrap();
+    assert_eq!(
+        ok.routes[0].waypoints_m,
+        [[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]]
+    );
+    let e = load_scene(scene(
+        "[[routes]]\nname = \"r\"\nalong_streets = [[0.0, 0.0], [390.0, 300.0]]\n",
+    ))
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("routes[0].along_streets: the streets do not connect point 0 to point 1"),
+        "{e}"
+    );
+    let e = load_scene(scene(
+        "[[routes]]\nname = \"r\"\nwaypoints_m = [[0.0, 0.0], [1.0, 0.0]]\nalong_streets = [[0.0, 0.0], [100.0, 0.0]]\n",
+    ))
+    .unwrap_err();
+    assert!(e.to_string().contains("not both"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

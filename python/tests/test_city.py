@@ -1,0 +1,130 @@
+"""The GeoJSON district checked against libraries written by others: shapely for the footprints
+(areas, validity) and for line of sight through the prisms on 100 000 random segments,
+geographiclib for the longitude/latitude projection."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+shapely = pytest.importorskip("shapely")
+from shapely.geometry import LineString, Polygon  # noqa: E402
+
+import skytrack  # noqa: E402
+from conftest import REPO  # noqa: E402
+
+GEOJSON = REPO / "assets" / "scenes" / "district.geojson"
+
+
+@pytest.fixture(scope="module")
+def district():
+    scenario = skytrack.Scenario.load(REPO / "assets" / "scenarios" / "district-occlusion.toml")
+    return scenario, scenario.footprints()
+
+
+def polygons(footprints):
+    return [Polygon(f["outer"], [h for h in f["holes"]]) for f in footprints]
+
+
+def test_footprints_are_valid_and_their_areas_match_shapely(district):
+    _, footprints = district
+    shapes = polygons(footprints)
+    assert len(shapes) == 54
+    assert all(p.is_valid for p in shapes)
+    # Areas in the scene's frame against the file's own rings, projected by geographiclib's
+    # exact geodesic polygon area on WGS84: the local projection keeps areas to 1e-5.
+    from geographiclib.geodesic import Geodesic
+
+    features = [f for f in json.loads(GEOJSON.read_text())["features"]
+                if f["geometry"]["type"] == "Polygon"]
+    assert len(features) == len(shapes)
+    for f, shape in zip(features, shapes):
+        rings = f["geometry"]["coordinates"]
+        area = 0.0
+        for k, ring in enumerate(rings):
+            poly = Geodesic.WGS84.Polygon()
+            for lon, lat in ring[:-1]:
+                poly.AddPoint(lat, lon)
+            _, _, a = poly.Compute(False, True)
+            area += abs(a) if k == 0 else -abs(a)
+        assert shape.area == pytest.approx(area, rel=1e-5), f["properties"]
+
+
+def test_projected_distances_match_geodesics(district):
+    # Every footprint's first corner against every other's: distances in the scene's frame vs
+    # WGS84 geodesic distances between the same lon/lat points. The projection's stated bound
+    # over the district (about 260 m from the origin at 47° N) is |x||y| tan φ₀ / R ≈ 1 cm.
+    from geographiclib.geodesic import Geodesic
+
+    _, footprints = district
+    features = [f for f in json.loads(GEOJSON.read_text())["features"]
+                if f["geometry"]["type"] == "Polygon"]
+    # The mean of a ring's vertices is order-free, and the projection is affine, so the mean of
+    # our projected vertices is the projection of the mean longitude/latitude.
+    lonlat = [np.mean(f["geometry"]["coordinates"][0][:-1], axis=0) for f in features]
+    metres = [f["outer"].mean(axis=0) for f in footprints]
+    worst = 0.0
+    for i in range(len(lonlat)):
+        for j in range(i + 1, len(lonlat)):
+            g = Geodesic.WGS84.Inverse(lonlat[i][1], lonlat[i][0], lonlat[j][1], lonlat[j][0])["s12"]
+            worst = max(worst, abs(np.linalg.norm(metres[i] - metres[j]) - g))
+    assert worst < 0.05, worst
+
+
+def blocked_by_shapely(shapes, heights, a, b):
+    """Whether the segment a → b meets a prism: clipped to 0 ≤ z ≤ h, its ground track meets the
+    footprint (shapely's intersects: boundaries count, as ours)."""
+    d = b - a
+    for shape, h in zip(shapes, heights):
+        if abs(d[2]) < 1e-12:
+            if not 0.0 <= a[2] <= h:
+                continue
+            t0, t1 = 0.0, 1.0
+        else:
+            lo, hi = sorted(((0.0 - a[2]) / d[2], (h - a[2]) / d[2]))
+            t0, t1 = max(0.0, lo), min(1.0, hi)
+            if t0 > t1:
+                continue
+        p, q = a + t0 * d, a + t1 * d
+        track = LineString([(p[0], p[1]), (q[0], q[1])]) if t1 > t0 else shapely.Point(p[0], p[1])
+        if shape.intersects(track):
+            return True
+    return False
+
+
+def test_line_of_sight_agrees_with_shapely_on_100000_segments(district):
+    scenario, footprints = district
+    shapes = polygons(footprints)
+    heights = [f["height_m"] for f in footprints]
+    rng = np.random.default_rng(23)
+    n = 100_000
+    starts = np.column_stack([rng.uniform(-300, 300, n), rng.uniform(-300, 300, n), rng.uniform(0.5, 130, n)])
+    ends = np.column_stack([starts[:, 0] + rng.uniform(-150, 150, n), starts[:, 1] + rng.uniform(-150, 150, n),
+                            rng.uniform(0.5, 40, n)])
+    ours = scenario.segments_blocked(starts, ends)
+    assert ours.shape == (n,) and ours.dtype == bool
+    # Ours stops 1 mm short of the end (so a target's own surface never counts): give shapely
+    # the same segment.
+    d = ends - starts
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    ends_short = starts + d * (length - 1e-3) / length
+    # Shapely's prepared polygons, tested per segment, over a spatial index for speed.
+    tree = shapely.STRtree(shapes)
+    disagree = []
+    for i in range(n):
+        box = shapely.box(min(starts[i, 0], ends[i, 0]), min(starts[i, 1], ends[i, 1]),
+                          max(starts[i, 0], ends[i, 0]), max(starts[i, 1], ends[i, 1]))
+        near = tree.query(box)
+        theirs = blocked_by_shapely([shapes[k] for k in near], [heights[k] for k in near],
+                                    starts[i], ends_short[i])
+        if theirs != ours[i]:
+            disagree.append(i)
+    assert 0.1 * n < ours.sum() < 0.9 * n, ours.sum()
+    assert not disagree, f"{len(disagree)} of {n} disagree, e.g. {starts[disagree[0]]} → {ends[disagree[0]]}"
+
+
+def test_segments_blocked_refuses_bad_shapes(district):
+    scenario, _ = district
+    with pytest.raises(skytrack.ScenarioError):
+        scenario.segments_blocked(np.zeros((3, 2)), np.zeros((3, 2)))
