@@ -106,6 +106,14 @@ def clip(ring, p, n):
     return out
 
 
+def dedupe(ring):
+    """The ring without consecutive repeats (the clip leaves one where a vertex is on its line)."""
+    out = [p for i, p in enumerate(ring) if i == 0 or ring[i - 1] != p]
+    while len(out) > 1 and out[0] == out[-1]:
+        out.pop()
+    return out
+
+
 def centroid(ring):
     return (sum(p[0] for p in ring) / len(ring), sum(p[1] for p in ring) / len(ring))
 
@@ -256,7 +264,7 @@ def buildings(rng, ring):
 
 
 def ring_coords(ring):
-    pts = [lonlat(p) for p in ring]
+    pts = dedupe([lonlat(p) for p in ring])
     return pts + [pts[0]]
 
 

@@ -32,8 +32,9 @@ def test_footprints_are_valid_and_their_areas_match_shapely(district):
     shapes = polygons(footprints)
     assert len(shapes) == 54
     assert all(p.is_valid for p in shapes)
-    # Areas in the scene's frame against the file's own rings, projected by geographiclib's
-    # exact geodesic polygon area on WGS84: the local projection keeps areas to 1e-5.
+    # Areas in the scene's frame against geographiclib's geodesic areas of the file's own rings
+    # on WGS84. The projection holds the east scale at the origin's latitude, so an area y
+    # metres north of it is off by about tan φ₀ · y / R: 4.5e-5 at the district's 270 m.
     from geographiclib.geodesic import Geodesic
 
     features = [f for f in json.loads(GEOJSON.read_text())["features"]
@@ -48,7 +49,7 @@ def test_footprints_are_valid_and_their_areas_match_shapely(district):
                 poly.AddPoint(lat, lon)
             _, _, a = poly.Compute(False, True)
             area += abs(a) if k == 0 else -abs(a)
-        assert shape.area == pytest.approx(area, rel=1e-5), f["properties"]
+        assert shape.area == pytest.approx(area, rel=6e-5), f["properties"]
 
 
 def test_projected_distances_match_geodesics(district):
@@ -60,10 +61,11 @@ def test_projected_distances_match_geodesics(district):
     _, footprints = district
     features = [f for f in json.loads(GEOJSON.read_text())["features"]
                 if f["geometry"]["type"] == "Polygon"]
-    # The mean of a ring's vertices is order-free, and the projection is affine, so the mean of
-    # our projected vertices is the projection of the mean longitude/latitude.
-    lonlat = [np.mean(f["geometry"]["coordinates"][0][:-1], axis=0) for f in features]
-    metres = [f["outer"].mean(axis=0) for f in footprints]
+    # The projection is affine, so it maps the planar centroid of a footprint in degrees onto
+    # the centroid of its projection: compare the centroids' distances.
+    lonlat = [np.array(Polygon(f["geometry"]["coordinates"][0], f["geometry"]["coordinates"][1:]).centroid.coords[0])
+              for f in features]
+    metres = [np.array(p.centroid.coords[0]) for p in polygons(footprints)]
     worst = 0.0
     for i in range(len(lonlat)):
         for j in range(i + 1, len(lonlat)):
