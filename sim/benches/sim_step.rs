@@ -10,6 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 use skytrack_sim::scene::Scene;
+use skytrack_sim::synthetic::lattice_city_geojson;
 use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
 use skytrack_sim::world::{VehicleRef, World};
 use skytrack_vision::camera::Intrinsics;
@@ -121,65 +122,12 @@ fn rays(c: &mut Criterion) {
     group.finish();
 }
 
-/// A GeoJSON FeatureCollection (metres) of `side`² irregular footprints on a 25 m lattice:
-/// jittered pentagons, every third an L-shaped hexagon, heights 4–80 m.
-fn lattice_city(side: usize) -> String {
-    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut next = || {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut features = Vec::with_capacity(side * side);
-    let half = side as f64 * 12.5;
-    for i in 0..side {
-        for j in 0..side {
-            let (x, y) = (i as f64 * 25.0 - half, j as f64 * 25.0 - half);
-            let mut r = || 4.0 + next() * 5.0;
-            let ring: Vec<[f64; 2]> = if (i + j) % 3 == 0 {
-                let (a, b) = (r(), r());
-                vec![
-                    [x - a, y - b],
-                    [x + a, y - b],
-                    [x + a, y],
-                    [x, y],
-                    [x, y + b],
-                    [x - a, y + b],
-                ]
-            } else {
-                vec![
-                    [x - r(), y - r()],
-                    [x + r(), y - r()],
-                    [x + r() * 0.3 + 2.0, y],
-                    [x + r(), y + r()],
-                    [x - r(), y + r()],
-                ]
-            };
-            let mut coords: Vec<String> = ring
-                .iter()
-                .map(|p| format!("[{:.3},{:.3}]", p[0], p[1]))
-                .collect();
-            coords.push(coords[0].clone());
-            features.push(format!(
-                r#"{{"type":"Feature","properties":{{"height":{:.1}}},"geometry":{{"type":"Polygon","coordinates":[[{}]]}}}}"#,
-                4.0 + next() * 76.0,
-                coords.join(",")
-            ));
-        }
-    }
-    format!(
-        r#"{{"type":"FeatureCollection","features":[{}]}}"#,
-        features.join(",")
-    )
-}
-
 fn lattice_scene(side: usize) -> Scene {
     let mut scene: Scene = toml::from_str(
         "name = \"lattice\"\nground_size_m = [4000.0, 4000.0]\n[geojson]\nfile = \"x\"\ncoordinates = \"metres\"\n",
     )
     .unwrap();
-    scene.add_geojson(&lattice_city(side)).unwrap();
+    scene.add_geojson(&lattice_city_geojson(side)).unwrap();
     scene
 }
 
@@ -236,7 +184,7 @@ fn prism_rays(c: &mut Criterion) {
 /// Reading a 10 000-footprint GeoJSON file (parse, validate, project) and building its world
 /// (Rapier meshes and the line-of-sight hierarchy).
 fn geojson_load(c: &mut Criterion) {
-    let text = lattice_city(100);
+    let text = lattice_city_geojson(100);
     let base = lattice_scene(1);
     let mut group = c.benchmark_group("geojson_load");
     group.sample_size(10);

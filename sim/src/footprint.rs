@@ -332,13 +332,12 @@ impl Footprint {
     /// Whether the closed segment a–b meets the closed region: an end inside, or an edge
     /// crossed.
     pub fn meets_segment(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
-        if self.contains(a) || self.contains(b) {
-            return true;
-        }
-        self.rings().any(|ring| {
+        // A segment that crosses no ring lies in one face of the plane: a's.
+        let crosses = self.rings().any(|ring| {
             let n = ring.len();
             (0..n).any(|i| segments_meet(a, b, ring[i], ring[(i + 1) % n]))
-        })
+        });
+        crosses || self.contains(a)
     }
 
     /// Whether the region overlaps the convex polygon `corners` (counter-clockwise or not):
@@ -408,7 +407,14 @@ impl Prism {
                 from[1] + t * (to[1] - from[1]),
             )
         };
-        self.footprint.meets_segment(at(t0), at(t1))
+        let (a, b) = (at(t0), at(t1));
+        // The part below the roof is often short: reject it by the footprint's bounds first.
+        let f = self.footprint.bounds;
+        let outside = a[0].max(b[0]) < f[0]
+            || a[0].min(b[0]) > f[2]
+            || a[1].max(b[1]) < f[1]
+            || a[1].min(b[1]) > f[3];
+        !outside && self.footprint.meets_segment(a, b)
     }
 }
 

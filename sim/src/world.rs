@@ -15,7 +15,7 @@
 //! they never push a target off its path, and they never block a line of sight.
 //!
 //! Prism buildings (from GeoJSON) are static triangle meshes of their exact surface in Rapier,
-//! and a [`PrismBvh`] of their own answers line of sight in f64.
+//! and a [`PrismGrid`] of their own answers line of sight in f64.
 //!
 //! Positions are f32 inside Rapier and f64 outside. Time advances by whole physics steps.
 
@@ -24,7 +24,7 @@ use rapier3d::prelude::*;
 
 use crate::footprint::Prism;
 use crate::motion::{TargetMotion, TargetState};
-use crate::prism_bvh::PrismBvh;
+use crate::prism_grid::PrismGrid;
 use crate::scene::{Building, Scene, SceneError};
 
 /// Vehicle box size [length, width, height] (m).
@@ -169,7 +169,7 @@ pub struct World {
     physics: PhysicsWorld,
     occluders: Option<Occluders>,
     buildings: Vec<Building>,
-    prisms: PrismBvh,
+    prisms: PrismGrid,
     vehicles: Vec<Vehicle>,
     /// Distractor vehicles.
     traffic: Vec<Vehicle>,
@@ -258,7 +258,7 @@ impl World {
             physics,
             occluders,
             buildings,
-            prisms: PrismBvh::new(scene.prisms.clone()),
+            prisms: PrismGrid::new(scene.prisms.clone()),
             vehicles,
             traffic,
             dt_s,
