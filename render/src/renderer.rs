@@ -325,13 +325,13 @@ impl Renderer {
         (lighting, shadow_uniform)
     }
 
-    /// Writes camera `n`'s uniforms into its slot.
+    /// Writes camera `n`'s uniforms into its slot; returns its clip matrix.
     fn write_uniforms(
         &self,
         (n, cam): (usize, &CameraView),
         slot: &CameraSlot,
         lighting: &Lighting,
-    ) {
+    ) -> Mat4 {
         let key = slot.key;
         let margin = key.margin();
         let scene_centre = [cam.centre_px[0] + margin[0], cam.centre_px[1] + margin[1]];
@@ -344,6 +344,7 @@ impl Renderer {
             self.queue
                 .write_buffer(&post.uniform, 0, bytemuck::bytes_of(&uniform));
         }
+        Mat4::from_cols_array(&uniform.clip_from_world)
     }
 
     /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`, in one submission.
@@ -378,11 +379,12 @@ impl Renderer {
         }
         for (n, (cam, &at)) in cameras.iter().zip(&assigned).enumerate() {
             let slot = self.slots.get(at);
-            self.write_uniforms((n, cam), slot, &lighting);
+            let clip = self.write_uniforms((n, cam), slot, &lighting);
             let tile = TileDraw {
                 bind_group: &slot.bind_group,
                 viewport: None,
                 instances: &ranges[scene_of.get(n).copied().unwrap_or(0)],
+                clip_from_world: Some(clip),
             };
             self.encode_camera(&mut encoder, slot, &[tile]);
         }

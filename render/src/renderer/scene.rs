@@ -206,6 +206,9 @@ pub(super) struct Instances {
     box_bounds: Option<(Vec3, Vec3)>,
     /// The static meshes' vertices and their count.
     mesh: Option<(wgpu::Buffer, u32)>,
+    /// The meshes' vertices in chunks of nearby meshes: each chunk's vertex range and bounds,
+    /// so that a camera draws only the chunks in its view.
+    mesh_chunks: Vec<MeshChunk>,
     /// Bounds of the static meshes.
     mesh_bounds: Option<(Vec3, Vec3)>,
 }
@@ -225,13 +228,16 @@ impl Instances {
             static_bounds: None,
             box_bounds: None,
             mesh: None,
+            mesh_chunks: Vec::new(),
             mesh_bounds: None,
         }
     }
 
     /// Replaces the static meshes.
     pub(super) fn set_static_meshes(&mut self, device: &wgpu::Device, meshes: &[MeshInstance]) {
-        let vertices = mesh_vertices(meshes);
+        let (ordered, chunks) = chunked(meshes);
+        let vertices = mesh_vertices(&ordered);
+        self.mesh_chunks = chunks;
         self.mesh = (!vertices.is_empty()).then(|| {
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("static meshes"),
@@ -255,19 +261,31 @@ impl Instances {
         self.mesh.is_some()
     }
 
-    /// Draws the static meshes with `pipeline` (which must be a mesh pipeline), then binds the
-    /// boxes' buffers again.
+    /// Draws the static meshes with `pipeline` (which must be a mesh pipeline) — only the
+    /// chunks that meet the view of `clip_from_world`, when given — then binds the boxes'
+    /// buffers again.
     pub(super) fn draw_mesh(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         pipeline: &wgpu::RenderPipeline,
+        clip_from_world: Option<&Mat4>,
     ) {
-        if let Some((buffer, n)) = &self.mesh {
-            pass.set_pipeline(pipeline);
-            pass.set_vertex_buffer(0, buffer.slice(..));
-            pass.draw(0..*n, 0..1);
-            self.bind(pass);
+        let Some((buffer, n)) = &self.mesh else {
+            return;
+        };
+        pass.set_pipeline(pipeline);
+        pass.set_vertex_buffer(0, buffer.slice(..));
+        match clip_from_world {
+            None => pass.draw(0..*n, 0..1),
+            Some(clip) => {
+                for chunk in &self.mesh_chunks {
+                    if in_view(clip, chunk.lo, chunk.hi) {
+                        pass.draw(chunk.vertices.clone(), 0..1);
+                    }
+                }
+            }
         }
+        self.bind(pass);
     }
 
     /// How many static boxes there are.
@@ -353,6 +371,77 @@ pub(super) fn bounds<'a>(boxes: impl Iterator<Item = &'a BoxInstance>) -> Option
             None => (lo, hi),
         })
     })
+}
+
+/// Side of a mesh chunk (m): meshes whose first vertex falls in the same square go together.
+const CHUNK_M: f32 = 60.0;
+
+/// Nearby meshes' vertices: their range in the mesh buffer and their bounds.
+pub(super) struct MeshChunk {
+    vertices: std::ops::Range<u32>,
+    lo: Vec3,
+    hi: Vec3,
+}
+
+/// The meshes ordered chunk by chunk, and the chunks.
+fn chunked(meshes: &[MeshInstance]) -> (Vec<MeshInstance>, Vec<MeshChunk>) {
+    let key = |m: &MeshInstance| {
+        let p = m.triangles.first().map_or(Vec3::ZERO, |t| t[0]);
+        (
+            (p.x / CHUNK_M).floor() as i64,
+            (p.y / CHUNK_M).floor() as i64,
+        )
+    };
+    let mut ordered = meshes.to_vec();
+    ordered.sort_by_key(key);
+    let mut chunks: Vec<MeshChunk> = Vec::new();
+    let mut start = 0u32;
+    let mut last = None;
+    for m in &ordered {
+        let n = 3 * m.triangles.len() as u32;
+        let k = key(m);
+        let (lo, hi) = m.triangles.iter().flatten().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        match chunks.last_mut() {
+            Some(c) if last == Some(k) => {
+                c.vertices.end += n;
+                c.lo = c.lo.min(lo);
+                c.hi = c.hi.max(hi);
+            }
+            _ => chunks.push(MeshChunk {
+                vertices: start..start + n,
+                lo,
+                hi,
+            }),
+        }
+        start += n;
+        last = Some(k);
+    }
+    (ordered, chunks)
+}
+
+/// Whether the box [lo, hi] may meet the view volume of `clip`: false only when all its corners
+/// lie beyond one of the clip planes (−w ≤ x, y ≤ w, 0 ≤ z ≤ w).
+fn in_view(clip: &Mat4, lo: Vec3, hi: Vec3) -> bool {
+    let corners = [0usize, 1, 2, 3, 4, 5, 6, 7].map(|i| {
+        let pick = |bit: usize, a: f32, b: f32| if i & bit == 0 { a } else { b };
+        *clip
+            * glam::Vec4::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+                1.0,
+            )
+    });
+    let beyond = |f: fn(&glam::Vec4) -> bool| corners.iter().all(f);
+    !(beyond(|c| c.x < -c.w)
+        || beyond(|c| c.x > c.w)
+        || beyond(|c| c.y < -c.w)
+        || beyond(|c| c.y > c.w)
+        || beyond(|c| c.z < 0.0)
+        || beyond(|c| c.z > c.w))
 }
 
 /// The box holding both (either may be absent).

@@ -68,6 +68,7 @@ impl Renderer {
                 bind_group: &self.tile_bindings[n].1,
                 viewport: Some(layout.viewport(n)),
                 instances: &ranges[*scene],
+                clip_from_world: None,
             })
             .collect();
         let slot: &CameraSlot = self.slots.get((g, 0));

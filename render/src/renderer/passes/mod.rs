@@ -61,11 +61,13 @@ pub(super) fn scratch_depth(
 }
 
 /// One camera's draws into a slot: its bind group, its part of the target (`None`: all of it)
-/// as [x, y, width, height] px, and its instance ranges.
+/// as [x, y, width, height] px, its instance ranges, and its clip matrix, by which it draws only
+/// the static mesh chunks in its view (`None`: all of them).
 pub(super) struct TileDraw<'a> {
     pub(super) bind_group: &'a wgpu::BindGroup,
     pub(super) viewport: Option<[u32; 4]>,
     pub(super) instances: &'a [std::ops::Range<u32>; 2],
+    pub(super) clip_from_world: Option<glam::Mat4>,
 }
 
 /// Draws every tile's boxes with `pipeline` and the static meshes with `mesh` (its mesh twin,
@@ -89,7 +91,7 @@ pub(super) fn draw_boxes(
             pass.draw(0..36, range.clone());
         }
         if let Some(mesh) = mesh {
-            instances.draw_mesh(pass, mesh);
+            instances.draw_mesh(pass, mesh, tile.clip_from_world.as_ref());
         }
         if let Some(sky) = sky {
             pass.set_pipeline(sky);

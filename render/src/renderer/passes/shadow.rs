@@ -87,7 +87,7 @@ impl ShadowMap {
         instances.bind(&mut pass);
         pass.draw(0..36, 0..total);
         if let Some(mesh) = mesh {
-            instances.draw_mesh(&mut pass, mesh);
+            instances.draw_mesh(&mut pass, mesh, None);
         }
     }
 }
