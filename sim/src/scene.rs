@@ -285,6 +285,11 @@ impl Scene {
             "buildings",
             format!("{count} buildings in all; the limit is {MAX_BUILDINGS}"),
         )?;
+        self.validate_routes()
+    }
+
+    fn validate_routes(&self) -> Result<(), SceneError> {
+        let m = MAX_COORDINATE_M;
         for (i, r) in self.routes.iter().enumerate() {
             check(
                 !r.name.trim().is_empty(),
