@@ -63,6 +63,8 @@ pub fn geojson(data: &[u8]) {
             }),
             prisms: Vec::new(),
             streets: Vec::new(),
+            meshes: Vec::new(),
+            mesh_models: Vec::new(),
         };
         if scene.add_geojson(text).is_err() {
             continue;

@@ -191,3 +191,37 @@ fn a_file_over_the_limit_is_refused_before_it_is_read() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_scene_with_a_mesh_runs_and_a_bad_mesh_is_refused_at_its_line() {
+    let dir = temp_dir("mesh");
+    let gate = std::fs::read_to_string(Path::new(ROOT).join("assets/scenes/gate.obj")).unwrap();
+    std::fs::write(dir.join("gate.obj"), &gate).unwrap();
+    std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nf 1 2 3\n").unwrap();
+    let scene = std::fs::read_to_string(Path::new(ROOT).join("assets/scenes/gate.toml")).unwrap();
+    std::fs::write(dir.join("gate.toml"), &scene).unwrap();
+    std::fs::write(dir.join("bad.toml"), scene.replace("gate.obj", "bad.obj")).unwrap();
+    let scenario = |scene: &str| {
+        format!(
+            "scene = \"{scene}\"\nduration_s = 20.0\nmeasurement = [\"line_of_sight\", \"rendered\"]\ntrackers = [\"kf\"]\n\
+             [[targets]]\nmotion = {{ class = \"route\", route = \"through-the-gate\", speed_mps = 5.0 }}\n\
+             [[uavs]]\naltitude_m = 40.0\nstart = [45.0, -60.0, 0.0, 0.0]\ninitial_aim_m = [45.0, -43.3]\n"
+        )
+    };
+    std::fs::write(dir.join("ok.toml"), scenario("gate.toml")).unwrap();
+    std::fs::write(dir.join("bad-run.toml"), scenario("bad.toml")).unwrap();
+    let folder = run(&dir, &["run", "ok.toml", "--out", "."]);
+    assert_eq!(
+        summary(&folder)["buildings"],
+        0,
+        "a mesh is not a footprint"
+    );
+    let out = skytrack_in(&dir, &["run", "bad-run.toml", "--out", "."]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("meshes[0].file: in")
+            && stderr.contains("bad.obj, line 3: vertex 3 does not exist"),
+        "{stderr}"
+    );
+}

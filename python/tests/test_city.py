@@ -130,3 +130,37 @@ def test_segments_blocked_refuses_bad_shapes(district):
     scenario, _ = district
     with pytest.raises(skytrack.ScenarioError):
         scenario.segments_blocked(np.zeros((3, 2)), np.zeros((3, 2)))
+
+
+def test_mesh_line_of_sight_agrees_with_trimesh(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    import shutil
+
+    for f in ["gate.obj", "gate.toml"]:
+        shutil.copy(REPO / "assets" / "scenes" / f, tmp_path / f)
+    (tmp_path / "s.toml").write_text(
+        'scene = "gate.toml"\n[[targets]]\n'
+        'motion = { class = "route", route = "through-the-gate", speed_mps = 5.0 }\n'
+        "[[uavs]]\naltitude_m = 40.0\nstart = [45.0, -60.0, 0.0, 0.0]\n")
+    scenario = skytrack.Scenario.load(tmp_path / "s.toml")
+    # trimesh reads the same file; the scene places it turned 30° and 20 m east.
+    mesh = trimesh.load(tmp_path / "gate.obj", force="mesh")
+    turn = trimesh.transformations.rotation_matrix(np.radians(30.0), [0, 0, 1])
+    turn[:3, 3] = [20.0, 0.0, 0.0]
+    mesh.apply_transform(turn)
+    rng = np.random.default_rng(5)
+    n = 20_000
+    starts = np.column_stack([rng.uniform(0, 40, n), rng.uniform(-20, 20, n), rng.uniform(0.5, 30, n)])
+    ends = np.column_stack([rng.uniform(0, 40, n), rng.uniform(-20, 20, n), rng.uniform(0.5, 15, n)])
+    ours = scenario.segments_blocked(starts, ends)
+    d = ends - starts
+    length = np.linalg.norm(d, axis=1)
+    hits, rays, _ = mesh.ray.intersects_location(starts, d / length[:, None], multiple_hits=True)
+    nearest = np.full(n, np.inf)
+    np.minimum.at(nearest, rays, np.linalg.norm(hits - starts[rays], axis=1))
+    # Ours stops 1 mm short of the end; grazing hits (within 1 mm of it) may go either way.
+    theirs = nearest <= length - 1e-3
+    unsure = np.abs(nearest - (length - 1e-3)) < 1e-6
+    disagree = np.flatnonzero((ours != theirs) & ~unsure)
+    assert 0.05 * n < ours.sum() < 0.95 * n, ours.sum()
+    assert disagree.size <= n // 1000, f"{disagree.size} of {n} disagree"

@@ -4,6 +4,7 @@
 //!   (docs/design.md, "Motion classes"), which the analytic closed loop integrates directly;
 //! - [`footprint`]: buildings of any footprint — polygons with holes extruded to prisms;
 //! - [`prism_grid`]: line of sight through thousands of prisms, exact, behind a uniform grid;
+//! - [`mesh`]: static triangle meshes from OBJ files, with their segment test;
 //! - [`geojson`]: footprints and streets read from GeoJSON, lon/lat projected to metres;
 //! - [`streets`]: the GeoJSON streets as a graph, shortest routes along it;
 //! - [`synthetic`]: a lattice city of thousands of footprints, for benchmarks and tests;
@@ -16,6 +17,7 @@
 pub mod fixed_array;
 pub mod footprint;
 pub mod geojson;
+pub mod mesh;
 pub mod motion;
 pub mod prism_grid;
 pub mod scene;

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::footprint::Prism;
 use crate::geojson::{self, Coordinates, GeoJsonError, Reading, Street};
+use crate::mesh::{ObjError, Placement, TriMesh};
 use crate::streets::StreetNetwork;
 
 /// A scene as written in its TOML file.
@@ -43,6 +44,47 @@ pub struct Scene {
     /// The GeoJSON file's streets, once [`Scene::add_geojson`] read it.
     #[serde(skip)]
     pub streets: Vec<Street>,
+    /// Static triangle meshes from OBJ files.
+    #[serde(default)]
+    pub meshes: Vec<MeshSource>,
+    /// The meshes, once [`Scene::add_mesh`] read them, in the order of `meshes`.
+    #[serde(skip)]
+    pub mesh_models: Vec<TriMesh>,
+}
+
+/// A `[[meshes]]` entry: a Wavefront OBJ file of a static mesh, and where it goes.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSource {
+    /// The file, relative to the scene file.
+    pub file: String,
+    /// File units to metres.
+    #[serde(default = "unit_scale")]
+    pub scale: f64,
+    /// The file's up axis: `z` (default) or `y` (Blender's and glTF's exports).
+    #[serde(default)]
+    pub up: UpAxis,
+    /// Rotation about the vertical, counter-clockwise from east (deg), after scaling.
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// Offset [east, north, up] (m), applied last.
+    #[serde(default, deserialize_with = "crate::fixed_array::exact")]
+    pub offset_m: [f64; 3],
+}
+
+/// Which axis of a mesh file points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    /// z up, as the scene.
+    #[default]
+    Z,
+    /// y up.
+    Y,
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// The `[geojson]` table: a GeoJSON file of building footprints and streets, and how to read it.
@@ -233,6 +275,7 @@ impl Scene {
             )?;
         }
         self.validate_geojson()?;
+        self.validate_meshes()?;
         let mut count = self.buildings.len() + self.prisms.len();
         if let Some(g) = &self.city_grid {
             check(
@@ -331,6 +374,62 @@ impl Scene {
                 format!("route name `{}` is used twice", r.name),
             )?;
         }
+        Ok(())
+    }
+
+    fn validate_meshes(&self) -> Result<(), SceneError> {
+        let m = MAX_COORDINATE_M;
+        check(self.meshes.len() <= 64, "meshes", "at most 64 meshes")?;
+        for (i, mesh) in self.meshes.iter().enumerate() {
+            let f = |name: &str| format!("meshes[{i}].{name}");
+            check(
+                !mesh.file.trim().is_empty(),
+                f("file"),
+                "expected a file name",
+            )?;
+            check(
+                within(mesh.scale, [1e-6, 1e6]),
+                f("scale"),
+                "expected a scale in [1e-6, 1e6]",
+            )?;
+            check(
+                within(mesh.yaw_deg, [-360.0, 360.0]),
+                f("yaw_deg"),
+                "expected an angle in [-360, 360] degrees",
+            )?;
+            check(
+                coordinates(&mesh.offset_m),
+                f("offset_m"),
+                format!("expected an offset within ±{m} m"),
+            )?;
+        }
+        for (i, model) in self.mesh_models.iter().enumerate() {
+            let inside = model
+                .bounds()
+                .is_none_or(|(lo, hi)| coordinates(&lo) && coordinates(&hi));
+            check(
+                inside,
+                format!("meshes[{i}].file"),
+                format!("the placed mesh reaches beyond ±{m} m"),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Reads mesh `i` of `[[meshes]]`, given its file's `text`, and places it.
+    pub fn add_mesh(&mut self, i: usize, text: &str) -> Result<(), ObjError> {
+        let Some(source) = self.meshes.get(i) else {
+            return Ok(());
+        };
+        let placement = Placement {
+            scale: source.scale,
+            y_up: source.up == UpAxis::Y,
+            yaw_rad: source.yaw_deg.to_radians(),
+            offset_m: source.offset_m,
+        };
+        let model = crate::mesh::read_obj(text, &placement)?;
+        self.mesh_models.truncate(i);
+        self.mesh_models.push(model);
         Ok(())
     }
 
@@ -547,6 +646,8 @@ mod tests {
             geojson: None,
             prisms: vec![],
             streets: vec![],
+            meshes: vec![],
+            mesh_models: vec![],
         }
     }
 

@@ -23,6 +23,7 @@ use nalgebra::{Vector2, Vector3};
 use rapier3d::prelude::*;
 
 use crate::footprint::Prism;
+use crate::mesh::TriMesh;
 use crate::motion::{TargetMotion, TargetState};
 use crate::prism_grid::PrismGrid;
 use crate::scene::{Building, Scene, SceneError};
@@ -170,6 +171,7 @@ pub struct World {
     occluders: Option<Occluders>,
     buildings: Vec<Building>,
     prisms: PrismGrid,
+    meshes: Vec<TriMesh>,
     vehicles: Vec<Vehicle>,
     /// Distractor vehicles.
     traffic: Vec<Vehicle>,
@@ -232,7 +234,10 @@ impl World {
             );
         }
         for p in &scene.prisms {
-            insert_prism(&mut physics, p)?;
+            insert_triangles(&mut physics, &p.triangles(true), "geojson.file")?;
+        }
+        for (i, m) in scene.mesh_models.iter().enumerate() {
+            insert_triangles(&mut physics, m.triangles(), &format!("meshes[{i}].file"))?;
         }
         // Targets meet everything but traffic; traffic meets fixed colliders only.
         let target_groups = InteractionGroups::new(
@@ -259,6 +264,7 @@ impl World {
             occluders,
             buildings,
             prisms: PrismGrid::new(scene.prisms.clone()),
+            meshes: scene.mesh_models.clone(),
             vehicles,
             traffic,
             dt_s,
@@ -284,6 +290,11 @@ impl World {
     /// The prism buildings (from the scene's GeoJSON), in file order.
     pub fn prisms(&self) -> &[Prism] {
         self.prisms.prisms()
+    }
+
+    /// The scene's static meshes, in the order of its `[[meshes]]`.
+    pub fn meshes(&self) -> &[TriMesh] {
+        &self.meshes
     }
 
     /// Number of target vehicles.
@@ -428,7 +439,10 @@ impl World {
             None => self.segment_blocked_bvh(from, &dir, len - 1e-3),
         };
         let (a, b) = ([from[0], from[1], from[2]], [to[0], to[1], to[2]]);
-        boxes || self.prisms.blocks(a, b, (len - 1e-3) / len)
+        let t_max = (len - 1e-3) / len;
+        boxes
+            || self.prisms.blocks(a, b, t_max)
+            || self.meshes.iter().any(|m| m.blocks(a, b, t_max))
     }
 
     /// The same test through the physics engine's BVH (f32), for the ground and the boxes.
@@ -446,9 +460,12 @@ impl World {
     }
 }
 
-/// Adds a prism as a fixed triangle mesh of its closed surface.
-fn insert_prism(physics: &mut PhysicsWorld, prism: &Prism) -> Result<(), SceneError> {
-    let triangles = prism.triangles(true);
+/// Adds a fixed triangle mesh: a prism's closed surface, or a mesh of the scene.
+fn insert_triangles(
+    physics: &mut PhysicsWorld,
+    triangles: &[[[f64; 3]; 3]],
+    field: &str,
+) -> Result<(), SceneError> {
     let vertices = triangles
         .iter()
         .flatten()
@@ -458,8 +475,8 @@ fn insert_prism(physics: &mut PhysicsWorld, prism: &Prism) -> Result<(), SceneEr
         .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
         .collect();
     let collider = ColliderBuilder::trimesh(vertices, indices).map_err(|e| SceneError {
-        field: "geojson.file".into(),
-        reason: format!("a building's surface is not a valid mesh: {e}"),
+        field: field.into(),
+        reason: format!("the surface is not a valid triangle mesh: {e}"),
     })?;
     physics.insert(RigidBodyBuilder::fixed(), collider);
     Ok(())
@@ -618,6 +635,8 @@ mod tests {
             geojson: None,
             prisms: vec![],
             streets: vec![],
+            meshes: vec![],
+            mesh_models: vec![],
         }
     }
 
@@ -729,31 +748,25 @@ mod tests {
         s
     }
 
-    #[test]
-    fn the_exact_prism_test_agrees_with_the_physics_trimesh() {
-        // Parry's ray cast against the prisms' triangle meshes (f32) is an implementation
-        // independent of the polygon test; they may differ only where a ray grazes a surface.
-        let w = World::new(&prism_scene(), &[], 1.0 / 60.0).unwrap();
+    /// Over `n` pseudo-random segments from `from` to `to` (each drawn uniformly in its box
+    /// [lo, hi] per axis), how many the exact test finds blocked and how many it and Parry's
+    /// ray cast against the fixed triangle meshes (f32, an independent implementation)
+    /// disagree on; they may differ only where a ray grazes a surface.
+    fn agreement_with_the_trimesh(
+        w: &World,
+        boxes: [[[f64; 2]; 3]; 2],
+        n: usize,
+    ) -> (usize, usize) {
         let mut state: u64 = 99;
-        let mut next = || {
+        let mut next = |[lo, hi]: [f64; 2]| {
             state = state
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1);
-            (state >> 11) as f64 / (1u64 << 53) as f64
+            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut blocked, mut differ) = (0, 0);
-        let n = 20_000;
         for _ in 0..n {
-            let from = Vector3::new(
-                next() * 200.0 - 100.0,
-                next() * 200.0 - 100.0,
-                0.5 + next() * 100.0,
-            );
-            let to = Vector3::new(
-                next() * 200.0 - 100.0,
-                next() * 200.0 - 100.0,
-                0.5 + next() * 30.0,
-            );
+            let [from, to] = boxes.map(|b| Vector3::new(next(b[0]), next(b[1]), next(b[2])));
             let d = to - from;
             let len = d.norm();
             let exact = w.segment_blocked(&from, &to);
@@ -767,6 +780,16 @@ mod tests {
             blocked += usize::from(exact);
             differ += usize::from(exact != physics);
         }
+        (blocked, differ)
+    }
+
+    #[test]
+    fn the_exact_prism_test_agrees_with_the_physics_trimesh() {
+        let w = World::new(&prism_scene(), &[], 1.0 / 60.0).unwrap();
+        let n = 20_000;
+        let air = [[-100.0, 100.0], [-100.0, 100.0], [0.5, 100.5]];
+        let low = [[-100.0, 100.0], [-100.0, 100.0], [0.5, 30.5]];
+        let (blocked, differ) = agreement_with_the_trimesh(&w, [air, low], n);
         assert!(
             blocked > n / 10 && blocked < n * 9 / 10,
             "{blocked} of {n} blocked"
@@ -787,6 +810,59 @@ mod tests {
         world.advance_to(10.0);
         let x = world.target_state(0).unwrap().position[0];
         assert!(x < -2.25 + 0.05 && x > -10.0, "x = {x}");
+    }
+
+    /// The shipped gate scene, its mesh read.
+    fn gate_scene() -> Scene {
+        let mut s: Scene = toml::from_str(include_str!("../../assets/scenes/gate.toml")).unwrap();
+        s.add_mesh(0, include_str!("../../assets/scenes/gate.obj"))
+            .unwrap();
+        s
+    }
+
+    #[test]
+    fn a_car_drives_through_the_gate_and_stops_at_its_pillar() {
+        let along = motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::new(-0.5, 0.866_025_403_784_438_6) * 6.0,
+            },
+            Vector2::new(45.0, -43.3),
+        );
+        // From the middle of the opening along the gate's own x axis (turned 30°), into the
+        // eastern pillar.
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let into = motion(
+            MotionClass::ConstantVelocity {
+                velocity: Vector2::new(c, s) * 6.0,
+            },
+            Vector2::new(20.0, 0.0),
+        );
+        let mut w = World::new(&gate_scene(), &[along, into], 1.0 / 60.0).unwrap();
+        w.advance_to(15.0);
+        let through = w.target_state(0).unwrap().position;
+        assert!(
+            (through - Vector2::new(45.0, -43.3)).norm() > 85.0,
+            "{through:?}"
+        );
+        // The second car meets the pillar's face at x = 6 of the gate's frame and stops with
+        // its front there.
+        let stopped = w.target_state(1).unwrap().position - Vector2::new(20.0, 0.0);
+        let gate_x = stopped[0] * c + stopped[1] * s;
+        assert!(gate_x < 6.0 - 2.25 + 0.05 && gate_x > 0.0, "{gate_x}");
+    }
+
+    #[test]
+    fn the_mesh_test_agrees_with_the_physics_trimesh() {
+        let w = World::new(&gate_scene(), &[], 1.0 / 60.0).unwrap();
+        let n = 20_000;
+        let air = [[0.0, 40.0], [-20.0, 20.0], [0.5, 30.5]];
+        let low = [[0.0, 40.0], [-20.0, 20.0], [0.5, 15.5]];
+        let (blocked, differ) = agreement_with_the_trimesh(&w, [air, low], n);
+        assert!(
+            blocked > n / 20 && blocked < n * 19 / 20,
+            "{blocked} of {n} blocked"
+        );
+        assert!(differ <= n / 1000, "{differ} of {n} segments disagree");
     }
 
     #[test]

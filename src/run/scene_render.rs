@@ -21,7 +21,8 @@ pub const TARGET_ID_BASE: u32 = 2;
 pub const DISTRACTOR_ID_BASE: u32 = 500;
 /// Distractor ids span `DISTRACTOR_ID_BASE … DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN − 1`.
 pub const DISTRACTOR_ID_SPAN: u32 = crate::scenario::MAX_DISTRACTORS as u32;
-/// Id of building b is `BUILDING_ID_BASE + b`: the boxes first, then the prisms in file order.
+/// Id of building b is `BUILDING_ID_BASE + b`: the boxes first, then the prisms in file order,
+/// then the meshes.
 pub const BUILDING_ID_BASE: u32 = 1000;
 const _: () = assert!(DISTRACTOR_ID_BASE + DISTRACTOR_ID_SPAN <= BUILDING_ID_BASE);
 
@@ -57,23 +58,34 @@ pub fn static_boxes(scene: &Scene, world: &World) -> Vec<BoxInstance> {
     out
 }
 
-/// The prism buildings (from the scene's GeoJSON) as static meshes, their ids after the
-/// boxes'.
+/// The prism buildings (from the scene's GeoJSON) and the scene's meshes as static meshes,
+/// their ids after the boxes': the prisms in file order, then the meshes. A mesh is drawn from
+/// both sides, since files do not agree on which winding faces out.
 pub fn static_meshes(world: &World) -> Vec<MeshInstance> {
     let first = BUILDING_ID_BASE + world.buildings().len() as u32;
-    world
-        .prisms()
-        .iter()
+    let f32s = |t: &[[f64; 3]; 3]| t.map(|v| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+    let prisms = world.prisms().iter().map(|p| MeshInstance {
+        triangles: p.triangles(false).iter().map(f32s).collect(),
+        colour: [0.80, 0.76, 0.70],
+        id: 0,
+        surface: Surface::Facade,
+    });
+    let meshes = world.meshes().iter().map(|m| MeshInstance {
+        triangles: m
+            .triangles()
+            .iter()
+            .flat_map(|t| [f32s(t), f32s(&[t[0], t[2], t[1]])])
+            .collect(),
+        colour: [0.70, 0.70, 0.74],
+        id: 0,
+        surface: Surface::Plain,
+    });
+    prisms
+        .chain(meshes)
         .enumerate()
-        .map(|(j, p)| MeshInstance {
-            triangles: p
-                .triangles(false)
-                .iter()
-                .map(|t| t.map(|v| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32)))
-                .collect(),
-            colour: [0.80, 0.76, 0.70],
+        .map(|(j, m)| MeshInstance {
             id: first + j as u32,
-            surface: Surface::Facade,
+            ..m
         })
         .collect()
 }

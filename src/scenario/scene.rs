@@ -39,9 +39,23 @@ pub enum GeoJsonDir {
     Folder(PathBuf),
 }
 
+/// Largest mesh (OBJ) file read (bytes).
+pub const MAX_MESH_BYTES: u64 = 256 << 20;
+
 /// The GeoJSON file a scene's `[geojson]` table names: its display name and its text.
 pub fn geojson_text(file: &str, dir: &GeoJsonDir) -> Result<(String, String), Invalid> {
     let key = KeyPath::root().key("geojson").key("file");
+    asset_text((key, "GeoJSON"), file, dir, MAX_GEOJSON_BYTES)
+}
+
+/// A `what` file a scene names at `key`: its display name and its text, read from `dir` (at
+/// most `limit` bytes) or among the shipped files.
+fn asset_text(
+    (key, what): (KeyPath, &str),
+    file: &str,
+    dir: &GeoJsonDir,
+    limit: u64,
+) -> Result<(String, String), Invalid> {
     match dir {
         GeoJsonDir::Embedded => EMBEDDED_GEOJSON
             .iter()
@@ -49,22 +63,17 @@ pub fn geojson_text(file: &str, dir: &GeoJsonDir) -> Result<(String, String), In
             .map(|(n, text)| (format!("<embedded {n}>"), (*text).to_string()))
             .ok_or_else(|| {
                 let names: Vec<&str> = EMBEDDED_GEOJSON.iter().map(|(n, _)| *n).collect();
-                Invalid::new(
-                    key,
-                    format!("a shipped scene's GeoJSON is one of {names:?}"),
-                )
+                Invalid::new(key, format!("a shipped scene's files are {names:?}"))
             }),
         GeoJsonDir::Folder(folder) => {
             let path = folder.join(file);
             let name = clip(&path.display().to_string());
-            config::source::read_text(&path, MAX_GEOJSON_BYTES)
+            config::source::read_text(&path, limit)
                 .map(|text| (name.clone(), text))
                 .map_err(|e| {
-                    Invalid::new(
-                        key,
-                        format!("cannot read GeoJSON file {name} (relative to the scene file)"),
-                    )
-                    .caused_by(e)
+                    let problem =
+                        format!("cannot read {what} file {name} (relative to the scene file)");
+                    Invalid::new(key, problem).caused_by(e)
                 })
         }
     }
@@ -140,6 +149,15 @@ pub fn scene_from_document(doc: &Document, geojson_dir: &GeoJsonDir) -> Result<S
                 format!("in {name}, {}: {}", e.at, e.reason),
             ))
         })?;
+    }
+    for i in 0..scene.meshes.len() {
+        let key = KeyPath::root().key("meshes").index(i).key("file");
+        let file = scene.meshes[i].file.clone();
+        let (name, text) = asset_text((key.clone(), "mesh"), &file, geojson_dir, MAX_MESH_BYTES)
+            .map_err(|e| doc.invalid(e))?;
+        scene
+            .add_mesh(i, &text)
+            .map_err(|e| doc.invalid(Invalid::new(key, format!("in {name}, {e}"))))?;
     }
     scene.route_along_streets().map_err(invalid)?;
     scene.validate().map_err(invalid)?;

@@ -406,6 +406,20 @@ fn pinned_inputs(
             };
             pinned.push(PinnedFile::new(shown, geojson.as_bytes()));
         }
+        // And its mesh files.
+        if let GeoJsonDir::Folder(folder) = &geojson_dir {
+            let meshes = toml::from_str::<Scene>(&text)
+                .map(|s| s.meshes)
+                .unwrap_or_default();
+            for m in meshes {
+                let bytes = std::fs::read(folder.join(&m.file)).unwrap_or_default();
+                let scene_folder = Path::new(scene).parent().unwrap_or(Path::new(""));
+                pinned.push(PinnedFile::new(
+                    name(&beside.join(scene_folder).join(&m.file)),
+                    &bytes,
+                ));
+            }
+        }
     }
     Ok(pinned)
 }
