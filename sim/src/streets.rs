@@ -55,6 +55,11 @@ impl StreetNetwork {
         net
     }
 
+    /// The nodes, in the order first met.
+    pub fn nodes(&self) -> &[Vector2<f64>] {
+        &self.nodes
+    }
+
     /// Whether there are no streets.
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()

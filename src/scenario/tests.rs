@@ -221,3 +221,44 @@ fn a_route_along_streets_needs_streets_and_connected_points() {
     assert!(e.to_string().contains("not both"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn street_traffic_drives_the_district_network() {
+    let text = MINIMAL
+        .replace("scene = \"open\"", "scene = \"district\"")
+        .replace("start_m = [0.0, 0.0]", "start_m = [-53.84, -95.52]")
+        + "[distractors]\ncount = 12\nstreets = true\n";
+    let s = load("s.toml", &text, Path::new(".")).unwrap();
+    let network = skytrack_sim::streets::StreetNetwork::new(&s.scene.streets);
+    assert_eq!(s.distractors.len(), 12);
+    for d in &s.distractors {
+        let skytrack_sim::motion::MotionClass::Route {
+            waypoints, closed, ..
+        } = &d.motion.class
+        else {
+            panic!("a distractor drives a route");
+        };
+        assert!(*closed && waypoints.len() >= 2);
+        // Every waypoint is a street node.
+        assert!(
+            waypoints.iter().all(|w| network.nodes().contains(w)),
+            "{waypoints:?}"
+        );
+    }
+    // Not every distractor drives the same loop.
+    let first = &s.distractors[0].motion.start;
+    assert!(
+        s.distractors
+            .iter()
+            .any(|d| (d.motion.start - first).norm() > 1.0)
+    );
+    let e = err(&MINIMAL.replace(
+        "velocity_mps = [5.0, 0.0] }",
+        "velocity_mps = [5.0, 0.0] }\n[distractors]\ncount = 2\nstreets = true",
+    ));
+    assert!(
+        e.to_string()
+            .contains("distractors.streets: the scene has no streets"),
+        "{e}"
+    );
+}

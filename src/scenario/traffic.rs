@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use skytrack_sim::fixed_array::{exact, exact_each};
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 use skytrack_sim::scene::{Route, Scene};
+use skytrack_sim::streets::StreetNetwork;
 
 use super::uav::MAX_SPEED_MPS;
 use crate::config::check::{each, need, within};
@@ -36,6 +37,10 @@ pub struct DistractorSpec {
     pub speed_mps: [f64; 2],
     /// Seed of their starts and speeds (default: the scenario's seed).
     pub seed: Option<u64>,
+    /// Drive the scene's street network instead of its routes: each distractor goes from a
+    /// street node to another, both drawn, along the shortest path and back, round and round.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub streets: bool,
 }
 
 /// The colour of the target vehicles (linear RGB).
@@ -54,6 +59,7 @@ impl Default for DistractorSpec {
             ],
             speed_mps: [4.0, 9.0],
             seed: None,
+            streets: false,
         }
     }
 }
@@ -134,19 +140,34 @@ impl Traffic {
         if d.count == 0 {
             return Ok(Vec::new());
         }
-        let routes = self.routes(scene)?;
+        let routes = if d.streets {
+            Vec::new()
+        } else {
+            self.routes(scene)?
+        };
+        let network = StreetNetwork::new(&scene.streets);
+        need(
+            !d.streets || !network.is_empty(),
+            "streets",
+            "the scene has no streets (LineStrings tagged `highway` in its GeoJSON file)",
+        )?;
         let mut rng = Streams::traffic(d.seed.unwrap_or(scenario_seed));
         let mut out = Vec::with_capacity(d.count);
         for i in 0..d.count {
-            let r = routes[i % routes.len()];
-            let waypoints: Vec<Vector2<f64>> = r
-                .waypoints_m
-                .iter()
-                .map(|w| Vector2::new(w[0], w[1]))
-                .collect();
+            let (waypoints, closed) = if d.streets {
+                (street_loop(&network, &mut rng)?, true)
+            } else {
+                let r = routes[i % routes.len()];
+                let w = r
+                    .waypoints_m
+                    .iter()
+                    .map(|w| Vector2::new(w[0], w[1]))
+                    .collect();
+                (w, r.closed)
+            };
             let mut start = waypoints[0];
             for _ in 0..20 {
-                start = point_along(&waypoints, r.closed, rng.random_range(0.0..1.0));
+                start = point_along(&waypoints, closed, rng.random_range(0.0..1.0));
                 if targets.iter().all(|t| (t.start - start).norm() > 8.0) {
                     break;
                 }
@@ -162,7 +183,7 @@ impl Traffic {
                     class: MotionClass::Route {
                         waypoints,
                         speed_mps: speed,
-                        closed: r.closed,
+                        closed,
                     },
                     start,
                     max_speed_mps: speed,
@@ -174,6 +195,8 @@ impl Traffic {
     }
 
     /// The routes the traffic drives: those named, or every route of the scene.
+    ///
+    /// (With `streets`, [`street_loop`] draws each distractor's own instead.)
     fn routes<'s>(&self, scene: &'s Scene) -> Result<Vec<&'s Route>, Invalid> {
         let routes: Vec<&Route> = if self.spec.routes.is_empty() {
             scene.routes.iter().collect()
@@ -209,6 +232,30 @@ impl Traffic {
 }
 
 /// The point a `fraction` of the way along a polyline (by arc length).
+/// A closed route on the streets for one distractor: from a drawn street node to another drawn
+/// one along the shortest path and back (up to 20 draws for a pair the streets connect).
+fn street_loop(
+    network: &StreetNetwork,
+    rng: &mut rand::rngs::StdRng,
+) -> Result<Vec<Vector2<f64>>, Invalid> {
+    let nodes = network.nodes();
+    for _ in 0..20 {
+        let (a, b) = (
+            rng.random_range(0..nodes.len()),
+            rng.random_range(0..nodes.len()),
+        );
+        if let Ok(path) = network.route(&[nodes[a], nodes[b]], true) {
+            if path.len() >= 2 {
+                return Ok(path);
+            }
+        }
+    }
+    Err(Invalid::at(
+        "streets",
+        "20 draws of two street nodes found no pair the streets connect",
+    ))
+}
+
 fn point_along(waypoints: &[Vector2<f64>], closed: bool, fraction: f64) -> Vector2<f64> {
     let mut points = waypoints.to_vec();
     if closed && let Some(&first) = waypoints.first() {
