@@ -37,7 +37,7 @@ pub fn scene_toml(data: &[u8]) {
     if let Ok(doc) = crate::config::Document::parse("fuzz.toml", text) {
         let _ = crate::scenario::scene::scene_from_document(
             &doc,
-            &crate::scenario::scene::GeoJsonDir::Embedded,
+            &crate::scenario::scene::AssetDir::Embedded,
         );
     }
 }

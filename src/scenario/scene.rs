@@ -1,9 +1,10 @@
 //! The scene a scenario names: a shipped one (`open`, `city`, embedded in the binary) or a scene
 //! file relative to the scenario, parsed and validated, every error located in the scene file
 //! (or, when the file cannot be read, at the scenario's `scene` key). A scene's `[geojson]`
-//! file is read beside the scene file (a shipped scene's beside it in the binary), at most
-//! [`MAX_GEOJSON_BYTES`], and its refusals are located at `geojson.file` with the feature and
-//! member at fault.
+//! file and `[[meshes]]` files are read beside the scene file (a shipped scene's from the
+//! binary), at most [`MAX_GEOJSON_BYTES`] and [`MAX_MESH_BYTES`], and their refusals are
+//! located at `geojson.file` (with the feature and member at fault) and `meshes[i].file` (with
+//! the line).
 
 use std::path::{Path, PathBuf};
 
@@ -30,10 +31,10 @@ const EMBEDDED_GEOJSON: [(&str, &str); 1] = [(
 /// Largest GeoJSON file read (bytes): a 10 000-building city extract is a few MiB.
 pub const MAX_GEOJSON_BYTES: u64 = 64 << 20;
 
-/// Where a scene's GeoJSON file is looked for.
+/// Where the files a scene names (its GeoJSON file, its meshes) are looked for.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum GeoJsonDir {
-    /// Among the shipped GeoJSON files (a shipped scene).
+pub enum AssetDir {
+    /// Among the shipped files (a shipped scene).
     Embedded,
     /// In this folder (a scene file's).
     Folder(PathBuf),
@@ -43,21 +44,21 @@ pub enum GeoJsonDir {
 pub const MAX_MESH_BYTES: u64 = 256 << 20;
 
 /// The GeoJSON file a scene's `[geojson]` table names: its display name and its text.
-pub fn geojson_text(file: &str, dir: &GeoJsonDir) -> Result<(String, String), Invalid> {
+pub fn geojson_text(file: &str, dir: &AssetDir) -> Result<(String, String), Invalid> {
     let key = KeyPath::root().key("geojson").key("file");
     asset_text((key, "GeoJSON"), file, dir, MAX_GEOJSON_BYTES)
 }
 
 /// A `what` file a scene names at `key`: its display name and its text, read from `dir` (at
 /// most `limit` bytes) or among the shipped files.
-fn asset_text(
+pub fn asset_text(
     (key, what): (KeyPath, &str),
     file: &str,
-    dir: &GeoJsonDir,
+    dir: &AssetDir,
     limit: u64,
 ) -> Result<(String, String), Invalid> {
     match dir {
-        GeoJsonDir::Embedded => EMBEDDED_GEOJSON
+        AssetDir::Embedded => EMBEDDED_GEOJSON
             .iter()
             .find(|(n, _)| *n == file)
             .map(|(n, text)| (format!("<embedded {n}>"), (*text).to_string()))
@@ -65,7 +66,7 @@ fn asset_text(
                 let names: Vec<&str> = EMBEDDED_GEOJSON.iter().map(|(n, _)| *n).collect();
                 Invalid::new(key, format!("a shipped scene's files are {names:?}"))
             }),
-        GeoJsonDir::Folder(folder) => {
+        AssetDir::Folder(folder) => {
             let path = folder.join(file);
             let name = clip(&path.display().to_string());
             config::source::read_text(&path, limit)
@@ -108,11 +109,14 @@ pub fn scene_source(scene_ref: &str, dir: &Path) -> SceneSource {
 pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Scene, ConfigError> {
     let key = KeyPath::root().key("scene");
     if scene_ref.trim().is_empty() {
-        return Err(scenario.invalid(Invalid::new(key, "name `open` or `city`, or a scene file")));
+        return Err(scenario.invalid(Invalid::new(
+            key,
+            "name `open`, `city` or `district`, or a scene file",
+        )));
     }
-    let (doc, geojson_dir) = match scene_source(scene_ref, dir) {
+    let (doc, asset_dir) = match scene_source(scene_ref, dir) {
         SceneSource::Embedded { name, text } => {
-            (Document::parse(&name, text)?, GeoJsonDir::Embedded)
+            (Document::parse(&name, text)?, AssetDir::Embedded)
         }
         SceneSource::File(path) => (
             config::read_document(&path).map_err(|e| match e {
@@ -120,7 +124,7 @@ pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Sc
                     Invalid::new(
                         key,
                         format!(
-                            "cannot read scene file {} (name `open` or `city`, or a scene file \
+                            "cannot read scene file {} (name `open`, `city` or `district`, or a scene file \
                              relative to this scenario)",
                             clip(&path.display().to_string())
                         ),
@@ -129,20 +133,20 @@ pub fn load_scene(scenario: &Document, scene_ref: &str, dir: &Path) -> Result<Sc
                 ),
                 located => located,
             })?,
-            GeoJsonDir::Folder(path.parent().map(Path::to_path_buf).unwrap_or_default()),
+            AssetDir::Folder(path.parent().map(Path::to_path_buf).unwrap_or_default()),
         ),
     };
-    scene_from_document(&doc, &geojson_dir)
+    scene_from_document(&doc, &asset_dir)
 }
 
-/// The scene a scene document describes, its GeoJSON file (if any) read from `geojson_dir`,
-/// validated, its errors located in it.
-pub fn scene_from_document(doc: &Document, geojson_dir: &GeoJsonDir) -> Result<Scene, ConfigError> {
+/// The scene a scene document describes, the files it names (GeoJSON, meshes) read from
+/// `asset_dir`, validated, its errors located in it.
+pub fn scene_from_document(doc: &Document, asset_dir: &AssetDir) -> Result<Scene, ConfigError> {
     let mut scene: Scene = doc.typed()?;
     let invalid = |e: skytrack_sim::scene::SceneError| doc.invalid(Invalid::at(&e.field, e.reason));
     scene.validate().map_err(invalid)?;
     if let Some(g) = &scene.geojson {
-        let (name, text) = geojson_text(&g.file, geojson_dir).map_err(|e| doc.invalid(e))?;
+        let (name, text) = geojson_text(&g.file, asset_dir).map_err(|e| doc.invalid(e))?;
         scene.add_geojson(&text).map_err(|e| {
             doc.invalid(Invalid::new(
                 KeyPath::root().key("geojson").key("file"),
@@ -153,7 +157,7 @@ pub fn scene_from_document(doc: &Document, geojson_dir: &GeoJsonDir) -> Result<S
     for i in 0..scene.meshes.len() {
         let key = KeyPath::root().key("meshes").index(i).key("file");
         let file = scene.meshes[i].file.clone();
-        let (name, text) = asset_text((key.clone(), "mesh"), &file, geojson_dir, MAX_MESH_BYTES)
+        let (name, text) = asset_text((key.clone(), "mesh"), &file, asset_dir, MAX_MESH_BYTES)
             .map_err(|e| doc.invalid(e))?;
         scene
             .add_mesh(i, &text)

@@ -57,7 +57,7 @@ pub struct ScenarioSpec {
     /// What the scenario shows.
     #[serde(default)]
     pub description: String,
-    /// `open` or `city` (the shipped scenes), or a scene file path relative to this file.
+    /// `open`, `city` or `district` (the shipped scenes), or a scene file path relative to this file.
     pub scene: String,
     /// Control period Ts (s).
     #[serde(default = "default_ts_s")]

@@ -195,7 +195,7 @@ fn a_route_along_streets_needs_streets_and_connected_points() {
     let load_scene = |text: String| {
         std::fs::write(dir.join("scene.toml"), text).unwrap();
         let doc = crate::config::read_document(&dir.join("scene.toml")).unwrap();
-        scene::scene_from_document(&doc, &scene::GeoJsonDir::Folder(dir.clone()))
+        scene::scene_from_document(&doc, &scene::AssetDir::Folder(dir.clone()))
     };
     let ok = load_scene(scene(
         "[[routes]]\nname = \"r\"\nalong_streets = [[1.0, 1.0], [99.0, 98.0]]\n",

@@ -244,10 +244,10 @@ fn street_loop(
             rng.random_range(0..nodes.len()),
             rng.random_range(0..nodes.len()),
         );
-        if let Ok(path) = network.route(&[nodes[a], nodes[b]], true) {
-            if path.len() >= 2 {
-                return Ok(path);
-            }
+        if let Ok(path) = network.route(&[nodes[a], nodes[b]], true)
+            && path.len() >= 2
+        {
+            return Ok(path);
         }
     }
     Err(Invalid::at(

@@ -23,7 +23,7 @@ use crate::config::document::{SetError, resolved_table};
 use crate::config::{self, ConfigError, Document, Invalid, KeyPath, Origin, Override, clip};
 use crate::run::{Budget, Cost};
 use crate::scenario::analytic::{self, AnalyticEcho};
-use crate::scenario::scene::{self, GeoJsonDir, SceneSource};
+use crate::scenario::scene::{self, AssetDir, SceneSource};
 use crate::scenario::{self, AnalyticSetup, AnalyticSpec, Scenario, ScenarioSpec};
 use skytrack_sim::scene::Scene;
 
@@ -374,54 +374,72 @@ fn pinned_inputs(
     scenes.dedup();
     let beside = written.parent().unwrap_or(Path::new(""));
     for scene in scenes {
-        let (file, text, geojson_dir) = match scene::scene_source(scene, dir) {
+        let (file, text, asset_dir) = match scene::scene_source(scene, dir) {
             SceneSource::Embedded { name, text } => (
                 PinnedFile::new(name, text.as_bytes()),
                 text.to_string(),
-                GeoJsonDir::Embedded,
+                AssetDir::Embedded,
             ),
             SceneSource::File(path) => {
                 let text = config::read_file(&path, config::MAX_CONFIG_BYTES)
                     .map_err(SpecError::Scenario)?;
                 let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
                 let file = PinnedFile::new(name(&beside.join(scene)), text.as_bytes());
-                (file, text, GeoJsonDir::Folder(folder))
+                (file, text, AssetDir::Folder(folder))
             }
         };
         pinned.push(file);
-        // The scene's GeoJSON file, named as seen from the study file's folder.
-        if let Some(g) = toml::from_str::<Scene>(&text).ok().and_then(|s| s.geojson) {
-            let (shown, geojson) = scene::geojson_text(&g.file, &geojson_dir).map_err(|e| {
-                SpecError::Scenario(ConfigError::at(
-                    Origin::Default(format!("scene {scene}")),
-                    e,
-                ))
-            })?;
-            let shown = match &geojson_dir {
-                GeoJsonDir::Embedded => shown,
-                GeoJsonDir::Folder(_) => {
-                    let scene_folder = Path::new(scene).parent().unwrap_or(Path::new(""));
-                    name(&beside.join(scene_folder).join(&g.file))
-                }
-            };
-            pinned.push(PinnedFile::new(shown, geojson.as_bytes()));
-        }
-        // And its mesh files.
-        if let GeoJsonDir::Folder(folder) = &geojson_dir {
-            let meshes = toml::from_str::<Scene>(&text)
-                .map(|s| s.meshes)
-                .unwrap_or_default();
-            for m in meshes {
-                let bytes = std::fs::read(folder.join(&m.file)).unwrap_or_default();
-                let scene_folder = Path::new(scene).parent().unwrap_or(Path::new(""));
-                pinned.push(PinnedFile::new(
-                    name(&beside.join(scene_folder).join(&m.file)),
-                    &bytes,
-                ));
-            }
-        }
+        pinned.extend(named_files(scene, &text, &asset_dir, &|p| {
+            name(&beside.join(p))
+        })?);
     }
     Ok(pinned)
+}
+
+/// The files scene `scene` (its text `text`) names — its GeoJSON file and its meshes — read
+/// from `asset_dir` and pinned under `shown` of their path relative to the scenario's folder.
+fn named_files(
+    scene: &str,
+    text: &str,
+    asset_dir: &AssetDir,
+    shown: &dyn Fn(&Path) -> String,
+) -> Result<Vec<PinnedFile>, SpecError> {
+    let Ok(named) = toml::from_str::<Scene>(text) else {
+        return Ok(Vec::new());
+    };
+    let located = |e: Invalid| {
+        SpecError::Scenario(ConfigError::at(
+            Origin::Default(format!("scene {scene}")),
+            e,
+        ))
+    };
+    let scene_folder = Path::new(scene).parent().unwrap_or(Path::new(""));
+    let files = named
+        .geojson
+        .iter()
+        .map(|g| (g.file.as_str(), scene::MAX_GEOJSON_BYTES))
+        .chain(
+            named
+                .meshes
+                .iter()
+                .map(|m| (m.file.as_str(), scene::MAX_MESH_BYTES)),
+        );
+    let mut out = Vec::new();
+    for (file, limit) in files {
+        let (embedded_name, bytes) = scene::asset_text(
+            (KeyPath::root().key("file"), "named"),
+            file,
+            asset_dir,
+            limit,
+        )
+        .map_err(located)?;
+        let name = match asset_dir {
+            AssetDir::Embedded => embedded_name,
+            AssetDir::Folder(_) => shown(&scene_folder.join(file)),
+        };
+        out.push(PinnedFile::new(name, bytes.as_bytes()));
+    }
+    Ok(out)
 }
 
 /// `axes[i].values[j]`.
