@@ -12,7 +12,8 @@
 //!
 //! Distractors — other traffic — are the same servoed boxes, driving their own motions; they
 //! collide with the ground and the buildings but with no other vehicle (a collision group), so
-//! they never push a target off its path, and they never block a line of sight.
+//! they never push a target off its path; like targets, they block lines of sight
+//! ([`World::vehicle_blocks`]).
 //!
 //! Prism buildings (from GeoJSON) are static triangle meshes of their exact surface in Rapier,
 //! and a [`PrismGrid`] of their own answers line of sight in f64.
