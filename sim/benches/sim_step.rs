@@ -10,7 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use skytrack_sim::motion::{MotionClass, TargetMotion};
 use skytrack_sim::scene::Scene;
-use skytrack_sim::synthetic::lattice_city_geojson;
+use skytrack_sim::synthetic::{lattice_city_geojson, lcg};
 use skytrack_sim::visibility::{Camera, FovModel, Gimbal, ideal_fov, line_of_sight};
 use skytrack_sim::world::{VehicleRef, World};
 use skytrack_vision::camera::Intrinsics;
@@ -74,20 +74,39 @@ fn bench(c: &mut Criterion) {
     });
 }
 
+/// Benchmarks `segment_blocked` on `segments` of `world` as `line_of_sight_rays/{name}`, after
+/// saying how many are blocked.
+fn ray_group(
+    c: &mut Criterion,
+    name: &str,
+    world: &World,
+    segments: &[(Vector3<f64>, Vector3<f64>)],
+) {
+    use criterion::Throughput;
+    let count = || {
+        segments
+            .iter()
+            .filter(|(a, b)| world.segment_blocked(a, b))
+            .count()
+    };
+    eprintln!(
+        "line_of_sight_rays/{name}: {} of {} segments blocked",
+        count(),
+        segments.len()
+    );
+    let mut group = c.benchmark_group("line_of_sight_rays");
+    group.throughput(Throughput::Elements(segments.len() as u64));
+    group.bench_function(name, |b| b.iter(|| black_box(count())));
+    group.finish();
+}
+
 /// Line-of-sight rays per second on the city scene: segments from UAV positions at 30–120 m to
 /// points on the streets and blocks; most (88 %) are blocked by a building.
 fn rays(c: &mut Criterion) {
-    use criterion::Throughput;
     let mut world = city_world();
     world.advance_to(0.1);
-    // A fixed pseudo-random set (LCG) of segments, the same every run.
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    // A fixed pseudo-random set of segments, the same every run.
+    let mut next = lcg(0x9E37_79B9_7F4A_7C15);
     let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..4096)
         .map(|_| {
             let from = Vector3::new(
@@ -99,27 +118,7 @@ fn rays(c: &mut Criterion) {
             (from, to)
         })
         .collect();
-    let blocked = segments
-        .iter()
-        .filter(|(a, b)| world.segment_blocked(a, b))
-        .count();
-    eprintln!(
-        "line_of_sight_rays: {blocked} of {} segments blocked",
-        segments.len()
-    );
-    let mut group = c.benchmark_group("line_of_sight_rays");
-    group.throughput(Throughput::Elements(segments.len() as u64));
-    group.bench_function("city_4096", |b| {
-        b.iter(|| {
-            black_box(
-                segments
-                    .iter()
-                    .filter(|(a, b)| world.segment_blocked(a, b))
-                    .count(),
-            )
-        })
-    });
-    group.finish();
+    ray_group(c, "city_4096", &world, &segments);
 }
 
 fn lattice_scene(side: usize) -> Scene {
@@ -134,15 +133,8 @@ fn lattice_scene(side: usize) -> Scene {
 /// Line-of-sight rays per second through 5 041 prisms: from UAVs at 30–120 m anywhere over the
 /// city to ground points within 100 m of them horizontally, as a camera looks at a car.
 fn prism_rays(c: &mut Criterion) {
-    use criterion::Throughput;
     let world = World::new(&lattice_scene(71), &[], 1.0 / 60.0).unwrap();
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = lcg(0x9E37_79B9_7F4A_7C15);
     let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..4096)
         .map(|_| {
             let from = Vector3::new(
@@ -158,27 +150,7 @@ fn prism_rays(c: &mut Criterion) {
             (from, to)
         })
         .collect();
-    let blocked = segments
-        .iter()
-        .filter(|(a, b)| world.segment_blocked(a, b))
-        .count();
-    eprintln!(
-        "line_of_sight_rays/prisms_5041: {blocked} of {} segments blocked",
-        segments.len()
-    );
-    let mut group = c.benchmark_group("line_of_sight_rays");
-    group.throughput(Throughput::Elements(segments.len() as u64));
-    group.bench_function("prisms_5041", |b| {
-        b.iter(|| {
-            black_box(
-                segments
-                    .iter()
-                    .filter(|(a, b)| world.segment_blocked(a, b))
-                    .count(),
-            )
-        })
-    });
-    group.finish();
+    ray_group(c, "prisms_5041", &world, &segments);
 }
 
 /// Reading a 10 000-footprint GeoJSON file (parse, validate, project) and building its world

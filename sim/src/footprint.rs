@@ -68,8 +68,6 @@ pub struct Footprint {
     outer: Vec<Vector2<f64>>,
     holes: Vec<Vec<Vector2<f64>>>,
     bounds: [f64; 4],
-    /// Every ring's edges, outer then holes: [from, to], for the segment test's one pass.
-    edges: Vec<[Vector2<f64>; 2]>,
 }
 
 /// A footprint extruded from the ground (z = 0) to `height_m`.
@@ -285,15 +283,10 @@ impl Footprint {
                 ]
             },
         );
-        let edges = std::iter::once(&outer)
-            .chain(&cleaned)
-            .flat_map(|ring| (0..ring.len()).map(|i| [ring[i], ring[(i + 1) % ring.len()]]))
-            .collect();
         Ok(Self {
             outer,
             holes: cleaned,
             bounds,
-            edges,
         })
     }
 
@@ -339,15 +332,10 @@ impl Footprint {
     /// Whether the closed segment a–b meets the closed region: an end inside, or an edge
     /// crossed.
     pub fn meets_segment(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
-        // A segment that crosses no ring lies in one face of the plane: a's. Edges whose box
-        // misses the segment's are rejected before the orientation tests.
-        let (lo, hi) = (a.inf(&b), a.sup(&b));
-        let crosses = self.edges.iter().any(|[p, q]| {
-            let apart = p[0].max(q[0]) < lo[0]
-                || p[0].min(q[0]) > hi[0]
-                || p[1].max(q[1]) < lo[1]
-                || p[1].min(q[1]) > hi[1];
-            !apart && segments_meet(a, b, *p, *q)
+        // A segment that crosses no ring lies in one face of the plane: a's.
+        let crosses = self.rings().any(|ring| {
+            let n = ring.len();
+            (0..n).any(|i| segments_meet(a, b, ring[i], ring[(i + 1) % n]))
         });
         crosses || self.contains(a)
     }

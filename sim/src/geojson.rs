@@ -236,22 +236,10 @@ fn feature(f: &Value, i: usize, reading: &Reading) -> Result<Option<Parsed>, Geo
     let cat = format!("{gat}.coordinates");
     let shape = match kind {
         "Polygon" => Shape::Polygons(vec![rings(coords()?, &cat)?]),
-        "MultiPolygon" => Shape::Polygons(
-            array(coords()?, &cat)?
-                .iter()
-                .enumerate()
-                .map(|(k, p)| rings(p, &format!("{cat}[{k}]")))
-                .collect::<Result<_, _>>()?,
-        ),
+        "MultiPolygon" => Shape::Polygons(each(coords()?, &cat, rings)?),
         "LineString" | "MultiLineString" if !properties.contains_key("highway") => return Ok(None),
         "LineString" => Shape::Lines(vec![line(coords()?, &cat)?]),
-        "MultiLineString" => Shape::Lines(
-            array(coords()?, &cat)?
-                .iter()
-                .enumerate()
-                .map(|(k, l)| line(l, &format!("{cat}[{k}]")))
-                .collect::<Result<_, _>>()?,
-        ),
+        "MultiLineString" => Shape::Lines(each(coords()?, &cat, line)?),
         _ => return Ok(None),
     };
     let height_m = match shape {
@@ -268,6 +256,19 @@ fn feature(f: &Value, i: usize, reading: &Reading) -> Result<Option<Parsed>, Geo
         height_m,
         name,
     }))
+}
+
+/// `read` of every member of the array `v` at `at`, each located at `at[k]`.
+fn each<T>(
+    v: &Value,
+    at: &str,
+    read: fn(&Value, &str) -> Result<T, GeoJsonError>,
+) -> Result<Vec<T>, GeoJsonError> {
+    array(v, at)?
+        .iter()
+        .enumerate()
+        .map(|(k, m)| read(m, &format!("{at}[{k}]")))
+        .collect()
 }
 
 fn array<'v>(v: &'v Value, at: &str) -> Result<&'v Vec<Value>, GeoJsonError> {

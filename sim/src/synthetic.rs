@@ -3,16 +3,22 @@
 //! not convex), every third an L-shaped hexagon, heights 4–80 m, from a fixed LCG so that every
 //! call gives the same bytes.
 
-/// A GeoJSON FeatureCollection (metres) of `side`² irregular footprints on a 25 m lattice:
-/// jittered pentagons, every third an L-shaped hexagon, heights 4–80 m.
-pub fn lattice_city_geojson(side: usize) -> String {
-    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut next = || {
+/// A fixed pseudo-random sequence in [0, 1) from `seed` (Knuth's 64-bit LCG, its top 53
+/// bits): the same numbers on every machine, for benchmarks and tests that need no statistics.
+pub fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
         state = state
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1);
         (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    }
+}
+
+/// A GeoJSON FeatureCollection (metres) of `side`² irregular footprints on a 25 m lattice:
+/// jittered pentagons, every third an L-shaped hexagon, heights 4–80 m.
+pub fn lattice_city_geojson(side: usize) -> String {
+    let mut next = lcg(0x2545_F491_4F6C_DD1D);
     let mut features = Vec::with_capacity(side * side);
     let half = side as f64 * 12.5;
     for i in 0..side {

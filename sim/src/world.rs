@@ -758,13 +758,8 @@ mod tests {
         boxes: [[[f64; 2]; 3]; 2],
         n: usize,
     ) -> (usize, usize) {
-        let mut state: u64 = 99;
-        let mut next = |[lo, hi]: [f64; 2]| {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = crate::synthetic::lcg(99);
+        let mut next = |[lo, hi]: [f64; 2]| lo + (hi - lo) * unit();
         let (mut blocked, mut differ) = (0, 0);
         for _ in 0..n {
             let [from, to] = boxes.map(|b| Vector3::new(next(b[0]), next(b[1]), next(b[2])));

@@ -2,7 +2,6 @@
 //! type (its keys put under their place in the file), then the checks that need more than one
 //! table — a target inside a building or on another target, a UAV's target, the teams.
 
-use nalgebra::Vector2;
 use skytrack_render::Look;
 use skytrack_sim::motion::TargetMotion;
 use skytrack_sim::scene::Scene;
@@ -135,7 +134,7 @@ fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> 
                 ),
             )?;
         }
-        let corners = start_corners(m.start, half, yaw);
+        let corners = start_footprint(m).corners();
         if let Some(b) = scene
             .prisms
             .iter()
@@ -164,15 +163,6 @@ fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> 
         }
     }
     Ok(())
-}
-
-/// The corners of a vehicle's footprint at `centre` with half sides `half`, turned `yaw`.
-fn start_corners(centre: Vector2<f64>, half: [f64; 2], yaw: f64) -> [Vector2<f64>; 4] {
-    let (s, c) = yaw.sin_cos();
-    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(a, b)| {
-        let (x, y) = (a * half[0], b * half[1]);
-        centre + Vector2::new(c * x - s * y, s * x + c * y)
-    })
 }
 
 /// Each target's team, one per target that UAVs track: its graph, weights and step must work.

@@ -145,7 +145,12 @@ impl Traffic {
         } else {
             self.routes(scene)?
         };
-        let network = StreetNetwork::new(&scene.streets);
+        // The street network, built only for street traffic.
+        let network = if d.streets {
+            StreetNetwork::new(&scene.streets)
+        } else {
+            StreetNetwork::default()
+        };
         need(
             !d.streets || !network.is_empty(),
             "streets",
