@@ -110,8 +110,20 @@ pub fn segments_meet(
     q1: Vector2<f64>,
     q2: Vector2<f64>,
 ) -> bool {
+    meets_given_sides(p1, p2, q1, q2, cross(p1, p2, q1), cross(p1, p2, q2))
+}
+
+/// [`segments_meet`] with the sides `d3`, `d4` of q1 and q2 of the line p1 p2 (the `cross`
+/// values) already known.
+fn meets_given_sides(
+    p1: Vector2<f64>,
+    p2: Vector2<f64>,
+    q1: Vector2<f64>,
+    q2: Vector2<f64>,
+    d3: f64,
+    d4: f64,
+) -> bool {
     let (d1, d2) = (cross(q1, q2, p1), cross(q1, q2, p2));
-    let (d3, d4) = (cross(p1, p2, q1), cross(p1, p2, q2));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
         && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
     {
@@ -207,6 +219,23 @@ fn ring_strictly_contains(ring: &[Vector2<f64>], p: Vector2<f64>) -> bool {
         cross(a, b, p) == 0.0 && on_segment(a, b, p)
     });
     !on_boundary && ring_contains(ring, p)
+}
+
+/// Whether the closed segment a–b meets an edge of `ring`. Each vertex's side of the line ab
+/// is found once, and only an edge whose ends are not strictly on one side of it gets the rest
+/// of [`segments_meet`] — the same predicate, with half the orientation tests.
+fn ring_meets_segment(ring: &[Vector2<f64>], a: Vector2<f64>, b: Vector2<f64>) -> bool {
+    let mut q1 = ring[ring.len() - 1];
+    let mut side1 = cross(a, b, q1);
+    for &q2 in ring {
+        let side2 = cross(a, b, q2);
+        let apart = (side1 > 0.0 && side2 > 0.0) || (side1 < 0.0 && side2 < 0.0);
+        if !apart && meets_given_sides(a, b, q1, q2, side1, side2) {
+            return true;
+        }
+        (q1, side1) = (q2, side2);
+    }
+    false
 }
 
 fn rings_meet(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> bool {
@@ -333,11 +362,7 @@ impl Footprint {
     /// crossed.
     pub fn meets_segment(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
         // A segment that crosses no ring lies in one face of the plane: a's.
-        let crosses = self.rings().any(|ring| {
-            let n = ring.len();
-            (0..n).any(|i| segments_meet(a, b, ring[i], ring[(i + 1) % n]))
-        });
-        crosses || self.contains(a)
+        self.rings().any(|ring| ring_meets_segment(ring, a, b)) || self.contains(a)
     }
 
     /// Whether the region overlaps the convex polygon `corners` (counter-clockwise or not):

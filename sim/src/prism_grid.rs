@@ -1,31 +1,126 @@
 //! Line of sight through prism buildings at city scale: a uniform grid over the prisms' ground
 //! boxes, walked cell by cell along a segment's ground track (Amanatides and Woo's traversal)
-//! from its lower end up, with the exact segment test of [`Prism::meets_segment`] for the
-//! prisms of each cell. A cell is skipped when the segment is already above its tallest prism
+//! from its lower end up. A cell is skipped when the segment is already above its tallest prism
 //! there, and the walk stops once the segment rises above the tallest prism of the city — so a
 //! ray from a camera down to a car tests the few buildings around the car, nearest first, and
-//! stops at the first that blocks it. Exact in f64.
+//! stops at the first that blocks it.
+//!
+//! Each cell keeps its prisms' boxes inline (in f32, rounded outwards past a margin), so a walk
+//! reads one run of memory per cell and rejects most prisms by a slab test on their box. Only a
+//! prism whose box the segment meets gets the exact f64 test of [`Prism::meets_segment`]; the box
+//! test is conservative, so the answer is that exact test's. The grid tests its own copy of the
+//! prisms, ordered by cell, so that neighbouring buildings are near each other in memory: a
+//! random ray over a large city otherwise waits on the cache more than it computes.
 
 use crate::footprint::Prism;
 
 /// Most cells the grid may have.
 const MAX_CELLS: usize = 1 << 22;
+/// How far past its bounds a prism is entered into cells and widened in its box (m): far more
+/// than the rounding of the walk and of the box test.
+const BOX_MARGIN_M: f64 = 1e-6;
+
+/// A prism's bounding box as a cell keeps it: [min east, min north, max east, max north, top]
+/// (m; the bottom is the ground), rounded outwards, and the prism's index.
+#[derive(Debug, Clone, Copy)]
+struct PrismBox {
+    bounds_m: [f32; 5],
+    prism: u32,
+}
+
+impl PrismBox {
+    fn new(prism: &Prism, index: usize) -> Self {
+        let b = prism.footprint.bounds();
+        let below = |v: f64| {
+            let f = (v - BOX_MARGIN_M) as f32;
+            if f64::from(f) > v - BOX_MARGIN_M {
+                f.next_down()
+            } else {
+                f
+            }
+        };
+        let above = |v: f64| {
+            let f = (v + BOX_MARGIN_M) as f32;
+            if f64::from(f) < v + BOX_MARGIN_M {
+                f.next_up()
+            } else {
+                f
+            }
+        };
+        Self {
+            bounds_m: [
+                below(b[0]),
+                below(b[1]),
+                above(b[2]),
+                above(b[3]),
+                above(prism.height_m),
+            ],
+            prism: index as u32,
+        }
+    }
+}
+
+/// A cell: where its boxes start in the grid's list, and the top of the tallest (m).
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    start: u32,
+    tallest_m: f32,
+}
 
 /// The grid over a city's prisms.
 #[derive(Debug, Clone, Default)]
 pub struct PrismGrid {
+    /// The prisms in the order given.
     prisms: Vec<Prism>,
+    /// The same, row by row of the cells their centres are in; boxes point into this.
+    walked: Vec<Prism>,
     /// [min east, min north] of the grid (m).
     origin: [f64; 2],
     cell_m: f64,
+    /// 1 / `cell_m` (1/m).
+    per_cell_m: f64,
     cells: [usize; 2],
-    /// Per cell: where its prisms start in `items` (one more entry than cells).
-    starts: Vec<u32>,
-    items: Vec<u32>,
-    /// Per cell: the tallest of its prisms (m).
-    tallest: Vec<f64>,
+    /// Row by row, one more than there are cells (the last marks the end of `boxes`).
+    cell_list: Vec<Cell>,
+    boxes: Vec<PrismBox>,
     /// The tallest prism of all (m).
     ceiling_m: f64,
+}
+
+/// The segment `low` + s `d`, 0 ≤ s ≤ 1, with 1 / `d` per axis (finite where `d` is 0).
+struct Walk {
+    low: [f64; 3],
+    d: [f64; 3],
+    per_d: [f64; 3],
+}
+
+impl Walk {
+    fn new(low: [f64; 3], high: [f64; 3]) -> Self {
+        let d = [0, 1, 2].map(|k| high[k] - low[k]);
+        // A tiny stand-in for 0 keeps 0 × 1/d finite (a segment in a box's face touches it).
+        let per_d = d.map(|v| 1.0 / if v.abs() < 1e-300 { 1e-300 } else { v });
+        Self { low, d, per_d }
+    }
+
+    fn at(&self, s: f64, k: usize) -> f64 {
+        self.low[k] + s * self.d[k]
+    }
+
+    /// Whether the segment meets the box (the slab test): conservative, as the box is widened.
+    fn meets_box(&self, b: &[f32; 5]) -> bool {
+        let lo = [f64::from(b[0]), f64::from(b[1]), 0.0];
+        let hi = [f64::from(b[2]), f64::from(b[3]), f64::from(b[4])];
+        let (mut s0, mut s1) = (0.0_f64, 1.0_f64);
+        for k in 0..3 {
+            let (a, b) = (
+                (lo[k] - self.low[k]) * self.per_d[k],
+                (hi[k] - self.low[k]) * self.per_d[k],
+            );
+            s0 = s0.max(a.min(b));
+            s1 = s1.min(a.max(b));
+        }
+        s0 <= s1
+    }
 }
 
 impl PrismGrid {
@@ -66,27 +161,45 @@ impl PrismGrid {
         let mut grid = Self {
             origin: [all[0], all[1]],
             cell_m,
+            per_cell_m: 1.0 / cell_m,
             cells,
             ceiling_m: prisms.iter().map(|p| p.height_m).fold(0.0, f64::max),
             ..Self::default()
         };
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); cells[0] * cells[1]];
-        for (i, b) in bounds.iter().enumerate() {
-            let (x0, y0) = grid.cell_of(b[0], b[1]);
-            let (x1, y1) = grid.cell_of(b[2], b[3]);
+        // The walk's copy of the prisms in row-major order of their cells, so that neighbours
+        // are near each other in memory too.
+        let mut order: Vec<usize> = (0..prisms.len()).collect();
+        order.sort_by_key(|&i| {
+            let b = bounds[i];
+            let (x, y) = grid.cell_of((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
+            (y, x)
+        });
+        grid.walked = order.iter().map(|&i| prisms[i].clone()).collect();
+        let mut lists: Vec<Vec<PrismBox>> = vec![Vec::new(); cells[0] * cells[1]];
+        // Each prism goes into every cell its widened bounds meet, so that a segment passing
+        // within rounding of a cell corner still finds it.
+        for (i, prism) in grid.walked.iter().enumerate() {
+            let b = prism.footprint.bounds();
+            let (x0, y0) = grid.cell_of(b[0] - BOX_MARGIN_M, b[1] - BOX_MARGIN_M);
+            let (x1, y1) = grid.cell_of(b[2] + BOX_MARGIN_M, b[3] + BOX_MARGIN_M);
             for y in y0..=y1 {
                 for x in x0..=x1 {
-                    lists[y * cells[0] + x].push(i as u32);
+                    lists[y * cells[0] + x].push(PrismBox::new(prism, i));
                 }
             }
         }
-        grid.starts.push(0);
         for list in &lists {
-            grid.items.extend(list);
-            grid.starts.push(grid.items.len() as u32);
-            let tallest = list.iter().map(|&i| prisms[i as usize].height_m);
-            grid.tallest.push(tallest.fold(f64::NEG_INFINITY, f64::max));
+            let tallest = list.iter().map(|b| b.bounds_m[4]);
+            grid.cell_list.push(Cell {
+                start: grid.boxes.len() as u32,
+                tallest_m: tallest.fold(f32::NEG_INFINITY, f32::max),
+            });
+            grid.boxes.extend(list);
         }
+        grid.cell_list.push(Cell {
+            start: grid.boxes.len() as u32,
+            tallest_m: f32::NEG_INFINITY,
+        });
         grid.prisms = prisms;
         grid
     }
@@ -96,15 +209,63 @@ impl PrismGrid {
         &self.prisms
     }
 
-    /// The cell holding (x, y), clamped to the grid.
+    /// The cell holding (x, y), clamped to the grid. Truncating a non-negative value is its
+    /// floor, without a call to `floor` on targets lacking SSE4.1.
     fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
-        let c = |v: f64, o: f64, n: usize| {
-            (((v - o) / self.cell_m).floor().max(0.0) as usize).min(n - 1)
-        };
+        let c =
+            |v: f64, o: f64, n: usize| (((v - o) * self.per_cell_m).max(0.0) as usize).min(n - 1);
         (
             c(x, self.origin[0], self.cells[0]),
             c(y, self.origin[1], self.cells[1]),
         )
+    }
+
+    /// The part s in [s0, s1] of the walk, within 0 ≤ s ≤ 1, whose ground track is over the
+    /// grid, or `None` where it misses it.
+    fn over_grid(&self, walk: &Walk) -> Option<(f64, f64)> {
+        let (mut s0, mut s1) = (0.0_f64, 1.0_f64);
+        for k in 0..2 {
+            let hi = self.origin[k] + self.cells[k] as f64 * self.cell_m;
+            let (low, high) = (walk.low[k], walk.at(1.0, k));
+            if low.min(high) >= self.origin[k] && low.max(high) <= hi {
+                continue;
+            }
+            if walk.d[k].abs() < 1e-12 {
+                if low < self.origin[k] || low > hi {
+                    return None;
+                }
+                continue;
+            }
+            let (a, b) = ((self.origin[k] - low) / walk.d[k], (hi - low) / walk.d[k]);
+            s0 = s0.max(a.min(b));
+            s1 = s1.min(a.max(b));
+        }
+        (s0 <= s1).then_some((s0, s1))
+    }
+
+    /// Whether a prism of `cell` not among the `tested` ones blocks the segment `from` +
+    /// t (`to` − `from`), 0 ≤ t ≤ `t_max`; those tested join `tested` (a ring of the last few).
+    fn cell_blocks(
+        &self,
+        cell: usize,
+        walk: &Walk,
+        segment: ([f64; 3], [f64; 3], f64),
+        tested: &mut ([u32; 8], usize),
+    ) -> bool {
+        let (from, to, t_max) = segment;
+        let boxes = &self.boxes
+            [self.cell_list[cell].start as usize..self.cell_list[cell + 1].start as usize];
+        for b in boxes {
+            if tested.0.contains(&b.prism) || !walk.meets_box(&b.bounds_m) {
+                continue;
+            }
+            if self.walked[b.prism as usize].meets_segment(from, to, t_max) {
+                return true;
+            }
+            tested.0[tested.1] = b.prism;
+            tested.1 = (tested.1 + 1) % tested.0.len();
+        }
+        false
     }
 
     /// Whether the segment `from` + t (`to` − `from`), 0 ≤ t ≤ `t_max`, meets a prism.
@@ -114,68 +275,47 @@ impl PrismGrid {
         }
         let end = [0, 1, 2].map(|k| from[k] + t_max * (to[k] - from[k]));
         // Walk from the lower end up: the height only grows along the walk.
-        let (low, high) = if end[2] <= from[2] {
-            (end, from)
+        let walk = if end[2] <= from[2] {
+            Walk::new(end, from)
         } else {
-            (from, end)
+            Walk::new(from, end)
         };
-        let d = [high[0] - low[0], high[1] - low[1], high[2] - low[2]];
-        // The part of the ground track over the grid: s in [s0, s1].
-        let (mut s0, mut s1) = (0.0_f64, 1.0_f64);
-        let hi = [
-            self.origin[0] + self.cells[0] as f64 * self.cell_m,
-            self.origin[1] + self.cells[1] as f64 * self.cell_m,
-        ];
-        for k in 0..2 {
-            if d[k].abs() < 1e-12 {
-                if low[k] < self.origin[k] || low[k] > hi[k] {
-                    return false;
-                }
-                continue;
-            }
-            let (a, b) = ((self.origin[k] - low[k]) / d[k], (hi[k] - low[k]) / d[k]);
-            s0 = s0.max(a.min(b));
-            s1 = s1.min(a.max(b));
-        }
-        if s0 > s1 {
+        if walk.low[2] > self.ceiling_m {
             return false;
         }
-        let at = |s: f64, k: usize| low[k] + s * d[k];
-        let (mut x, mut y) = self.cell_of(at(s0, 0), at(s0, 1));
+        let Some((s0, s1)) = self.over_grid(&walk) else {
+            return false;
+        };
+        let (mut x, mut y) = self.cell_of(walk.at(s0, 0), walk.at(s0, 1));
         // Per axis: the step, the s of the next cell boundary, and the s one cell takes.
         let axis = |k: usize, cell: usize| -> (isize, f64, f64) {
-            if d[k].abs() < 1e-12 {
+            if walk.d[k].abs() < 1e-12 {
                 return (0, f64::INFINITY, f64::INFINITY);
             }
-            let step = if d[k] > 0.0 { 1 } else { -1 };
+            let step = if walk.d[k] > 0.0 { 1 } else { -1 };
             let boundary =
-                self.origin[k] + (cell as f64 + f64::from(u8::from(d[k] > 0.0))) * self.cell_m;
-            ((step), (boundary - low[k]) / d[k], self.cell_m / d[k].abs())
+                self.origin[k] + (cell as f64 + f64::from(u8::from(walk.d[k] > 0.0))) * self.cell_m;
+            (
+                step,
+                (boundary - walk.low[k]) * walk.per_d[k],
+                self.cell_m * walk.per_d[k].abs(),
+            )
         };
         let (step_x, mut next_x, delta_x) = axis(0, x);
         let (step_y, mut next_y, delta_y) = axis(1, y);
         let mut s = s0;
         // The last prisms tested (a prism spans a few cells): each is tested once per walk.
-        let mut tested = [u32::MAX; 8];
-        let mut slot = 0;
+        let mut tested = ([u32::MAX; 8], 0);
         loop {
-            let z = low[2] + s * d[2];
+            let z = walk.at(s, 2);
             if z > self.ceiling_m {
                 return false;
             }
             let cell = y * self.cells[0] + x;
-            if z <= self.tallest[cell] {
-                let items = &self.items[self.starts[cell] as usize..self.starts[cell + 1] as usize];
-                for &i in items {
-                    if tested.contains(&i) {
-                        continue;
-                    }
-                    if self.prisms[i as usize].meets_segment(from, to, t_max) {
-                        return true;
-                    }
-                    tested[slot] = i;
-                    slot = (slot + 1) % tested.len();
-                }
+            if z <= f64::from(self.cell_list[cell].tallest_m)
+                && self.cell_blocks(cell, &walk, (from, to, t_max), &mut tested)
+            {
+                return true;
             }
             s = next_x.min(next_y);
             if s > s1 {
@@ -262,5 +402,39 @@ mod tests {
                     ))
             );
         }
+    }
+
+    /// Segments that only touch a prism — along the line of its bounds, or level with its roof
+    /// — where the boxes' margin must keep the exact test's answer (touching counts).
+    #[test]
+    fn touching_segments_are_found_as_by_the_exact_test() {
+        let mut rng = StdRng::seed_from_u64(9);
+        let prisms = city(&mut rng);
+        let grid = PrismGrid::new(prisms.clone());
+        let brute = |a: [f64; 3], b: [f64; 3]| prisms.iter().any(|p| p.meets_segment(a, b, 1.0));
+        let mut touching = 0;
+        for p in prisms.iter().step_by(7) {
+            let b = p.footprint.bounds();
+            let (h, mid) = (p.height_m, (b[1] + b[3]) / 2.0);
+            let segments = [
+                // Along the southern line of its bounds, low: it meets the southernmost vertex.
+                ([b[0] - 3.0, b[1], 1.0], [b[2] + 3.0, b[1], 1.0]),
+                // Along its western line, sloping.
+                ([b[0], b[1] - 3.0, 0.5], [b[0], b[3] + 3.0, 2.0]),
+                // Level with its roof, across it.
+                ([b[0] - 3.0, mid, h], [b[2] + 3.0, mid, h]),
+                // Down onto its roof's level from above, ending there.
+                (
+                    [(b[0] + b[2]) / 2.0, mid, h + 30.0],
+                    [(b[0] + b[2]) / 2.0, mid, h],
+                ),
+            ];
+            for (a, e) in segments {
+                let expected = brute(a, e);
+                assert_eq!(grid.blocks(a, e, 1.0), expected, "{a:?} → {e:?}");
+                touching += usize::from(expected);
+            }
+        }
+        assert!(touching > 100, "{touching}");
     }
 }

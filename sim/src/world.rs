@@ -54,8 +54,9 @@ const REFERENCE_RESYNC_M: f64 = 0.25;
 /// physics engine. Larger scenes use the engine's BVH.
 struct Occluders {
     boxes: Vec<OccluderBox>,
-    /// Per box: the footprint's east/north bounding box [min_x, min_y, max_x, max_y] (m).
-    bounds: Vec<[f64; 4]>,
+    /// Per box: the footprint's east/north bounding box and its top [min_x, min_y, max_x,
+    /// max_y, top_z] (m).
+    bounds: Vec<[f64; 5]>,
 }
 
 /// A box's centre (m), half extents in its own frame (m), and (cos, sin) of its yaw.
@@ -89,6 +90,7 @@ impl Occluders {
                     centre[1] - ey,
                     centre[0] + ex,
                     centre[1] + ey,
+                    centre[2] + half[2],
                 ]
             })
             .collect();
@@ -101,8 +103,9 @@ impl Occluders {
         let end = from + dir * len;
         let (lo_x, hi_x) = (from[0].min(end[0]), from[0].max(end[0]));
         let (lo_y, hi_y) = (from[1].min(end[1]), from[1].max(end[1]));
+        let lo_z = from[2].min(end[2]);
         for ((centre, half, (c, s)), b) in self.boxes.iter().zip(&self.bounds) {
-            if hi_x < b[0] || lo_x > b[2] || hi_y < b[1] || lo_y > b[3] {
+            if hi_x < b[0] || lo_x > b[2] || hi_y < b[1] || lo_y > b[3] || lo_z > b[4] {
                 continue;
             }
             // Into the box's frame: rotate by −yaw about its centre.
