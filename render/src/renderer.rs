@@ -370,12 +370,18 @@ impl Renderer {
         let (lighting, shadow) = self.lighting(dynamic.first().copied().unwrap_or_default());
         self.calls = self.calls.wrapping_add(1);
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        if let (Some(map), Some(pipeline), Some(uniform)) =
-            (&self.shared.shadow, &self.pipelines.shadow, shadow)
-        {
-            let instances = (&self.instances, total as u32);
-            let pipelines = (pipeline, self.pipelines.mesh.shadow.as_ref());
-            map.encode(&self.queue, &mut encoder, pipelines, instances, &uniform);
+        if let (Some(map), Some(pipeline), Some(restore), Some(uniform)) = (
+            &mut self.shared.shadow,
+            &self.pipelines.shadow,
+            &self.pipelines.shadow_restore,
+            shadow,
+        ) {
+            let n_static = self.instances.n_static() as u32;
+            let instances = (&self.instances, n_static, total as u32);
+            let pipelines = (pipeline, self.pipelines.mesh.shadow.as_ref(), restore);
+            let moving: Vec<BoxInstance> = dynamic.iter().flat_map(|d| d.iter().copied()).collect();
+            let queue = (&self.queue, &mut encoder);
+            map.encode(queue, pipelines, instances, &uniform, &moving);
         }
         for (n, (cam, &at)) in cameras.iter().zip(&assigned).enumerate() {
             let slot = self.slots.get(at);

@@ -12,11 +12,12 @@ pub(super) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth3
 /// float formats.
 pub(super) const FLOAT_BITS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 
-/// The bind-group layouts: a camera (uniform, shadow map, noise), the shadow pass, the post
-/// pass, the lens map.
+/// The bind-group layouts: a camera (uniform, shadow map, noise), the shadow pass, the shadow
+/// map's restore from its static casters, the post pass, the lens map.
 pub(super) struct Layouts {
     pub(super) camera: wgpu::BindGroupLayout,
     pub(super) shadow: wgpu::BindGroupLayout,
+    pub(super) shadow_restore: wgpu::BindGroupLayout,
     pub(super) post: wgpu::BindGroupLayout,
     pub(super) lens: wgpu::BindGroupLayout,
 }
@@ -43,6 +44,13 @@ impl Layouts {
                 ],
             ),
             shadow: layout("shadow", &[uniform_entry(0)]),
+            shadow_restore: layout(
+                "shadow restore",
+                &[texture_entry(
+                    0,
+                    wgpu::TextureSampleType::Float { filterable: false },
+                )],
+            ),
             post: layout(
                 "post",
                 &[
@@ -222,9 +230,11 @@ fn on(b: bool) -> f64 {
 struct Shaders {
     scene: wgpu::ShaderModule,
     post: wgpu::ShaderModule,
+    shadow_restore: wgpu::ShaderModule,
     camera_layout: wgpu::PipelineLayout,
     post_layout: wgpu::PipelineLayout,
     shadow_layout: wgpu::PipelineLayout,
+    shadow_restore_layout: wgpu::PipelineLayout,
     lens_layout: wgpu::PipelineLayout,
     /// TEXTURES and SUN of shader.wgsl.
     scene_constants: [(&'static str, f64); 2],
@@ -260,9 +270,17 @@ impl Shaders {
                 "post",
                 concat!(include_str!("../screen.wgsl"), include_str!("../post.wgsl")),
             ),
+            shadow_restore: module(
+                "shadow restore",
+                concat!(
+                    include_str!("../screen.wgsl"),
+                    include_str!("../shadow_restore.wgsl")
+                ),
+            ),
             camera_layout: layout_of(&layouts.camera),
             post_layout: layout_of(&layouts.post),
             shadow_layout: layout_of(&layouts.shadow),
+            shadow_restore_layout: layout_of(&layouts.shadow_restore),
             lens_layout: layout_of(&layouts.lens),
             scene_constants: [
                 ("TEXTURES", on(look.textures)),
@@ -357,6 +375,29 @@ impl Shaders {
         pipeline(device, &self.shadow_layout, &stage, geometry, targets)
     }
 
+    /// The copy of the static casters' shadow depth into the working map: every texel the
+    /// scissor lets through, whatever is there.
+    fn shadow_restore(&self, device: &wgpu::Device) -> wgpu::RenderPipeline {
+        let stage = Stage {
+            module: &self.shadow_restore,
+            vs: "vs_screen",
+            fs: Some("fs_restore"),
+            constants: &[],
+        };
+        let targets = Targets {
+            colour: &[],
+            depth: Some(depth_state(true, wgpu::CompareFunction::Always)),
+            samples: 1,
+        };
+        pipeline(
+            device,
+            &self.shadow_restore_layout,
+            &stage,
+            Geometry::Screen,
+            targets,
+        )
+    }
+
     /// The single-sampled id pass of `geometry`: ids alone, or ids and linear depth (`depth`).
     fn ids(&self, device: &wgpu::Device, depth: bool, geometry: Geometry) -> wgpu::RenderPipeline {
         let ids_only = [colour_target(ID_FORMAT)];
@@ -440,6 +481,8 @@ pub(super) struct Pipelines {
     pub(super) ids_depth: Option<wgpu::RenderPipeline>,
     pub(super) sky: Option<wgpu::RenderPipeline>,
     pub(super) shadow: Option<wgpu::RenderPipeline>,
+    /// Restores the shadow map's static casters where moving boxes were.
+    pub(super) shadow_restore: Option<wgpu::RenderPipeline>,
     /// The post pass through a pinhole and through a lens.
     pub(super) post: [wgpu::RenderPipeline; 2],
     /// The post pass of the ids alone through a lens, and of the depth through a lens (made on
@@ -464,6 +507,7 @@ impl Pipelines {
             ids_depth: None,
             sky: look.sky.then(|| shaders.sky(device)),
             shadow: look.sun.map(|_| shaders.shadow(device, Geometry::Boxes)),
+            shadow_restore: look.sun.map(|_| shaders.shadow_restore(device)),
             post: [false, true].map(|lens| shaders.post(device, "fs_post", &both, (lens, true))),
             post_ids: None,
             post_depth: None,

@@ -200,6 +200,8 @@ pub(super) struct Instances {
     pub(super) buffer: wgpu::Buffer,
     capacity: usize,
     statics: Vec<GpuInstance>,
+    /// Counts the changes of the static boxes and meshes (what a cached shadow map depends on).
+    pub(super) static_generation: u64,
     /// Bounds (min, max) of the static boxes and meshes that cast shadows.
     pub(super) static_bounds: Option<(Vec3, Vec3)>,
     /// Bounds of the static boxes alone.
@@ -225,6 +227,7 @@ impl Instances {
             buffer: instance_buffer(device, capacity),
             capacity,
             statics: Vec::new(),
+            static_generation: 0,
             static_bounds: None,
             box_bounds: None,
             mesh: None,
@@ -254,6 +257,7 @@ impl Instances {
                 Some(acc.map_or((p, p), |(lo, hi): (Vec3, Vec3)| (lo.min(p), hi.max(p))))
             });
         self.static_bounds = union(self.box_bounds, self.mesh_bounds);
+        self.static_generation += 1;
     }
 
     /// Whether there are static meshes.
@@ -303,6 +307,7 @@ impl Instances {
         self.statics = boxes.iter().map(GpuInstance::from).collect();
         self.box_bounds = bounds(boxes.iter().filter(|b| b.surface != Surface::Grid));
         self.static_bounds = union(self.box_bounds, self.mesh_bounds);
+        self.static_generation += 1;
         self.reserve(device, queue, self.statics.len());
         queue.write_buffer(&self.buffer, 0, bytemuck::cast_slice(&self.statics));
     }

@@ -698,6 +698,7 @@ fn gl_and_vulkan_agree_where_both_exist() {
         differ <= ids[0].len() / 200,
         "{differ} id pixels differ between GL and Vulkan with realism on"
     );
+    cached_shadow_frames_match_fresh_ones(&AdapterChoice::Backend(wgpu::Backend::Gl));
 }
 
 /// Tiled cameras see what they see alone: each tile's id image matches the camera rendered
@@ -934,5 +935,63 @@ fn tiled_cameras_give_ids_and_depth_alone_as_they_give_them_with_colour() {
         assert!(a.colour.is_empty() && c.colour.len() == 160 * 120 * 4);
         assert!(c.ids == a.ids && c.depth_m == a.depth_m);
         assert_eq!(a.depth_m.len(), 160 * 120);
+    }
+}
+
+/// The shadow map's cache of static casters changes no pixel: a car driving through the
+/// street scene (off the map's fitted bounds and back, and with an id-only call between) gives
+/// each frame the bytes a fresh renderer gives it. (GL is checked in
+/// `gl_and_vulkan_agree_where_both_exist`: EGL refuses adapters to two test threads at once.)
+#[test]
+fn a_cached_shadow_map_gives_the_frames_of_a_fresh_one() {
+    cached_shadow_frames_match_fresh_ones(&AdapterChoice::Auto);
+}
+
+fn cached_shadow_frames_match_fresh_ones(choice: &AdapterChoice) {
+    let (boxes, _, cam) = street_scene();
+    let look = Look {
+        sun: Some(crate::look::Sun {
+            shadow_map_px: 2048,
+            ..crate::look::Sun::default()
+        }),
+        textures: true,
+        ..Look::default()
+    };
+    // Frames 0–3 drive along the street, 4 is far away (the map refits), 5–9 come back, so
+    // the cache is dropped, rebuilt and used again.
+    let path = [
+        (2.0, -3.0),
+        (4.0, -2.0),
+        (6.0, 0.0),
+        (8.0, 3.0),
+        (400.0, 0.0),
+        (8.0, 3.0),
+        (6.0, 0.0),
+        (4.0, -2.0),
+        (2.0, -3.0),
+        (0.0, -6.0),
+    ];
+    let fresh = || {
+        let mut r = Renderer::with_look(choice, look).unwrap_or_else(|e| panic!("{e}"));
+        r.set_static(&boxes);
+        r
+    };
+    let mut cached = fresh();
+    let mut frames = Vec::new();
+    for (k, &(x, y)) in path.iter().enumerate() {
+        let moving = [car(Vec3::new(x, y, 0.75), 0.1 * k as f32)];
+        if k == 7 {
+            cached.set_images(Images::IDS);
+            cached.render(&[cam], &moving, &mut frames).unwrap();
+            cached.set_images(Images::default());
+        }
+        cached.render(&[cam], &moving, &mut frames).unwrap();
+        let mut expected = Vec::new();
+        fresh().render(&[cam], &moving, &mut expected).unwrap();
+        assert!(
+            frames[0].colour == expected[0].colour,
+            "{choice:?}, frame {k}: the cached shadow map changed the colour"
+        );
+        assert_eq!(frames[0].ids, expected[0].ids, "{choice:?}, frame {k}");
     }
 }

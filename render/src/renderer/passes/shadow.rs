@@ -1,5 +1,12 @@
-//! The shadow pass: the depth of every box but the ground seen from the sun, drawn once per call
-//! into a square map fitted to everything that casts a shadow.
+//! The shadow pass: the depth of every box but the ground seen from the sun, into a square map
+//! fitted to everything that casts a shadow.
+//!
+//! Buildings and the sun do not move; only vehicles do. Once the light's matrix has come out the
+//! same for two calls in a row, the static casters are drawn once into a map of their own, and
+//! each later call with that matrix restores their depth only where the last call's moving boxes
+//! were, then draws this call's: the same depth texel for texel as drawing everything (a depth
+//! map is the nearest of what covers a texel, in any order), at the cost of the vehicles alone.
+//! Any other call draws everything, as without the cache.
 
 use glam::{Mat4, Vec3, Vec4};
 
@@ -11,12 +18,36 @@ use crate::look::Look;
 /// The fixed fill light when there is no sun.
 const FILL_LIGHT: Vec3 = Vec3::new(0.35, -0.45, 0.82);
 
+/// Texels added around a moving box's projected bounds when restoring, against the rounding of
+/// the projection.
+const RESTORE_MARGIN_PX: f32 = 2.0;
+
+/// What a cached static map was drawn with: the light's clip matrix (its bits) and the static
+/// boxes' and meshes' generation.
+type CacheKey = ([u32; 16], u64);
+
+/// The pipelines of the shadow pass: boxes, the static meshes' twin, the restore.
+pub(in crate::renderer) type ShadowPipelines<'a> = (
+    &'a wgpu::RenderPipeline,
+    Option<&'a wgpu::RenderPipeline>,
+    &'a wgpu::RenderPipeline,
+);
+
 /// The shadow map and what draws into it.
 pub(in crate::renderer) struct ShadowMap {
     side_px: u32,
+    /// The map the colour pass samples.
     pub(in crate::renderer) view: wgpu::TextureView,
+    /// The static casters alone, bound for the restore.
+    statics_view: wgpu::TextureView,
+    statics_bind_group: wgpu::BindGroup,
     uniform: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
+    /// The key of the last call.
+    last_key: Option<CacheKey>,
+    /// The key `statics_view` was drawn with while `view` holds it plus the last call's moving
+    /// boxes, and those boxes' texel rectangles [x, y, width, height].
+    cached: Option<(CacheKey, Vec<[u32; 4]>)>,
 }
 
 impl ShadowMap {
@@ -41,55 +72,164 @@ impl ShadowMap {
             }],
         });
         let side = sun.shadow_map_px;
-        let texture = device.create_texture(&texture_desc(
-            Some("shadow map"),
-            (side, side),
-            DEPTH_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            1,
-        ));
+        let map = |label| {
+            device
+                .create_texture(&texture_desc(
+                    Some(label),
+                    (side, side),
+                    DEPTH_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                    1,
+                ))
+                .create_view(&Default::default())
+        };
+        let statics_view = map("static shadow casters");
+        let statics_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow restore"),
+            layout: &layouts.shadow_restore,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&statics_view),
+            }],
+        });
         Some(Self {
             side_px: side,
-            view: texture.create_view(&Default::default()),
+            view: map("shadow map"),
+            statics_view,
+            statics_bind_group,
             uniform,
             bind_group,
+            last_key: None,
+            cached: None,
         })
     }
 
-    /// Records the shadow pass with the light's clip matrix `light`, drawing the first
-    /// `total` instances (and the static meshes with `mesh`).
+    /// Records the shadow pass with the light's clip matrix in `uniform`: the static instances
+    /// (the first `n_static`, and the static meshes) and the moving ones up to `total`, whose
+    /// boxes are `moving`.
     pub(in crate::renderer) fn encode(
-        &self,
-        queue: &wgpu::Queue,
-        encoder: &mut wgpu::CommandEncoder,
-        (pipeline, mesh): (&wgpu::RenderPipeline, Option<&wgpu::RenderPipeline>),
-        (instances, total): (&Instances, u32),
+        &mut self,
+        (queue, encoder): (&wgpu::Queue, &mut wgpu::CommandEncoder),
+        pipelines: ShadowPipelines<'_>,
+        (instances, n_static, total): (&Instances, u32, u32),
         uniform: &CameraUniform,
+        moving: &[BoxInstance],
     ) {
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(uniform));
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("shadow"),
-            color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(pipeline);
+        let key = (
+            uniform.light_from_world.map(f32::to_bits),
+            instances.static_generation,
+        );
+        let light = Mat4::from_cols_array(&uniform.light_from_world);
+        let rects = moving
+            .iter()
+            .filter_map(|b| self.texels_of(b, &light))
+            .collect();
+        let (boxes, mesh, restore) = pipelines;
+        let hit = self.cached.as_ref().is_some_and(|(k, _)| *k == key);
+        if !hit && self.last_key != Some(key) {
+            // The light moved: draw everything, as without the cache.
+            let mut pass = depth_pass(encoder, &self.view, wgpu::LoadOp::Clear(1.0));
+            self.draw_casters(&mut pass, (boxes, mesh), instances, 0..total, true);
+            self.last_key = Some(key);
+            self.cached = None;
+            return;
+        }
+        if !hit {
+            let mut pass = depth_pass(encoder, &self.statics_view, wgpu::LoadOp::Clear(1.0));
+            self.draw_casters(&mut pass, (boxes, mesh), instances, 0..n_static, true);
+        }
+        let mut pass = depth_pass(encoder, &self.view, wgpu::LoadOp::Load);
+        pass.set_pipeline(restore);
+        pass.set_bind_group(0, &self.statics_bind_group, &[]);
+        match &self.cached {
+            Some((_, dirty)) if hit => {
+                for r in dirty {
+                    pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_scissor_rect(0, 0, self.side_px, self.side_px);
+            }
+            _ => pass.draw(0..3, 0..1),
+        }
+        self.draw_casters(&mut pass, (boxes, mesh), instances, n_static..total, false);
+        self.last_key = Some(key);
+        self.cached = Some((key, rects));
+    }
+
+    /// Draws the box instances `range` (and the static meshes with `meshes`) into `pass`.
+    fn draw_casters(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        (boxes, mesh): (&wgpu::RenderPipeline, Option<&wgpu::RenderPipeline>),
+        instances: &Instances,
+        range: std::ops::Range<u32>,
+        meshes: bool,
+    ) {
+        pass.set_pipeline(boxes);
         pass.set_bind_group(0, &self.bind_group, &[]);
-        instances.bind(&mut pass);
-        pass.draw(0..36, 0..total);
-        if let Some(mesh) = mesh {
-            instances.draw_mesh(&mut pass, mesh, None);
+        instances.bind(pass);
+        if !range.is_empty() {
+            pass.draw(0..36, range);
+        }
+        if let (Some(mesh), true) = (mesh, meshes) {
+            instances.draw_mesh(pass, mesh, None);
         }
     }
+
+    /// The texels [x, y, width, height] of the map a box may cover under the clip matrix
+    /// `light`, widened by [`RESTORE_MARGIN_PX`]; `None` when it falls off the map.
+    fn texels_of(&self, b: &BoxInstance, light: &Mat4) -> Option<[u32; 4]> {
+        let (lo, hi) = bounds(std::iter::once(b))?;
+        let side = self.side_px as f32;
+        let (mut min, mut max) = (
+            glam::Vec2::splat(f32::INFINITY),
+            glam::Vec2::splat(f32::NEG_INFINITY),
+        );
+        for k in 0..8 {
+            let pick = |bit: usize, a: f32, b: f32| if k & bit == 0 { a } else { b };
+            let corner = Vec3::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+            );
+            let clip = light.project_point3(corner);
+            // Framebuffer texels: x right from the left edge, y down from the top.
+            let texel = glam::Vec2::new((clip.x + 1.0) / 2.0 * side, (1.0 - clip.y) / 2.0 * side);
+            (min, max) = (min.min(texel), max.max(texel));
+        }
+        let lo = (min - RESTORE_MARGIN_PX).floor().max(glam::Vec2::ZERO);
+        let hi = (max + RESTORE_MARGIN_PX)
+            .ceil()
+            .min(glam::Vec2::splat(side));
+        (hi.x > lo.x && hi.y > lo.y).then(|| {
+            let (x, y) = (lo.x as u32, lo.y as u32);
+            [x, y, hi.x as u32 - x, hi.y as u32 - y]
+        })
+    }
+}
+
+/// A depth-only pass into `view`, starting from `load`.
+fn depth_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    view: &'e wgpu::TextureView,
+    load: wgpu::LoadOp<f32>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("shadow"),
+        color_attachments: &[],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: Some(wgpu::Operations {
+                load,
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
 }
 
 /// The light: towards the sun (or the fixed fill light), and the shadow map's clip matrix
