@@ -224,4 +224,24 @@ fn a_scene_with_a_mesh_runs_and_a_bad_mesh_is_refused_at_its_line() {
             && stderr.contains("bad.obj, line 3: vertex 3 does not exist"),
         "{stderr}"
     );
+    // A car started in the eastern pillar (its centre (8, 0) m in the file, turned 30° and
+    // moved 20 m east) is refused; one started in the opening, under the lintel, is not.
+    let parked = |start: [f64; 2]| {
+        format!(
+            "scene = \"gate.toml\"\nduration_s = 4.0\nmeasurement = [\"line_of_sight\"]\ntrackers = [\"kf\"]\n\
+             [[targets]]\nmotion = {{ class = \"cv\", start_m = [{}, {}], velocity_mps = [0.0, 1.0] }}\n\
+             [[uavs]]\naltitude_m = 40.0\nstart = [20.0, -20.0, 0.0, 0.0]\n",
+            start[0], start[1]
+        )
+    };
+    std::fs::write(dir.join("pillar.toml"), parked([26.9, 4.0])).unwrap();
+    std::fs::write(dir.join("opening.toml"), parked([20.0, 0.0])).unwrap();
+    let out = skytrack_in(&dir, &["run", "pillar.toml", "--out", "."]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("targets[0].motion") && stderr.contains("against mesh 0 of the scene"),
+        "{stderr}"
+    );
+    run(&dir, &["run", "opening.toml", "--out", "."]);
 }

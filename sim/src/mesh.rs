@@ -172,6 +172,37 @@ impl TriMesh {
         self.nodes.first().map(|n| (n.lo, n.hi))
     }
 
+    /// Whether the closed box of half extents `half` about `centre` (m), turned `yaw` (rad,
+    /// counter-clockwise from east) about the vertical, meets a triangle: an edge of the
+    /// triangle enters the box, or an edge of the box crosses the triangle (a triangle and a
+    /// convex solid that meet always meet so).
+    pub fn meets_box(&self, centre: [f64; 3], half: [f64; 3], yaw: f64) -> bool {
+        let (s, c) = yaw.sin_cos();
+        let local = |p: [f64; 3]| {
+            let (x, y) = (p[0] - centre[0], p[1] - centre[1]);
+            [c * x + s * y, -s * x + c * y, p[2] - centre[2]]
+        };
+        let corner = |k: usize| [0, 1, 2].map(|a| if k >> a & 1 == 0 { -half[a] } else { half[a] });
+        // The 12 edges: corner pairs that differ in one axis.
+        let edges: Vec<(usize, usize)> = (0..8)
+            .flat_map(|k| (0..3).map(move |a| (k, k | 1 << a)))
+            .filter(|&(k, j)| k != j)
+            .collect();
+        self.triangles.iter().any(|t| {
+            let t = t.map(local);
+            let (lo, hi) = bounds_of(&t);
+            if (0..3).any(|a| lo[a] > half[a] || hi[a] < -half[a]) {
+                return false;
+            }
+            let edge_in = (0..3).any(|i| segment_hits_box(t[i], t[(i + 1) % 3], half, 1.0));
+            edge_in
+                || edges.iter().any(|&(k, j)| {
+                    let (a, b) = (corner(k), corner(j));
+                    segment_meets_triangle(a, [0, 1, 2].map(|i| b[i] - a[i]), 1.0, &t)
+                })
+        })
+    }
+
     /// Whether the segment `from` + t (`to` − `from`), 0 ≤ t ≤ `t_max`, meets a triangle.
     pub fn blocks(&self, from: [f64; 3], to: [f64; 3], t_max: f64) -> bool {
         let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
@@ -200,6 +231,28 @@ impl TriMesh {
         }
         false
     }
+}
+
+/// Whether the segment a + t (b − a), 0 ≤ t ≤ `t_max`, meets the box of half extents `half`
+/// centred at the origin and aligned with the axes (the slab test).
+pub fn segment_hits_box(a: [f64; 3], b: [f64; 3], half: [f64; 3], t_max: f64) -> bool {
+    let (mut enter, mut exit) = (0.0_f64, t_max);
+    for k in 0..3 {
+        let d = b[k] - a[k];
+        if d.abs() < 1e-12 {
+            if a[k].abs() > half[k] {
+                return false;
+            }
+            continue;
+        }
+        let (t0, t1) = ((-half[k] - a[k]) / d, (half[k] - a[k]) / d);
+        enter = enter.max(t0.min(t1));
+        exit = exit.min(t0.max(t1));
+        if enter > exit {
+            return false;
+        }
+    }
+    true
 }
 
 /// Möller–Trumbore: whether from + t d, 0 ≤ t ≤ t_max, meets the closed triangle.
@@ -315,6 +368,32 @@ mod tests {
         // Stopped 0.1 short of the face at x = −1: t_max = 0.39 of the way from −5 to 5.
         assert!(!m.blocks([-5.0, 0.0, 1.0], [5.0, 0.0, 1.0], 0.39));
         assert!(m.blocks([-5.0, 0.0, 1.0], [5.0, 0.0, 1.0], 0.41));
+    }
+
+    #[test]
+    fn a_box_meets_a_mesh_where_their_solids_touch_its_surface() {
+        // The cube spans [-1, 1]² × [0, 2]; a 4 × 1 × 1 box, its centre at height 1.
+        let m = read_obj(UNIT_CUBE, &identity()).unwrap();
+        let half = [2.0, 0.5, 0.5];
+        let meets =
+            |x: f64, y: f64, yaw_deg: f64| m.meets_box([x, y, 1.0], half, yaw_deg.to_radians());
+        // Overlapping a wall, just clear of it, and clear of it until turned onto it.
+        assert!(meets(2.9, 0.0, 0.0));
+        assert!(!meets(3.1, 0.0, 0.0));
+        assert!(!meets(0.0, 1.6, 0.0));
+        assert!(meets(0.0, 1.6, 90.0));
+        // A box through the cube, crossing walls but with no corner inside: its edges cross
+        // the faces.
+        assert!(m.meets_box([0.0, 0.0, 1.0], [3.0, 0.2, 0.2], 0.0));
+        // A thin pillar through the middle of a box: the pillar's edges enter the box.
+        let pillar = read_obj(
+            "v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0.1 0.1 0\nv -0.1 0.1 0\nv -0.1 -0.1 5\nv 0.1 -0.1 5\n\
+             v 0.1 0.1 5\nv -0.1 0.1 5\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n",
+            &identity(),
+        )
+        .unwrap();
+        assert!(pillar.meets_box([0.0, 0.0, 0.75], [2.25, 0.9, 0.7], 0.3));
+        assert!(!pillar.meets_box([3.0, 0.0, 0.75], [2.25, 0.9, 0.7], 0.0));
     }
 
     #[test]

@@ -24,7 +24,7 @@ use nalgebra::{Vector2, Vector3};
 use rapier3d::prelude::*;
 
 use crate::footprint::Prism;
-use crate::mesh::TriMesh;
+use crate::mesh::{TriMesh, segment_hits_box};
 use crate::motion::{TargetMotion, TargetState};
 use crate::prism_grid::PrismGrid;
 use crate::scene::{Building, Scene, SceneError};
@@ -145,28 +145,6 @@ pub enum VehicleRef {
     Target(usize),
     /// Distractor d.
     Distractor(usize),
-}
-
-/// Whether the segment a + t (b − a), 0 ≤ t ≤ `t_max`, meets the box of half extents `half`
-/// centred at the origin and aligned with the axes (the slab test).
-fn segment_hits_box(a: [f64; 3], b: [f64; 3], half: [f64; 3], t_max: f64) -> bool {
-    let (mut enter, mut exit) = (0.0_f64, t_max);
-    for k in 0..3 {
-        let d = b[k] - a[k];
-        if d.abs() < 1e-12 {
-            if a[k].abs() > half[k] {
-                return false;
-            }
-            continue;
-        }
-        let (t0, t1) = ((-half[k] - a[k]) / d, (half[k] - a[k]) / d);
-        enter = enter.max(t0.min(t1));
-        exit = exit.min(t0.max(t1));
-        if enter > exit {
-            return false;
-        }
-    }
-    true
 }
 
 /// The simulated world.

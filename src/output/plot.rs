@@ -118,7 +118,7 @@ pub(crate) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-/// Top-down view: buildings (grey), the target's true path, the first copy's measurements, the
+/// Top-down view: buildings (grey, their courtyards white), the target's true path, the first copy's measurements, the
 /// steps each copy had no measurement (× in its colour, on the target's path), and each UAV path.
 pub fn trajectories(path: &Path, title: &str, record: &RunRecord) -> Result<(), OutputError> {
     draw_png(path, (900, 800), |root| {
@@ -262,6 +262,15 @@ fn draw_trajectories(
                 .legend(move |(x, y)| {
                     Rectangle::new([(x, y - 5), (x + 20, y + 5)], grey.mix(0.6).filled())
                 });
+            let courtyards = record.courtyards.iter().filter(|c| inside(c));
+            chart
+                .draw_series(courtyards.map(|c| {
+                    Polygon::new(
+                        c.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                        WHITE.filled(),
+                    )
+                }))
+                .map_err(err)?;
         }
         chart
             .draw_series(LineSeries::new(
@@ -395,4 +404,73 @@ fn draw_gap_marks(
         .label(format!("no measurement · {}", s.label))
         .legend(move |(x, y)| Cross::new((x + 10, y), 5, c.stroke_width(2)));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skytrack_sim::motion::TargetState;
+
+    /// A record of a target driving round a 40 m square block with, or without, its 20 m
+    /// square courtyard.
+    fn block(courtyard: bool) -> RunRecord {
+        let square = |half: f64| {
+            [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
+                .map(|[x, y]| Vector2::new(x * half, y * half))
+                .to_vec()
+        };
+        let truth = square(30.0)
+            .into_iter()
+            .enumerate()
+            .map(|(k, position)| TargetState {
+                t_s: k as f64,
+                position,
+                velocity: Vector2::zeros(),
+            })
+            .collect();
+        RunRecord {
+            truth: vec![truth],
+            copies: Vec::new(),
+            buildings: vec![square(20.0)],
+            courtyards: if courtyard {
+                vec![square(10.0)]
+            } else {
+                Vec::new()
+            },
+            adapter: None,
+            images_rendered: 0,
+            frame_images: 0,
+            contact_sheet: None,
+            transient_steps: 0,
+            teams: Vec::new(),
+            external_detector: None,
+            footprints_m: Vec::new(),
+        }
+    }
+
+    /// Pixels of the buildings' grey in the plot of `record`.
+    fn grey_pixels(record: &RunRecord) -> usize {
+        register();
+        let size = (900, 800);
+        let mut buf = vec![0u8; 900 * 800 * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+            draw_trajectories(&root, "block", record).unwrap();
+        }
+        buf.chunks_exact(3)
+            .filter(|p| p[0] == p[1] && p[1] == p[2] && (195..=210).contains(&p[0]))
+            .count()
+    }
+
+    #[test]
+    fn a_courtyard_is_left_out_of_its_building() {
+        let (solid, open) = (grey_pixels(&block(false)), grey_pixels(&block(true)));
+        // The courtyard is a quarter of the block's area.
+        let kept = open as f64 / solid as f64;
+        assert!(solid > 10_000, "{solid} grey pixels");
+        assert!(
+            (kept - 0.75).abs() < 0.03,
+            "{open} of {solid} grey pixels kept"
+        );
+    }
 }

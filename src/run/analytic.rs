@@ -266,6 +266,7 @@ impl<S: Borrow<AnalyticSetup>> AnalyticRun<S> {
                 .map(|c| with_operator_error(c.finish(), exact.as_ref()))
                 .collect(),
             buildings: Vec::new(),
+            courtyards: Vec::new(),
             adapter: None,
             images_rendered: 0,
             frame_images: 0,

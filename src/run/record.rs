@@ -315,6 +315,8 @@ pub struct RunRecord {
     /// Building footprints' outer rings (scenario runs): the boxes' corners, then the prisms'
     /// rings, for the plot.
     pub buildings: Vec<Vec<Vector2<f64>>>,
+    /// The prisms' courtyards (their footprints' holes), drawn over the buildings in the plot.
+    pub courtyards: Vec<Vec<Vector2<f64>>>,
     /// The adapter that rendered, if anything was rendered.
     pub adapter: Option<AdapterReport>,
     /// Camera images rendered (measurements and saved frames).

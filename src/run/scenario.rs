@@ -366,6 +366,9 @@ impl<S: Borrow<Scenario>> ScenarioRun<S> {
                         .map(|p| p.footprint.outer().to_vec()),
                 )
                 .collect(),
+            courtyards: (self.world.prisms().iter())
+                .flat_map(|p| p.footprint.holes().iter().cloned())
+                .collect(),
             adapter: self
                 .rendering
                 .as_ref()

@@ -714,6 +714,7 @@ mod tests {
             truth: vec![Vec::new()],
             copies,
             buildings: Vec::new(),
+            courtyards: Vec::new(),
             adapter: None,
             images_rendered: 0,
             frame_images: 0,

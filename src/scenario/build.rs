@@ -113,7 +113,10 @@ impl TryFrom<ScenarioInput> for Scenario {
     }
 }
 
-/// Nobody starts inside a building or on another vehicle.
+/// How far above the ground a target's start box is tested against meshes (m).
+const START_CLEARANCE_M: f64 = 0.05;
+
+/// Nobody starts inside a building, against a mesh, or on another vehicle.
 fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> {
     let buildings = scene.all_buildings();
     let half = [VEHICLE_SIZE_M[0] / 2.0, VEHICLE_SIZE_M[1] / 2.0];
@@ -148,6 +151,22 @@ fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> 
                     "the target starts at ({}, {}) m inside building {b} of the scene's GeoJSON \
                      file (its first corner ({:.1}, {:.1}) m); start it on a street",
                     m.start[0], m.start[1], c[0], c[1]
+                ),
+            )?;
+        }
+        // The vehicle's box from 5 cm up, so that a mesh's ground under it does not count.
+        let (clear, h) = (START_CLEARANCE_M, VEHICLE_SIZE_M[2]);
+        let centre = [m.start[0], m.start[1], (clear + h) / 2.0];
+        if let Some(j) = (scene.mesh_models.iter())
+            .position(|mesh| mesh.meets_box(centre, [half[0], half[1], (h - clear) / 2.0], yaw))
+        {
+            need(
+                false,
+                &key,
+                format!(
+                    "the target starts at ({}, {}) m against mesh {j} of the scene \
+                     (meshes[{j}].file); start it clear of the mesh",
+                    m.start[0], m.start[1]
                 ),
             )?;
         }
