@@ -21,7 +21,7 @@ const MAX_CELLS: usize = 1 << 22;
 const BOX_MARGIN_M: f64 = 1e-6;
 
 /// A prism's bounding box as a cell keeps it: [min east, min north, max east, max north, top]
-/// (m; the bottom is the ground), rounded outwards, and the prism's index.
+/// (m; the bottom is the ground, less the margin), rounded outwards, and the prism's index.
 #[derive(Debug, Clone, Copy)]
 struct PrismBox {
     bounds_m: [f32; 5],
@@ -108,7 +108,7 @@ impl Walk {
 
     /// Whether the segment meets the box (the slab test): conservative, as the box is widened.
     fn meets_box(&self, b: &[f32; 5]) -> bool {
-        let lo = [f64::from(b[0]), f64::from(b[1]), 0.0];
+        let lo = [f64::from(b[0]), f64::from(b[1]), -BOX_MARGIN_M];
         let hi = [f64::from(b[2]), f64::from(b[3]), f64::from(b[4])];
         let (mut s0, mut s1) = (0.0_f64, 1.0_f64);
         for k in 0..3 {
