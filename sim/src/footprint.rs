@@ -162,34 +162,76 @@ fn clean_ring(ring: &[[f64; 2]], index: usize) -> Result<Vec<Vector2<f64>>, Foot
     Ok(out)
 }
 
-/// Refuses a ring whose non-adjacent edges meet, or whose adjacent edges fold back on each other.
-fn check_simple(ring: &[Vector2<f64>], index: usize) -> Result<(), FootprintError> {
+/// The edges of `ring`, i from vertex i to the next.
+fn edges(ring: &[Vector2<f64>]) -> impl Iterator<Item = (Vector2<f64>, Vector2<f64>)> + '_ {
     let n = ring.len();
-    let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
-    for i in 0..n {
-        let (a, b) = edge(i);
-        // The next edge shares b: it may only meet this one there (no fold-back along it).
-        let c = ring[(i + 2) % n];
-        if cross(a, b, c) == 0.0 && (b - a).dot(&(c - b)) < 0.0 {
-            return Err(FootprintError::SelfIntersecting {
-                ring: index,
-                edges: [i, (i + 1) % n],
-            });
-        }
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue;
+    (0..n).map(move |i| (ring[i], ring[(i + 1) % n]))
+}
+
+/// Calls `visit(i, j)` for the pairs of edge i of `a` and edge j of `b` whose east extents
+/// overlap (closed segments whose extents do not cannot meet), until it returns true; whether
+/// it did. A sort and sweep along east: about n log n for rings of short edges, as footprints
+/// are, where testing every pair is n².
+fn x_overlapping_edges(
+    a: &[(Vector2<f64>, Vector2<f64>)],
+    b: &[(Vector2<f64>, Vector2<f64>)],
+    mut visit: impl FnMut(usize, usize) -> bool,
+) -> bool {
+    let extent = |(p, q): &(Vector2<f64>, Vector2<f64>)| (p[0].min(q[0]), p[0].max(q[0]));
+    // (min east, max east, from b, index), by min east.
+    let mut sweep: Vec<(f64, f64, bool, usize)> = (a.iter().map(|e| (e, false)))
+        .chain(b.iter().map(|e| (e, true)))
+        .zip((0..a.len()).chain(0..b.len()))
+        .map(|((e, in_b), i)| {
+            let (lo, hi) = extent(e);
+            (lo, hi, in_b, i)
+        })
+        .collect();
+    sweep.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for (k, &(_, hi, in_b, i)) in sweep.iter().enumerate() {
+        for &(lo, _, other_b, j) in &sweep[k + 1..] {
+            if lo > hi {
+                break;
             }
-            let (p, q) = edge(j);
-            if segments_meet(a, b, p, q) {
-                return Err(FootprintError::SelfIntersecting {
-                    ring: index,
-                    edges: [i, j],
-                });
+            let pair = match (in_b, other_b) {
+                (false, true) => Some((i, j)),
+                (true, false) => Some((j, i)),
+                _ => None,
+            };
+            if pair.is_some_and(|(i, j)| visit(i, j)) {
+                return true;
             }
         }
     }
-    Ok(())
+    false
+}
+
+/// Refuses a ring whose non-adjacent edges meet, or whose adjacent edges fold back on each other:
+/// of several such pairs it names the first in edge order (a fold-back before a crossing that
+/// starts at the same edge).
+fn check_simple(ring: &[Vector2<f64>], index: usize) -> Result<(), FootprintError> {
+    let n = ring.len();
+    // The next edge shares b: it may only meet this one there (no fold-back along it).
+    let fold_back = edges(ring).enumerate().find_map(|(i, (a, b))| {
+        let c = ring[(i + 2) % n];
+        (cross(a, b, c) == 0.0 && (b - a).dot(&(c - b)) < 0.0).then_some([i, (i + 1) % n])
+    });
+    let all: Vec<_> = edges(ring).collect();
+    let mut crossing: Option<[usize; 2]> = None;
+    x_overlapping_edges(&all, &all, |i, j| {
+        let adjacent = j <= i + 1 || (i == 0 && j == n - 1);
+        if !adjacent && segments_meet(all[i].0, all[i].1, all[j].0, all[j].1) {
+            crossing = Some(crossing.map_or([i, j], |c| c.min([i, j])));
+        }
+        false
+    });
+    let first = match (fold_back, crossing) {
+        (Some(f), Some(c)) => Some(if f[0] <= c[0] { f } else { c }),
+        (f, c) => f.or(c),
+    };
+    first.map_or(Ok(()), |edges| {
+        Err(FootprintError::SelfIntersecting { ring: index, edges })
+    })
 }
 
 /// Whether p is inside the ring or on its boundary (crossing number, boundary checked first).
@@ -238,9 +280,10 @@ fn ring_meets_segment(ring: &[Vector2<f64>], a: Vector2<f64>, b: Vector2<f64>) -
     false
 }
 
+/// Whether an edge of ring `a` meets one of ring `b`.
 fn rings_meet(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> bool {
-    let (n, m) = (a.len(), b.len());
-    (0..n).any(|i| (0..m).any(|j| segments_meet(a[i], a[(i + 1) % n], b[j], b[(j + 1) % m])))
+    let (a, b): (Vec<_>, Vec<_>) = (edges(a).collect(), edges(b).collect());
+    x_overlapping_edges(&a, &b, |i, j| segments_meet(a[i].0, a[i].1, b[j].0, b[j].1))
 }
 
 impl Footprint {
@@ -473,6 +516,67 @@ impl Prism {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// check_simple as it was, testing every pair of edges in order.
+    fn check_simple_every_pair(ring: &[Vector2<f64>]) -> Option<[usize; 2]> {
+        let n = ring.len();
+        let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
+        for i in 0..n {
+            let (a, b) = edge(i);
+            let c = ring[(i + 2) % n];
+            if cross(a, b, c) == 0.0 && (b - a).dot(&(c - b)) < 0.0 {
+                return Some([i, (i + 1) % n]);
+            }
+            for j in i + 2..n {
+                let (p, q) = edge(j);
+                if !(i == 0 && j == n - 1) && segments_meet(a, b, p, q) {
+                    return Some([i, j]);
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_sweep_names_the_pair_that_testing_every_pair_names() {
+        let mut next = crate::synthetic::lcg(17);
+        let (mut simple, mut not) = (0, 0);
+        for trial in 0..3_000 {
+            // Stars of 5–40 vertices at jittered radii; the more jitter, the more cross. Some
+            // vertices snap to a 1 m grid, so collinear and touching edges occur too.
+            let n = 5 + trial % 36;
+            let jitter = (trial % 7) as f64 * 0.15;
+            let ring: Vec<Vector2<f64>> = (0..n)
+                .map(|k| {
+                    let angle = k as f64 / n as f64 * std::f64::consts::TAU + jitter * next();
+                    let r = 10.0 * (1.0 + jitter * (next() - 0.5));
+                    let p = Vector2::new(r * angle.cos(), r * angle.sin());
+                    if next() < 0.3 { p.map(f64::round) } else { p }
+                })
+                .collect();
+            let expected = check_simple_every_pair(&ring);
+            let got = match check_simple(&ring, 0) {
+                Ok(()) => None,
+                Err(FootprintError::SelfIntersecting { edges, .. }) => Some(edges),
+                Err(e) => panic!("{e}"),
+            };
+            assert_eq!(got, expected, "trial {trial}: {ring:?}");
+            if expected.is_none() {
+                simple += 1
+            } else {
+                not += 1
+            }
+            // Two rings: every pair against the sweep.
+            let shifted: Vec<_> = ring
+                .iter()
+                .map(|p| p + Vector2::new(15.0 * next(), 0.0))
+                .collect();
+            let every =
+                edges(&ring).any(|(a, b)| edges(&shifted).any(|(p, q)| segments_meet(a, b, p, q)));
+            assert_eq!(rings_meet(&ring, &shifted), every, "trial {trial}");
+        }
+        assert!(simple > 300 && not > 300, "{simple} simple, {not} not");
+    }
 
     fn square(c: [f64; 2], half: f64) -> Vec<[f64; 2]> {
         vec![
