@@ -379,9 +379,8 @@ impl Renderer {
             let n_static = self.instances.n_static() as u32;
             let instances = (&self.instances, n_static, total as u32);
             let pipelines = (pipeline, self.pipelines.mesh.shadow.as_ref(), restore);
-            let moving: Vec<BoxInstance> = dynamic.iter().flat_map(|d| d.iter().copied()).collect();
             let queue = (&self.queue, &mut encoder);
-            map.encode(queue, pipelines, instances, &uniform, &moving);
+            map.encode(queue, pipelines, instances, &uniform, dynamic);
         }
         for (n, (cam, &at)) in cameras.iter().zip(&assigned).enumerate() {
             let slot = self.slots.get(at);

@@ -168,37 +168,25 @@ fn edges(ring: &[Vector2<f64>]) -> impl Iterator<Item = (Vector2<f64>, Vector2<f
     (0..n).map(move |i| (ring[i], ring[(i + 1) % n]))
 }
 
-/// Calls `visit(i, j)` for the pairs of edge i of `a` and edge j of `b` whose east extents
-/// overlap (closed segments whose extents do not cannot meet), until it returns true; whether
-/// it did. A sort and sweep along east: about n log n for rings of short edges, as footprints
-/// are, where testing every pair is n².
-fn x_overlapping_edges(
-    a: &[(Vector2<f64>, Vector2<f64>)],
-    b: &[(Vector2<f64>, Vector2<f64>)],
+/// Calls `visit(i, j)`, i < j, for the pairs of `edges` whose east extents overlap (closed
+/// segments whose extents do not cannot meet), until it returns true; whether it did. A sort
+/// and sweep along east: about n log n for rings of short edges, as footprints are, where
+/// testing every pair is n².
+fn x_overlapping_pairs(
+    edges: &[(Vector2<f64>, Vector2<f64>)],
     mut visit: impl FnMut(usize, usize) -> bool,
 ) -> bool {
-    let extent = |(p, q): &(Vector2<f64>, Vector2<f64>)| (p[0].min(q[0]), p[0].max(q[0]));
-    // (min east, max east, from b, index), by min east.
-    let mut sweep: Vec<(f64, f64, bool, usize)> = (a.iter().map(|e| (e, false)))
-        .chain(b.iter().map(|e| (e, true)))
-        .zip((0..a.len()).chain(0..b.len()))
-        .map(|((e, in_b), i)| {
-            let (lo, hi) = extent(e);
-            (lo, hi, in_b, i)
-        })
+    // (min east, max east, index), by min east.
+    let mut sweep: Vec<(f64, f64, usize)> = (edges.iter().enumerate())
+        .map(|(i, (p, q))| (p[0].min(q[0]), p[0].max(q[0]), i))
         .collect();
     sweep.sort_by(|x, y| x.0.total_cmp(&y.0));
-    for (k, &(_, hi, in_b, i)) in sweep.iter().enumerate() {
-        for &(lo, _, other_b, j) in &sweep[k + 1..] {
+    for (k, &(_, hi, i)) in sweep.iter().enumerate() {
+        for &(lo, _, j) in &sweep[k + 1..] {
             if lo > hi {
                 break;
             }
-            let pair = match (in_b, other_b) {
-                (false, true) => Some((i, j)),
-                (true, false) => Some((j, i)),
-                _ => None,
-            };
-            if pair.is_some_and(|(i, j)| visit(i, j)) {
+            if visit(i.min(j), i.max(j)) {
                 return true;
             }
         }
@@ -218,7 +206,7 @@ fn check_simple(ring: &[Vector2<f64>], index: usize) -> Result<(), FootprintErro
     });
     let all: Vec<_> = edges(ring).collect();
     let mut crossing: Option<[usize; 2]> = None;
-    x_overlapping_edges(&all, &all, |i, j| {
+    x_overlapping_pairs(&all, |i, j| {
         let adjacent = j <= i + 1 || (i == 0 && j == n - 1);
         if !adjacent && segments_meet(all[i].0, all[i].1, all[j].0, all[j].1) {
             crossing = Some(crossing.map_or([i, j], |c| c.min([i, j])));
@@ -282,8 +270,12 @@ fn ring_meets_segment(ring: &[Vector2<f64>], a: Vector2<f64>, b: Vector2<f64>) -
 
 /// Whether an edge of ring `a` meets one of ring `b`.
 fn rings_meet(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> bool {
-    let (a, b): (Vec<_>, Vec<_>) = (edges(a).collect(), edges(b).collect());
-    x_overlapping_edges(&a, &b, |i, j| segments_meet(a[i].0, a[i].1, b[j].0, b[j].1))
+    let both: Vec<_> = edges(a).chain(edges(b)).collect();
+    let n = a.len();
+    // Pairs i < j with i in a and j in b.
+    x_overlapping_pairs(&both, |i, j| {
+        i < n && j >= n && segments_meet(both[i].0, both[i].1, both[j].0, both[j].1)
+    })
 }
 
 impl Footprint {

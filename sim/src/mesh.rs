@@ -185,8 +185,11 @@ impl TriMesh {
         let corner = |k: usize| [0, 1, 2].map(|a| if k >> a & 1 == 0 { -half[a] } else { half[a] });
         // The 12 edges: corner pairs that differ in one axis.
         let edges: Vec<(usize, usize)> = (0..8)
-            .flat_map(|k| (0..3).map(move |a| (k, k | 1 << a)))
-            .filter(|&(k, j)| k != j)
+            .flat_map(|k| {
+                (0..3)
+                    .filter(move |a| k >> a & 1 == 0)
+                    .map(move |a| (k, k | 1 << a))
+            })
             .collect();
         self.triangles.iter().any(|t| {
             let t = t.map(local);

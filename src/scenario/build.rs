@@ -121,7 +121,8 @@ fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> 
     let buildings = scene.all_buildings();
     let half = [VEHICLE_SIZE_M[0] / 2.0, VEHICLE_SIZE_M[1] / 2.0];
     for (i, m) in targets.iter().enumerate() {
-        let yaw = start_footprint(m).yaw_ccw_from_east_deg.to_radians();
+        let footprint = start_footprint(m);
+        let yaw = footprint.yaw_ccw_from_east_deg.to_radians();
         let key = format!("targets[{i}].motion");
         if let Some(b) = buildings
             .iter()
@@ -137,7 +138,7 @@ fn check_starts(scene: &Scene, targets: &[TargetMotion]) -> Result<(), Invalid> 
                 ),
             )?;
         }
-        let corners = start_footprint(m).corners();
+        let corners = footprint.corners();
         if let Some(b) = scene
             .prisms
             .iter()

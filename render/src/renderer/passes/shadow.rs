@@ -106,25 +106,20 @@ impl ShadowMap {
 
     /// Records the shadow pass with the light's clip matrix in `uniform`: the static instances
     /// (the first `n_static`, and the static meshes) and the moving ones up to `total`, whose
-    /// boxes are `moving`.
+    /// boxes are `moving` (scene by scene).
     pub(in crate::renderer) fn encode(
         &mut self,
         (queue, encoder): (&wgpu::Queue, &mut wgpu::CommandEncoder),
         pipelines: ShadowPipelines<'_>,
         (instances, n_static, total): (&Instances, u32, u32),
         uniform: &CameraUniform,
-        moving: &[BoxInstance],
+        moving: &[&[BoxInstance]],
     ) {
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(uniform));
         let key = (
             uniform.light_from_world.map(f32::to_bits),
             instances.static_generation,
         );
-        let light = Mat4::from_cols_array(&uniform.light_from_world);
-        let rects = moving
-            .iter()
-            .filter_map(|b| self.texels_of(b, &light))
-            .collect();
         let (boxes, mesh, restore) = pipelines;
         let hit = self.cached.as_ref().is_some_and(|(k, _)| *k == key);
         if !hit && self.last_key != Some(key) {
@@ -153,6 +148,10 @@ impl ShadowMap {
             _ => pass.draw(0..3, 0..1),
         }
         self.draw_casters(&mut pass, (boxes, mesh), instances, n_static..total, false);
+        let light = Mat4::from_cols_array(&uniform.light_from_world);
+        let rects = (moving.iter().flat_map(|d| d.iter()))
+            .filter_map(|b| self.texels_of(b, &light))
+            .collect();
         self.last_key = Some(key);
         self.cached = Some((key, rects));
     }
