@@ -1,6 +1,7 @@
 //! `sim_step`: one control period (Ts = 2 s, 120 physics steps of 1/60 s) of the city scene with
 //! one car on a route, plus both visibility models for three UAV cameras; line-of-sight rays
-//! per second over the box city and over a city of 5 000 prism footprints; loading a
+//! per second over the box city and over a city of 5 000 prism footprints (random rays, and
+//! rays cast as `line_of_sight` casts them, five to each car); loading a
 //! 10 000-footprint GeoJSON file into a world.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a test or bench failure
 
@@ -130,27 +131,50 @@ fn lattice_scene(side: usize) -> Scene {
     scene
 }
 
+/// A UAV anywhere over the 5 041-prism city at 30–120 m, and a ground point within 100 m of it
+/// horizontally.
+fn camera_and_point(next: &mut impl FnMut() -> f64) -> (Vector3<f64>, Vector3<f64>) {
+    let from = Vector3::new(
+        next() * 1700.0 - 850.0,
+        next() * 1700.0 - 850.0,
+        30.0 + next() * 90.0,
+    );
+    let to = Vector3::new(
+        from[0] + next() * 200.0 - 100.0,
+        from[1] + next() * 200.0 - 100.0,
+        0.75,
+    );
+    (from, to)
+}
+
 /// Line-of-sight rays per second through 5 041 prisms: from UAVs at 30–120 m anywhere over the
-/// city to ground points within 100 m of them horizontally, as a camera looks at a car.
+/// city to ground points within 100 m of them horizontally, as a camera looks at a car; and the
+/// same five at a time to the points of a car, as a study casts them.
 fn prism_rays(c: &mut Criterion) {
     let world = World::new(&lattice_scene(71), &[], 1.0 / 60.0).unwrap();
     let mut next = lcg(0x9E37_79B9_7F4A_7C15);
-    let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..4096)
-        .map(|_| {
-            let from = Vector3::new(
-                next() * 1700.0 - 850.0,
-                next() * 1700.0 - 850.0,
-                30.0 + next() * 90.0,
-            );
-            let to = Vector3::new(
-                from[0] + next() * 200.0 - 100.0,
-                from[1] + next() * 200.0 - 100.0,
-                0.75,
-            );
-            (from, to)
+    let segments: Vec<(Vector3<f64>, Vector3<f64>)> =
+        (0..4096).map(|_| camera_and_point(&mut next)).collect();
+    ray_group(c, "prisms_5041", &world, &segments);
+    // As `line_of_sight` casts them: from each of 820 cameras, one ray to each of a car's five
+    // sample points (its centre and its four top corners, the car turned at random).
+    let segments: Vec<(Vector3<f64>, Vector3<f64>)> = (0..820)
+        .flat_map(|_| {
+            let (from, centre) = camera_and_point(&mut next);
+            let (sin, cos) = (next() * std::f64::consts::TAU).sin_cos();
+            let corner =
+                |x: f64, y: f64| centre + Vector3::new(cos * x - sin * y, sin * x + cos * y, 0.75);
+            let points = [
+                centre,
+                corner(2.25, 0.9),
+                corner(2.25, -0.9),
+                corner(-2.25, 0.9),
+                corner(-2.25, -0.9),
+            ];
+            points.map(|p| (from, p))
         })
         .collect();
-    ray_group(c, "prisms_5041", &world, &segments);
+    ray_group(c, "prisms_5041_car_points", &world, &segments);
 }
 
 /// Reading a 10 000-footprint GeoJSON file (parse, validate, project) and building its world

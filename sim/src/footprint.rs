@@ -384,20 +384,24 @@ impl Footprint {
         self.rings().map(twice_signed_area).sum::<f64>() / 2.0
     }
 
+    /// The footprint as the exact tests read it.
+    fn region(&self) -> Region<'_, impl Iterator<Item = &[Vector2<f64>]> + Clone> {
+        Region {
+            outer: &self.outer,
+            holes: self.holes.iter().map(Vec::as_slice),
+            bounds: self.bounds,
+        }
+    }
+
     /// Whether p is in the closed region (inside the outer ring, not strictly inside a hole).
     pub fn contains(&self, p: Vector2<f64>) -> bool {
-        let b = self.bounds;
-        if p[0] < b[0] || p[0] > b[2] || p[1] < b[1] || p[1] > b[3] {
-            return false;
-        }
-        ring_contains(&self.outer, p) && !self.holes.iter().any(|h| ring_strictly_contains(h, p))
+        self.region().contains(p)
     }
 
     /// Whether the closed segment a–b meets the closed region: an end inside, or an edge
     /// crossed.
     pub fn meets_segment(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
-        // A segment that crosses no ring lies in one face of the plane: a's.
-        self.rings().any(|ring| ring_meets_segment(ring, a, b)) || self.contains(a)
+        self.region().meets_segment(a, b)
     }
 
     /// Whether the region overlaps the convex polygon `corners` (counter-clockwise or not):
@@ -447,14 +451,60 @@ impl Prism {
     /// Whether the segment `from` → `to` (ENU, m), for the parameter in [0, `t_max`], meets the
     /// closed prism: clipped to the slab 0 ≤ z ≤ height, its ground track meets the footprint.
     pub fn meets_segment(&self, from: [f64; 3], to: [f64; 3], t_max: f64) -> bool {
+        self.footprint
+            .region()
+            .prism_meets_segment(self.height_m, from, to, t_max)
+    }
+}
+
+/// A footprint's rings and bounds, borrowed: from a [`Footprint`], or from a store that keeps
+/// many footprints' vertices in one run of memory. The exact tests are written once, here.
+#[derive(Debug, Clone)]
+pub(crate) struct Region<'a, H> {
+    /// The outer ring, counter-clockwise, without the closing vertex.
+    pub outer: &'a [Vector2<f64>],
+    /// The holes, each clockwise, without the closing vertex.
+    pub holes: H,
+    /// [min east, min north, max east, max north] of the outer ring (m).
+    pub bounds: [f64; 4],
+}
+
+impl<'a, H: Iterator<Item = &'a [Vector2<f64>]> + Clone> Region<'a, H> {
+    /// Whether p is in the closed region (inside the outer ring, not strictly inside a hole).
+    pub fn contains(&self, p: Vector2<f64>) -> bool {
+        let b = self.bounds;
+        if p[0] < b[0] || p[0] > b[2] || p[1] < b[1] || p[1] > b[3] {
+            return false;
+        }
+        ring_contains(self.outer, p) && !self.holes.clone().any(|h| ring_strictly_contains(h, p))
+    }
+
+    /// Whether the closed segment a–b meets the closed region: an end inside, or an edge
+    /// crossed.
+    pub fn meets_segment(&self, a: Vector2<f64>, b: Vector2<f64>) -> bool {
+        // A segment that crosses no ring lies in one face of the plane: a's.
+        let mut rings = std::iter::once(self.outer).chain(self.holes.clone());
+        rings.any(|ring| ring_meets_segment(ring, a, b)) || self.contains(a)
+    }
+
+    /// Whether the segment `from` → `to` (ENU, m), for the parameter in [0, `t_max`], meets the
+    /// region extruded from the ground to `height_m`: clipped to the slab 0 ≤ z ≤ height, its
+    /// ground track meets the region.
+    pub fn prism_meets_segment(
+        &self,
+        height_m: f64,
+        from: [f64; 3],
+        to: [f64; 3],
+        t_max: f64,
+    ) -> bool {
         let dz = to[2] - from[2];
         let (mut t0, mut t1) = (0.0_f64, t_max);
         if dz.abs() < 1e-12 {
-            if from[2] < 0.0 || from[2] > self.height_m {
+            if from[2] < 0.0 || from[2] > height_m {
                 return false;
             }
         } else {
-            let (a, b) = (-from[2] / dz, (self.height_m - from[2]) / dz);
+            let (a, b) = (-from[2] / dz, (height_m - from[2]) / dz);
             t0 = t0.max(a.min(b));
             t1 = t1.min(a.max(b));
             if t0 > t1 {
@@ -469,12 +519,12 @@ impl Prism {
         };
         let (a, b) = (at(t0), at(t1));
         // The part below the roof is often short: reject it by the footprint's bounds first.
-        let f = self.footprint.bounds;
+        let f = self.bounds;
         let outside = a[0].max(b[0]) < f[0]
             || a[0].min(b[0]) > f[2]
             || a[1].max(b[1]) < f[1]
             || a[1].min(b[1]) > f[3];
-        !outside && self.footprint.meets_segment(a, b)
+        !outside && self.meets_segment(a, b)
     }
 }
 

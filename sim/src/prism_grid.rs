@@ -8,11 +8,15 @@
 //! Each cell keeps its prisms' boxes inline (in f32, rounded outwards past a margin), so a walk
 //! reads one run of memory per cell and rejects most prisms by a slab test on their box. Only a
 //! prism whose box the segment meets gets the exact f64 test of [`Prism::meets_segment`]; the box
-//! test is conservative, so the answer is that exact test's. The grid tests its own copy of the
-//! prisms, ordered by cell, so that neighbouring buildings are near each other in memory: a
-//! random ray over a large city otherwise waits on the cache more than it computes.
+//! test is conservative, so the answer is that exact test's. The grid tests its own flat copy
+//! of the prisms — their heights and bounds in one list, every vertex in another — ordered by
+//! cell, so that neighbouring buildings are near each other in memory and a prism's vertices
+//! are one read away from its box: a random ray over a large city otherwise waits on the cache
+//! more than it computes.
 
-use crate::footprint::Prism;
+use nalgebra::Vector2;
+
+use crate::footprint::{Prism, Region};
 
 /// Most cells the grid may have.
 const MAX_CELLS: usize = 1 << 22;
@@ -60,6 +64,18 @@ impl PrismBox {
     }
 }
 
+/// A prism as the walk keeps it: its exact height and bounds, and where its rings lie.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    /// [min east, min north, max east, max north] (m).
+    bounds_m: [f64; 4],
+    height_m: f64,
+    /// The outer ring's vertices in the grid's `vertices`: [start, end).
+    outer: [u32; 2],
+    /// Its holes' spans in the grid's `holes`: [start, end).
+    holes: [u32; 2],
+}
+
 /// A cell: where its boxes start in the grid's list, and the top of the tallest (m).
 #[derive(Debug, Clone, Copy)]
 struct Cell {
@@ -72,8 +88,12 @@ struct Cell {
 pub struct PrismGrid {
     /// The prisms in the order given.
     prisms: Vec<Prism>,
-    /// The same, row by row of the cells their centres are in; boxes point into this.
-    walked: Vec<Prism>,
+    /// The same, flat, row by row of the cells their centres are in; boxes point into this.
+    shapes: Vec<Shape>,
+    /// Every ring's vertices, prism after prism in the order of `shapes`.
+    vertices: Vec<Vector2<f64>>,
+    /// Each hole's vertices in `vertices`: [start, end).
+    holes: Vec<[u32; 2]>,
     /// [min east, min north] of the grid (m).
     origin: [f64; 2],
     cell_m: f64,
@@ -174,11 +194,11 @@ impl PrismGrid {
             let (x, y) = grid.cell_of((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
             (y, x)
         });
-        grid.walked = order.iter().map(|&i| prisms[i].clone()).collect();
         let mut lists: Vec<Vec<PrismBox>> = vec![Vec::new(); cells[0] * cells[1]];
         // Each prism goes into every cell its widened bounds meet, so that a segment passing
         // within rounding of a cell corner still finds it.
-        for (i, prism) in grid.walked.iter().enumerate() {
+        for (i, prism) in order.iter().map(|&i| &prisms[i]).enumerate() {
+            grid.keep_shape(prism);
             let b = prism.footprint.bounds();
             let (x0, y0) = grid.cell_of(b[0] - BOX_MARGIN_M, b[1] - BOX_MARGIN_M);
             let (x1, y1) = grid.cell_of(b[2] + BOX_MARGIN_M, b[3] + BOX_MARGIN_M);
@@ -202,6 +222,39 @@ impl PrismGrid {
         });
         grid.prisms = prisms;
         grid
+    }
+
+    /// Appends `prism` to the walk's flat copy.
+    fn keep_shape(&mut self, prism: &Prism) {
+        let mut span = |ring: &[Vector2<f64>]| {
+            let start = self.vertices.len() as u32;
+            self.vertices.extend_from_slice(ring);
+            [start, self.vertices.len() as u32]
+        };
+        let outer = span(prism.footprint.outer());
+        let holes: Vec<[u32; 2]> = prism.footprint.holes().iter().map(|h| span(h)).collect();
+        let start = self.holes.len() as u32;
+        self.holes.extend(holes);
+        self.shapes.push(Shape {
+            bounds_m: prism.footprint.bounds(),
+            height_m: prism.height_m,
+            outer,
+            holes: [start, self.holes.len() as u32],
+        });
+    }
+
+    /// Whether the walk's prism `i` meets the segment, by the exact test of
+    /// [`Prism::meets_segment`].
+    fn shape_meets_segment(&self, i: usize, (from, to, t_max): ([f64; 3], [f64; 3], f64)) -> bool {
+        let shape = &self.shapes[i];
+        let ring = |[start, end]: [u32; 2]| &self.vertices[start as usize..end as usize];
+        let holes = &self.holes[shape.holes[0] as usize..shape.holes[1] as usize];
+        Region {
+            outer: ring(shape.outer),
+            holes: holes.iter().map(|&h| ring(h)),
+            bounds: shape.bounds_m,
+        }
+        .prism_meets_segment(shape.height_m, from, to, t_max)
     }
 
     /// The prisms, in the order given.
@@ -252,14 +305,13 @@ impl PrismGrid {
         segment: ([f64; 3], [f64; 3], f64),
         tested: &mut ([u32; 8], usize),
     ) -> bool {
-        let (from, to, t_max) = segment;
         let boxes = &self.boxes
             [self.cell_list[cell].start as usize..self.cell_list[cell + 1].start as usize];
         for b in boxes {
             if tested.0.contains(&b.prism) || !walk.meets_box(&b.bounds_m) {
                 continue;
             }
-            if self.walked[b.prism as usize].meets_segment(from, to, t_max) {
+            if self.shape_meets_segment(b.prism as usize, segment) {
                 return true;
             }
             tested.0[tested.1] = b.prism;
