@@ -230,9 +230,9 @@ impl Renderer {
         g
     }
 
-    /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
-    /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
-    /// their buffers are reused). Cameras may have different image sizes and lenses.
+    /// Renders the static boxes plus `dynamic` from every camera, each camera read back while
+    /// the device renders the next, into `frames` (resized to one per camera, in the order of
+    /// `cameras`; their buffers are reused). Cameras may have different image sizes and lenses.
     pub fn render(
         &mut self,
         cameras: &[CameraView],
@@ -244,9 +244,9 @@ impl Renderer {
 
     /// Renders several scenes over the same static boxes — `scenes[i]` is cameras and the
     /// moving boxes only they see (one simulation's vehicles, say) — into `frames`, one per
-    /// camera in scene order. Without shadows this is one submission for all of them; with the
-    /// sun on (and colour asked for), the shadow map is fitted to each scene's moving boxes, so
-    /// each scene is its own.
+    /// camera in scene order. Without shadows this is one call for all of them; with the sun on
+    /// (and colour asked for), the shadow map is fitted to each scene's moving boxes, so each
+    /// scene is its own call.
     pub fn render_scenes(
         &mut self,
         scenes: &[(&[CameraView], &[BoxInstance])],
@@ -347,7 +347,8 @@ impl Renderer {
         Mat4::from_cols_array(&uniform.clip_from_world)
     }
 
-    /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`, in one submission.
+    /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`: one submission per
+    /// camera, each read back once the next is submitted.
     fn render_in(
         &mut self,
         cameras: &[CameraView],
