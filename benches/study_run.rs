@@ -2,8 +2,8 @@
 //! steps, cv target, lqr + kf + dg-alg1 + dg-alg2 on the same measurements), then the per-copy
 //! summaries its runs.csv rows are made from. Runs per second per core = 1 / time.
 //! `scenario_run_default`: the main job's loop — the embedded default scenario run end to end
-//! (physics, 180 rendered camera images, detection, four trackers), no files written;
-//! throughput in images.
+//! (physics, every copy's camera rendered each step — 360 images — detection, four trackers), no
+//! files written; throughput in images.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // harness code: a failure is a bench failure
 
 use std::hint::black_box;

@@ -16,9 +16,8 @@
 //!   y down, z forward (docs/design.md, "Frames and units"), so that pixel centres match the
 //!   camera model's;
 //! - [`renderer`]: the renderer as passes (shadow, colour, ids and depth, post, lens map) on a
-//!   shared device, camera slots keyed by image size (targets and readback buffers reused), a
-//!   call's cameras each read back while the next renders, and only the images asked for
-//!   ([`Images`]).
+//!   shared device, camera slots keyed by image size (targets and readback buffers reused), all
+//!   cameras of a call in one submission, and only the images asked for ([`Images`]).
 
 pub mod adapter;
 pub mod error;

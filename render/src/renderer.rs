@@ -230,9 +230,9 @@ impl Renderer {
         g
     }
 
-    /// Renders the static boxes plus `dynamic` from every camera, each camera read back while
-    /// the device renders the next, into `frames` (resized to one per camera, in the order of
-    /// `cameras`; their buffers are reused). Cameras may have different image sizes and lenses.
+    /// Renders the static boxes plus `dynamic` from every camera, in one submission, and reads
+    /// the images back into `frames` (resized to one per camera, in the order of `cameras`;
+    /// their buffers are reused). Cameras may have different image sizes and lenses.
     pub fn render(
         &mut self,
         cameras: &[CameraView],
@@ -244,9 +244,9 @@ impl Renderer {
 
     /// Renders several scenes over the same static boxes — `scenes[i]` is cameras and the
     /// moving boxes only they see (one simulation's vehicles, say) — into `frames`, one per
-    /// camera in scene order. Without shadows this is one call for all of them; with the sun on
-    /// (and colour asked for), the shadow map is fitted to each scene's moving boxes, so each
-    /// scene is its own call.
+    /// camera in scene order. Without shadows this is one submission for all of them; with the
+    /// sun on (and colour asked for), the shadow map is fitted to each scene's moving boxes, so
+    /// each scene is its own.
     pub fn render_scenes(
         &mut self,
         scenes: &[(&[CameraView], &[BoxInstance])],
@@ -347,8 +347,7 @@ impl Renderer {
         Mat4::from_cols_array(&uniform.clip_from_world)
     }
 
-    /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`: one submission per
-    /// camera, each read back once the next is submitted.
+    /// Renders camera i with the static boxes and `dynamic[scene_of[i]]`, in one submission.
     fn render_in(
         &mut self,
         cameras: &[CameraView],
@@ -370,9 +369,7 @@ impl Renderer {
         // With the sun on, `render_scenes` passes one scene at a time.
         let (lighting, shadow) = self.lighting(dynamic.first().copied().unwrap_or_default());
         self.calls = self.calls.wrapping_add(1);
-        // Each camera is its own submission, and its frame is read back once the next camera is
-        // submitted, while the device renders that one (the shadow map goes in the first).
-        let mut first = self.device.create_command_encoder(&Default::default());
+        let mut encoder = self.device.create_command_encoder(&Default::default());
         if let (Some(map), Some(pipeline), Some(restore), Some(uniform)) = (
             &mut self.shared.shadow,
             &self.pipelines.shadow,
@@ -382,12 +379,9 @@ impl Renderer {
             let n_static = self.instances.n_static() as u32;
             let instances = (&self.instances, n_static, total as u32);
             let pipelines = (pipeline, self.pipelines.mesh.shadow.as_ref(), restore);
-            let queue = (&self.queue, &mut first);
+            let queue = (&self.queue, &mut encoder);
             map.encode(queue, pipelines, instances, &uniform, dynamic);
         }
-        let mut first = Some(first);
-        frames.resize_with(cameras.len(), Frame::default);
-        let mut previous = None;
         for (n, (cam, &at)) in cameras.iter().zip(&assigned).enumerate() {
             let slot = self.slots.get(at);
             let clip = self.write_uniforms((n, cam), slot, &lighting);
@@ -397,30 +391,16 @@ impl Renderer {
                 instances: &ranges[scene_of.get(n).copied().unwrap_or(0)],
                 clip_from_world: Some(clip),
             };
-            let mut encoder = first
-                .take()
-                .unwrap_or_else(|| self.device.create_command_encoder(&Default::default()));
             self.encode_camera(&mut encoder, slot, &[tile]);
-            let submitted = (slot, self.queue.submit([encoder.finish()]));
-            if let Some((slot, index)) = previous.replace(submitted) {
-                self.read_back(slot, index, &mut frames[n - 1])?;
-            }
         }
-        if let Some((slot, index)) = previous {
-            self.read_back(slot, index, &mut frames[cameras.len() - 1])?;
+        self.queue.submit([encoder.finish()]);
+        let slots: Vec<&CameraSlot> = assigned.iter().map(|&at| self.slots.get(at)).collect();
+        readback::map(&self.device, &slots, self.images)?;
+        frames.resize_with(cameras.len(), Frame::default);
+        for (slot, frame) in slots.iter().zip(frames.iter_mut()) {
+            readback::read(slot, self.images, frame)?;
         }
         Ok(())
-    }
-
-    /// Waits for submission `index` and reads `slot`'s images into `frame`.
-    fn read_back(
-        &self,
-        slot: &CameraSlot,
-        index: wgpu::SubmissionIndex,
-        frame: &mut Frame,
-    ) -> Result<(), RenderError> {
-        readback::map(&self.device, &[slot], self.images, index)?;
-        readback::read(slot, self.images, frame)
     }
 
     /// Records a slot's passes for the images asked for, and the copies of its images into the

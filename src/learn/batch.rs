@@ -1,5 +1,5 @@
 //! n tasks stepped together: every task's run advances on its own Rayon thread, then their
-//! cameras render through one renderer (one device), in one call where the look allows
+//! cameras render through one renderer (one device), in one submission where the look allows
 //! (each task's cameras see only its own vehicles). A task whose episode ended is reset by the next step, which ignores its
 //! action (gymnasium's "next step" autoreset).
 
@@ -99,7 +99,7 @@ impl TaskBatch {
     }
 
     /// Every task's agents' camera images now, task by task (empty when no image is observed):
-    /// all of them in one call to the one renderer (`Renderer::render_scenes`), or in one
+    /// all of them in one submission to the one renderer (`Renderer::render_scenes`), or in one
     /// pass with tiled images.
     pub fn render_images(&mut self) -> Result<&[Frame], TaskError> {
         let Some(r) = &mut self.renderer else {

@@ -1,5 +1,5 @@
-//! Readback: the copies of a slot's output images into its mappable buffers, the mapping of a
-//! submission's buffers (each result checked before its bytes are read), and the
+//! Readback: the copies of a slot's output images into its mappable buffers, the mapping of
+//! every buffer of a call together (each result checked before its bytes are read), and the
 //! unpadding of the rows into a [`Frame`].
 
 use std::sync::{Arc, Condvar, Mutex};
@@ -48,14 +48,13 @@ pub(super) fn encode_copies(encoder: &mut wgpu::CommandEncoder, slot: &CameraSlo
     }
 }
 
-/// Maps the readback buffers of `slots` for `images` (after their copies went in submission
-/// `submitted`), waits for that submission alone — later ones may still run — and then until
-/// every mapping is reported, by this thread's poll or by another thread's on a shared device.
+/// Maps the readback buffers of `slots` for `images` (after their copies were submitted) and
+/// waits until every mapping is reported — by this thread's poll, or by another thread's on a
+/// shared device.
 pub(super) fn map(
     device: &wgpu::Device,
     slots: &[&CameraSlot],
     images: Images,
-    submitted: wgpu::SubmissionIndex,
 ) -> Result<(), RenderError> {
     let buffers: Vec<&wgpu::Buffer> = slots
         .iter()
@@ -73,11 +72,9 @@ pub(super) fn map(
             reported.notify_all();
         });
     }
-    let wait = wgpu::PollType::Wait {
-        submission_index: Some(submitted),
-        timeout: None,
-    };
-    device.poll(wait).map_err(RenderError::Poll)?;
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(RenderError::Poll)?;
     let (lock, reported) = &*mapped;
     let guard = lock.lock().map_err(|_| RenderError::MapIncomplete)?;
     let (results, _) = reported

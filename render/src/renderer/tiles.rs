@@ -74,8 +74,8 @@ impl Renderer {
         let slot: &CameraSlot = self.slots.get((g, 0));
         let mut encoder = self.device.create_command_encoder(&Default::default());
         self.encode_camera(&mut encoder, slot, &tiles);
-        let submitted = self.queue.submit([encoder.finish()]);
-        readback::map(&self.device, &[slot], self.images, submitted)?;
+        self.queue.submit([encoder.finish()]);
+        readback::map(&self.device, &[slot], self.images)?;
         readback::read(slot, self.images, &mut self.atlas)?;
         frames.resize_with(cameras.len(), Frame::default);
         for (n, frame) in frames.iter_mut().enumerate() {
