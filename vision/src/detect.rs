@@ -59,11 +59,18 @@ impl Accumulator {
 }
 
 /// The target's pixels in an id image (row-major, `width` per row); `None` below `min_pixels`.
+/// A branch-free pass over each row (which the compiler vectorises) finds the rows the target is
+/// in; only those are walked pixel by pixel, in row-major order, so the sums are the same.
 pub fn detect_id(ids: &[u32], width: u32, target_id: u32, min_pixels: usize) -> Option<Detection> {
     let mut acc = Accumulator::new();
-    for (i, id) in ids.iter().enumerate() {
-        if *id == target_id {
-            acc.add(i as u32 % width, i as u32 / width);
+    for (v, row) in ids.chunks(width.max(1) as usize).enumerate() {
+        if !row.iter().fold(false, |seen, &id| seen | (id == target_id)) {
+            continue;
+        }
+        for (u, &id) in row.iter().enumerate() {
+            if id == target_id {
+                acc.add(u as u32, v as u32);
+            }
         }
     }
     acc.finish(min_pixels)
@@ -197,6 +204,48 @@ mod tests {
         assert_eq!(d.bbox, [1, 0, 2, 1]);
         assert!(detect_id(&ids, 4, 7, 4).is_none(), "below the threshold");
         assert!(detect_id(&ids, 4, 9, 1).is_none());
+    }
+
+    #[test]
+    fn skipping_rows_without_the_target_gives_the_pixel_by_pixel_detection() {
+        // Every pixel tested in row-major order, as the definition reads.
+        let by_pixel = |ids: &[u32], width: u32, target: u32| {
+            let mut acc = Accumulator::new();
+            for (i, &id) in ids.iter().enumerate() {
+                if id == target {
+                    acc.add(i as u32 % width, i as u32 / width);
+                }
+            }
+            acc.finish(1)
+        };
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut detected = 0;
+        for _ in 0..200 {
+            let (w, h) = (1 + next() % 70, 1 + next() % 50);
+            // Sparse targets (2) in a few rows among ground (1) and other ids (3).
+            let rows_with_target = next();
+            let ids: Vec<u32> = (0..w * h)
+                .map(|i| match next() % 8 {
+                    0 if rows_with_target >> ((i / w) % 64) & 1 == 1 => 2,
+                    1 => 3,
+                    _ => 1,
+                })
+                .collect();
+            let (w, found) = (w as u32, detect_id(&ids, w as u32, 2, 1));
+            // Bit for bit: the same additions in the same order.
+            assert_eq!(found, by_pixel(&ids, w, 2), "{w} px wide");
+            detected += usize::from(found.is_some());
+        }
+        assert!(
+            detected > 150,
+            "only {detected} of 200 images hold the target"
+        );
     }
 
     #[test]
