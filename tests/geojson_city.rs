@@ -57,6 +57,34 @@ fn the_district_runs_rendered_with_frames_and_labels() {
     );
 }
 
+#[test]
+fn the_helsinki_extract_runs_rendered_along_its_streets() {
+    // A real OpenStreetMap extract: every building of the file loads (courtyard blocks
+    // included), the route is found on its streets, and every copy sees the car in its first
+    // frame.
+    let dir = temp_dir("helsinki");
+    let scenario = Path::new(ROOT).join("assets/scenarios/helsinki.toml");
+    let folder = run(
+        &dir,
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--set",
+            "duration_s=20",
+            "--out",
+            ".",
+        ],
+    );
+    let s = summary(&folder);
+    assert_eq!(s["buildings"], 446, "the extract's 446 buildings");
+    for t in s["trackers"].as_array().unwrap() {
+        assert_eq!(t["target_loss"]["acquired_step"], 0, "{}", t["name"]);
+        if t["name"] == "lqr" {
+            assert_eq!(t["measurements"]["measured_share"], 1.0, "the LQR copy never loses it");
+        }
+    }
+}
+
 /// Writes a scene naming `district.geojson` (with `text`) into a fresh folder, and a scenario
 /// on it; returns the CLI's stderr and whether it succeeded.
 fn load_with_geojson(tag: &str, text: &str) -> (bool, String) {

@@ -1,6 +1,7 @@
-"""The GeoJSON district checked against libraries written by others: shapely for the footprints
-(areas, validity) and for line of sight through the prisms on 100 000 random segments,
-geographiclib for the longitude/latitude projection."""
+"""The GeoJSON cities checked against libraries written by others — the procedural district and
+the OpenStreetMap extract of central Helsinki: shapely for the footprints (areas, validity) and
+for line of sight through the prisms on random segments (100 000 in the district, 20 000 through
+Helsinki's courtyard blocks), geographiclib for the longitude/latitude projection."""
 
 import json
 import math
@@ -164,3 +165,80 @@ def test_mesh_line_of_sight_agrees_with_trimesh(tmp_path):
     disagree = np.flatnonzero((ours != theirs) & ~unsure)
     assert 0.05 * n < ours.sum() < 0.95 * n, ours.sum()
     assert disagree.size <= n // 1000, f"{disagree.size} of {n} disagree"
+
+
+HELSINKI = REPO / "assets" / "scenes" / "helsinki.geojson"
+
+
+@pytest.fixture(scope="module")
+def helsinki():
+    scenario = skytrack.Scenario.load(REPO / "assets" / "scenarios" / "helsinki.toml")
+    features = [f for f in json.loads(HELSINKI.read_text())["features"]
+                if f["geometry"]["type"] in ("Polygon", "MultiPolygon")]
+    return scenario, scenario.footprints(), features
+
+
+def geodesic_area_m2(rings):
+    from geographiclib.geodesic import Geodesic
+
+    area = 0.0
+    for k, ring in enumerate(rings):
+        poly = Geodesic.WGS84.Polygon()
+        for lon, lat in ring[:-1]:
+            poly.AddPoint(lat, lon)
+        _, _, a = poly.Compute(False, True)
+        area += abs(a) if k == 0 else -abs(a)
+    return area
+
+
+def test_the_helsinki_extract_keeps_every_building_with_its_area_and_height(helsinki):
+    _, footprints, features = helsinki
+    # One prism per polygon, in file order (a MultiPolygon's members one after another).
+    members = [(f, rings) for f in features
+               for rings in ([f["geometry"]["coordinates"]] if f["geometry"]["type"] == "Polygon"
+                             else f["geometry"]["coordinates"])]
+    shapes = polygons(footprints)
+    assert len(features) == 446 and len(shapes) == len(members)
+    assert all(p.is_valid for p in shapes)
+    assert sum(len(f["holes"]) for f in footprints) > 50, "courtyard blocks keep their courtyards"
+    # The extract reaches about 830 m north of its centre at 60.17° N, where the projection's
+    # area error is about tan φ₀ · y / R = 2.3e-4.
+    for (f, rings), shape in zip(members, shapes):
+        assert shape.area == pytest.approx(geodesic_area_m2(rings), rel=3e-4), f["properties"]
+    # Heights: the `height` tag (metres, a unit allowed), else levels × 3.2 m, else 20 m.
+    for (f, _), footprint in zip(members, footprints):
+        p = f["properties"]
+        if "height" in p:
+            want = float(p["height"].split()[0])
+        elif "building:levels" in p:
+            want = 3.2 * float(p["building:levels"])
+        else:
+            want = 20.0
+        assert footprint["height_m"] == pytest.approx(want, abs=1e-9), p
+
+
+def test_line_of_sight_through_helsinki_courtyards_agrees_with_shapely(helsinki):
+    scenario, footprints, _ = helsinki
+    shapes = polygons(footprints)
+    heights = [f["height_m"] for f in footprints]
+    rng = np.random.default_rng(29)
+    n = 20_000
+    starts = np.column_stack([rng.uniform(-450, 450, n), rng.uniform(-750, 750, n), rng.uniform(0.5, 80, n)])
+    ends = np.column_stack([starts[:, 0] + rng.uniform(-80, 80, n), starts[:, 1] + rng.uniform(-80, 80, n),
+                            rng.uniform(0.5, 10, n)])
+    ours = scenario.segments_blocked(starts, ends)
+    d = ends - starts
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    ends_short = starts + d * (length - 1e-3) / length
+    tree = shapely.STRtree(shapes)
+    disagree = []
+    for i in range(n):
+        box = shapely.box(min(starts[i, 0], ends[i, 0]), min(starts[i, 1], ends[i, 1]),
+                          max(starts[i, 0], ends[i, 0]), max(starts[i, 1], ends[i, 1]))
+        near = tree.query(box)
+        theirs = blocked_by_shapely([shapes[k] for k in near], [heights[k] for k in near],
+                                    starts[i], ends_short[i])
+        if theirs != ours[i]:
+            disagree.append(i)
+    assert 0.1 * n < ours.sum() < 0.9 * n, ours.sum()
+    assert not disagree, f"{len(disagree)} of {n} disagree, e.g. {starts[disagree[0]]} → {ends[disagree[0]]}"
