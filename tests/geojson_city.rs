@@ -80,7 +80,10 @@ fn the_helsinki_extract_runs_rendered_along_its_streets() {
     for t in s["trackers"].as_array().unwrap() {
         assert_eq!(t["target_loss"]["acquired_step"], 0, "{}", t["name"]);
         if t["name"] == "lqr" {
-            assert_eq!(t["measurements"]["measured_share"], 1.0, "the LQR copy never loses it");
+            assert_eq!(
+                t["measurements"]["measured_share"], 1.0,
+                "the LQR copy never loses it"
+            );
         }
     }
 }

@@ -203,22 +203,34 @@ pub(crate) fn split(line: &str) -> Option<Vec<String>> {
     Some(fields)
 }
 
+/// The columns every `runs.csv` has after its axes, before the metrics.
+const RUN_COLUMNS: [&str; 7] = [
+    "seed",
+    "copies",
+    "copy",
+    "tracker",
+    "uav",
+    "target",
+    "measurement",
+];
+
+/// The column of the axis swept over `key`: the key itself, unless a column of every
+/// `runs.csv` has that name (a study sweeping `measurement` or `seed`), then `axis:` and the
+/// key, so that no two columns share a name and a reader by name gets the one it asks for.
+fn axis_column(key: &str) -> String {
+    let taken = key == "point" || RUN_COLUMNS.contains(&key) || METRICS.contains(&key);
+    field(&if taken {
+        format!("axis:{key}")
+    } else {
+        key.to_string()
+    })
+}
+
 /// The header line of a study's `runs.csv` (without line break).
 pub fn header(echo: &PlanEcho) -> String {
     let mut cols = vec!["point".to_string()];
-    cols.extend(echo.axes.iter().map(|a| field(&a.key)));
-    cols.extend(
-        [
-            "seed",
-            "copies",
-            "copy",
-            "tracker",
-            "uav",
-            "target",
-            "measurement",
-        ]
-        .map(String::from),
-    );
+    cols.extend(echo.axes.iter().map(|a| axis_column(&a.key)));
+    cols.extend(RUN_COLUMNS.map(String::from));
     cols.extend(METRICS.iter().map(|m| m.to_string()));
     cols.join(",")
 }
@@ -440,6 +452,22 @@ mod tests {
             measurement: "analytic".into(),
             metrics,
         }
+    }
+
+    #[test]
+    fn an_axis_named_like_a_column_gets_a_column_of_its_own_name() {
+        let mut e = echo();
+        e.axes[0].key = "measurement".into();
+        let header = header(&e);
+        let names: Vec<&str> = header.split(',').collect();
+        let unique: std::collections::BTreeSet<&str> = names.iter().copied().collect();
+        assert_eq!(unique.len(), names.len(), "{header}");
+        assert_eq!(names[1], "axis:measurement");
+        assert_eq!(names.iter().filter(|n| **n == "measurement").count(), 1);
+        // It reads back like any other.
+        let rows = vec![row(0, 4, 0), row(0, 4, 1)];
+        let text = format!("{header}\n{}", format_rows(&e, &rows));
+        assert_eq!(parse("r.csv", &text, &e).unwrap().rows, rows);
     }
 
     #[test]
