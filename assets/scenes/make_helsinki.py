@@ -12,8 +12,9 @@ Needs `osmium` (pyosmium) and `shapely` from PyPI. What it keeps:
 - every area tagged `building` (closed ways and multipolygon relations, courtyards as holes)
   whose footprint is valid by shapely and at least 2 m² — its `height` and `building:levels`
   tags are copied, so the scene's reader takes the height from them, else its default;
-- every way tagged `highway` with a value a car drives on (the `DRIVABLE` set below; service ways —
-  driveways, parking aisles — left out), as a LineString: the street network (a way that leaves the extract is cut where its nodes stop).
+- every way tagged `highway` with a value a car drives on (the `DRIVABLE` set below; service
+  ways — driveways, parking aisles — left out), as a LineString: the street network (a way that
+  leaves the extract is cut where its nodes stop).
 Positions keep OpenStreetMap's 10⁻⁷° precision; repeated consecutive vertices are dropped. The
 features dropped, and why, are printed. Running it again gives the same file, byte for byte.
 """
