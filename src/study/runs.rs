@@ -215,7 +215,7 @@ const RUN_COLUMNS: [&str; 7] = [
 ];
 
 /// The column of the axis swept over `key`: the key itself, unless a column of every
-/// `runs.csv` has that name (a study sweeping `measurement` or `seed`), then `axis:` and the
+/// `runs.csv` has that name (a study sweeping `measurement`), then `axis:` and the
 /// key, so that no two columns share a name and a reader by name gets the one it asks for.
 fn axis_column(key: &str) -> String {
     let taken = key == "point" || RUN_COLUMNS.contains(&key) || METRICS.contains(&key);
