@@ -33,12 +33,18 @@ DRIVABLE = {
 MIN_AREA_DEG2 = 2.0 / (111_320.0 * 55_400.0)  # about 2 m² at 60.17° N
 
 
+def append(line, node):
+    """Appends the node's position to `line` at OpenStreetMap's precision, unless it repeats
+    the last one."""
+    p = [round(node.lon, 7), round(node.lat, 7)]
+    if not line or line[-1] != p:
+        line.append(p)
+
+
 def ring(nodes):
     out = []
     for n in nodes:
-        p = [round(n.lon, 7), round(n.lat, 7)]
-        if not out or out[-1] != p:
-            out.append(p)
+        append(out, n)
     if out[0] != out[-1]:
         out.append(out[0])
     return out
@@ -87,12 +93,10 @@ class District(osmium.SimpleHandler):
         # a line of its own.
         lines = [[]]
         for n in w.nodes:
-            if not n.location.valid():
+            if n.location.valid():
+                append(lines[-1], n)
+            else:
                 lines.append([])
-                continue
-            p = [round(n.lon, 7), round(n.lat, 7)]
-            if not lines[-1] or lines[-1][-1] != p:
-                lines[-1].append(p)
         lines = [line for line in lines if len(line) >= 2]
         if not lines:
             return
