@@ -55,8 +55,11 @@ def test_a_dict_spec_runs_and_resumes(tmp_path):
 
 def test_ctrl_c_stops_a_study_and_resume_finishes_it(tmp_path):
     out = tmp_path / "long"
-    spec = dict(SPEC, seeds=list(range(1, 401)),
-                analytic={"trackers": ["lqr", "kf", "imm"], "duration_s": 600.0})
+    # Long enough that it cannot finish between its first recorded run and the interrupt: 2 000
+    # runs of 300 steps with a data-guided copy (1.8 M copy-steps, within the default budget).
+    # A 800-run study of cheaper trackers once finished before the signal arrived.
+    seeds = list(range(1, 1001))
+    spec = dict(SPEC, seeds=seeds, analytic={"trackers": ["lqr", "kf", "dg2"], "duration_s": 600.0})
     script = textwrap.dedent(f"""
         import sys, skytrack
         print("started", flush=True)
@@ -70,19 +73,19 @@ def test_ctrl_c_stops_a_study_and_resume_finishes_it(tmp_path):
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
                              env=dict(os.environ))
     assert child.stdout.readline().strip() == "started"
-    # Interrupt once some runs are recorded.
+    # Interrupt as soon as a run is recorded.
     runs_csv = out / "runs.csv"
     deadline = time.time() + 60
     while time.time() < deadline and (not runs_csv.exists() or
-                                      runs_csv.read_text().count("\n") < 10):
-        time.sleep(0.1)
+                                      runs_csv.read_text().count("\n") < 2):
+        time.sleep(0.005)
     child.send_signal(signal.SIGINT)
     stdout, _ = child.communicate(timeout=60)
     assert child.returncode == 3 and "interrupted" in stdout
     kept = runs_csv.read_text().count("\n") - 1
-    assert 0 < kept < 2 * 400 * 3 * 2
-    resumed = skytrack.study(dict(spec, seeds=list(range(1, 401))), out=out, jobs=2, resume=True)
-    assert len(resumed.runs) == 2 * 400 * 3
+    assert 0 < kept < 2 * len(seeds) * 3
+    resumed = skytrack.study(spec, out=out, jobs=2, resume=True)
+    assert len(resumed.runs) == 2 * len(seeds) * 3
 
 
 def test_resuming_after_the_scene_changed_is_refused_naming_the_scene(tmp_path):
