@@ -50,6 +50,16 @@ def ring(nodes):
     return out
 
 
+def refusal(rings):
+    """Why a polygon (outer ring, then holes) is left out, or None."""
+    shape = Polygon(rings[0], rings[1:])
+    if not shape.is_valid:
+        return "not a valid polygon"
+    if shape.area < MIN_AREA_DEG2:
+        return "under 2 m²"
+    return None
+
+
 class District(osmium.SimpleHandler):
     def __init__(self):
         super().__init__()
@@ -64,15 +74,9 @@ class District(osmium.SimpleHandler):
         for outer in a.outer_rings():
             holes = [ring(h) for h in a.inner_rings(outer)]
             polygons.append([ring(outer)] + holes)
-        problems = []
-        for p in polygons:
-            shape = Polygon(p[0], p[1:])
-            if not shape.is_valid:
-                problems.append("not a valid polygon")
-            elif shape.area < MIN_AREA_DEG2:
-                problems.append("under 2 m²")
-        if problems:
-            self.dropped.append((osm_id, problems[0]))
+        problem = next(filter(None, map(refusal, polygons)), None)
+        if problem:
+            self.dropped.append((osm_id, problem))
             return
         props = {"building": a.tags["building"], "osm_id": osm_id}
         for key in ("height", "building:levels"):

@@ -28,6 +28,21 @@ def polygons(footprints):
     return [Polygon(f["outer"], [h for h in f["holes"]]) for f in footprints]
 
 
+def geodesic_area_m2(rings):
+    """geographiclib's WGS84 geodesic area of a polygon's lon/lat rings: the outer ring's less
+    its holes'."""
+    from geographiclib.geodesic import Geodesic
+
+    area = 0.0
+    for k, ring in enumerate(rings):
+        poly = Geodesic.WGS84.Polygon()
+        for lon, lat in ring[:-1]:
+            poly.AddPoint(lat, lon)
+        _, _, a = poly.Compute(False, True)
+        area += abs(a) if k == 0 else -abs(a)
+    return area
+
+
 def test_footprints_are_valid_and_their_areas_match_shapely(district):
     _, footprints = district
     shapes = polygons(footprints)
@@ -36,20 +51,11 @@ def test_footprints_are_valid_and_their_areas_match_shapely(district):
     # Areas in the scene's frame against geographiclib's geodesic areas of the file's own rings
     # on WGS84. The projection holds the east scale at the origin's latitude, so an area y
     # metres north of it is off by about tan φ₀ · y / R: 4.5e-5 at the district's 270 m.
-    from geographiclib.geodesic import Geodesic
-
     features = [f for f in json.loads(GEOJSON.read_text())["features"]
                 if f["geometry"]["type"] == "Polygon"]
     assert len(features) == len(shapes)
     for f, shape in zip(features, shapes):
-        rings = f["geometry"]["coordinates"]
-        area = 0.0
-        for k, ring in enumerate(rings):
-            poly = Geodesic.WGS84.Polygon()
-            for lon, lat in ring[:-1]:
-                poly.AddPoint(lat, lon)
-            _, _, a = poly.Compute(False, True)
-            area += abs(a) if k == 0 else -abs(a)
+        area = geodesic_area_m2(f["geometry"]["coordinates"])
         assert shape.area == pytest.approx(area, rel=6e-5), f["properties"]
 
 
@@ -96,15 +102,12 @@ def blocked_by_shapely(shapes, heights, a, b):
     return False
 
 
-def test_line_of_sight_agrees_with_shapely_on_100000_segments(district):
-    scenario, footprints = district
+def assert_line_of_sight_agrees_with_shapely(scenario, footprints, starts, ends):
+    """Our `segments_blocked` against shapely on every segment, with between 10 % and 90 % of
+    them blocked."""
     shapes = polygons(footprints)
     heights = [f["height_m"] for f in footprints]
-    rng = np.random.default_rng(23)
-    n = 100_000
-    starts = np.column_stack([rng.uniform(-300, 300, n), rng.uniform(-300, 300, n), rng.uniform(0.5, 130, n)])
-    ends = np.column_stack([starts[:, 0] + rng.uniform(-150, 150, n), starts[:, 1] + rng.uniform(-150, 150, n),
-                            rng.uniform(0.5, 40, n)])
+    n = len(starts)
     ours = scenario.segments_blocked(starts, ends)
     assert ours.shape == (n,) and ours.dtype == bool
     # Ours stops 1 mm short of the end (so a target's own surface never counts): give shapely
@@ -125,6 +128,16 @@ def test_line_of_sight_agrees_with_shapely_on_100000_segments(district):
             disagree.append(i)
     assert 0.1 * n < ours.sum() < 0.9 * n, ours.sum()
     assert not disagree, f"{len(disagree)} of {n} disagree, e.g. {starts[disagree[0]]} → {ends[disagree[0]]}"
+
+
+def test_line_of_sight_agrees_with_shapely_on_100000_segments(district):
+    scenario, footprints = district
+    rng = np.random.default_rng(23)
+    n = 100_000
+    starts = np.column_stack([rng.uniform(-300, 300, n), rng.uniform(-300, 300, n), rng.uniform(0.5, 130, n)])
+    ends = np.column_stack([starts[:, 0] + rng.uniform(-150, 150, n), starts[:, 1] + rng.uniform(-150, 150, n),
+                            rng.uniform(0.5, 40, n)])
+    assert_line_of_sight_agrees_with_shapely(scenario, footprints, starts, ends)
 
 
 def test_segments_blocked_refuses_bad_shapes(district):
@@ -178,19 +191,6 @@ def helsinki():
     return scenario, scenario.footprints(), features
 
 
-def geodesic_area_m2(rings):
-    from geographiclib.geodesic import Geodesic
-
-    area = 0.0
-    for k, ring in enumerate(rings):
-        poly = Geodesic.WGS84.Polygon()
-        for lon, lat in ring[:-1]:
-            poly.AddPoint(lat, lon)
-        _, _, a = poly.Compute(False, True)
-        area += abs(a) if k == 0 else -abs(a)
-    return area
-
-
 def test_the_helsinki_extract_keeps_every_building_with_its_area_and_height(helsinki):
     _, footprints, features = helsinki
     # One prism per polygon, in file order (a MultiPolygon's members one after another).
@@ -219,26 +219,9 @@ def test_the_helsinki_extract_keeps_every_building_with_its_area_and_height(hels
 
 def test_line_of_sight_through_helsinki_courtyards_agrees_with_shapely(helsinki):
     scenario, footprints, _ = helsinki
-    shapes = polygons(footprints)
-    heights = [f["height_m"] for f in footprints]
     rng = np.random.default_rng(29)
     n = 20_000
     starts = np.column_stack([rng.uniform(-450, 450, n), rng.uniform(-750, 750, n), rng.uniform(0.5, 80, n)])
     ends = np.column_stack([starts[:, 0] + rng.uniform(-80, 80, n), starts[:, 1] + rng.uniform(-80, 80, n),
                             rng.uniform(0.5, 10, n)])
-    ours = scenario.segments_blocked(starts, ends)
-    d = ends - starts
-    length = np.linalg.norm(d, axis=1, keepdims=True)
-    ends_short = starts + d * (length - 1e-3) / length
-    tree = shapely.STRtree(shapes)
-    disagree = []
-    for i in range(n):
-        box = shapely.box(min(starts[i, 0], ends[i, 0]), min(starts[i, 1], ends[i, 1]),
-                          max(starts[i, 0], ends[i, 0]), max(starts[i, 1], ends[i, 1]))
-        near = tree.query(box)
-        theirs = blocked_by_shapely([shapes[k] for k in near], [heights[k] for k in near],
-                                    starts[i], ends_short[i])
-        if theirs != ours[i]:
-            disagree.append(i)
-    assert 0.1 * n < ours.sum() < 0.9 * n, ours.sum()
-    assert not disagree, f"{len(disagree)} of {n} disagree, e.g. {starts[disagree[0]]} → {ends[disagree[0]]}"
+    assert_line_of_sight_agrees_with_shapely(scenario, footprints, starts, ends)
